@@ -1,0 +1,76 @@
+// PETSc session, the strip grid, gathering to rank 0 and the error measure shared by both solvers.
+#include <cmath>
+
+#include "granwave/continuum/exact.hpp"
+#include "petsc_util.hpp"
+
+namespace granwave::continuum {
+
+PetscSession::PetscSession(int argc, char** argv) {
+  GW_PETSC(PetscInitialize(&argc, &argv, nullptr, nullptr));
+}
+PetscSession::~PetscSession() { PetscFinalize(); }
+int PetscSession::rank() {
+  int r = 0;
+  MPI_Comm_rank(PETSC_COMM_WORLD, &r);
+  return r;
+}
+int PetscSession::size() {
+  int s = 1;
+  MPI_Comm_size(PETSC_COMM_WORLD, &s);
+  return s;
+}
+
+double relative_l2_error(const std::vector<double>& z, const std::vector<std::complex<double>>& p,
+                         const StripProblem& prob) {
+  const auto exact = exact_strip_mode(prob.omega, prob.k, prob.c, prob.D, prob.height, prob.top,
+                                      drive_p0(prob.amplitude));
+  double num = 0.0, den = 0.0;
+  for (std::size_t j = 0; j < z.size(); ++j) {
+    const auto e = exact(z[j]);
+    num += std::norm(p[j] - e);
+    den += std::norm(e);
+  }
+  return std::sqrt(num / den);
+}
+
+namespace detail {
+
+DM create_strip_dm(MPI_Comm comm, const StripProblem& prob, PetscInt dof) {
+  DM da = nullptr;
+  GW_PETSC(DMDACreate2d(comm, DM_BOUNDARY_PERIODIC, DM_BOUNDARY_NONE, DMDA_STENCIL_STAR,
+                        static_cast<PetscInt>(prob.nx), static_cast<PetscInt>(prob.nz + 1),
+                        PETSC_DECIDE, PETSC_DECIDE, dof, 1, nullptr, nullptr, &da));
+  GW_PETSC(DMSetFromOptions(da));
+  GW_PETSC(DMSetUp(da));
+  GW_PETSC(DMDASetUniformCoordinates(da, 0.0, 1.0, 0.0, prob.height, 0.0, 0.0));
+  return da;
+}
+
+GatherToZero::GatherToZero(DM da, Vec global) : da_(da) {
+  GW_PETSC(DMDACreateNaturalVector(da, &natural_));
+  GW_PETSC(VecScatterCreateToZero(natural_, &scatter_, &zero_));
+  GW_PETSC(VecGetSize(zero_, &n_));
+  (void)global;
+}
+
+const PetscScalar* GatherToZero::gather(Vec global) {
+  if (array_) GW_PETSC(VecRestoreArrayRead(zero_, &array_));
+  array_ = nullptr;
+  GW_PETSC(DMDAGlobalToNaturalBegin(da_, global, INSERT_VALUES, natural_));
+  GW_PETSC(DMDAGlobalToNaturalEnd(da_, global, INSERT_VALUES, natural_));
+  GW_PETSC(VecScatterBegin(scatter_, natural_, zero_, INSERT_VALUES, SCATTER_FORWARD));
+  GW_PETSC(VecScatterEnd(scatter_, natural_, zero_, INSERT_VALUES, SCATTER_FORWARD));
+  GW_PETSC(VecGetArrayRead(zero_, &array_));
+  return array_;
+}
+
+GatherToZero::~GatherToZero() {
+  if (array_) VecRestoreArrayRead(zero_, &array_);
+  VecScatterDestroy(&scatter_);
+  VecDestroy(&zero_);
+  VecDestroy(&natural_);
+}
+
+}  // namespace detail
+}  // namespace granwave::continuum

@@ -1,0 +1,17 @@
+// Results are written to a temporary name beside the target and renamed when complete, so
+// that a failed or interrupted run never leaves a file that looks complete but is not.
+#pragma once
+
+#include <filesystem>
+#include <string_view>
+
+namespace granwave {
+
+// Temporary name for `target` in the same directory (rename is atomic there).
+std::filesystem::path temporary_path_for(const std::filesystem::path& target);
+// Renames tmp onto target; throws RunError with both names on failure.
+void commit_file(const std::filesystem::path& tmp, const std::filesystem::path& target);
+// Writes text to target through a temporary file.
+void write_file_atomic(const std::filesystem::path& target, std::string_view text);
+
+}  // namespace granwave

@@ -1,0 +1,104 @@
+// A case file (TOML) describes one case completely. This header holds the typed options,
+// one plain struct per concern with its documented defaults, and the reader/writer.
+//
+// Units: the case file speaks the letter's units (lengths in mean diameters d, frequencies in
+// Hz, a physical diameter in mm), except [continuum], whose c, D, amplitude and height are in
+// the model units of the letter (length L, time 1/omega_p). See docs/case-files.md.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace granwave {
+
+enum class TopBoundary { dirichlet, neumann, absorbing };
+enum class ContinuumMethod { time, frequency };
+enum class Integrator { fixed, adaptive };
+
+std::string_view to_string(TopBoundary b);
+std::string_view to_string(ContinuumMethod m);
+std::string_view to_string(Integrator i);
+
+struct SystemOptions {
+  std::int64_t particles = 40000;  // number of mobile disks, >= 1
+  double width_d = 250.0;          // strip width L [d], > 0
+  double volume_fraction = 0.9;    // target nu between the walls' inner envelopes, (0, 0.95]
+  double polydispersity = 0.05;    // radii uniform in mean*(1 +- polydispersity), [0, 0.5)
+  std::int64_t seed = 1;           // random seed of the initial configuration, >= 0
+  double diameter_mm = 6.0;        // physical mean diameter d_phys [mm], > 0
+};
+
+struct DriveOptions {
+  double amplitude_d = 0.6;              // wall displacement amplitude A [d], > 0
+  double frequency_hz = 30.0;            // drive frequency f [Hz], > 0
+  double wavelength_d = 250.0;           // lambda [d]; 0 = flat piston (k = 0)
+  double reference_frequency_hz = 30.0;  // f_p of the model time unit 1/(2 pi f_p) [Hz], > 0
+  std::int64_t periods = 200;            // driven periods of the DEM run, >= 1
+  std::int64_t discard_periods = 10;     // transient periods left out of the analysis
+};
+
+struct SamplingOptions {
+  std::int64_t nx = 64;                  // cells across the strip, >= 4
+  std::int64_t nz = 64;                  // cells between the walls, >= 4
+  std::int64_t windows_per_period = 16;  // time windows per drive period, >= 4
+  std::int64_t blocks = 8;               // blocks of periods for standard errors, >= 2
+};
+
+struct ContinuumOptions {
+  double c = 0.025;          // propagation speed [L omega_p], > 0
+  double D = 0.01;           // diffusivity [L^2 omega_p], > 0
+  double amplitude = 1.0;    // drive amplitude at z = 0 (the equation is linear), > 0
+  double height = 0.0;       // strip height [L]; 0 = the DEM strip's free gap H / L
+  std::int64_t nx = 64;      // grid intervals in x (periodic), >= 4
+  std::int64_t nz = 960;     // grid intervals in z, >= 4
+  TopBoundary top_boundary = TopBoundary::dirichlet;
+  ContinuumMethod method = ContinuumMethod::time;
+  std::int64_t periods = 50;          // time domain: periods integrated from rest, >= 1
+  std::int64_t discard_periods = 42;  // time domain: transient periods not projected
+  Integrator integrator = Integrator::fixed;
+  std::int64_t steps_per_period = 0;   // fixed: ERK steps per period; 0 = from the CFL limit
+  double cfl = 0.9;                    // fixed, auto step: fraction of the ERK stability limit
+  std::int64_t samples_per_window = 8;  // adaptive: Simpson samples per window (even)
+  double rtol = 1e-9;                  // adaptive: relative tolerance
+  double atol = 1e-12;                 // adaptive: absolute tolerance (amplitude units)
+};
+
+struct Case {
+  std::string source = "<defaults>";  // file the case came from (for messages)
+  SystemOptions system;
+  DriveOptions drive;
+  SamplingOptions sampling;
+  ContinuumOptions continuum;
+};
+
+// Values derived once from a validated case; never stored beside the inputs.
+struct CaseDerived {
+  double gap_d;         // expected free gap H between the walls' inner envelopes [d]
+  double height_L;      // continuum strip height [L] (continuum.height or gap_d / width_d)
+  double omega;         // drive angular frequency [omega_p]
+  double k;             // drive wavenumber 2 pi L / lambda [1/L]
+  std::int64_t mode;    // x Fourier index L / lambda (0 for the piston)
+  double omega_tau;     // drive angular frequency in DEM units [1/tau]
+  double tau_seconds;   // DEM time unit [s]
+};
+CaseDerived derive(const Case& c);
+
+// Parse and validate; every problem is collected and thrown as one InputError.
+Case parse_case(std::string_view toml_text, const std::string& source_name);
+Case read_case(const std::filesystem::path& file);
+
+// The fully resolved case as TOML (every key, with the program version in a comment).
+std::string to_toml(const Case& c);
+// Writes DIR/case.resolved.toml atomically.
+void write_resolved_case(const Case& c, const std::filesystem::path& dir);
+
+// One row per key: section, key, default value, documentation. Source of docs/case-files.md.
+struct CaseKeyDoc {
+  std::string section, key, default_value, doc;
+};
+std::vector<CaseKeyDoc> case_key_docs();
+
+}  // namespace granwave

@@ -1,0 +1,86 @@
+// Space-time fields in NetCDF-4 (INTERFACE.md "fields.nc"): dimensions (time, z, x), one
+// variable per field, each sample the mean over one time window (CF cell_methods
+// "time: mean", bounds in time_bnds). Coordinates are in model units: z in L from the driven
+// wall's inner envelope, x in L, time in 1/omega_p. The DEM and the continuum solver write
+// the same layout so that one analysis serves both.
+//
+// Global attributes every writer sets (the analysis reads them): omega, k, mode,
+// windows_per_period, window_length, periods, discard_periods, origin (dem|continuum|...),
+// width_d, granwave_version, and `case` (the resolved case file).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <variant>
+#include <vector>
+
+namespace granwave {
+
+using Attribute = std::variant<double, std::int64_t, std::string>;
+
+struct FieldSpec {
+  std::string name;       // variable name, e.g. "E"
+  std::string long_name;  // CF long_name
+  std::string units;      // CF units string
+};
+
+struct FieldsLayout {
+  std::vector<double> x;  // [L], size nx
+  std::vector<double> z;  // [L], size nz
+  std::vector<FieldSpec> fields;
+  std::map<std::string, Attribute> attributes;  // global attributes
+};
+
+// Streams frames to DIR/fields.nc through a temporary file; memory stays one frame.
+// Without close() (an exception, an interrupted run) the temporary is removed.
+class FieldsWriter {
+ public:
+  FieldsWriter(const std::filesystem::path& file, const FieldsLayout& layout);
+  ~FieldsWriter();
+  FieldsWriter(const FieldsWriter&) = delete;
+  FieldsWriter& operator=(const FieldsWriter&) = delete;
+
+  // One window: its bounds [t0, t1] and, per field in layout order, nz*nx values (z-major).
+  void append(double t0, double t1, const std::vector<const double*>& frames);
+  // Finishes the file and renames it into place.
+  void close();
+  [[nodiscard]] std::size_t frames() const { return nt_; }
+
+ private:
+  std::filesystem::path target_, tmp_;
+  int ncid_ = -1;
+  int time_var_ = -1, bnds_var_ = -1;
+  std::vector<int> vars_;
+  std::size_t nx_, nz_, nt_ = 0;
+};
+
+// Read access for the analysis; throws InputError naming the file for anything malformed.
+class FieldsReader {
+ public:
+  explicit FieldsReader(const std::filesystem::path& file);
+  ~FieldsReader();
+  FieldsReader(const FieldsReader&) = delete;
+  FieldsReader& operator=(const FieldsReader&) = delete;
+
+  [[nodiscard]] const std::vector<double>& x() const { return x_; }
+  [[nodiscard]] const std::vector<double>& z() const { return z_; }
+  [[nodiscard]] const std::vector<double>& time() const { return t_; }  // window centres
+  [[nodiscard]] const std::vector<FieldSpec>& fields() const { return fields_; }
+  [[nodiscard]] bool has_attribute(const std::string& name) const;
+  [[nodiscard]] double number(const std::string& name) const;  // a numeric global attribute
+  [[nodiscard]] std::string text(const std::string& name) const;
+  // Frame `t` of field `name`: nz*nx values, z-major.
+  void read_frame(const std::string& name, std::size_t t, std::vector<double>& out) const;
+  [[nodiscard]] const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+  int ncid_ = -1;
+  std::vector<double> x_, z_, t_;
+  std::vector<FieldSpec> fields_;
+};
+
+}  // namespace granwave

@@ -1,0 +1,361 @@
+// Case files: one schema (section, key, type, default, rule, doc) drives parsing, validation,
+// the resolved output and the key documentation, so the four can never disagree.
+#include "granwave/core/case.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <toml++/toml.h>
+
+#include "granwave/core/atomic_file.hpp"
+#include "granwave/core/errors.hpp"
+#include "granwave/core/units.hpp"
+#include "granwave/core/version.hpp"
+
+namespace granwave {
+
+std::string_view to_string(TopBoundary b) {
+  switch (b) {
+    case TopBoundary::dirichlet: return "dirichlet";
+    case TopBoundary::neumann: return "neumann";
+    case TopBoundary::absorbing: return "absorbing";
+  }
+  return "?";
+}
+std::string_view to_string(ContinuumMethod m) {
+  return m == ContinuumMethod::time ? "time" : "frequency";
+}
+std::string_view to_string(Integrator i) { return i == Integrator::fixed ? "fixed" : "adaptive"; }
+
+namespace {
+
+std::string format_real(double v) {
+  char buf[64];
+  auto res = std::to_chars(buf, buf + sizeof buf, v);  // shortest text that reads back to v
+  return std::string(buf, res.ptr);
+}
+
+// An interval rule on a number; open or closed at each end, infinite ends allowed.
+struct Range {
+  double lo = -std::numeric_limits<double>::infinity();
+  double hi = std::numeric_limits<double>::infinity();
+  bool lo_open = false;
+  bool hi_open = false;
+  [[nodiscard]] bool contains(double v) const {
+    if (!std::isfinite(v)) return false;
+    if (lo_open ? !(v > lo) : !(v >= lo)) return false;
+    if (hi_open ? !(v < hi) : !(v <= hi)) return false;
+    return true;
+  }
+  [[nodiscard]] std::string describe() const {
+    const bool has_lo = std::isfinite(lo), has_hi = std::isfinite(hi);
+    if (has_lo && !has_hi) return std::string("must be ") + (lo_open ? "> " : ">= ") + format_real(lo);
+    if (!has_lo && has_hi) return std::string("must be ") + (hi_open ? "< " : "<= ") + format_real(hi);
+    return "must be in " + std::string(lo_open ? "(" : "[") + format_real(lo) + ", " +
+           format_real(hi) + (hi_open ? ")" : "]");
+  }
+};
+Range positive() { return {0.0, std::numeric_limits<double>::infinity(), true, false}; }
+Range at_least(double lo) { return {lo, std::numeric_limits<double>::infinity(), false, false}; }
+
+// One key of the schema. `set` parses a TOML node into the case and returns the violated rule,
+// `get` prints the current value as TOML.
+struct Entry {
+  std::string section;
+  std::string key;
+  std::string doc;
+  std::function<std::optional<std::string>(Case&, const toml::node&)> set;
+  std::function<std::string(const Case&)> get;
+};
+
+std::string node_text(const toml::node& n) {
+  std::ostringstream os;
+  if (auto s = n.as_string()) {
+    os << '"' << s->get() << '"';
+  } else {
+    n.visit([&](auto&& v) { os << v; });
+  }
+  return os.str();
+}
+
+
+template <class Get>
+Entry real(std::string section, std::string key, Get ref, Range range, std::string doc) {
+  return {std::move(section), std::move(key), std::move(doc),
+          [ref, range](Case& c, const toml::node& n) -> std::optional<std::string> {
+            std::optional<double> v;
+            if (auto d = n.as_floating_point()) v = d->get();
+            if (auto i = n.as_integer()) v = static_cast<double>(i->get());
+            if (!v) return "must be a number";
+            if (!range.contains(*v)) return range.describe();
+            ref(c) = *v;
+            return std::nullopt;
+          },
+          [ref](const Case& c) { return format_real(ref(const_cast<Case&>(c))); }};
+}
+
+template <class Get>
+Entry integer(std::string section, std::string key, Get ref, std::int64_t lo, std::string doc) {
+  return {std::move(section), std::move(key), std::move(doc),
+          [ref, lo](Case& c, const toml::node& n) -> std::optional<std::string> {
+            auto i = n.as_integer();
+            if (!i) return "must be a whole number";
+            if (i->get() < lo) return "must be >= " + std::to_string(lo);
+            ref(c) = i->get();
+            return std::nullopt;
+          },
+          [ref](const Case& c) { return std::to_string(ref(const_cast<Case&>(c))); }};
+}
+
+template <class E, class Get>
+Entry choice(std::string section, std::string key, Get ref, std::vector<E> values,
+             std::string doc) {
+  return {std::move(section), std::move(key), std::move(doc),
+          [ref, values](Case& c, const toml::node& n) -> std::optional<std::string> {
+            std::string allowed;
+            for (auto v : values) allowed += (allowed.empty() ? "" : ", ") + std::string(to_string(v));
+            auto s = n.as_string();
+            if (s) {
+              for (auto v : values)
+                if (s->get() == to_string(v)) {
+                  ref(c) = v;
+                  return std::nullopt;
+                }
+            }
+            return "must be one of " + allowed;
+          },
+          [ref](const Case& c) {
+            return '"' + std::string(to_string(ref(const_cast<Case&>(c)))) + '"';
+          }};
+}
+
+#define GW_REF(path) [](Case& c) -> auto& { return c.path; }
+
+const std::vector<Entry>& schema() {
+  static const std::vector<Entry> entries = [] {
+    std::vector<Entry> e;
+    // [system]
+    e.push_back(integer("system", "particles", GW_REF(system.particles), 1,
+                        "number of mobile disks"));
+    e.push_back(real("system", "width_d", GW_REF(system.width_d), positive(),
+                     "strip width L, periodic in x [d]"));
+    e.push_back(real("system", "volume_fraction", GW_REF(system.volume_fraction),
+                     {0.0, 0.95, true, false},
+                     "target area fraction between the walls' inner envelopes"));
+    e.push_back(real("system", "polydispersity", GW_REF(system.polydispersity),
+                     {0.0, 0.5, false, true},
+                     "radii uniform in mean*(1 +- polydispersity)"));
+    e.push_back(integer("system", "seed", GW_REF(system.seed), 0, "random seed of the packing"));
+    e.push_back(real("system", "diameter_mm", GW_REF(system.diameter_mm), positive(),
+                     "physical mean diameter d_phys; sets tau = sqrt(d_phys/g) [mm]"));
+    // [drive]
+    e.push_back(real("drive", "amplitude_d", GW_REF(drive.amplitude_d), positive(),
+                     "bottom-wall displacement amplitude A [d]"));
+    e.push_back(real("drive", "frequency_hz", GW_REF(drive.frequency_hz), positive(),
+                     "drive frequency f [Hz]"));
+    e.push_back(real("drive", "wavelength_d", GW_REF(drive.wavelength_d), at_least(0.0),
+                     "drive wavelength lambda [d]; 0 = flat piston (k = 0)"));
+    e.push_back(real("drive", "reference_frequency_hz", GW_REF(drive.reference_frequency_hz),
+                     positive(), "f_p of the model time unit 1/(2 pi f_p) [Hz]"));
+    e.push_back(integer("drive", "periods", GW_REF(drive.periods), 1,
+                        "drive periods of the DEM run"));
+    e.push_back(integer("drive", "discard_periods", GW_REF(drive.discard_periods), 0,
+                        "transient periods left out of the analysis"));
+    // [sampling]
+    e.push_back(integer("sampling", "nx", GW_REF(sampling.nx), 4, "cells across the strip"));
+    e.push_back(integer("sampling", "nz", GW_REF(sampling.nz), 4, "cells between the walls"));
+    e.push_back(integer("sampling", "windows_per_period", GW_REF(sampling.windows_per_period), 4,
+                        "averaging windows per drive period"));
+    e.push_back(integer("sampling", "blocks", GW_REF(sampling.blocks), 2,
+                        "blocks of whole periods for the standard errors"));
+    // [continuum]
+    e.push_back(real("continuum", "c", GW_REF(continuum.c), positive(),
+                     "propagation speed [L omega_p]"));
+    e.push_back(real("continuum", "D", GW_REF(continuum.D), positive(),
+                     "diffusivity [L^2 omega_p]"));
+    e.push_back(real("continuum", "amplitude", GW_REF(continuum.amplitude), positive(),
+                     "drive amplitude at z = 0 (linear model: any scale)"));
+    e.push_back(real("continuum", "height", GW_REF(continuum.height), at_least(0.0),
+                     "strip height [L]; 0 = the DEM strip's expected free gap"));
+    e.push_back(integer("continuum", "nx", GW_REF(continuum.nx), 4, "grid intervals in x"));
+    e.push_back(integer("continuum", "nz", GW_REF(continuum.nz), 4, "grid intervals in z"));
+    e.push_back(choice("continuum", "top_boundary", GW_REF(continuum.top_boundary),
+                       std::vector{TopBoundary::dirichlet, TopBoundary::neumann,
+                                   TopBoundary::absorbing},
+                       "condition at the top wall"));
+    e.push_back(choice("continuum", "method", GW_REF(continuum.method),
+                       std::vector{ContinuumMethod::time, ContinuumMethod::frequency},
+                       "time-domain (SUNDIALS) or frequency-domain (PETSc KSP) solve"));
+    e.push_back(integer("continuum", "periods", GW_REF(continuum.periods), 1,
+                        "time domain: periods integrated from rest"));
+    e.push_back(integer("continuum", "discard_periods", GW_REF(continuum.discard_periods), 0,
+                        "time domain: transient periods not projected"));
+    e.push_back(choice("continuum", "integrator", GW_REF(continuum.integrator),
+                       std::vector{Integrator::fixed, Integrator::adaptive},
+                       "fixed-step or adaptive order-4 ERK (ARKODE Zonneveld 5-3-4)"));
+    e.push_back(integer("continuum", "steps_per_period", GW_REF(continuum.steps_per_period), 0,
+                        "fixed: steps per period, a multiple of 2*windows_per_period; 0 = auto"));
+    e.push_back(real("continuum", "cfl", GW_REF(continuum.cfl), {0.0, 1.0, true, false},
+                     "fixed, auto step: fraction of the ERK stability limit"));
+    e.push_back(integer("continuum", "samples_per_window", GW_REF(continuum.samples_per_window),
+                        2, "adaptive: Simpson samples per window (even)"));
+    e.push_back(real("continuum", "rtol", GW_REF(continuum.rtol), {0.0, 1e-2, true, false},
+                     "adaptive: relative tolerance"));
+    e.push_back(real("continuum", "atol", GW_REF(continuum.atol), positive(),
+                     "adaptive: absolute tolerance"));
+    return e;
+  }();
+  return entries;
+}
+
+#undef GW_REF
+
+void cross_checks(const Case& c, const std::string& src, std::vector<Problem>& problems) {
+  const auto& d = c.drive;
+  if (d.discard_periods >= d.periods)
+    problems.push_back({src, "drive.discard_periods", std::to_string(d.discard_periods),
+                        "must be below drive.periods = " + std::to_string(d.periods) +
+                            " (at least one period must remain for the analysis)"});
+  if (d.wavelength_d > 0.0) {
+    const double m = c.system.width_d / d.wavelength_d;
+    if (std::abs(m - std::round(m)) > 1e-9 * std::max(1.0, m) || std::round(m) < 1.0)
+      problems.push_back({src, "drive.wavelength_d", format_real(d.wavelength_d),
+                          "width_d / wavelength_d must be a whole number >= 1 (the strip is "
+                          "periodic in x; width_d = " + format_real(c.system.width_d) + ")"});
+    else if (2 * std::llround(m) >= c.sampling.nx)
+      problems.push_back({src, "sampling.nx", std::to_string(c.sampling.nx),
+                          "must exceed 2 * width_d / wavelength_d = " +
+                              std::to_string(2 * std::llround(m)) +
+                              " to resolve the drive mode"});
+  }
+  const auto& k = c.continuum;
+  if (k.discard_periods >= k.periods)
+    problems.push_back({src, "continuum.discard_periods", std::to_string(k.discard_periods),
+                        "must be below continuum.periods = " + std::to_string(k.periods)});
+  if (k.steps_per_period != 0 && k.steps_per_period % (2 * c.sampling.windows_per_period) != 0)
+    problems.push_back({src, "continuum.steps_per_period", std::to_string(k.steps_per_period),
+                        "must be 0 (auto) or a multiple of 2 * sampling.windows_per_period = " +
+                            std::to_string(2 * c.sampling.windows_per_period) +
+                            " (Simpson's rule over each window)"});
+  if (k.samples_per_window % 2 != 0)
+    problems.push_back({src, "continuum.samples_per_window", std::to_string(k.samples_per_window),
+                        "must be even (Simpson's rule)"});
+  if (d.wavelength_d > 0.0 && 2 * std::llround(c.system.width_d / d.wavelength_d) >= k.nx)
+    problems.push_back({src, "continuum.nx", std::to_string(k.nx),
+                        "must exceed 2 * width_d / wavelength_d to resolve the drive mode"});
+  if (problems.empty()) {
+    const auto der = derive(c);
+    if (d.amplitude_d >= der.gap_d)
+      problems.push_back({src, "drive.amplitude_d", format_real(d.amplitude_d),
+                          "must be below the free gap " + format_real(der.gap_d) + " d"});
+  }
+}
+
+}  // namespace
+
+CaseDerived derive(const Case& c) {
+  const Units u(c.system.diameter_mm, c.system.width_d, c.drive.reference_frequency_hz);
+  const double p = c.system.polydispersity;
+  // Radii uniform in R(1 +- p): <R^2> = R^2 (1 + p^2/3); H = sum(pi R_i^2) / (L nu).
+  const double area = static_cast<double>(c.system.particles) * kPi / 4.0 * (1.0 + p * p / 3.0);
+  CaseDerived d{};
+  d.gap_d = area / (c.system.width_d * c.system.volume_fraction);
+  d.height_L = c.continuum.height > 0.0 ? c.continuum.height : u.length_d_to_model(d.gap_d);
+  d.omega = u.omega_model(c.drive.frequency_hz);
+  d.k = u.k_model(c.drive.wavelength_d);
+  d.mode = std::llround(u.mode_index(c.drive.wavelength_d));
+  d.omega_tau = u.omega_dem(c.drive.frequency_hz);
+  d.tau_seconds = u.tau_seconds();
+  return d;
+}
+
+Case parse_case(std::string_view text, const std::string& source) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& err) {
+    const auto& b = err.source().begin;
+    throw InputError({{source + ":" + std::to_string(b.line) + ":" + std::to_string(b.column),
+                       "", "", "not valid TOML: " + std::string(err.description())}});
+  }
+  Case c;
+  c.source = source;
+  std::vector<Problem> problems;
+  std::map<std::string, std::set<std::string>> known;
+  for (const auto& e : schema()) known[e.section].insert(e.key);
+
+  for (auto&& [section_key, section_node] : root) {
+    const std::string section(section_key.str());
+    if (!known.count(section)) {
+      std::string list;
+      for (auto& [s, _] : known) list += (list.empty() ? "" : ", ") + ("[" + s + "]");
+      problems.push_back({source, "[" + section + "]", "", "unknown section; known: " + list});
+      continue;
+    }
+    auto* table = section_node.as_table();
+    if (!table) {
+      problems.push_back({source, section, node_text(section_node), "must be a table [" + section + "]"});
+      continue;
+    }
+    for (auto&& [key, node] : *table) {
+      const std::string k(key.str());
+      if (!known[section].count(k)) {
+        std::string list;
+        for (auto& kk : known[section]) list += (list.empty() ? "" : ", ") + kk;
+        problems.push_back({source, section + "." + k, node_text(node),
+                            "unknown key in [" + section + "]; known: " + list});
+      }
+    }
+  }
+  for (const auto& e : schema()) {
+    const toml::node* n = root[e.section][e.key].node();
+    if (!n) continue;
+    if (auto rule = e.set(c, *n))
+      problems.push_back({source, e.section + "." + e.key, node_text(*n), *rule});
+  }
+  if (problems.empty()) cross_checks(c, source, problems);
+  if (!problems.empty()) throw InputError(std::move(problems));
+  return c;
+}
+
+Case read_case(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw InputError({{file.string(), "", "", "cannot open the case file"}});
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return parse_case(ss.str(), file.string());
+}
+
+std::string to_toml(const Case& c) {
+  std::ostringstream os;
+  os << "# Fully resolved case, written by " << version_string() << "\n";
+  os << "# source = " << c.source << "\n";
+  std::string section;
+  for (const auto& e : schema()) {
+    if (e.section != section) {
+      section = e.section;
+      os << "\n[" << section << "]\n";
+    }
+    os << e.key << " = " << e.get(c) << "  # " << e.doc << "\n";
+  }
+  return os.str();
+}
+
+void write_resolved_case(const Case& c, const std::filesystem::path& dir) {
+  write_file_atomic(dir / "case.resolved.toml", to_toml(c));
+}
+
+std::vector<CaseKeyDoc> case_key_docs() {
+  const Case defaults;
+  std::vector<CaseKeyDoc> rows;
+  for (const auto& e : schema()) rows.push_back({e.section, e.key, e.get(defaults), e.doc});
+  return rows;
+}
+
+}  // namespace granwave

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package granwave needs to build, test, benchmark and plot.
+# Idempotent; run as root (or through sudo). No other network access is needed, ever.
+set -euo pipefail
+packages=(
+  build-essential cmake pkg-config git
+  libeigen3-dev libsundials-dev libfftw3-dev petsc-dev
+  libgtest-dev libbenchmark-dev
+  libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev libnetcdf-dev netcdf-bin
+  python3-matplotlib python3-numpy python3-netcdf4
+)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}"
+fi

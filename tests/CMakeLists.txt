@@ -1,0 +1,29 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Unit and validation tests of core and continuum, one process (single rank).
+add_executable(granwave_tests
+  test_main.cpp test_case.cpp test_dispersion.cpp test_profile_io.cpp test_mode_projection.cpp
+  test_continuum_solvers.cpp)
+target_link_libraries(granwave_tests PRIVATE granwave::core granwave::continuum granwave_warnings
+  GTest::gtest)
+target_compile_definitions(granwave_tests PRIVATE GRANWAVE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# Tests labelled "validation" are long; the default preset leaves them out.
+gtest_discover_tests(granwave_tests DISCOVERY_TIMEOUT 60
+  TEST_FILTER "-*Validation*" PROPERTIES LABELS "unit")
+gtest_discover_tests(granwave_tests DISCOVERY_TIMEOUT 60 TEST_PREFIX "validation."
+  TEST_FILTER "*Validation*" PROPERTIES LABELS "validation")
+
+# 1 vs 2 MPI ranks: one binary started under mpiexec compares a world solve with a self solve.
+add_executable(granwave_mpi_tests test_mpi_ranks.cpp)
+target_link_libraries(granwave_mpi_tests PRIVATE granwave::core granwave::continuum MPI::MPI_CXX
+  granwave_warnings GTest::gtest)
+add_test(NAME mpi.two_ranks_match_one
+  COMMAND ${MPIEXEC_EXECUTABLE} --allow-run-as-root --oversubscribe ${MPIEXEC_NUMPROC_FLAG} 2
+          $<TARGET_FILE:granwave_mpi_tests>)
+set_tests_properties(mpi.two_ranks_match_one PROPERTIES LABELS "mpi" TIMEOUT 300)
+
+# The command line: exit codes, messages and files, run as a user would.
+add_test(NAME cli.end_to_end
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli.end_to_end PROPERTIES LABELS "cli" TIMEOUT 300)

@@ -1,0 +1,79 @@
+#!/usr/bin/env bash
+# The command line as a user meets it: exit codes, messages, files and JSON.
+set -u
+gw=$1
+src=$2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fails=0 passes=0
+check() {  # check NAME CONDITION...
+  local name=$1
+  shift
+  if "$@"; then passes=$((passes + 1)); else echo "FAIL: $name"; fails=$((fails + 1)); fi
+}
+py=/usr/bin/python3
+
+"$gw" --version > "$tmp/v" 2>&1
+check "--version prints version and revision" grep -q "granwave .* (rev " "$tmp/v"
+"$gw" --help > "$tmp/h" 2>&1
+check "--help lists working subcommands" grep -q "continuum" "$tmp/h"
+"$gw" continuum --help > /dev/null 2>&1
+check "subcommand --help exits 0" test $? -eq 0
+
+"$gw" dispersion --c 0.025 --D 0.01 --omega 1 --k 6.283185307179586 --json > "$tmp/d.json" 2> "$tmp/d.err"
+check "dispersion --json exits 0" test $? -eq 0
+check "dispersion --json is JSON with q.re, q.im" "$py" -c "
+import json,sys; j=json.load(open('$tmp/d.json'))
+sys.exit(0 if abs(j['q']['re']+39.5237)<1e-3 and abs(j['q']['im']-1.26506)<1e-4 else 1)"
+check "dispersion --json writes nothing to stderr" test ! -s "$tmp/d.err"
+"$gw" dispersion --c 0 --D 0.01 --omega 1 --k 1 > /dev/null 2> "$tmp/e"
+check "dispersion c = 0 exits 2" test $? -eq 2
+check "dispersion message names the option" grep -q -- "--c = 0: must be a finite number > 0" "$tmp/e"
+"$gw" dispersion --c 0.1 --D inf --omega 1 --k 1 > /dev/null 2>&1
+check "dispersion D = inf exits 2" test $? -eq 2
+"$gw" dispersion --c 0.1 > /dev/null 2>&1
+check "missing argument exits 2" test $? -eq 2
+"$gw" frobnicate > /dev/null 2>&1
+check "unknown subcommand exits 2" test $? -eq 2
+
+printf '[drive]\nbogus = 1\n' > "$tmp/bad.toml"
+"$gw" continuum "$tmp/bad.toml" --out "$tmp/bad" > /dev/null 2> "$tmp/e"
+check "unknown key exits 2" test $? -eq 2
+check "message names file, key and value" grep -q "bad.toml: drive.bogus = 1: unknown key" "$tmp/e"
+check "bad input leaves no output directory" test ! -e "$tmp/bad"
+"$gw" continuum /nonexistent.toml --out "$tmp/x" > /dev/null 2>&1
+check "missing case file exits 2" test $? -eq 2
+
+cat > "$tmp/small.toml" <<TOML
+[continuum]
+c = 0.04
+D = 0.004
+height = 0.3
+nx = 16
+nz = 80
+periods = 12
+discard_periods = 10
+TOML
+for m in time frequency; do
+  "$gw" continuum "$tmp/small.toml" --out "$tmp/$m" --method $m --json > "$tmp/$m.json" 2> "$tmp/$m.err"
+  check "continuum --method $m exits 0" test $? -eq 0
+  for f in fields.nc profile_E.csv continuum.json case.resolved.toml; do
+    check "continuum $m writes $f" test -s "$tmp/$m/$f"
+  done
+  check "no temporary file left ($m)" test -z "$(ls -A "$tmp/$m" | grep '^\.tmp' || true)"
+  for key in omega k field source c D height top_boundary; do
+    check "profile header has $key ($m)" grep -q "^# $key = " "$tmp/$m/profile_E.csv"
+  done
+  check "profile column row ($m)" grep -q "^z,re,im,re_err,im_err$" "$tmp/$m/profile_E.csv"
+  check "resolved case reads back ($m)" "$gw" case "$tmp/$m/case.resolved.toml" > /dev/null
+  check "continuum --json is JSON ($m)" "$py" -c "import json; json.load(open('$tmp/$m.json'))"
+  check "fields.nc is NetCDF with (time, z, x) ($m)" sh -c "ncdump -h '$tmp/$m/fields.nc' | grep -q 'double E(time, z, x)'"
+  check "fields.nc carries CF units ($m)" sh -c "ncdump -h '$tmp/$m/fields.nc' | grep -q 'Conventions = \"CF-1.8\"'"
+done
+"$gw" continuum "$tmp/small.toml" --out "$tmp/fd2" --method frequency -- -ksp_type gmres -pc_type lu -ksp_view > "$tmp/kv" 2>&1
+check "PETSc options after -- reach PETSc" grep -q "type: gmres" "$tmp/kv"
+"$gw" continuum "$tmp/small.toml" --out "$tmp/m" --method sideways > /dev/null 2>&1
+check "bad --method exits 2" test $? -eq 2
+
+echo "$passes passed, $fails failed"
+test $fails -eq 0

@@ -1,0 +1,175 @@
+// Case reader: one test per rule, each checking that the message names file, key, value, rule.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "granwave/core/case.hpp"
+#include "granwave/core/errors.hpp"
+
+using namespace granwave;
+
+namespace {
+
+// Parses and returns the single problem reported (fails the test otherwise).
+Problem only_problem(const std::string& text) {
+  try {
+    parse_case(text, "cases/x.toml");
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.problems().size(), 1u) << e.what();
+    if (!e.problems().empty()) return e.problems().front();
+  }
+  ADD_FAILURE() << "expected an InputError for:\n" << text;
+  return {};
+}
+
+void expect_problem(const std::string& text, const std::string& key, const std::string& value,
+                    const std::string& rule_part) {
+  const auto p = only_problem(text);
+  EXPECT_EQ(p.where, "cases/x.toml");
+  EXPECT_EQ(p.key, key);
+  EXPECT_EQ(p.value, value);
+  EXPECT_NE(p.rule.find(rule_part), std::string::npos) << p.rule;
+}
+
+}  // namespace
+
+TEST(CaseReader, EmptyFileGivesDocumentedDefaults) {
+  const auto c = parse_case("", "empty.toml");
+  EXPECT_EQ(c.system.particles, 40000);
+  EXPECT_DOUBLE_EQ(c.system.width_d, 250.0);
+  EXPECT_DOUBLE_EQ(c.system.volume_fraction, 0.9);
+  EXPECT_DOUBLE_EQ(c.drive.amplitude_d, 0.6);
+  EXPECT_DOUBLE_EQ(c.drive.frequency_hz, 30.0);
+  EXPECT_EQ(c.sampling.nx, 64);
+  EXPECT_EQ(c.sampling.windows_per_period, 16);
+  EXPECT_EQ(c.continuum.top_boundary, TopBoundary::dirichlet);
+  const auto d = derive(c);
+  EXPECT_NEAR(d.gap_d, 139.7, 0.05);  // PHYSICS.md §4
+  EXPECT_NEAR(d.omega, 1.0, 1e-15);
+  EXPECT_NEAR(d.k, 2 * 3.14159265358979323846, 1e-15);
+  EXPECT_EQ(d.mode, 1);
+  // At 6 mm one 30 Hz period is 1.35 tau (PHYSICS.md §2).
+  EXPECT_NEAR(2 * 3.14159265358979323846 / d.omega_tau, 1.35, 0.005);
+}
+
+TEST(CaseReader, UnknownKeyIsAnErrorListingTheKnownOnes) {
+  expect_problem("[drive]\namplitude = 0.5\n", "drive.amplitude", "0.5", "unknown key in [drive]");
+  const auto p = only_problem("[drive]\namplitude = 0.5\n");
+  EXPECT_NE(p.rule.find("amplitude_d"), std::string::npos);
+}
+
+TEST(CaseReader, UnknownSectionIsAnError) {
+  expect_problem("[drives]\nperiods = 3\n", "[drives]", "", "unknown section");
+}
+
+TEST(CaseReader, SectionMustBeATable) {
+  expect_problem("drive = 3\n", "drive", "3", "must be a table");
+}
+
+TEST(CaseReader, WrongTypeIsAnError) {
+  expect_problem("[system]\nparticles = 1.5\n", "system.particles", "1.5", "whole number");
+  expect_problem("[drive]\nfrequency_hz = \"fast\"\n", "drive.frequency_hz", "\"fast\"", "number");
+}
+
+TEST(CaseReader, RangeRulesNameTheBound) {
+  expect_problem("[drive]\nfrequency_hz = -3\n", "drive.frequency_hz", "-3", "must be > 0");
+  expect_problem("[system]\nvolume_fraction = 1.2\n", "system.volume_fraction", "1.2",
+                 "must be in (0, 0.95]");
+  expect_problem("[system]\npolydispersity = 0.5\n", "system.polydispersity", "0.5",
+                 "must be in [0, 0.5)");
+  expect_problem("[sampling]\nnx = 2\n", "sampling.nx", "2", "must be >= 4");
+  expect_problem("[continuum]\ncfl = 1.5\n", "continuum.cfl", "1.5", "must be in (0, 1]");
+  expect_problem("[continuum]\nD = nan\n", "continuum.D", "nan", "must be > 0");
+  expect_problem("[continuum]\nc = inf\n", "continuum.c", "inf", "must be > 0");
+}
+
+TEST(CaseReader, ChoiceListsTheAllowedValues) {
+  expect_problem("[continuum]\ntop_boundary = \"open\"\n", "continuum.top_boundary", "\"open\"",
+                 "one of dirichlet, neumann, absorbing");
+  expect_problem("[continuum]\nmethod = 3\n", "continuum.method", "3", "one of time, frequency");
+}
+
+TEST(CaseReader, DiscardMustLeaveAPeriod) {
+  expect_problem("[drive]\nperiods = 10\ndiscard_periods = 10\n", "drive.discard_periods", "10",
+                 "must be below drive.periods = 10");
+  expect_problem("[continuum]\nperiods = 5\ndiscard_periods = 7\n", "continuum.discard_periods",
+                 "7", "must be below continuum.periods = 5");
+}
+
+TEST(CaseReader, WavelengthMustDivideTheWidth) {
+  expect_problem("[drive]\nwavelength_d = 100\n", "drive.wavelength_d", "100",
+                 "width_d / wavelength_d must be a whole number");
+  expect_problem("[drive]\nwavelength_d = 500\n", "drive.wavelength_d", "500", "whole number >= 1");
+  EXPECT_EQ(derive(parse_case("[drive]\nwavelength_d = 62.5\n", "x")).mode, 4);
+  EXPECT_EQ(derive(parse_case("[drive]\nwavelength_d = 0\n", "x")).k, 0.0);  // flat piston
+}
+
+TEST(CaseReader, GridsMustResolveTheDriveMode) {
+  expect_problem("[drive]\nwavelength_d = 62.5\n[sampling]\nnx = 8\n", "sampling.nx", "8",
+                 "must exceed 2 * width_d / wavelength_d = 8");
+  expect_problem("[drive]\nwavelength_d = 62.5\n[continuum]\nnx = 8\n", "continuum.nx", "8",
+                 "resolve the drive mode");
+}
+
+TEST(CaseReader, StepsPerPeriodMustFitSimpsonWindows) {
+  expect_problem("[continuum]\nsteps_per_period = 100\n", "continuum.steps_per_period", "100",
+                 "multiple of 2 * sampling.windows_per_period = 32");
+  expect_problem("[continuum]\nsamples_per_window = 5\n", "continuum.samples_per_window", "5",
+                 "must be even");
+}
+
+TEST(CaseReader, AmplitudeMustBeBelowTheGap) {
+  expect_problem("[system]\nparticles = 100\nwidth_d = 10\n[drive]\nwavelength_d = 10\n"
+                 "amplitude_d = 12\n",
+                 "drive.amplitude_d", "12", "must be below the free gap");
+}
+
+TEST(CaseReader, SyntaxErrorGivesLineAndColumn) {
+  const auto p = only_problem("[drive]\nperiods = = 3\n");
+  EXPECT_EQ(p.where.rfind("cases/x.toml:2:", 0), 0u) << p.where;
+  EXPECT_NE(p.rule.find("not valid TOML"), std::string::npos);
+}
+
+TEST(CaseReader, EveryProblemIsReportedAtOnce) {
+  try {
+    parse_case("[drive]\nfrequency_hz = -1\nperiods = 0\nbogus = 1\n", "x.toml");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.problems().size(), 3u) << e.what();
+  }
+}
+
+TEST(CaseReader, MissingFileNamesIt) {
+  try {
+    read_case("/nonexistent/case.toml");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/case.toml"), std::string::npos);
+  }
+}
+
+TEST(CaseReader, ResolvedCaseReadsBackIdentically) {
+  const auto c = parse_case(
+      "[system]\nparticles = 10000\nwidth_d = 125\n[drive]\nwavelength_d = 62.5\n"
+      "frequency_hz = 17.3\n[continuum]\nD = 0.0123456789012345\ntop_boundary = \"absorbing\"\n"
+      "method = \"frequency\"\nintegrator = \"adaptive\"\n",
+      "x.toml");
+  const auto back = parse_case(to_toml(c), "resolved.toml");
+  EXPECT_EQ(to_toml(back).substr(to_toml(back).find('[')), to_toml(c).substr(to_toml(c).find('[')));
+  EXPECT_EQ(back.continuum.D, c.continuum.D);
+  EXPECT_EQ(back.drive.frequency_hz, 17.3);
+  EXPECT_EQ(back.continuum.top_boundary, TopBoundary::absorbing);
+  EXPECT_EQ(back.continuum.integrator, Integrator::adaptive);
+}
+
+TEST(CaseReader, ShippedCasesAreValid) {
+  namespace fs = std::filesystem;
+  int n = 0;
+  for (const auto& e : fs::recursive_directory_iterator(fs::path(GRANWAVE_SOURCE_DIR) / "cases"))
+    if (e.path().extension() == ".toml") {
+      EXPECT_NO_THROW(read_case(e.path())) << e.path();
+      ++n;
+    }
+  EXPECT_GE(n, 4);
+}
