@@ -6,7 +6,10 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <filesystem>
 #include <vector>
+
+#include "granwave/core/atomic_file.hpp"
 
 #include "granwave/continuum/dispersion.hpp"
 #include "granwave/continuum/run.hpp"
@@ -15,6 +18,9 @@
 #include "granwave/core/errors.hpp"
 #include "granwave/core/profile.hpp"
 #include "granwave/core/version.hpp"
+#include "granwave/fit/analyse.hpp"
+#include "granwave/fit/derived.hpp"
+#include "granwave/fit/profile_fit.hpp"
 #include "progress.hpp"
 
 namespace gw = granwave;
@@ -111,6 +117,170 @@ int cmd_continuum(const std::string& case_file, const std::string& out, const st
   return 0;
 }
 
+int cmd_analyse(const std::string& fields, const std::string& out, std::int64_t blocks, bool as_json) {
+  const auto a = granwave::fit::analyse_fields(fields, out, blocks);
+  json j;
+  for (const auto& f : a.fields) {
+    std::fprintf(stderr, "%-6s drive mode holds %.4f of the power (2k: %.2e, 2 omega: %.2e) -> %s\n",
+                 f.field.c_str(), f.mode_power_fraction, f.k2_power_fraction,
+                 f.omega2_power_fraction, f.profile_file.c_str());
+    j["fields"][f.field] = {{"profile", f.profile_file.string()},
+                            {"mode_power_fraction", f.mode_power_fraction},
+                            {"k2_power_fraction", f.k2_power_fraction},
+                            {"omega2_power_fraction", f.omega2_power_fraction}};
+  }
+  std::fprintf(stderr, "%lld periods analysed after %lld discarded, %lld blocks; wrote %s, %s\n",
+               static_cast<long long>(a.periods), static_cast<long long>(a.discard_periods),
+               static_cast<long long>(a.blocks), a.spectrum_file.c_str(), a.summary_file.c_str());
+  if (as_json) {
+    j["spectrum"] = a.spectrum_file.string();
+    j["summary"] = a.summary_file.string();
+    j["periods"] = a.periods;
+    std::cout << j.dump(2) << "\n";
+  }
+  return 0;
+}
+
+namespace gf = granwave::fit;
+
+json fit_json(const gf::ProfileFit& f, const gf::ProfileData& d, const gf::Reference& ref,
+              double c_star_material) {
+  json j;
+  j["model"] = gf::to_string(f.model);
+  j["status"] = f.summary.status;
+  j["message"] = f.summary.message;
+  j["q"] = {{"re", f.q.real()}, {"im", f.q.imag()}};
+  j["q_err"] = {{"re", f.q_re_err}, {"im", f.q_im_err}, {"correlation", f.q_corr}};
+  auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  j["c"] = num(f.c);
+  j["D"] = num(f.D);
+  j["c_err"] = num(f.c_err);
+  j["D_err"] = num(f.D_err);
+  j["omega"] = d.omega;
+  j["k"] = d.k;
+  j["z_range"] = {d.z_min, d.z_max};
+  j["points"] = d.z.size();
+  j["weighted"] = d.weighted;
+  j["error_scale"] = f.error_scale;
+  j["residual"] = {{"chi2", f.summary.chi2}, {"dof", f.summary.dof},
+                   {"reduced_chi2", f.summary.reduced_chi2}, {"aic", f.summary.aic}};
+  j["iterations"] = f.summary.iterations;
+  json amps = json::array();
+  for (const auto& a : f.amplitudes) amps.push_back({{"re", a.real()}, {"im", a.imag()}});
+  j["amplitudes"] = amps;
+  if (f.inversion_ok) {
+    const double cL = gf::spring_network_speed(ref);
+    j["derived"] = {{"c_spring_network", cL},
+                    {"c_over_c_spring_network", f.c / cL},
+                    {"mean_free_path_spring_network_d", gf::mean_free_path(f.D, cL) * ref.width_d}};
+    if (c_star_material > 0) {
+      j["derived"]["c_star_material"] = c_star_material;
+      j["derived"]["c_over_c_star_material"] = f.c / c_star_material;
+      j["derived"]["mean_free_path_material_d"] = gf::mean_free_path(f.D, c_star_material) * ref.width_d;
+    }
+  }
+  return j;
+}
+
+struct FitArgs {
+  std::vector<std::string> files;
+  std::string model = "two-wave", out;
+  std::vector<double> z_range;
+  bool json = false, d_power = false;
+  double youngs = 0, poisson = 0, density = 0, kn = 4000;
+};
+
+int cmd_fit(const FitArgs& args) {
+  std::vector<gw::Problem> problems;
+  gf::Model model = gf::Model::two_wave;
+  if (args.model == "plane")
+    model = gf::Model::plane;
+  else if (args.model != "two-wave")
+    problems.push_back({"command line", "--model", args.model, "must be plane or two-wave"});
+  if (!args.z_range.empty() && (args.z_range.size() != 2 || !(args.z_range[0] < args.z_range[1])))
+    problems.push_back({"command line", "--z-range", "", "takes two numbers A < B (in L)"});
+  if (args.youngs > 0 && !(args.density > 0 && args.poisson >= 0 && args.poisson < 0.5))
+    problems.push_back({"command line", "--density/--poisson", "", "give --density > 0 and 0 <= --poisson < 0.5 with --youngs-modulus"});
+  if (!problems.empty()) throw gw::InputError(problems);
+
+  std::vector<gw::Profile> profiles;
+  std::vector<gf::ProfileData> data, data_other;
+  gf::Reference ref;
+  ref.kn = args.kn;
+  for (const auto& file : args.files) {
+    profiles.push_back(gw::read_profile_csv(file));
+    const auto& p = profiles.back();
+    if (p.get("width_d")) ref.width_d = p.number("width_d", file);
+    if (p.get("diameter_mm")) ref.diameter_mm = p.number("diameter_mm", file);
+    if (p.get("reference_frequency_hz")) ref.reference_frequency_hz = p.number("reference_frequency_hz", file);
+    if (p.get("kn")) ref.kn = p.number("kn", file);
+    // Default z-range: leave out 5 d next to each wall (PHYSICS.md §8).
+    const double margin = 5.0 / ref.width_d;
+    const double lo = args.z_range.empty() ? p.z.front() + margin : args.z_range[0];
+    const double hi = args.z_range.empty() ? p.z.back() - margin : args.z_range[1];
+    data.push_back(gf::select_points(p, file, lo, hi, model));
+    // The comparison fits the other model on the same points (two-wave needs the most).
+    data_other.push_back(gf::select_points(p, file, lo, hi, gf::Model::two_wave));
+  }
+  const double c_star = args.youngs > 0 ? gf::material_speed(ref, args.youngs, args.poisson, args.density) : 0.0;
+  json out;
+  bool ok = true;
+  if (data.size() == 1) {
+    const auto f = gf::fit_profile(data[0], model);
+    const auto g = gf::fit_profile(data_other[0], model == gf::Model::plane ? gf::Model::two_wave : gf::Model::plane);
+    out = fit_json(f, data[0], ref, c_star);
+    out["file"] = args.files[0];
+    const auto& plane = model == gf::Model::plane ? f : g;
+    const auto& two = model == gf::Model::plane ? g : f;
+    out["comparison"] = {{"plane", {{"chi2", plane.summary.chi2}, {"aic", plane.summary.aic}, {"status", plane.summary.status}}},
+                         {"two-wave", {{"chi2", two.summary.chi2}, {"aic", two.summary.aic}, {"status", two.summary.status}}},
+                         {"preferred", two.summary.aic < plane.summary.aic ? "two-wave" : "plane"},
+                         {"delta_aic", plane.summary.aic - two.summary.aic}};
+    ok = f.summary.converged;
+    std::fprintf(stderr, "%s fit of %s: %s\n  q = %.8g %+.8gi  (+- %.2g, %.2g)\n  c = %.6g +- %.2g   D = %.6g +- %.2g\n"
+                 "  chi2 = %.4g, dof = %d; AIC plane %.4g vs two-wave %.4g -> %s\n",
+                 std::string(gf::to_string(model)).c_str(), args.files[0].c_str(), f.summary.message.c_str(),
+                 f.q.real(), f.q.imag(), f.q_re_err, f.q_im_err, f.c, f.c_err, f.D, f.D_err,
+                 f.summary.chi2, f.summary.dof, plane.summary.aic, two.summary.aic,
+                 two.summary.aic < plane.summary.aic ? "two-wave preferred" : "plane preferred");
+  } else {
+    const auto jf = gf::fit_joint(data, model, args.d_power);
+    out["model"] = gf::to_string(model);
+    out["status"] = jf.summary.status;
+    out["message"] = jf.summary.message;
+    out["c"] = jf.c;
+    out["D"] = jf.D;
+    out["c_err"] = jf.c_err;
+    out["D_err"] = jf.D_err;
+    if (args.d_power) {
+      out["D_model"] = "D(omega) = D0 omega^beta, D = D0";
+      out["beta"] = jf.beta;
+      out["beta_err"] = jf.beta_err;
+    }
+    out["residual"] = {{"chi2", jf.summary.chi2}, {"dof", jf.summary.dof}, {"reduced_chi2", jf.summary.reduced_chi2}};
+    json each = json::array();
+    for (std::size_t i = 0; i < data.size(); ++i) {
+      auto e = fit_json(jf.each[i], data[i], ref, c_star);
+      e["file"] = args.files[i];
+      e["q_joint"] = {{"re", jf.q[i].real()}, {"im", jf.q[i].imag()}};
+      each.push_back(e);
+    }
+    out["profiles"] = each;
+    ok = jf.summary.converged;
+    std::fprintf(stderr, "joint %s fit of %zu profiles: %s\n  c = %.6g +- %.2g   D = %.6g +- %.2g\n",
+                 std::string(gf::to_string(model)).c_str(), data.size(), jf.summary.message.c_str(),
+                 jf.c, jf.c_err, jf.D, jf.D_err);
+  }
+  out["version"] = gw::version_string();
+  if (!args.out.empty()) {
+    std::filesystem::create_directories(args.out);
+    gw::write_file_atomic(std::filesystem::path(args.out) / "fit.json", out.dump(2) + "\n");
+  }
+  if (args.json) std::cout << out.dump(2) << "\n";
+  if (!ok) std::fprintf(stderr, "granwave: fit failed: %s\n", out["message"].get<std::string>().c_str());
+  return ok ? 0 : kExitFailed;
+}
+
 int cmd_case(const std::string& case_file, bool keys_markdown) {
   if (keys_markdown) {
     std::string section;
@@ -166,6 +336,27 @@ int main(int argc, char** argv) {
   cont_cmd->add_option("--method", method, "time | frequency (default: the case's continuum.method)");
   cont_cmd->add_flag("--json", json_out, "print a JSON summary on stdout");
 
+  std::string fields_file;
+  std::int64_t blocks = 0;
+  auto* an = app.add_subcommand("analyse", "fields.nc -> dominant-mode profiles, spectrum and power fractions");
+  an->add_option("FIELDS", fields_file, "NetCDF fields file (granwave dem or continuum output)")->required();
+  an->add_option("--out", out_dir, "output directory")->required();
+  an->add_option("--blocks", blocks, "blocks of periods for standard errors (default: the file's)");
+  an->add_flag("--json", json_out, "print a JSON summary on stdout");
+
+  FitArgs fa;
+  auto* fit = app.add_subcommand("fit", "profile(s) -> q, c, D (one profile) or a joint (c, D) (several)");
+  fit->add_option("PROFILE", fa.files, "profile CSV file(s)")->required();
+  fit->add_option("--model", fa.model, "plane | two-wave")->capture_default_str();
+  fit->add_option("--z-range", fa.z_range, "fit only A <= z <= B (in L); default: 5 d from each wall")->expected(2);
+  fit->add_flag("--d-power", fa.d_power, "joint fit with D(omega) = D0 omega^beta");
+  fit->add_option("--out", fa.out, "also write DIR/fit.json");
+  fit->add_option("--youngs-modulus", fa.youngs, "material Young's modulus [Pa] for c*");
+  fit->add_option("--poisson", fa.poisson, "material Poisson ratio for c*");
+  fit->add_option("--density", fa.density, "material density [kg/m^3] for c*");
+  fit->add_option("--kn", fa.kn, "DEM stiffness [m g/d] for the spring-network speed (if the profile lacks it)")->capture_default_str();
+  fit->add_flag("--json", fa.json, "print one JSON object on stdout");
+
   bool keys = false;
   auto* case_cmd = app.add_subcommand("case", "print a case fully resolved (defaults if no file)");
   case_cmd->add_option("CASE", case_file, "case file (TOML)");
@@ -187,6 +378,8 @@ int main(int argc, char** argv) {
   try {
     if (disp->parsed()) return cmd_dispersion(c, D, omega, k, width_d, json_out);
     if (case_cmd->parsed()) return cmd_case(case_file, keys);
+    if (an->parsed()) return cmd_analyse(fields_file, out_dir, blocks, json_out);
+    if (fit->parsed()) return cmd_fit(fa);
     if (cont_cmd->parsed()) {
       gw::app::install_stop_handlers();
       cont::PetscSession session(petsc_argc, petsc.data());

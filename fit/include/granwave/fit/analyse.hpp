@@ -1,0 +1,41 @@
+// fields.nc -> dominant-mode profiles and the space-time power spectrum (PHYSICS.md §6).
+//
+// For every field (time, z, x) in the file: drop the transient periods, x-transform each row
+// (FFTW), phase-lock the drive mode at omega over the remaining whole periods (core's
+// PhaseLock, with the window-mean correction), split the periods into blocks for standard
+// errors, and write profile_<field>.csv. The (k_m, omega_n) power per z-row goes to
+// spectrum.nc, and analysis.json gives, per field, the fraction of the fluctuation power (all
+// bins but the space-time mean) held by the imposed (k, omega) and by its 2k and 2 omega
+// harmonics. omega, k, windows and periods come from the file's own attributes.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "granwave/core/profile.hpp"
+
+namespace granwave::fit {
+
+struct FieldAnalysis {
+  std::string field;
+  Profile profile;
+  double mode_power_fraction = 0;   // imposed (k, omega)
+  double k2_power_fraction = 0;     // (2k, omega); 0 if 2k is beyond the grid
+  double omega2_power_fraction = 0; // (k, 2 omega)
+  std::filesystem::path profile_file;
+};
+
+struct Analysis {
+  std::vector<FieldAnalysis> fields;
+  std::int64_t periods = 0, discard_periods = 0, blocks = 0, windows_per_period = 0;
+  double omega = 0, k = 0;
+  std::filesystem::path spectrum_file, summary_file;
+};
+
+// Reads `fields_nc`, writes profiles, spectrum.nc and analysis.json into out_dir.
+// InputError for a file that lacks the metadata or whole periods; RunError for I/O failure.
+Analysis analyse_fields(const std::filesystem::path& fields_nc, const std::filesystem::path& out_dir,
+                        std::int64_t blocks_override = 0);
+
+}  // namespace granwave::fit

@@ -1,0 +1,83 @@
+// Fitting dominant-mode profiles P(z) with plane waves of the damped wave equation
+// (PHYSICS.md §8).
+//
+//   plane     P(z) = a e^{iqz}
+//   two-wave  P(z) = a e^{iqz} + b e^{-iqz}      (a reflection from the top wall)
+//
+// The amplitudes a, b enter linearly and are eliminated by least squares inside a
+// Levenberg-Marquardt iteration on the nonlinear parameters (variable projection, Golub &
+// Pereyra 1973, with their exact Jacobian of the projected residual). One profile: the
+// nonlinear parameters are (Re q, Im q), and c, D follow from the inversion of §7. Several
+// profiles (different omega, k): one (c, D) shared by all, each profile with its own
+// amplitudes, optionally D(omega) = D0 omega^beta. Eigen's LevenbergMarquardt; no Ceres.
+#pragma once
+
+#include <complex>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "granwave/core/profile.hpp"
+
+namespace granwave::fit {
+
+using cplx = std::complex<double>;
+enum class Model { plane, two_wave };
+std::string_view to_string(Model m);
+
+// The points of one profile that enter a fit, with weights (1/sigma per real component).
+struct ProfileData {
+  std::string name;
+  double omega = 0, k = 0;
+  std::vector<double> z;
+  std::vector<cplx> p;
+  std::vector<double> w_re, w_im;  // 1/sigma; all 1 when the profile has no error columns
+  bool weighted = false;           // the profile carried error columns
+  double z_min = 0, z_max = 0;     // the range actually used [L]
+};
+
+// Selects z in [z_min, z_max] (L) and reads omega and k from the header; InputError naming
+// `where` for a profile without them, non-positive errors, or too few points for `model`.
+ProfileData select_points(const Profile& profile, const std::string& where, double z_min,
+                          double z_max, Model model);
+
+struct FitSummary {
+  bool converged = false;
+  std::string status;   // "converged", "no_convergence", "invalid"
+  std::string message;  // in words: why it stopped
+  int iterations = 0, evaluations = 0;
+  double chi2 = 0;          // weighted sum of squared residuals
+  int dof = 0;              // 2 N - parameters
+  double reduced_chi2 = 0;  // chi2 / dof
+  double aic = 0;  // chi2 + 2 p with known errors, n ln(chi2/n) + 2 p without (model comparison)
+};
+
+struct ProfileFit {
+  Model model = Model::two_wave;
+  FitSummary summary;
+  cplx q;
+  double q_re_err = 0, q_im_err = 0, q_corr = 0;  // standard errors and correlation
+  std::vector<cplx> amplitudes;                   // a (and b)
+  bool inversion_ok = false;
+  std::string inversion_message;
+  double c = 0, D = 0, c_err = 0, D_err = 0;  // model units
+  double error_scale = 1;  // sqrt(reduced chi2) applied to the errors (1 for weighted data)
+};
+
+ProfileFit fit_profile(const ProfileData& data, Model model);
+
+struct JointFit {
+  Model model = Model::two_wave;
+  bool d_power = false;  // D(omega) = D0 omega^beta fitted
+  FitSummary summary;
+  double c = 0, D = 0, beta = 0, c_err = 0, D_err = 0, beta_err = 0;
+  std::vector<ProfileFit> each;  // per-profile fits, beside the joint one
+  std::vector<cplx> q;           // the joint model's q for each profile
+};
+
+JointFit fit_joint(const std::vector<ProfileData>& data, Model model, bool d_power);
+
+// Derivatives of q(omega, k; c, D) (physical root) with respect to c and D.
+void wavenumber_derivatives(double omega, double k, double c, double D, cplx& dq_dc, cplx& dq_dD);
+
+}  // namespace granwave::fit

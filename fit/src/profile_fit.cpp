@@ -1,0 +1,418 @@
+// Variable-projection Levenberg-Marquardt fits of P(z) (see profile_fit.hpp).
+//
+// Real form: with complex basis functions f_j(z) (e^{iqz}, e^{-iqz}) and complex amplitudes
+// alpha_j = a_j + i b_j, the model's real and imaginary parts are linear in (a_j, b_j) with
+// design columns [Re f_j; Im f_j] and [-Im f_j; Re f_j], rows weighted by 1/sigma of their
+// component. For fixed nonlinear parameters theta the amplitudes solve the linear least-squares
+// problem; the projected residual r = P_perp y has the Jacobian (Golub & Pereyra 1973)
+//   dr/dtheta_t = -( P_perp (dA/dtheta_t) alpha + A (A^T A)^{-1} (dA/dtheta_t)^T r ),
+// with df_j/dtheta_t = f_j'(q) dq/dtheta_t, f' = +-i z f. The Gauss-Newton covariance of theta
+// from this Jacobian equals that of the full problem's nonlinear block.
+#include "granwave/fit/profile_fit.hpp"
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <functional>
+#include <unsupported/Eigen/LevenbergMarquardt>
+
+#include "granwave/continuum/dispersion.hpp"
+#include "granwave/core/errors.hpp"
+
+namespace granwave::fit {
+
+std::string_view to_string(Model m) { return m == Model::plane ? "plane" : "two-wave"; }
+
+namespace {
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+int basis_count(Model m) { return m == Model::plane ? 1 : 2; }
+
+// A profile with its current q and dq/dtheta_t for every nonlinear parameter.
+struct Block {
+  const ProfileData* d;
+  cplx q;
+  std::vector<cplx> dq;
+};
+
+struct BlockResult {
+  std::vector<cplx> alpha;
+};
+
+// Residual (and Jacobian, if J != nullptr) of all blocks, stacked.
+void vp_evaluate(const std::vector<Block>& blocks, Model model, VectorXd& r, MatrixXd* J,
+                 std::vector<BlockResult>* out) {
+  const int p = basis_count(model);
+  Eigen::Index rows = 0;
+  for (const auto& b : blocks) rows += 2 * static_cast<Eigen::Index>(b.d->z.size());
+  const Eigen::Index nt = blocks.empty() ? 0 : static_cast<Eigen::Index>(blocks[0].dq.size());
+  r.resize(rows);
+  if (J) J->setZero(rows, nt);
+  if (out) out->clear();
+  Eigen::Index row0 = 0;
+  const cplx I(0, 1);
+  for (const auto& b : blocks) {
+    const auto& d = *b.d;
+    const Eigen::Index n = static_cast<Eigen::Index>(d.z.size());
+    MatrixXd A(2 * n, 2 * p);
+    VectorXd y(2 * n);
+    // f_j(z) and f_j'(q) at every point.
+    std::vector<cplx> f(static_cast<std::size_t>(n * p)), fp(static_cast<std::size_t>(n * p));
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double z = d.z[static_cast<std::size_t>(i)];
+      const double wr = d.w_re[static_cast<std::size_t>(i)], wi = d.w_im[static_cast<std::size_t>(i)];
+      for (int j = 0; j < p; ++j) {
+        const double sgn = j == 0 ? 1.0 : -1.0;
+        const cplx fj = std::exp(sgn * I * b.q * z);
+        f[static_cast<std::size_t>(i * p + j)] = fj;
+        fp[static_cast<std::size_t>(i * p + j)] = sgn * I * z * fj;
+        A(i, 2 * j) = wr * fj.real();
+        A(n + i, 2 * j) = wi * fj.imag();
+        A(i, 2 * j + 1) = -wr * fj.imag();
+        A(n + i, 2 * j + 1) = wi * fj.real();
+      }
+      y(i) = wr * d.p[static_cast<std::size_t>(i)].real();
+      y(n + i) = wi * d.p[static_cast<std::size_t>(i)].imag();
+    }
+    const MatrixXd AtA = A.transpose() * A;
+    const Eigen::LDLT<MatrixXd> G(AtA);
+    const VectorXd alpha = G.solve(A.transpose() * y);
+    const VectorXd res = y - A * alpha;
+    r.segment(row0, 2 * n) = res;
+    if (out) {
+      BlockResult br;
+      for (int j = 0; j < p; ++j) br.alpha.emplace_back(alpha(2 * j), alpha(2 * j + 1));
+      out->push_back(br);
+    }
+    if (J) {
+      for (Eigen::Index t = 0; t < nt; ++t) {
+        MatrixXd dA(2 * n, 2 * p);
+        const cplx dqt = b.dq[static_cast<std::size_t>(t)];
+        for (Eigen::Index i = 0; i < n; ++i) {
+          const double wr = d.w_re[static_cast<std::size_t>(i)], wi = d.w_im[static_cast<std::size_t>(i)];
+          for (int j = 0; j < p; ++j) {
+            const cplx df = fp[static_cast<std::size_t>(i * p + j)] * dqt;
+            dA(i, 2 * j) = wr * df.real();
+            dA(n + i, 2 * j) = wi * df.imag();
+            dA(i, 2 * j + 1) = -wr * df.imag();
+            dA(n + i, 2 * j + 1) = wi * df.real();
+          }
+        }
+        const VectorXd v = dA * alpha;
+        const VectorXd pv = v - A * G.solve(A.transpose() * v);
+        const VectorXd second = A * G.solve(dA.transpose() * res);
+        J->block(row0, t, 2 * n, 1) = -(pv + second);
+      }
+    }
+    row0 += 2 * n;
+  }
+}
+
+// Eigen's LM functor over theta; `setup` maps theta to the blocks.
+struct VpFunctor {
+  using Scalar = double;
+  enum { InputsAtCompileTime = Eigen::Dynamic, ValuesAtCompileTime = Eigen::Dynamic };
+  using InputType = VectorXd;
+  using ValueType = VectorXd;
+  using JacobianType = MatrixXd;
+  using QRSolver = Eigen::ColPivHouseholderQR<MatrixXd>;
+  std::function<std::vector<Block>(const VectorXd&)> setup;
+  Model model;
+  int n_inputs, n_values;
+  int inputs() const { return n_inputs; }
+  int values() const { return n_values; }
+  int operator()(const VectorXd& x, VectorXd& fvec) const {
+    vp_evaluate(setup(x), model, fvec, nullptr, nullptr);
+    return fvec.allFinite() ? 0 : -1;
+  }
+  int df(const VectorXd& x, MatrixXd& fjac) const {
+    VectorXd r;
+    vp_evaluate(setup(x), model, r, &fjac, nullptr);
+    return fjac.allFinite() ? 0 : -1;
+  }
+};
+
+struct LmOutcome {
+  VectorXd x;
+  FitSummary summary;
+  MatrixXd covariance;  // unscaled (J^T J)^{-1}
+  std::vector<BlockResult> amplitudes;
+  std::vector<Block> blocks;
+};
+
+std::string lm_message(Eigen::LevenbergMarquardtSpace::Status s, bool& converged) {
+  using namespace Eigen::LevenbergMarquardtSpace;
+  converged = true;
+  switch (s) {
+    case RelativeReductionTooSmall: return "converged: relative reduction of the misfit below ftol";
+    case RelativeErrorTooSmall: return "converged: relative change of the parameters below xtol";
+    case RelativeErrorAndReductionTooSmall: return "converged: misfit and parameters both settled";
+    case CosinusTooSmall: return "converged: residual orthogonal to the Jacobian (gtol)";
+    case FtolTooSmall: return "converged to machine precision: no further reduction of the misfit";
+    case XtolTooSmall: return "converged to machine precision: no further change of the parameters";
+    case GtolTooSmall: return "converged to machine precision: gradient vanishes";
+    case TooManyFunctionEvaluation:
+      converged = false;
+      return "did not converge: too many function evaluations (the profile may not be a damped wave)";
+    case ImproperInputParameters:
+      converged = false;
+      return "invalid: improper input to Levenberg-Marquardt";
+    default:
+      converged = false;
+      return "did not converge: Levenberg-Marquardt stopped (user-requested or numerical failure)";
+  }
+}
+
+LmOutcome run_lm(const std::function<std::vector<Block>(const VectorXd&)>& setup, Model model,
+                 VectorXd x0, Eigen::Index n_values, int linear_params, bool weighted) {
+  VpFunctor f;
+  f.setup = setup;
+  f.model = model;
+  f.n_inputs = static_cast<int>(x0.size());
+  f.n_values = static_cast<int>(n_values);
+  Eigen::LevenbergMarquardt<VpFunctor> lm(f);
+  lm.setXtol(1e-15);
+  lm.setFtol(1e-15);
+  lm.setGtol(0.0);
+  lm.setMaxfev(2000);
+  const auto status = lm.minimize(x0);
+  LmOutcome o;
+  o.x = x0;
+  bool ok = false;
+  o.summary.message = lm_message(status, ok);
+  VectorXd r;
+  MatrixXd J;
+  o.blocks = setup(x0);
+  vp_evaluate(o.blocks, model, r, &J, &o.amplitudes);
+  o.summary.converged = ok && r.allFinite() && J.allFinite();
+  if (ok && !o.summary.converged) o.summary.message = "did not converge: non-finite residual at the solution";
+  o.summary.status = o.summary.converged ? "converged" : "no_convergence";
+  o.summary.iterations = static_cast<int>(lm.iterations());
+  o.summary.evaluations = static_cast<int>(lm.nfev());
+  o.summary.chi2 = r.squaredNorm();
+  const int nparams = static_cast<int>(x0.size()) + linear_params;
+  o.summary.dof = static_cast<int>(n_values) - nparams;
+  o.summary.reduced_chi2 = o.summary.dof > 0 ? o.summary.chi2 / o.summary.dof : 0.0;
+  // AIC: with known errors chi2 + 2p; with unknown ones (sigma estimated) n ln(chi2/n) + 2p.
+  const double nv = static_cast<double>(n_values);
+  o.summary.aic = weighted ? o.summary.chi2 + 2.0 * nparams
+                           : nv * std::log(std::max(o.summary.chi2, 1e-300) / nv) + 2.0 * nparams;
+  const MatrixXd JtJ = J.transpose() * J;
+  Eigen::FullPivLU<MatrixXd> lu(JtJ);
+  if (lu.isInvertible())
+    o.covariance = lu.inverse();
+  else {
+    o.covariance = MatrixXd::Constant(JtJ.rows(), JtJ.cols(), std::numeric_limits<double>::quiet_NaN());
+    if (o.summary.converged) {
+      o.summary.converged = false;
+      o.summary.status = "no_convergence";
+      o.summary.message = "singular Jacobian at the solution: the parameters are not determined by this profile";
+    }
+  }
+  return o;
+}
+
+// Start from the phase slope (Re q) and the log-amplitude slope (-Im q) over the points.
+cplx starting_q(const ProfileData& d) {
+  const std::size_t n = d.z.size();
+  std::vector<double> phase(n), logamp(n);
+  double prev = 0, offset = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    double ph = std::arg(d.p[i]);
+    if (i > 0) {
+      while (ph + offset - prev > M_PI) offset -= 2 * M_PI;
+      while (ph + offset - prev < -M_PI) offset += 2 * M_PI;
+    }
+    phase[i] = ph + offset;
+    prev = phase[i];
+    logamp[i] = std::log(std::max(std::abs(d.p[i]), 1e-300));
+  }
+  auto slope = [&](const std::vector<double>& v) {
+    double sz = 0, sv = 0, szz = 0, szv = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      sz += d.z[i];
+      sv += v[i];
+      szz += d.z[i] * d.z[i];
+      szv += d.z[i] * v[i];
+    }
+    const double nn = static_cast<double>(n);
+    return (nn * szv - sz * sv) / (nn * szz - sz * sz);
+  };
+  double qr = slope(phase), qi = -slope(logamp);
+  if (qr > 0) qr = -qr;  // the physical branch; a two-wave fit is symmetric under q -> -q
+  if (std::abs(qi) < 1e-6 * std::abs(qr)) qi = 1e-3 * std::abs(qr) + 1e-6;
+  return {qr, qi};
+}
+
+void fill_inversion(ProfileFit& f, double omega, double k, const MatrixXd& cov_q) {
+  const auto inv = continuum::invert(f.q, omega, k);
+  f.inversion_ok = inv.ok;
+  f.inversion_message = inv.message;
+  if (!inv.ok) return;
+  f.c = inv.c;
+  f.D = inv.D;
+  // c = omega (qr^2 - qi^2 + k^2)^{-1/2},  D = -omega / (2 qr qi)
+  const double qr = f.q.real(), qi = f.q.imag();
+  const double s = qr * qr - qi * qi + k * k;
+  Eigen::Matrix2d g;
+  g << -omega * qr / std::pow(s, 1.5), omega * qi / std::pow(s, 1.5),
+      omega / (2 * qr * qr * qi), omega / (2 * qr * qi * qi);
+  const Eigen::Matrix2d cov = g * cov_q * g.transpose();
+  f.c_err = std::sqrt(cov(0, 0));
+  f.D_err = std::sqrt(cov(1, 1));
+}
+
+}  // namespace
+
+ProfileData select_points(const Profile& prof, const std::string& where, double z_min,
+                          double z_max, Model model) {
+  ProfileData d;
+  d.name = where;
+  d.omega = prof.number("omega", where);
+  d.k = prof.number("k", where);
+  if (!(d.omega > 0))
+    throw InputError({{where, "omega", format_number(d.omega), "must be > 0 to fit a damped wave"}});
+  d.weighted = prof.has_errors();
+  for (std::size_t i = 0; i < prof.z.size(); ++i) {
+    if (prof.z[i] < z_min || prof.z[i] > z_max) continue;
+    d.z.push_back(prof.z[i]);
+    d.p.push_back(prof.p[i]);
+    if (d.weighted) {
+      const auto e = prof.err[i];
+      if (!(e.real() > 0) || !(e.imag() > 0))
+        throw InputError({{where, "re_err/im_err at z = " + format_number(prof.z[i]),
+                           format_number(e.real()) + "," + format_number(e.imag()),
+                           "errors must be > 0 to weight a fit (or omit the error columns)"}});
+      d.w_re.push_back(1.0 / e.real());
+      d.w_im.push_back(1.0 / e.imag());
+    } else {
+      d.w_re.push_back(1.0);
+      d.w_im.push_back(1.0);
+    }
+  }
+  const std::size_t params = 2 + 2 * static_cast<std::size_t>(basis_count(model));
+  if (2 * d.z.size() <= params)
+    throw InputError({{where, "z-range", "[" + format_number(z_min) + ", " + format_number(z_max) + "]",
+                       "holds " + std::to_string(d.z.size()) + " points; the " +
+                           std::string(to_string(model)) + " model needs more than " +
+                           std::to_string(params / 2) + " (widen the z-range)"}});
+  d.z_min = d.z.front();
+  d.z_max = d.z.back();
+  return d;
+}
+
+ProfileFit fit_profile(const ProfileData& d, Model model) {
+  auto setup = [&](const VectorXd& x) {
+    return std::vector<Block>{{&d, cplx(x(0), x(1)), {cplx(1, 0), cplx(0, 1)}}};
+  };
+  const Eigen::Index nvals = 2 * static_cast<Eigen::Index>(d.z.size());
+  const int nlin = 2 * basis_count(model);
+  std::vector<cplx> starts{starting_q(d)};
+  if (model == Model::two_wave) {
+    // The plane fit is a good start for the two-wave one; keep the better of both starts.
+    const auto plane = fit_profile(d, Model::plane);
+    if (plane.summary.converged) starts.push_back(plane.q);
+  }
+  LmOutcome best;
+  bool have = false;
+  for (const auto& q0 : starts) {
+    VectorXd x0(2);
+    x0 << q0.real(), q0.imag();
+    auto o = run_lm(setup, model, x0, nvals, nlin, d.weighted);
+    if (!have || (o.summary.converged && (!best.summary.converged || o.summary.chi2 < best.summary.chi2))) {
+      best = std::move(o);
+      have = true;
+    }
+  }
+  ProfileFit f;
+  f.model = model;
+  f.summary = best.summary;
+  f.q = cplx(best.x(0), best.x(1));
+  f.amplitudes = best.amplitudes.front().alpha;
+  if (model == Model::two_wave && f.q.real() > 0) {  // same model with q -> -q, a <-> b
+    f.q = -f.q;
+    std::swap(f.amplitudes[0], f.amplitudes[1]);
+  }
+  f.error_scale = d.weighted ? 1.0 : std::sqrt(f.summary.reduced_chi2);
+  const MatrixXd cov = best.covariance * (f.error_scale * f.error_scale);
+  f.q_re_err = std::sqrt(cov(0, 0));
+  f.q_im_err = std::sqrt(cov(1, 1));
+  f.q_corr = cov(0, 1) / (f.q_re_err * f.q_im_err);
+  fill_inversion(f, d.omega, d.k, cov);
+  if (f.summary.converged && !f.inversion_ok) {
+    f.summary.converged = false;
+    f.summary.status = "invalid";
+    f.summary.message = "fitted q = " + format_number(f.q.real()) + " + " +
+                        format_number(f.q.imag()) + "i has no (c, D): " + f.inversion_message;
+  }
+  return f;
+}
+
+void wavenumber_derivatives(double omega, double k, double c, double D, cplx& dq_dc, cplx& dq_dD) {
+  const cplx q = continuum::wavenumber(omega, k, c, D);
+  dq_dc = -omega * omega / (c * c * c * q);
+  dq_dD = cplx(0, omega) / (2.0 * q * D * D);
+}
+
+JointFit fit_joint(const std::vector<ProfileData>& data, Model model, bool d_power) {
+  JointFit jf;
+  jf.model = model;
+  jf.d_power = d_power;
+  double lc = 0, lD = 0;
+  int n_ok = 0;
+  for (const auto& d : data) {
+    jf.each.push_back(fit_profile(d, model));
+    if (jf.each.back().summary.converged) {
+      lc += std::log(jf.each.back().c);
+      lD += std::log(jf.each.back().D);
+      ++n_ok;
+    }
+  }
+  if (n_ok == 0) {
+    jf.summary.status = "no_convergence";
+    jf.summary.message = "no single profile could be fitted, so the joint fit has no start";
+    return jf;
+  }
+  // theta = (ln c, ln D0 [, beta]) with D_i = D0 omega_i^beta: positivity for free.
+  auto setup = [&](const VectorXd& x) {
+    std::vector<Block> blocks;
+    const double c = std::exp(x(0)), D0 = std::exp(x(1)), beta = d_power ? x(2) : 0.0;
+    for (const auto& d : data) {
+      const double Di = D0 * std::pow(d.omega, beta);
+      cplx dc, dD;
+      wavenumber_derivatives(d.omega, d.k, c, Di, dc, dD);
+      std::vector<cplx> dq{c * dc, Di * dD};
+      if (d_power) dq.push_back(Di * std::log(d.omega) * dD);
+      blocks.push_back({&d, continuum::wavenumber(d.omega, d.k, c, Di), dq});
+    }
+    return blocks;
+  };
+  VectorXd x0(d_power ? 3 : 2);
+  x0(0) = lc / n_ok;
+  x0(1) = lD / n_ok;
+  if (d_power) x0(2) = 0.0;
+  Eigen::Index nvals = 0;
+  bool weighted = true;
+  for (const auto& d : data) {
+    nvals += 2 * static_cast<Eigen::Index>(d.z.size());
+    weighted = weighted && d.weighted;
+  }
+  const int nlin = 2 * basis_count(model) * static_cast<int>(data.size());
+  const auto o = run_lm(setup, model, x0, nvals, nlin, d.weighted);
+  jf.summary = o.summary;
+  const double scale2 = weighted ? 1.0 : o.summary.reduced_chi2;
+  const MatrixXd cov = o.covariance * scale2;
+  jf.c = std::exp(o.x(0));
+  jf.D = std::exp(o.x(1));
+  jf.c_err = jf.c * std::sqrt(cov(0, 0));
+  jf.D_err = jf.D * std::sqrt(cov(1, 1));
+  if (d_power) {
+    jf.beta = o.x(2);
+    jf.beta_err = std::sqrt(cov(2, 2));
+  }
+  for (const auto& b : o.blocks) jf.q.push_back(b.q);
+  return jf;
+}
+
+}  // namespace granwave::fit
