@@ -399,7 +399,7 @@ JointFit fit_joint(const std::vector<ProfileData>& data, Model model, bool d_pow
     weighted = weighted && d.weighted;
   }
   const int nlin = 2 * basis_count(model) * static_cast<int>(data.size());
-  const auto o = run_lm(setup, model, x0, nvals, nlin, d.weighted);
+  const auto o = run_lm(setup, model, x0, nvals, nlin, weighted);
   jf.summary = o.summary;
   const double scale2 = weighted ? 1.0 : o.summary.reduced_chi2;
   const MatrixXd cov = o.covariance * scale2;
