@@ -1,3 +1,5 @@
 find_package(benchmark REQUIRED)
 add_executable(bench_continuum bench_continuum.cpp)
 target_link_libraries(bench_continuum PRIVATE granwave::core granwave::continuum benchmark::benchmark)
+add_executable(bench_fit bench_fit.cpp)
+target_link_libraries(bench_fit PRIVATE granwave::core granwave::continuum granwave::fit benchmark::benchmark)

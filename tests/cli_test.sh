@@ -75,5 +75,27 @@ check "PETSc options after -- reach PETSc" grep -q "type: gmres" "$tmp/kv"
 "$gw" continuum "$tmp/small.toml" --out "$tmp/m" --method sideways > /dev/null 2>&1
 check "bad --method exits 2" test $? -eq 2
 
+"$gw" analyse "$tmp/time/fields.nc" --out "$tmp/an" > /dev/null 2>&1
+check "analyse exits 0" test $? -eq 0
+for f in profile_E.csv spectrum.nc analysis.json; do check "analyse writes $f" test -s "$tmp/an/$f"; done
+"$gw" fit "$tmp/an/profile_E.csv" --json --out "$tmp/fit" > "$tmp/fit.json" 2> /dev/null
+check "fit exits 0" test $? -eq 0
+check "fit JSON has q, c, D, errors, status" "$py" -c "
+import json,sys; j=json.load(open('$tmp/fit.json'))
+need=['q','c','D','c_err','D_err','status','message']
+sys.exit(0 if all(k in j for k in need) and j['status']=='converged' and abs(j['c']/0.04-1)<5e-3 else 1)"
+check "fit --out writes fit.json" test -s "$tmp/fit/fit.json"
+"$gw" fit "$tmp/an/profile_E.csv" "$tmp/time/profile_E.csv" --json > "$tmp/joint.json" 2> /dev/null
+check "joint fit exits 0" test $? -eq 0
+check "joint fit lists its profiles" "$py" -c "import json,sys; sys.exit(0 if len(json.load(open('$tmp/joint.json'))['profiles'])==2 else 1)"
+printf 'z,re,im,re_err,im_err\n0,1,0,,\n' > "$tmp/nohdr.csv"
+"$gw" fit "$tmp/nohdr.csv" > /dev/null 2> "$tmp/e"
+check "fit of a profile without omega exits 2" test $? -eq 2
+check "fit message names the file and key" grep -q "nohdr.csv: omega" "$tmp/e"
+"$gw" fit /nonexistent.csv > /dev/null 2>&1
+check "fit of a missing file exits 2" test $? -eq 2
+"$gw" analyse /nonexistent.nc --out "$tmp/x" > /dev/null 2>&1
+check "analyse of a missing file exits 2" test $? -eq 2
+
 echo "$passes passed, $fails failed"
 test $fails -eq 0

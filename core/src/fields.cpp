@@ -197,10 +197,15 @@ std::string FieldsReader::text(const std::string& name) const {
 }
 
 void FieldsReader::read_frame(const std::string& name, std::size_t t, std::vector<double>& out) const {
+  read_frames(name, t, 1, out);
+}
+
+void FieldsReader::read_frames(const std::string& name, std::size_t t, std::size_t n,
+                               std::vector<double>& out) const {
   int var = -1;
   check_read(nc_inq_varid(ncid_, name.c_str(), &var), path_, "variable " + name);
-  out.resize(z_.size() * x_.size());
-  const std::size_t start[3] = {t, 0, 0}, count[3] = {1, z_.size(), x_.size()};
+  out.resize(n * z_.size() * x_.size());
+  const std::size_t start[3] = {t, 0, 0}, count[3] = {n, z_.size(), x_.size()};
   check_read(nc_get_vara_double(ncid_, var, start, count, out.data()), path_, name);
 }
 

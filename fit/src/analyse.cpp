@@ -161,9 +161,11 @@ Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem
   for (std::size_t fi = 0; fi < in.fields().size(); ++fi) {
     const auto& field = in.fields()[fi];
     PhaseLock lock(nz, a.omega, window, W, M, static_cast<std::size_t>(a.blocks));
+    constexpr std::size_t kChunk = 128;  // frames per read: few HDF5 calls, bounded memory
     for (std::size_t t = 0; t < nt; ++t) {
-      in.read_frame(field.name, first + t, raw);
-      std::copy(raw.begin(), raw.end(), frame.get());
+      if (t % kChunk == 0) in.read_frames(field.name, first + t, std::min(kChunk, nt - t), raw);
+      const auto* src = raw.data() + (t % kChunk) * nz * nx;
+      std::copy(src, src + nz * nx, frame.get());
       fftw_execute(xplan.get());
       auto* dst = series.get() + t * nz * nm;
       for (std::size_t j = 0; j < nz; ++j) {

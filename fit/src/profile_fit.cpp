@@ -349,6 +349,20 @@ ProfileFit fit_profile(const ProfileData& d, Model model) {
   return f;
 }
 
+void projected_residual(const ProfileData& d, Model model, cplx q, std::vector<double>& r,
+                        std::vector<double>& jre, std::vector<double>& jim) {
+  VectorXd rv;
+  MatrixXd J;
+  vp_evaluate({{&d, q, {cplx(1, 0), cplx(0, 1)}}}, model, rv, &J, nullptr);
+  r.assign(rv.data(), rv.data() + rv.size());
+  jre.resize(static_cast<std::size_t>(rv.size()));
+  jim.resize(static_cast<std::size_t>(rv.size()));
+  for (Eigen::Index i = 0; i < rv.size(); ++i) {
+    jre[static_cast<std::size_t>(i)] = J(i, 0);
+    jim[static_cast<std::size_t>(i)] = J(i, 1);
+  }
+}
+
 void wavenumber_derivatives(double omega, double k, double c, double D, cplx& dq_dc, cplx& dq_dD) {
   const cplx q = continuum::wavenumber(omega, k, c, D);
   dq_dc = -omega * omega / (c * c * c * q);

@@ -74,6 +74,8 @@ class FieldsReader {
   [[nodiscard]] std::string text(const std::string& name) const;
   // Frame `t` of field `name`: nz*nx values, z-major.
   void read_frame(const std::string& name, std::size_t t, std::vector<double>& out) const;
+  // Frames [t, t + count) in one read (one HDF5 call instead of `count`).
+  void read_frames(const std::string& name, std::size_t t, std::size_t count, std::vector<double>& out) const;
   [[nodiscard]] const std::filesystem::path& path() const { return path_; }
 
  private:

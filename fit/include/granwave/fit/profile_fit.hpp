@@ -77,6 +77,11 @@ struct JointFit {
 
 JointFit fit_joint(const std::vector<ProfileData>& data, Model model, bool d_power);
 
+// The projected residual (2N: weighted Re rows, then Im rows) and its Jacobian with respect to
+// (Re q, Im q) at a given q; for tests and diagnostics.
+void projected_residual(const ProfileData& data, Model model, cplx q, std::vector<double>& r,
+                        std::vector<double>& jacobian_re, std::vector<double>& jacobian_im);
+
 // Derivatives of q(omega, k; c, D) (physical root) with respect to c and D.
 void wavenumber_derivatives(double omega, double k, double c, double D, cplx& dq_dc, cplx& dq_dD);
 

@@ -1,0 +1,315 @@
+// Fitting: the variable-projection Jacobian against finite differences and against a
+// brute-force fit, recovery of known (c, D) from synthetic profiles with honest errors, the
+// joint fit, and analyse on synthetic fields with known P(z) and known mode powers.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <filesystem>
+#include <random>
+#include <unsupported/Eigen/NumericalDiff>
+#include <unsupported/Eigen/LevenbergMarquardt>
+
+#include "granwave/continuum/dispersion.hpp"
+#include "granwave/continuum/exact.hpp"
+#include "granwave/continuum/run.hpp"
+#include "granwave/core/errors.hpp"
+#include "granwave/core/fields.hpp"
+#include "granwave/fit/analyse.hpp"
+#include "granwave/fit/profile_fit.hpp"
+
+using namespace granwave;
+using namespace granwave::fit;
+namespace fs = std::filesystem;
+
+namespace {
+constexpr double kTwoPi = 6.283185307179586;
+
+// Exact strip mode sampled on n points of [z0, z1], with Gaussian noise sigma (and error
+// columns) if sigma > 0.
+ProfileData synthetic(double c, double D, TopBoundary top, double sigma, std::mt19937_64& rng,
+                      std::size_t n = 60, double omega = 1.0, double k = kTwoPi) {
+  const double h = 0.559;
+  const auto m = continuum::exact_strip_mode(omega, k, c, D, h, top, {0.0, -1.0});
+  std::normal_distribution<double> noise(0.0, sigma > 0 ? sigma : 1.0);
+  ProfileData d;
+  d.omega = omega;
+  d.k = k;
+  d.weighted = sigma > 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double z = 0.02 + (h - 0.04) * static_cast<double>(i) / static_cast<double>(n - 1);
+    cplx p = m(z);
+    if (sigma > 0) p += cplx(noise(rng), noise(rng));
+    d.z.push_back(z);
+    d.p.push_back(p);
+    d.w_re.push_back(sigma > 0 ? 1.0 / sigma : 1.0);
+    d.w_im.push_back(sigma > 0 ? 1.0 / sigma : 1.0);
+  }
+  d.z_min = d.z.front();
+  d.z_max = d.z.back();
+  return d;
+}
+Model model_for(TopBoundary top) { return top == TopBoundary::absorbing ? Model::plane : Model::two_wave; }
+}  // namespace
+
+TEST(Fit, JacobianMatchesFiniteDifferences) {
+  std::mt19937_64 rng(1);
+  for (auto model : {Model::plane, Model::two_wave}) {
+    const auto d = synthetic(0.025, 0.01, TopBoundary::dirichlet, 0.01, rng);
+    const cplx q(-38.0, 1.7);  // away from the optimum, where the second term matters
+    std::vector<double> r, jr, ji, rp, rm, dummy1, dummy2;
+    projected_residual(d, model, q, r, jr, ji);
+    const double h = 1e-6;
+    for (int t = 0; t < 2; ++t) {
+      const cplx dq = t == 0 ? cplx(h, 0) : cplx(0, h);
+      projected_residual(d, model, q + dq, rp, dummy1, dummy2);
+      projected_residual(d, model, q - dq, rm, dummy1, dummy2);
+      double worst = 0, scale = 0;
+      for (std::size_t i = 0; i < r.size(); ++i) {
+        const double fd = (rp[i] - rm[i]) / (2 * h);
+        const double an = t == 0 ? jr[i] : ji[i];
+        worst = std::max(worst, std::abs(fd - an));
+        scale = std::max(scale, std::abs(an));
+      }
+      // Central differences at h = 1e-6 are good to ~1e-8 relative here.
+      EXPECT_LT(worst, 1e-6 * scale) << to_string(model) << " parameter " << t;
+    }
+  }
+}
+
+namespace {
+// Brute force: LM over (Re q, Im q, Re a, Im a) of the plane model with numerical derivatives.
+struct BruteForce {
+  using Scalar = double;
+  enum { InputsAtCompileTime = Eigen::Dynamic, ValuesAtCompileTime = Eigen::Dynamic };
+  using InputType = Eigen::VectorXd;
+  using ValueType = Eigen::VectorXd;
+  using JacobianType = Eigen::MatrixXd;
+  using QRSolver = Eigen::ColPivHouseholderQR<Eigen::MatrixXd>;
+  const ProfileData* d;
+  int inputs() const { return 4; }
+  int values() const { return static_cast<int>(2 * d->z.size()); }
+  int operator()(const Eigen::VectorXd& x, Eigen::VectorXd& f) const {
+    const cplx q(x(0), x(1)), a(x(2), x(3));
+    const std::size_t n = d->z.size();
+    for (std::size_t i = 0; i < n; ++i) {
+      const cplx r = d->p[i] - a * std::exp(cplx(0, 1) * q * d->z[i]);
+      f(static_cast<Eigen::Index>(i)) = d->w_re[i] * r.real();
+      f(static_cast<Eigen::Index>(n + i)) = d->w_im[i] * r.imag();
+    }
+    return 0;
+  }
+};
+}  // namespace
+
+TEST(Fit, VariableProjectionAgreesWithBruteForce) {
+  std::mt19937_64 rng(2);
+  const auto d = synthetic(0.025, 0.01, TopBoundary::absorbing, 0.02, rng);
+  const auto vp = fit_profile(d, Model::plane);
+  ASSERT_TRUE(vp.summary.converged) << vp.summary.message;
+  Eigen::NumericalDiff<BruteForce> functor;
+  functor.d = &d;
+  Eigen::LevenbergMarquardt<Eigen::NumericalDiff<BruteForce>> lm(functor);
+  Eigen::VectorXd x(4);
+  x << vp.q.real() * 1.01, vp.q.imag() * 0.9, vp.amplitudes[0].real() + 0.05, vp.amplitudes[0].imag();
+  lm.setXtol(1e-14);
+  lm.setFtol(1e-14);
+  lm.minimize(x);
+  EXPECT_NEAR(x(0), vp.q.real(), 1e-7 * std::abs(vp.q));
+  EXPECT_NEAR(x(1), vp.q.imag(), 1e-7 * std::abs(vp.q));
+  EXPECT_NEAR(x(2), vp.amplitudes[0].real(), 1e-7);
+  EXPECT_NEAR(x(3), vp.amplitudes[0].imag(), 1e-7);
+}
+
+class FitTops : public ::testing::TestWithParam<TopBoundary> {};
+
+TEST_P(FitTops, NoiseFreeRecoveryTo1e8) {
+  std::mt19937_64 rng(3);
+  const auto d = synthetic(0.025, 0.01, GetParam(), 0.0, rng);
+  const auto f = fit_profile(d, model_for(GetParam()));
+  ASSERT_TRUE(f.summary.converged) << f.summary.message;
+  EXPECT_NEAR(f.c, 0.025, 1e-8 * 0.025);
+  EXPECT_NEAR(f.D, 0.01, 1e-8 * 0.01);
+}
+
+TEST_P(FitTops, NoisyRecoveryWithinStatedErrorsAndHonestCoverage) {
+  std::mt19937_64 rng(4);
+  int covered_c = 0, covered_D = 0;
+  const int trials = 200;
+  for (int t = 0; t < trials; ++t) {
+    const auto d = synthetic(0.025, 0.01, GetParam(), 0.03, rng);
+    const auto f = fit_profile(d, model_for(GetParam()));
+    ASSERT_TRUE(f.summary.converged) << f.summary.message;
+    EXPECT_LT(std::abs(f.c - 0.025), 5 * f.c_err);  // never wildly off
+    covered_c += std::abs(f.c - 0.025) <= f.c_err;
+    covered_D += std::abs(f.D - 0.01) <= f.D_err;
+  }
+  // The window for an honest 1-sigma interval over 200 realisations.
+  EXPECT_GE(covered_c, 120);
+  EXPECT_LE(covered_c, 152);
+  EXPECT_GE(covered_D, 120);
+  EXPECT_LE(covered_D, 152);
+}
+
+INSTANTIATE_TEST_SUITE_P(TopBoundaries, FitTops,
+                         ::testing::Values(TopBoundary::dirichlet, TopBoundary::neumann,
+                                           TopBoundary::absorbing),
+                         [](const ::testing::TestParamInfo<TopBoundary>& param_info) {
+                           return std::string(to_string(param_info.param));
+                         });
+
+TEST(Fit, JointFitRecoversSharedSpeedAndDiffusivity) {
+  std::mt19937_64 rng(5);
+  std::vector<ProfileData> data;
+  for (auto [omega, k] : {std::pair{1.0, kTwoPi}, std::pair{1.0, 2 * kTwoPi}, std::pair{1.5, kTwoPi}})
+    data.push_back(synthetic(0.025, 0.01, TopBoundary::dirichlet, 0.0, rng, 60, omega, k));
+  const auto jf = fit_joint(data, Model::two_wave, false);
+  ASSERT_TRUE(jf.summary.converged) << jf.summary.message;
+  EXPECT_NEAR(jf.c, 0.025, 1e-8 * 0.025);
+  EXPECT_NEAR(jf.D, 0.01, 1e-8 * 0.01);
+  EXPECT_EQ(jf.each.size(), 3u);
+}
+
+TEST(Fit, NonDecayingProfileIsNotASilentNumber) {
+  std::mt19937_64 rng(6);
+  auto d = synthetic(0.025, 0.01, TopBoundary::absorbing, 0.0, rng);
+  for (std::size_t i = 0; i < d.z.size(); ++i) d.p[i] = std::exp(cplx(0, -40.0) * d.z[i]) * std::exp(2.0 * d.z[i]);
+  const auto f = fit_profile(d, Model::plane);  // grows with z: Im q < 0, no D > 0
+  EXPECT_FALSE(f.summary.converged);
+  EXPECT_NE(f.summary.message.find("no (c, D)"), std::string::npos) << f.summary.message;
+}
+
+TEST(Fit, TooFewPointsIsBadInput) {
+  Profile p;
+  p.set("omega", 1.0);
+  p.set("k", kTwoPi);
+  p.z = {0.0, 0.1, 0.2};
+  p.p = {1.0, 0.5, 0.25};
+  EXPECT_THROW(select_points(p, "p.csv", 0.0, 1.0, Model::two_wave), InputError);
+  Profile nok = p;
+  nok.meta.clear();
+  EXPECT_THROW(select_points(nok, "p.csv", 0.0, 1.0, Model::plane), InputError);
+}
+
+TEST(Analyse, SyntheticFieldReturnsItsProfileAndModePower) {
+  // sin(kx) Re[P e^{i w t}] plus another mode, a 2 omega harmonic, a mean and noise, as window
+  // means on cell centres; 3 discarded periods of junk first.
+  const std::size_t nx = 32, nz = 6, W = 16, M = 12, discard = 3;
+  const double omega = 1.0, k = 2 * kTwoPi, window = kTwoPi / omega / static_cast<double>(W);
+  FieldsLayout lay;
+  for (std::size_t i = 0; i < nx; ++i) lay.x.push_back((static_cast<double>(i) + 0.5) / static_cast<double>(nx));
+  for (std::size_t j = 0; j < nz; ++j) lay.z.push_back(0.1 * static_cast<double>(j));
+  lay.fields.push_back({"E", "test", "1"});
+  lay.attributes = {{"omega", omega}, {"k", k}, {"mode", std::int64_t{2}}, {"windows_per_period", std::int64_t{W}},
+                    {"window_length", window}, {"discard_periods", std::int64_t{discard}},
+                    {"blocks", std::int64_t{12}}, {"origin", std::string("synthetic")}};
+  const auto dir = fs::temp_directory_path() / "granwave_test_analyse";
+  fs::create_directories(dir);
+  std::vector<cplx> P(nz);
+  for (std::size_t j = 0; j < nz; ++j) P[j] = std::polar(1.0 - 0.1 * static_cast<double>(j), -3.0 * static_cast<double>(j));
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.05);
+  auto wm = [&](cplx a, double w, double t0) {
+    const cplx I(0, 1);
+    return (a * (std::exp(I * w * (t0 + window)) - std::exp(I * w * t0)) / (I * w * window)).real();
+  };
+  {
+    FieldsWriter out(dir / "fields.nc", lay);
+    std::vector<double> f(nz * nx);
+    for (std::size_t w = 0; w < (discard + M) * W; ++w) {
+      const double t0 = static_cast<double>(w) * window;
+      for (std::size_t j = 0; j < nz; ++j)
+        for (std::size_t i = 0; i < nx; ++i) {
+          const double x = lay.x[i];
+          f[j * nx + i] = w < discard * W ? 50.0 * noise(rng)
+                                          : std::sin(k * x) * wm(P[j], omega, t0) +
+                                                0.5 * std::sin(3 * kTwoPi * x) * wm({1, 0}, omega, t0) +
+                                                0.3 * std::sin(k * x) * wm({0, 1}, 2 * omega, t0) + 7.0 +
+                                                noise(rng);
+        }
+      out.append(t0, t0 + window, {f.data()});
+    }
+    out.close();
+  }
+  const auto a = analyse_fields(dir / "fields.nc", dir / "out");
+  ASSERT_EQ(a.fields.size(), 1u);
+  EXPECT_EQ(a.periods, static_cast<std::int64_t>(M));
+  const auto& prof = a.fields[0].profile;
+  ASSERT_TRUE(prof.has_errors());
+  // Noise 0.05 per cell and window: sigma of Re P and Im P is 0.05 sqrt(2/nx) sqrt(2/(M W)).
+  const double sigma = 0.05 * std::sqrt(2.0 / nx) * std::sqrt(2.0 / (M * W));
+  double ratio_sum = 0;
+  for (std::size_t j = 0; j < nz; ++j) {
+    EXPECT_LT(std::abs(prof.p[j].real() - P[j].real()), 4 * sigma) << "row " << j;
+    EXPECT_LT(std::abs(prof.p[j].imag() - P[j].imag()), 4 * sigma) << "row " << j;
+    ratio_sum += (prof.err[j].real() + prof.err[j].imag()) / sigma;
+  }
+  // The block errors (12 blocks: 11 degrees of freedom each, 12 estimates) average to sigma;
+  // the mean of 12 such ratios has a spread of about 0.06.
+  EXPECT_NEAR(ratio_sum / (2.0 * nz), 1.0, 0.25);
+  EXPECT_TRUE(fs::exists(dir / "out" / "profile_E.csv"));
+  EXPECT_TRUE(fs::exists(dir / "out" / "spectrum.nc"));
+  EXPECT_TRUE(fs::exists(dir / "out" / "analysis.json"));
+}
+
+TEST(Analyse, ModePowerFractionOfKnownModes) {
+  // Noise-free: the drive mode sin(kx) cos(wt) has power A^2/4 per row... Exact fractions:
+  // power of a sin(k x) cos(w t) term with amplitude A is A^2/4 (four bins of A^2/16).
+  const std::size_t nx = 16, nz = 2, W = 8, M = 4;
+  const double omega = 1.0, k = kTwoPi, window = kTwoPi / static_cast<double>(W);
+  FieldsLayout lay;
+  for (std::size_t i = 0; i < nx; ++i) lay.x.push_back(static_cast<double>(i) / static_cast<double>(nx));
+  lay.z = {0.0, 0.1};
+  lay.fields.push_back({"E", "test", "1"});
+  lay.attributes = {{"omega", omega}, {"k", k}, {"mode", std::int64_t{1}}, {"windows_per_period", std::int64_t{W}},
+                    {"window_length", window}, {"discard_periods", std::int64_t{0}}, {"origin", std::string("continuum")}};
+  const auto dir = fs::temp_directory_path() / "granwave_test_power";
+  fs::create_directories(dir);
+  // Sampled point values (not window means): exact bins. Drive A = 2, mode 2k A = 1, 2w A = 1.
+  {
+    FieldsWriter out(dir / "fields.nc", lay);
+    std::vector<double> f(nz * nx);
+    for (std::size_t w = 0; w < M * W; ++w) {
+      const double t = (static_cast<double>(w) + 0.5) * window;
+      for (std::size_t j = 0; j < nz; ++j)
+        for (std::size_t i = 0; i < nx; ++i) {
+          const double x = lay.x[i];
+          f[j * nx + i] = 2.0 * std::sin(k * x) * std::cos(omega * t) + std::sin(2 * k * x) * std::cos(omega * t) +
+                          std::sin(k * x) * std::cos(2 * omega * t) + 3.0;
+        }
+      out.append(t - window / 2, t + window / 2, {f.data()});
+    }
+    out.close();
+  }
+  const auto a = analyse_fields(dir / "fields.nc", dir / "out");
+  // Powers 4/4 : 1/4 : 1/4 -> fractions 4/6, 1/6, 1/6 (the constant 3 is the excluded mean).
+  EXPECT_NEAR(a.fields[0].mode_power_fraction, 4.0 / 6.0, 1e-12);
+  EXPECT_NEAR(a.fields[0].k2_power_fraction, 1.0 / 6.0, 1e-12);
+  EXPECT_NEAR(a.fields[0].omega2_power_fraction, 1.0 / 6.0, 1e-12);
+}
+
+TEST(EndToEnd, ContinuumOutputFitsBackToItsSpeedAndDiffusivity) {
+  // granwave continuum -> analyse -> fit returns the c, D it was given within 0.5 %.
+  for (auto method : {ContinuumMethod::time, ContinuumMethod::frequency}) {
+    Case c;
+    c.continuum.c = 0.04;
+    c.continuum.D = 0.004;
+    c.continuum.height = 0.3;
+    c.continuum.nx = 32;
+    c.continuum.nz = 320;
+    c.continuum.periods = 12;
+    c.continuum.discard_periods = 10;
+    c.continuum.method = method;
+    c.continuum.top_boundary = TopBoundary::dirichlet;
+    c.sampling.nz = 64;
+    const auto dir = fs::temp_directory_path() / ("granwave_test_e2e_" + std::string(to_string(method)));
+    continuum::run_continuum_case(c, dir);
+    const auto a = analyse_fields(dir / "fields.nc", dir / "an");
+    const auto& prof = a.fields[0].profile;
+    const auto d = select_points(prof, "e2e", 0.02, 0.28, Model::two_wave);
+    const auto f = fit_profile(d, Model::two_wave);
+    ASSERT_TRUE(f.summary.converged) << f.summary.message;
+    EXPECT_NEAR(f.c, 0.04, 0.005 * 0.04) << to_string(method);
+    EXPECT_NEAR(f.D, 0.004, 0.005 * 0.004) << to_string(method);
+  }
+}
