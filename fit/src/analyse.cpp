@@ -119,7 +119,6 @@ Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem
     int v = -1;
     const std::string name = "power_" + f.name;
     nc(nc_def_var(ncid, name.c_str(), NC_FLOAT, 3, sdims, &v), tmp_spec, "var");
-    nc(nc_def_var_deflate(ncid, v, 0, 1, 1), tmp_spec, "deflate");
     text(v, "long_name", "space-time power |F(k_m, omega_n)|^2 / (nx nt)^2 of " + f.name);
     spec_vars.push_back(v);
   }
