@@ -44,6 +44,7 @@ configure_file(core/src/version.cpp.in ${CMAKE_BINARY_DIR}/generated/version.cpp
 add_subdirectory(core)
 add_subdirectory(continuum)
 add_subdirectory(fit)
+add_subdirectory(dem)
 add_subdirectory(apps)
 
 if(GRANWAVE_BUILD_TESTS)

@@ -32,6 +32,7 @@ std::string_view to_string(ContinuumMethod m) {
   return m == ContinuumMethod::time ? "time" : "frequency";
 }
 std::string_view to_string(Integrator i) { return i == Integrator::fixed ? "fixed" : "adaptive"; }
+std::string_view to_string(NormalDamping d) { return d == NormalDamping::clipped ? "clipped" : "textbook"; }
 
 namespace {
 
@@ -209,6 +210,47 @@ const std::vector<Entry>& schema() {
                      "adaptive: relative tolerance"));
     e.push_back(real("continuum", "atol", GW_REF(continuum.atol), positive(),
                      "adaptive: absolute tolerance"));
+    // [contact]
+    e.push_back(real("contact", "kn", GW_REF(contact.kn), positive(), "normal stiffness [m g / d]"));
+    e.push_back(real("contact", "en", GW_REF(contact.en), {0.0, 1.0, true, false},
+                     "restitution of disk-disk contacts"));
+    e.push_back(real("contact", "mu", GW_REF(contact.mu), at_least(0.0), "friction of disk-disk contacts"));
+    e.push_back(real("contact", "gt_over_gn", GW_REF(contact.gt_over_gn), at_least(0.0),
+                     "gamma_t / gamma_n of disk-disk contacts"));
+    e.push_back(real("contact", "wall_en", GW_REF(contact.wall_en), {0.0, 1.0, true, false},
+                     "restitution of any contact with a wall disk"));
+    e.push_back(real("contact", "wall_mu", GW_REF(contact.wall_mu), at_least(0.0),
+                     "friction of any contact with a wall disk"));
+    e.push_back(real("contact", "wall_gt_over_gn", GW_REF(contact.wall_gt_over_gn), at_least(0.0),
+                     "gamma_t / gamma_n of wall contacts"));
+    e.push_back(choice("contact", "damping", GW_REF(contact.damping),
+                       std::vector{NormalDamping::clipped, NormalDamping::textbook},
+                       "clipped: F_n >= 0, calibrated gamma_n; textbook: LAMMPS' unclipped law"));
+    // [dem]
+    e.push_back(real("dem", "dt", GW_REF(dem.dt), at_least(0.0),
+                     "time step [tau]; 0 = t_col / steps_per_collision, fitted to the windows"));
+    e.push_back(real("dem", "steps_per_collision", GW_REF(dem.steps_per_collision), {10.0, 1e6, false, false},
+                     "auto dt: steps per shortest textbook contact time"));
+    e.push_back(real("dem", "skin_d", GW_REF(dem.skin_d), positive(), "Verlet skin [d]"));
+    e.push_back(real("dem", "max_overlap_d", GW_REF(dem.max_overlap_d), {0.0, 1.0, true, false},
+                     "sanity guard: a larger overlap stops the run [d]"));
+    e.push_back(integer("dem", "sample_interval", GW_REF(dem.sample_interval), 1,
+                        "steps between field samples"));
+    e.push_back(integer("dem", "checkpoint_periods", GW_REF(dem.checkpoint_periods), 0,
+                        "drive periods between checkpoints; 0 = none"));
+    e.push_back(real("dem", "snapshot_period", GW_REF(dem.snapshot_period), {-1.0, 1e9, false, false},
+                     "first particle snapshot, in drive periods after the start; < 0 = none"));
+    e.push_back(integer("dem", "snapshot_every_periods", GW_REF(dem.snapshot_every_periods), 0,
+                        "further snapshots every N periods; 0 = none"));
+    // [preparation]
+    e.push_back(real("preparation", "initial_volume_fraction", GW_REF(preparation.initial_volume_fraction),
+                     {0.0, 0.75, true, false}, "area fraction of the random start"));
+    e.push_back(real("preparation", "compression_speed_d", GW_REF(preparation.compression_speed_d),
+                     positive(), "top-wall speed during compression [d / tau]"));
+    e.push_back(real("preparation", "relax_ke", GW_REF(preparation.relax_ke), positive(),
+                     "relaxation ends below this kinetic energy per disk [m g d]"));
+    e.push_back(real("preparation", "max_relax_time", GW_REF(preparation.max_relax_time), positive(),
+                     "relaxation gives up after this time [tau]"));
     return e;
   }();
   return entries;

@@ -17,10 +17,12 @@ namespace granwave {
 enum class TopBoundary { dirichlet, neumann, absorbing };
 enum class ContinuumMethod { time, frequency };
 enum class Integrator { fixed, adaptive };
+enum class NormalDamping { clipped, textbook };
 
 std::string_view to_string(TopBoundary b);
 std::string_view to_string(ContinuumMethod m);
 std::string_view to_string(Integrator i);
+std::string_view to_string(NormalDamping d);
 
 struct SystemOptions {
   std::int64_t particles = 40000;  // number of mobile disks, >= 1
@@ -66,12 +68,44 @@ struct ContinuumOptions {
   double atol = 1e-12;                 // adaptive: absolute tolerance (amplitude units)
 };
 
+struct ContactOptions {
+  double kn = 4000.0;          // normal stiffness [m g / d], > 0
+  double en = 0.9;             // restitution, mobile-mobile, (0, 1]
+  double mu = 0.1;             // Coulomb friction, mobile-mobile, >= 0
+  double gt_over_gn = 0.5;     // gamma_t / gamma_n, mobile-mobile, >= 0
+  double wall_en = 0.1;        // restitution of any contact with a wall disk
+  double wall_mu = 0.9;        // friction of any contact with a wall disk
+  double wall_gt_over_gn = 0.5;
+  NormalDamping damping = NormalDamping::clipped;  // PHYSICS.md §3
+};
+
+struct DemOptions {
+  double dt = 0.0;               // time step [tau]; 0 = t_col/steps_per_collision, fitted to windows
+  double steps_per_collision = 50;  // auto dt: fraction of the shortest textbook contact time
+  double skin_d = 0.25;          // Verlet skin [d]
+  double max_overlap_d = 0.2;    // sanity guard: a larger overlap stops the run [d]
+  std::int64_t sample_interval = 4;  // steps between samples inside a window (must divide it)
+  std::int64_t checkpoint_periods = 10;  // periods between checkpoints; 0 = none
+  double snapshot_period = 0.25; // drive periods after the start of the first snapshot; < 0 = none
+  std::int64_t snapshot_every_periods = 0;  // later snapshots every N periods; 0 = none
+};
+
+struct PreparationOptions {
+  double initial_volume_fraction = 0.6;  // random start, (0, 0.75]
+  double compression_speed_d = 0.05;     // top-wall speed [d / tau], > 0
+  double relax_ke = 1e-8;                // stop relaxing below this kinetic energy per disk [m g d]
+  double max_relax_time = 2000;          // give up relaxing after this time [tau]
+};
+
 struct Case {
   std::string source = "<defaults>";  // file the case came from (for messages)
   SystemOptions system;
   DriveOptions drive;
   SamplingOptions sampling;
   ContinuumOptions continuum;
+  ContactOptions contact;
+  DemOptions dem;
+  PreparationOptions preparation;
 };
 
 // Values derived once from a validated case; never stored beside the inputs.

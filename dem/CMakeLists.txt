@@ -1,0 +1,7 @@
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+add_library(granwave_dem src/contact.cpp src/engine.cpp)
+add_library(granwave::dem ALIAS granwave_dem)
+target_include_directories(granwave_dem PUBLIC include PRIVATE src)
+target_link_libraries(granwave_dem PUBLIC granwave::core OpenMP::OpenMP_CXX PRIVATE granwave_warnings)
+# sqrt without errno lets g++ vectorise the pair loop (bench/NOTES.md)
+target_compile_options(granwave_dem PRIVATE -fno-math-errno)
