@@ -6,6 +6,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <chrono>
 #include <filesystem>
 #include <vector>
 
@@ -18,6 +19,8 @@
 #include "granwave/core/errors.hpp"
 #include "granwave/core/profile.hpp"
 #include "granwave/core/version.hpp"
+#include "granwave/dem/packing_io.hpp"
+#include "granwave/dem/run.hpp"
 #include "granwave/fit/analyse.hpp"
 #include "granwave/fit/derived.hpp"
 #include "granwave/fit/profile_fit.hpp"
@@ -281,6 +284,74 @@ int cmd_fit(const FitArgs& args) {
   return ok ? 0 : kExitFailed;
 }
 
+namespace gd = granwave::dem;
+
+void print_packing(const gd::Packing& p, const std::string& label) {
+  std::fprintf(stderr, "%s: %zu disks, L = %g d, gap %.4f d, nu = %.6f, pressure %.4g m g/d, %.3f contacts per disk, KE/disk %.3g\n",
+               label.c_str(), p.mobile_count(), p.width, p.gap(), p.volume_fraction, p.pressure,
+               p.mean_contacts, p.kinetic_per_disk);
+}
+
+int cmd_prepare(const std::string& case_file, const std::string& out, int threads, bool as_json) {
+  const auto c = gw::read_case(case_file);
+  std::filesystem::create_directories(out);
+  gw::write_resolved_case(c, out);
+  gw::app::ProgressLine bar("prepare", "%", 100.0);
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto p = gd::prepare_packing(c, threads, [&](double f) { return bar(f); });
+  bar(1.0);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto file = std::filesystem::path(out) / "packing.gwp";
+  gd::write_packing(file, p);
+  gd::write_lammps_data(std::filesystem::path(out) / "packing.data", p);
+  print_packing(p, file.string());
+  if (as_json) {
+    json j{{"packing", file.string()}, {"particles", p.mobile_count()}, {"volume_fraction", p.volume_fraction},
+           {"pressure", p.pressure}, {"mean_contacts", p.mean_contacts}, {"kinetic_per_disk", p.kinetic_per_disk},
+           {"gap_d", p.gap()}, {"wall_seconds", wall}};
+    std::cout << j.dump(2) << "\n";
+  }
+  return 0;
+}
+
+int cmd_dem(const std::string& case_file, const std::string& out, const std::string& packing_file,
+            std::int64_t steps, int threads, bool as_json) {
+  const auto c = gw::read_case(case_file);
+  gd::Packing p;
+  if (packing_file.empty()) {
+    gw::app::ProgressLine bar("prepare", "%", 100.0);
+    p = gd::prepare_packing(c, threads, [&](double f) { return bar(f); });
+    std::filesystem::create_directories(out);
+    gd::write_packing(std::filesystem::path(out) / "packing.gwp", p);
+  } else {
+    p = gd::read_any_packing(packing_file);
+  }
+  print_packing(p, packing_file.empty() ? "prepared" : packing_file);
+  gd::DemRunOptions opt;
+  opt.steps = steps;
+  opt.threads = threads;
+  const auto settings = gd::dem_settings(c, p);
+  std::fprintf(stderr, "dt = %.6g tau (%lld steps/period), omega tau = %.5g; gamma_n %.5g (pair) %.5g (wall) 1/tau; "
+               "restitution at dt %.4f (pair) %.4f (wall); textbook t_col %.5g (pair) %.5g (wall) tau\n",
+               settings.params.dt, static_cast<long long>(settings.steps_per_period), settings.omega,
+               settings.gamma_n_pair, settings.gamma_n_wall, settings.e_pair, settings.e_wall,
+               settings.t_col_pair, settings.t_col_wall);
+  const double total = steps >= 0 ? static_cast<double>(steps) : static_cast<double>(c.drive.periods * settings.steps_per_period);
+  gw::app::ProgressLine bar("dem", "Mparticle-steps", total * static_cast<double>(p.mobile_count()) * 1e-6);
+  const auto r = gd::run_dem(c, p, out, opt, [&](double f) { return bar(f); });
+  std::fprintf(stderr, "%zu disks x %lld steps in %.2f s: %.3g particle-steps/s; %lld windows -> %s\n",
+               r.particles, static_cast<long long>(r.steps), r.wall_seconds, r.particle_steps_per_second,
+               static_cast<long long>(r.windows), (std::filesystem::path(out) / "fields.nc").c_str());
+  if (as_json) {
+    json j{{"particles", r.particles}, {"steps", r.steps}, {"wall_seconds", r.wall_seconds},
+           {"particle_steps_per_second", r.particle_steps_per_second}, {"threads", threads},
+           {"windows", r.windows}, {"dt", r.settings.params.dt},
+           {"fields", (std::filesystem::path(out) / "fields.nc").string()}};
+    std::cout << j.dump(2) << "\n";
+  }
+  return 0;
+}
+
 int cmd_case(const std::string& case_file, bool keys_markdown) {
   if (keys_markdown) {
     std::string section;
@@ -357,6 +428,22 @@ int main(int argc, char** argv) {
   fit->add_option("--kn", fa.kn, "DEM stiffness [m g/d] for the spring-network speed (if the profile lacks it)")->capture_default_str();
   fit->add_flag("--json", fa.json, "print one JSON object on stdout");
 
+  int threads = 1;
+  std::string packing_file;
+  std::int64_t dem_steps = -1;
+  auto* prep = app.add_subcommand("prepare", "prepare a packing: random start, slow compression, relaxation");
+  prep->add_option("CASE", case_file, "case file (TOML)")->required();
+  prep->add_option("--out", out_dir, "output directory (packing.gwp, packing.data)")->required();
+  prep->add_option("--threads", threads, "OpenMP threads")->capture_default_str();
+  prep->add_flag("--json", json_out, "print a JSON summary on stdout");
+  auto* dem = app.add_subcommand("dem", "driven DEM run -> fields.nc, snapshots, dem.json");
+  dem->add_option("CASE", case_file, "case file (TOML)")->required();
+  dem->add_option("--out", out_dir, "output directory")->required();
+  dem->add_option("--packing", packing_file, "packing (granwave .gwp or LAMMPS data file); default: prepare one");
+  dem->add_option("--steps", dem_steps, "run exactly N steps instead of the case's periods");
+  dem->add_option("--threads", threads, "OpenMP threads")->capture_default_str();
+  dem->add_flag("--json", json_out, "print a JSON summary (particles, steps, wall_seconds, particle_steps_per_second)");
+
   bool keys = false;
   auto* case_cmd = app.add_subcommand("case", "print a case fully resolved (defaults if no file)");
   case_cmd->add_option("CASE", case_file, "case file (TOML)");
@@ -379,6 +466,9 @@ int main(int argc, char** argv) {
     if (disp->parsed()) return cmd_dispersion(c, D, omega, k, width_d, json_out);
     if (case_cmd->parsed()) return cmd_case(case_file, keys);
     if (an->parsed()) return cmd_analyse(fields_file, out_dir, blocks, json_out);
+    if (prep->parsed() || dem->parsed()) gw::app::install_stop_handlers();
+    if (prep->parsed()) return cmd_prepare(case_file, out_dir, threads, json_out);
+    if (dem->parsed()) return cmd_dem(case_file, out_dir, packing_file, dem_steps, threads, json_out);
     if (fit->parsed()) return cmd_fit(fa);
     if (cont_cmd->parsed()) {
       gw::app::install_stop_handlers();

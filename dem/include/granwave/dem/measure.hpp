@@ -1,0 +1,51 @@
+// Measurement: per-particle quantities -> cells -> time windows (PHYSICS.md §5). Reads the
+// engine's state and pair forces; the engine knows nothing of it.
+//
+// Per mobile disk i (sums over its contacts j):
+//   elastic energy  e_i = sum_j (1/2)(1/2) k_n delta_ij^2   (half of each spring; a wall contact's
+//                                                            other half belongs to the wall)
+//   kinetic energy  k_i = m v^2 / 2 + I w^2 / 2
+//   force           f_i = sum_j |F_ij|
+//   stress moment   s_i = sum_j (1/2) r_ij (x) F_ij,  r_ij = r_i - r_j, F_ij the force on i
+// Cells: nx x nz over [0, L) x [z_lo, z_hi) (the walls' inner envelopes at rest); a disk
+// belongs to the cell of its centre. Per sample, a cell's E, K, F are means over its disks,
+// T = <e^2> - <e>^2 (the variance: the letter prints minus it), and the contact stress is
+// sigma = (1/A_cell) sum_i s_i (compression positive). A window's value is the mean over its
+// samples in which the cell held a disk.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "granwave/core/fields.hpp"
+#include "granwave/dem/engine.hpp"
+
+namespace granwave::dem {
+
+class FieldSampler {
+ public:
+  static const std::vector<FieldSpec>& specs();  // E, T, K, F, sxx, sxz, szz
+
+  FieldSampler(std::size_t nx, std::size_t nz, double width, double z_lo, double z_hi);
+  void sample(const Engine& e);
+  // Window means, one nz*nx frame per field (specs() order); resets the accumulators.
+  void finish_window(std::vector<std::vector<double>>& frames);
+  [[nodiscard]] std::size_t samples() const { return samples_; }
+
+  // Per-particle quantities of the last sample (for snapshots).
+  std::vector<double> e, k, f;
+
+ private:
+  std::size_t nx_, nz_;
+  double width_, z_lo_, z_hi_, area_;
+  std::size_t samples_ = 0;
+  std::vector<double> sxx_, sxz_, szz_;
+  std::vector<double> acc_;      // [field][cell]
+  std::vector<double> occupied_;  // samples with a disk, per cell
+};
+
+// A particle snapshot as legacy VTK polydata (ParaView, VisIt): points with radius, velocity,
+// spin, contact force |F| and |F| / <|F|>, elastic and kinetic energy.
+void write_snapshot_vtk(const std::string& file, const Engine& e, const FieldSampler& s);
+
+}  // namespace granwave::dem

@@ -1,0 +1,26 @@
+// Packing files. granwave's own format (docs/dem.md):
+//   line 1  "granwave-packing 1"
+//   line 2  one JSON object: width, z_bot, z_top, count, volume_fraction, pressure,
+//           mean_contacts, kinetic_per_disk, seed, version
+//   then    little-endian binary: uint8 species[count], then double radius, x, z, vx, vz, w
+//           (count values each). species: 0 mobile, 1 bottom wall, 2 top wall.
+// LAMMPS data files (atom_style sphere, 2D in x-y): atom types 1 mobile, 2 bottom wall,
+// 3 top wall; LAMMPS y is granwave's z.
+#pragma once
+
+#include <filesystem>
+
+#include "granwave/dem/engine.hpp"
+
+namespace granwave::dem {
+
+void write_packing(const std::filesystem::path& file, const Packing& p);
+Packing read_packing(const std::filesystem::path& file);  // InputError if malformed
+
+Packing read_lammps_data(const std::filesystem::path& file);
+void write_lammps_data(const std::filesystem::path& file, const Packing& p);
+
+// Either format, by content.
+Packing read_any_packing(const std::filesystem::path& file);
+
+}  // namespace granwave::dem

@@ -1,0 +1,48 @@
+// `granwave prepare` and `granwave dem`: a case file -> a packing, and a packing -> the driven
+// run's fields.nc, snapshots and dem.json (PHYSICS.md §4-5).
+#pragma once
+
+#include <filesystem>
+#include <functional>
+
+#include "granwave/core/case.hpp"
+#include "granwave/dem/engine.hpp"
+
+namespace granwave::dem {
+
+using Progress = std::function<bool(double fraction)>;  // false stops the run
+
+// Everything the DEM derives from a case: coefficients, time step, drive in DEM units.
+struct DemSettings {
+  EngineParams params;
+  double period = 0;                  // drive period [tau]
+  std::int64_t steps_per_window = 0;  // a multiple of dem.sample_interval
+  std::int64_t steps_per_period = 0;
+  double omega = 0, k = 0, amplitude = 0;  // DEM units: 1/tau, 1/d, d
+  double t_col_pair = 0, t_col_wall = 0;   // textbook contact times of the stiffest contacts [tau]
+  double gamma_n_pair = 0, gamma_n_wall = 0;  // for the mean pair (mbar 1/2) and a wall contact (mbar 1) [1/tau]
+  double e_pair = 0, e_wall = 0;       // restitution the integrator realises at dt (phase mean)
+  double e_pair_exact = 0, e_wall_exact = 0;  // the same contacts in continuous time
+};
+// InputError (naming the key, value and bound) for a dt above the stable bound.
+DemSettings dem_settings(const Case& c, const Packing& p);
+
+Packing prepare_packing(const Case& c, int threads, const Progress& progress = {});
+
+struct DemRunOptions {
+  std::int64_t steps = -1;  // exactly this many steps instead of the case's periods
+  int threads = 1;
+};
+
+struct DemRunSummary {
+  std::size_t particles = 0;
+  std::int64_t steps = 0, windows = 0;
+  double wall_seconds = 0, particle_steps_per_second = 0;
+  DemSettings settings;
+  StepProfile profile;
+};
+
+DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesystem::path& out,
+                      const DemRunOptions& options, const Progress& progress = {});
+
+}  // namespace granwave::dem

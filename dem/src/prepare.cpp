@@ -1,0 +1,113 @@
+// Preparation (PHYSICS.md §4): disks on a jittered square lattice with random vacancies at low
+// density, the top wall moving down at a constant slow speed until the target volume fraction,
+// then relaxation with both walls fixed until the kinetic energy per disk is below a threshold.
+#include <cmath>
+#include <random>
+
+#include "granwave/core/errors.hpp"
+#include "granwave/dem/run.hpp"
+
+namespace granwave::dem {
+
+Packing prepare_packing(const Case& c, int threads, const Progress& progress) {
+  const auto& s = c.system;
+  const double L = s.width_d;
+  const auto n_wall = static_cast<std::size_t>(std::llround(L));
+  if (std::abs(static_cast<double>(n_wall) - L) > 1e-9)
+    throw InputError({{c.source, "system.width_d", std::to_string(L),
+                       "must be a whole number of wall-disk diameters (walls are rows of touching unit disks)"}});
+  std::mt19937_64 rng(static_cast<std::uint64_t>(s.seed));
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  std::normal_distribution<double> gauss(0.0, 0.05);
+  const auto N = static_cast<std::size_t>(s.particles);
+  std::vector<double> radii(N);
+  double area = 0;
+  for (auto& r : radii) {
+    r = 0.5 * (1.0 + s.polydispersity * (2.0 * uni(rng) - 1.0));
+    area += M_PI * r * r;
+  }
+  const double dmax = 1.0 + s.polydispersity;
+  const double a = std::max(dmax * 1.02, std::sqrt(L * (area / (L * c.preparation.initial_volume_fraction)) / static_cast<double>(N)));
+  const auto ncols = static_cast<std::size_t>(std::floor(L / a));
+  const double ax = L / static_cast<double>(ncols);
+  std::size_t nrows = (N + ncols - 1) / ncols;
+  if (nrows * ncols - N < ncols / 4) ++nrows;  // some vacancies randomise the structure
+  std::vector<std::size_t> sites(nrows * ncols);
+  for (std::size_t i = 0; i < sites.size(); ++i) sites[i] = i;
+  std::shuffle(sites.begin(), sites.end(), rng);
+  sites.resize(N);
+  std::sort(sites.begin(), sites.end());
+  Packing p;
+  p.width = L;
+  p.seed = s.seed;
+  p.z_bot = 0.0;
+  const double z0 = 0.5 + 0.5 * dmax + 0.02;
+  p.z_top = z0 + static_cast<double>(nrows - 1) * a + 0.5 * dmax + 0.52;
+  for (std::size_t i = 0; i < n_wall; ++i) {
+    for (auto [zw, sp] : {std::pair{p.z_bot, kBottomWall}, std::pair{p.z_top, kTopWall}}) {
+      p.x.push_back(static_cast<double>(i) + 0.5);
+      p.z.push_back(zw);
+      p.vx.push_back(0);
+      p.vz.push_back(0);
+      p.w.push_back(0);
+      p.radius.push_back(0.5);
+      p.species.push_back(sp);
+    }
+  }
+  const double jit = 0.45 * (std::min(ax, a) - dmax);
+  for (std::size_t k = 0; k < N; ++k) {
+    const std::size_t row = sites[k] / ncols, col = sites[k] % ncols;
+    p.x.push_back((static_cast<double>(col) + 0.5) * ax + jit * (2 * uni(rng) - 1));
+    p.z.push_back(z0 + static_cast<double>(row) * a + jit * (2 * uni(rng) - 1));
+    p.vx.push_back(gauss(rng));
+    p.vz.push_back(gauss(rng));
+    p.w.push_back(0);
+    p.radius.push_back(radii[k]);
+    p.species.push_back(kMobile);
+  }
+  const auto settings = dem_settings(c, p);
+  Engine e(p, settings.params, threads);
+  const double gap_target = area / (L * s.volume_fraction);
+  const double z_target = p.z_bot + 1.0 + gap_target;
+  if (z_target > p.z_top)
+    throw InputError({{c.source, "preparation.initial_volume_fraction", std::to_string(c.preparation.initial_volume_fraction),
+                       "must be below system.volume_fraction"}});
+  WallMotion m;
+  m.top_speed = c.preparation.compression_speed_d;
+  m.top_stop = z_target;
+  e.set_wall_motion(m);
+  const double t_compress = (p.z_top - z_target) / m.top_speed;
+  const double dt = settings.params.dt;
+  const auto compress_steps = static_cast<std::int64_t>(std::ceil(t_compress / dt)) + 1;
+  const auto relax_max = static_cast<std::int64_t>(c.preparation.max_relax_time / dt);
+  const std::int64_t chunk = 1000;
+  for (std::int64_t st = 0; st < compress_steps; st += chunk) {
+    e.run(std::min(chunk, compress_steps - st));
+    if (progress && !progress(0.5 * static_cast<double>(st) / static_cast<double>(compress_steps)))
+      throw RunError("preparation interrupted during compression");
+  }
+  // relaxation: walls fixed at the target
+  std::int64_t relaxed = 0;
+  double ke = e.kinetic_energy() / static_cast<double>(N);
+  while (ke > c.preparation.relax_ke && relaxed < relax_max) {
+    e.run(chunk);
+    relaxed += chunk;
+    ke = e.kinetic_energy() / static_cast<double>(N);
+    if (progress && !progress(0.5 + 0.5 * std::min(1.0, static_cast<double>(relaxed) / static_cast<double>(relax_max))))
+      throw RunError("preparation interrupted during relaxation");
+  }
+  if (ke > c.preparation.relax_ke)
+    throw RunError("relaxation did not reach preparation.relax_ke = " + std::to_string(c.preparation.relax_ke) +
+                   " (kinetic energy per disk " + std::to_string(ke) + " after " +
+                   std::to_string(c.preparation.max_relax_time) + " tau); raise preparation.max_relax_time");
+  Packing out = e.packing();
+  out.seed = s.seed;
+  out.z_top = z_target;
+  out.volume_fraction = out.mobile_area() / (L * out.gap());
+  out.pressure = e.top_wall_force() / L;
+  out.mean_contacts = e.mean_contacts();
+  out.kinetic_per_disk = ke;
+  return out;
+}
+
+}  // namespace granwave::dem
