@@ -248,7 +248,7 @@ const std::vector<Entry>& schema() {
     e.push_back(real("preparation", "compression_speed_d", GW_REF(preparation.compression_speed_d),
                      positive(), "top-wall speed during compression [d / tau]"));
     e.push_back(real("preparation", "relax_ke", GW_REF(preparation.relax_ke), positive(),
-                     "relaxation ends below this kinetic energy per disk [m g d]"));
+                     "relaxation ends below this translational kinetic energy per disk [m g d]"));
     e.push_back(real("preparation", "max_relax_time", GW_REF(preparation.max_relax_time), positive(),
                      "relaxation gives up after this time [tau]"));
     return e;

@@ -358,6 +358,13 @@ double Engine::kinetic_energy() const {
   return e;
 }
 
+double Engine::translational_kinetic_energy() const {
+  double e = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (species[i] == kMobile) e += 0.5 * mass[i] * (vx[i] * vx[i] + vz[i] * vz[i]);
+  return e;
+}
+
 double Engine::elastic_energy() const {
   double e = 0;
   for (std::size_t p = 0; p < pi.size(); ++p) e += 0.5 * params_.disk.kn * pdelta[p] * pdelta[p];

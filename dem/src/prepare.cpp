@@ -86,19 +86,21 @@ Packing prepare_packing(const Case& c, int threads, const Progress& progress) {
     if (progress && !progress(0.5 * static_cast<double>(st) / static_cast<double>(compress_steps)))
       throw RunError("preparation interrupted during compression");
   }
-  // relaxation: walls fixed at the target
+  // Relaxation, walls fixed at the target, until the translational kinetic energy per disk is
+  // below the threshold: a rattler spinning in its cage touches nothing and keeps its spin
+  // forever (no rolling resistance in this model), so rotation is left out of the criterion.
   std::int64_t relaxed = 0;
-  double ke = e.kinetic_energy() / static_cast<double>(N);
+  double ke = e.translational_kinetic_energy() / static_cast<double>(N);
   while (ke > c.preparation.relax_ke && relaxed < relax_max) {
     e.run(chunk);
     relaxed += chunk;
-    ke = e.kinetic_energy() / static_cast<double>(N);
+    ke = e.translational_kinetic_energy() / static_cast<double>(N);
     if (progress && !progress(0.5 + 0.5 * std::min(1.0, static_cast<double>(relaxed) / static_cast<double>(relax_max))))
       throw RunError("preparation interrupted during relaxation");
   }
   if (ke > c.preparation.relax_ke)
     throw RunError("relaxation did not reach preparation.relax_ke = " + std::to_string(c.preparation.relax_ke) +
-                   " (kinetic energy per disk " + std::to_string(ke) + " after " +
+                   " (translational kinetic energy per disk " + std::to_string(ke) + " after " +
                    std::to_string(c.preparation.max_relax_time) + " tau); raise preparation.max_relax_time");
   Packing out = e.packing();
   out.seed = s.seed;

@@ -93,7 +93,7 @@ struct DemOptions {
 struct PreparationOptions {
   double initial_volume_fraction = 0.6;  // random start, (0, 0.75]
   double compression_speed_d = 0.05;     // top-wall speed [d / tau], > 0
-  double relax_ke = 1e-8;                // stop relaxing below this kinetic energy per disk [m g d]
+  double relax_ke = 1e-7;                // stop relaxing below this translational KE per disk [m g d]
   double max_relax_time = 2000;          // give up relaxing after this time [tau]
 };
 

@@ -77,6 +77,7 @@ class Engine {
 
   // Energies of the mobile disks: translational + rotational kinetic, and elastic.
   [[nodiscard]] double kinetic_energy() const;
+  [[nodiscard]] double translational_kinetic_energy() const;
   [[nodiscard]] double elastic_energy() const;
   [[nodiscard]] double momentum_x() const;
   // Force of the mobile disks on the top wall, along -z (compression positive) [m g].

@@ -1,0 +1,147 @@
+// DEM preparation, packing files, the driven run and its guards.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "granwave/core/case.hpp"
+#include "granwave/core/errors.hpp"
+#include "granwave/core/fields.hpp"
+#include "granwave/dem/packing_io.hpp"
+#include "granwave/dem/run.hpp"
+
+using namespace granwave;
+using namespace granwave::dem;
+namespace fs = std::filesystem;
+
+namespace {
+Case small_case(double speed = 0.5) {
+  Case c = parse_case(
+      "[system]\nparticles = 300\nwidth_d = 20\nseed = 3\n[drive]\nwavelength_d = 20\nperiods = 3\n"
+      "discard_periods = 1\n[sampling]\nnx = 8\nnz = 8\n[preparation]\ninitial_volume_fraction = 0.7\n"
+      "relax_ke = 1e-7\n",
+      "small.toml");
+  c.preparation.compression_speed_d = speed;
+  return c;
+}
+const Packing& small_packing() {
+  static const Packing p = prepare_packing(small_case(), 2);
+  return p;
+}
+}  // namespace
+
+TEST(DemPrepare, ReachesTheTargetVolumeFractionAndRelaxes) {
+  const auto& p = small_packing();
+  EXPECT_NEAR(p.volume_fraction, 0.9, 1e-4);
+  EXPECT_LT(p.kinetic_per_disk, 1e-7);
+  EXPECT_GT(p.pressure, 0.0);
+  EXPECT_GT(p.mean_contacts, 3.0);  // a jammed 2D packing with friction
+  EXPECT_EQ(p.mobile_count(), 300u);
+}
+
+TEST(Validation, DemCompressionSpeedsFourApartGiveTheSamePressure) {
+  // Long (about a minute): the quick case's 2,000 disks compressed at 0.5 and 0.125 d/tau.
+  // (300 disks are too few: their pressures differ by 27 % from packing to packing.)
+  auto c = read_case(fs::path(GRANWAVE_SOURCE_DIR) / "cases" / "quick.toml");
+  c.preparation.compression_speed_d = 0.5;
+  const auto fast = prepare_packing(c, 2);
+  c.preparation.compression_speed_d = 0.125;
+  const auto slow = prepare_packing(c, 2);
+  EXPECT_NEAR(slow.pressure / fast.pressure, 1.0, 0.05)
+      << "pressures " << slow.pressure << " and " << fast.pressure;
+}
+
+TEST(DemPackingIo, OwnFormatRoundTripsExactly) {
+  const auto& p = small_packing();
+  const auto f = fs::temp_directory_path() / "granwave_test.gwp";
+  write_packing(f, p);
+  const auto q = read_packing(f);
+  ASSERT_EQ(q.size(), p.size());
+  EXPECT_EQ(q.x, p.x);
+  EXPECT_EQ(q.vz, p.vz);
+  EXPECT_EQ(q.w, p.w);
+  EXPECT_EQ(q.species, p.species);
+  EXPECT_EQ(q.volume_fraction, p.volume_fraction);
+}
+
+TEST(DemPackingIo, LammpsDataRoundTripAndTheSharedPacking) {
+  const auto& p = small_packing();
+  const auto f = fs::temp_directory_path() / "granwave_test.data";
+  write_lammps_data(f, p);
+  const auto q = read_any_packing(f);
+  ASSERT_EQ(q.size(), p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    EXPECT_NEAR(q.x[i], p.x[i], 1e-14 * p.width);
+    EXPECT_EQ(q.species[i], p.species[i]);
+    EXPECT_DOUBLE_EQ(q.radius[i], p.radius[i]);
+  }
+  const fs::path shared = fs::path(GRANWAVE_SOURCE_DIR) / ".." / "shared" / "anchors" / "lammps" / "data" / "packed_N10000.data";
+  if (!fs::exists(shared)) GTEST_SKIP() << "shared LAMMPS packing not found at " << shared;
+  const auto l = read_any_packing(shared);
+  EXPECT_EQ(l.mobile_count(), 10000u);
+  EXPECT_DOUBLE_EQ(l.width, 125.0);
+  EXPECT_NEAR(l.gap(), 69.84, 0.01);  // its README
+  EXPECT_NEAR(l.volume_fraction, 0.9, 1e-3);
+}
+
+TEST(DemPackingIo, MalformedFilesAreBadInput) {
+  const auto f = fs::temp_directory_path() / "granwave_bad.gwp";
+  { std::ofstream(f) << "granwave-packing 1\n{\"count\": 5, \"width\": 10, \"z_bot\": 0, \"z_top\": 5}\nxx"; }
+  EXPECT_THROW(read_packing(f), InputError);
+  EXPECT_THROW(read_any_packing("/nonexistent.gwp"), InputError);
+}
+
+TEST(DemRun, DrivenRunWritesFieldsAndIsThreadIndependent) {
+  const auto c = small_case();
+  const auto dir1 = fs::temp_directory_path() / "granwave_dem_t1", dir2 = fs::temp_directory_path() / "granwave_dem_t2";
+  DemRunOptions o1, o2;
+  o1.threads = 1;
+  o2.threads = 2;
+  const auto r1 = run_dem(c, small_packing(), dir1, o1);
+  run_dem(c, small_packing(), dir2, o2);
+  EXPECT_EQ(r1.windows, 3 * c.sampling.windows_per_period);
+  FieldsReader a(dir1 / "fields.nc"), b(dir2 / "fields.nc");
+  ASSERT_EQ(a.time().size(), b.time().size());
+  EXPECT_EQ(a.fields().size(), 7u);
+  std::vector<double> fa, fb;
+  for (const auto& f : a.fields())
+    for (std::size_t t = 0; t < a.time().size(); t += 7) {
+      a.read_frame(f.name, t, fa);
+      b.read_frame(f.name, t, fb);
+      ASSERT_EQ(fa, fb) << f.name << " frame " << t;
+    }
+  EXPECT_NEAR(a.number("omega"), 1.0, 1e-12);
+  EXPECT_TRUE(fs::exists(dir1 / "dem.json"));
+  EXPECT_TRUE(fs::exists(dir1 / "case.resolved.toml"));
+}
+
+TEST(DemRun, TooLargeATimeStepIsRejectedWithItsBound) {
+  auto c = small_case();
+  c.dem.dt = 0.01;
+  try {
+    dem_settings(c, small_packing());
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("dem.dt"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("t_col / 10"), std::string::npos);
+  }
+}
+
+TEST(DemRun, ExcessiveOverlapStopsTheRunNamingTheParticles) {
+  auto p = small_packing();
+  // push one disk deep into its neighbour
+  std::size_t i = 0;
+  while (p.species[i] != kMobile) ++i;
+  std::size_t j = i + 1;
+  while (p.species[j] != kMobile) ++j;
+  p.x[i] = p.x[j];
+  p.z[i] = p.z[j] + 0.3;
+  try {
+    Engine e(p, dem_settings(small_case(), p).params);
+    e.run(10);
+    FAIL() << "expected a RunError";
+  } catch (const RunError& err) {
+    EXPECT_NE(std::string(err.what()).find("exceeds dem.max_overlap_d"), std::string::npos) << err.what();
+  }
+}
