@@ -315,10 +315,12 @@ int cmd_prepare(const std::string& case_file, const std::string& out, int thread
 }
 
 int cmd_dem(const std::string& case_file, const std::string& out, const std::string& packing_file,
-            std::int64_t steps, int threads, bool as_json) {
+            std::int64_t steps, int threads, bool resume, bool as_json) {
   const auto c = gw::read_case(case_file);
   gd::Packing p;
-  if (packing_file.empty()) {
+  if (resume) {
+    p = gd::read_packing(std::filesystem::path(out) / "packing.gwp");  // the run's own start
+  } else if (packing_file.empty()) {
     gw::app::ProgressLine bar("prepare", "%", 100.0);
     p = gd::prepare_packing(c, threads, [&](double f) { return bar(f); });
     std::filesystem::create_directories(out);
@@ -330,6 +332,7 @@ int cmd_dem(const std::string& case_file, const std::string& out, const std::str
   gd::DemRunOptions opt;
   opt.steps = steps;
   opt.threads = threads;
+  opt.resume = resume;
   const auto settings = gd::dem_settings(c, p);
   std::fprintf(stderr, "dt = %.6g tau (%lld steps/period), omega tau = %.5g; gamma_n %.5g (pair) %.5g (wall) 1/tau; "
                "restitution at dt %.4f (pair) %.4f (wall); textbook t_col %.5g (pair) %.5g (wall) tau\n",
@@ -442,6 +445,8 @@ int main(int argc, char** argv) {
   dem->add_option("--packing", packing_file, "packing (granwave .gwp or LAMMPS data file); default: prepare one");
   dem->add_option("--steps", dem_steps, "run exactly N steps instead of the case's periods");
   dem->add_option("--threads", threads, "OpenMP threads")->capture_default_str();
+  bool resume = false;
+  dem->add_flag("--resume", resume, "continue an interrupted run from OUT/checkpoint.bin");
   dem->add_flag("--json", json_out, "print a JSON summary (particles, steps, wall_seconds, particle_steps_per_second)");
 
   bool keys = false;
@@ -468,7 +473,7 @@ int main(int argc, char** argv) {
     if (an->parsed()) return cmd_analyse(fields_file, out_dir, blocks, json_out);
     if (prep->parsed() || dem->parsed()) gw::app::install_stop_handlers();
     if (prep->parsed()) return cmd_prepare(case_file, out_dir, threads, json_out);
-    if (dem->parsed()) return cmd_dem(case_file, out_dir, packing_file, dem_steps, threads, json_out);
+    if (dem->parsed()) return cmd_dem(case_file, out_dir, packing_file, dem_steps, threads, resume, json_out);
     if (fit->parsed()) return cmd_fit(fa);
     if (cont_cmd->parsed()) {
       gw::app::install_stop_handlers();

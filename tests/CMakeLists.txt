@@ -27,3 +27,8 @@ set_tests_properties(mpi.two_ranks_match_one PROPERTIES LABELS "mpi" TIMEOUT 300
 add_test(NAME cli.end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
 set_tests_properties(cli.end_to_end PROPERTIES LABELS "cli" TIMEOUT 300)
+
+# DEM checkpoints: kill -9 and SIGINT, then --resume, bitwise against an uninterrupted run.
+add_test(NAME dem.resume_bitwise
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/resume_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
+set_tests_properties(dem.resume_bitwise PROPERTIES LABELS "cli" TIMEOUT 300)

@@ -12,8 +12,62 @@
 #include "granwave/core/units.hpp"
 #include "granwave/core/version.hpp"
 #include "granwave/dem/measure.hpp"
+#include "granwave/dem/packing_io.hpp"
+
+#include <fstream>
 
 namespace granwave::dem {
+
+namespace {
+
+struct Checkpoint {
+  std::string case_text;
+  std::int64_t step = 0;
+  double time = 0;
+  std::int64_t windows = 0;
+  std::vector<double> x, z, vx, vz, w, fx, fz, tq, xb, zb;
+};
+
+// checkpoint.bin: "granwave-checkpoint 1\n", the case text's length and text, step, time,
+// windows, particle count, then the ten arrays (doubles).
+void write_checkpoint(const std::filesystem::path& file, const Checkpoint& c) {
+  std::string s = "granwave-checkpoint 1\n";
+  auto put = [&](const void* p, std::size_t n) { s.append(static_cast<const char*>(p), n); };
+  const std::uint64_t len = c.case_text.size(), n = c.x.size();
+  put(&len, sizeof len);
+  s += c.case_text;
+  put(&c.step, sizeof c.step);
+  put(&c.time, sizeof c.time);
+  put(&c.windows, sizeof c.windows);
+  put(&n, sizeof n);
+  for (const auto* v : {&c.x, &c.z, &c.vx, &c.vz, &c.w, &c.fx, &c.fz, &c.tq, &c.xb, &c.zb}) put(v->data(), v->size() * sizeof(double));
+  write_file_atomic(file, s);
+}
+
+Checkpoint read_checkpoint(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw InputError({{file.string(), "", "", "no checkpoint to resume from (run without --resume)"}});
+  std::string magic;
+  std::getline(in, magic);
+  if (magic != "granwave-checkpoint 1") throw InputError({{file.string(), "", "", "not a granwave checkpoint"}});
+  Checkpoint c;
+  std::uint64_t len = 0, n = 0;
+  in.read(reinterpret_cast<char*>(&len), sizeof len);
+  c.case_text.resize(len);
+  in.read(c.case_text.data(), static_cast<std::streamsize>(len));
+  in.read(reinterpret_cast<char*>(&c.step), sizeof c.step);
+  in.read(reinterpret_cast<char*>(&c.time), sizeof c.time);
+  in.read(reinterpret_cast<char*>(&c.windows), sizeof c.windows);
+  in.read(reinterpret_cast<char*>(&n), sizeof n);
+  for (auto* v : {&c.x, &c.z, &c.vx, &c.vz, &c.w, &c.fx, &c.fz, &c.tq, &c.xb, &c.zb}) {
+    v->resize(n);
+    in.read(reinterpret_cast<char*>(v->data()), static_cast<std::streamsize>(n * sizeof(double)));
+  }
+  if (!in) throw InputError({{file.string(), "", "", "truncated checkpoint"}});
+  return c;
+}
+
+}  // namespace
 
 DemSettings dem_settings(const Case& c, const Packing& p) {
   const auto& k = c.contact;
@@ -118,16 +172,43 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
                     {"time_unit_tau", 1.0 / tm},
                     {"temperature_sign", std::string("T = <e^2> - <e>^2 (the variance; the letter prints its negative)")},
                     {"case", to_toml(c)}};
-  FieldsWriter writer(out / "fields.nc", lay);
   const std::int64_t snap_step = c.dem.snapshot_period >= 0
                                      ? static_cast<std::int64_t>(std::llround(c.dem.snapshot_period * static_cast<double>(settings.steps_per_period)))
                                      : -1;
   const std::int64_t snap_every = c.dem.snapshot_every_periods * settings.steps_per_period;
+  const std::int64_t ckpt_every = c.dem.checkpoint_periods * settings.steps_per_period;
+  const std::size_t frame_values = FieldSampler::specs().size() * nx * nz;
+  const std::string case_text = to_toml(c);
+  const auto frames_file = out / "frames.bin", ckpt_file = out / "checkpoint.bin";
+
+  std::int64_t start_step = 0, written = 0;
+  if (opt.resume) {
+    const auto ck = read_checkpoint(ckpt_file);
+    if (ck.case_text.substr(ck.case_text.find('[')) != case_text.substr(case_text.find('[')))
+      throw InputError({{ckpt_file.string(), "", "", "was written for a different case; resume with the same case file"}});
+    if (ck.x.size() != e.n) throw InputError({{ckpt_file.string(), "", "", "was written for a different packing"}});
+    e.x = ck.x; e.z = ck.z; e.vx = ck.vx; e.vz = ck.vz; e.w = ck.w; e.fx = ck.fx; e.fz = ck.fz; e.tq = ck.tq;
+    e.restore(ck.time, ck.step, ck.xb, ck.zb);
+    start_step = ck.step;
+    written = ck.windows;
+    std::filesystem::resize_file(frames_file, static_cast<std::uintmax_t>(written) * (2 + frame_values) * sizeof(double));
+  } else {
+    write_packing(out / "packing.gwp", packing);
+    std::ofstream(frames_file, std::ios::binary | std::ios::trunc);
+    std::error_code ec;
+    std::filesystem::remove(ckpt_file, ec);
+  }
+  std::ofstream frames_out(frames_file, std::ios::binary | std::ios::app);
+  auto checkpoint = [&]() {
+    frames_out.flush();
+    Checkpoint ck{case_text, e.steps(), e.time(), written, e.x, e.z, e.vx, e.vz, e.w, e.fx, e.fz, e.tq,
+                  e.x_at_build(), e.z_at_build()};
+    write_checkpoint(ckpt_file, ck);
+  };
+
   const auto t0 = clock::now();
   std::vector<std::vector<double>> frames;
-  std::vector<const double*> ptrs(frames.size());
-  std::int64_t written = 0;
-  for (std::int64_t s = 1; s <= total_steps; ++s) {
+  for (std::int64_t s = start_step + 1; s <= total_steps; ++s) {
     e.step();
     if (s % c.dem.sample_interval == 0) sampler.sample(e);
     const bool snapshot = (snap_step >= 0 && s == std::max<std::int64_t>(1, snap_step)) ||
@@ -138,23 +219,50 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
     }
     if (s % settings.steps_per_window == 0) {
       sampler.finish_window(frames);
-      ptrs.clear();
-      for (const auto& f : frames) ptrs.push_back(f.data());
       const double w0 = static_cast<double>(written) * settings.period / static_cast<double>(W);
-      writer.append(w0 * tm, (w0 + settings.period / static_cast<double>(W)) * tm, ptrs);
+      const double bounds[2] = {w0 * tm, (w0 + settings.period / static_cast<double>(W)) * tm};
+      frames_out.write(reinterpret_cast<const char*>(bounds), sizeof bounds);
+      for (const auto& f : frames)
+        frames_out.write(reinterpret_cast<const char*>(f.data()), static_cast<std::streamsize>(f.size() * sizeof(double)));
       ++written;
-      if (progress && !progress(static_cast<double>(s) / static_cast<double>(total_steps)))
-        throw RunError("interrupted at step " + std::to_string(s) + " (t = " + std::to_string(e.time()) + " tau)");
+      if (ckpt_every > 0 && s % ckpt_every == 0 && s < total_steps) checkpoint();
+      if (progress && !progress(static_cast<double>(s) / static_cast<double>(total_steps))) {
+        checkpoint();
+        throw RunError("interrupted at step " + std::to_string(s) + " (t = " + std::to_string(e.time()) +
+                       " tau); a checkpoint is in " + ckpt_file.string() + ": continue with --resume");
+      }
     }
   }
   const double wall = std::chrono::duration<double>(clock::now() - t0).count();
-  writer.close();
+  frames_out.close();
+  {
+    // fields.nc from the frames, one window at a time: memory stays one frame.
+    FieldsWriter writer(out / "fields.nc", lay);
+    std::ifstream in(frames_file, std::ios::binary);
+    std::vector<double> rec(2 + frame_values);
+    std::vector<const double*> ptrs;
+    for (std::int64_t wi = 0; wi < written; ++wi) {
+      in.read(reinterpret_cast<char*>(rec.data()), static_cast<std::streamsize>(rec.size() * sizeof(double)));
+      if (!in) throw RunError(frames_file.string() + ": truncated at window " + std::to_string(wi));
+      ptrs.clear();
+      for (std::size_t f = 0; f < FieldSampler::specs().size(); ++f) ptrs.push_back(rec.data() + 2 + f * nx * nz);
+      writer.append(rec[0], rec[1], ptrs);
+    }
+    writer.close();
+  }
+  write_packing(out / "final.gwp", e.packing());
+  {
+    std::error_code ec;
+    std::filesystem::remove(frames_file, ec);
+    std::filesystem::remove(ckpt_file, ec);
+  }
   DemRunSummary sum;
   sum.particles = e.n_mobile;
   sum.steps = total_steps;
   sum.windows = written;
   sum.wall_seconds = wall;
-  sum.particle_steps_per_second = wall > 0 ? static_cast<double>(e.n_mobile) * static_cast<double>(total_steps) / wall : 0;
+  // The rate counts the steps this process ran (a resumed run ran fewer than total_steps).
+  sum.particle_steps_per_second = wall > 0 ? static_cast<double>(e.n_mobile) * static_cast<double>(total_steps - start_step) / wall : 0;
   sum.settings = settings;
   sum.profile = e.profile;
   nlohmann::json j{{"particles", sum.particles}, {"steps", sum.steps}, {"windows", sum.windows},

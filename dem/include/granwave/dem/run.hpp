@@ -32,6 +32,7 @@ Packing prepare_packing(const Case& c, int threads, const Progress& progress = {
 struct DemRunOptions {
   std::int64_t steps = -1;  // exactly this many steps instead of the case's periods
   int threads = 1;
+  bool resume = false;      // continue from OUT/checkpoint.bin (same case, same packing)
 };
 
 struct DemRunSummary {
@@ -42,6 +43,12 @@ struct DemRunSummary {
   StepProfile profile;
 };
 
+// The run directory while a run is under way: packing.gwp (the start), frames.bin (the window
+// means written so far, raw doubles), checkpoint.bin (the state at the last checkpoint, at a
+// window boundary: engine state, the neighbour list's reference positions, the frame count).
+// A run interrupted by SIGINT/SIGTERM writes a checkpoint before it stops; after kill -9 the
+// last periodic one is used. --resume continues to a result bitwise identical to an
+// uninterrupted run; fields.nc and final.gwp are written only when the run is complete.
 DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesystem::path& out,
                       const DemRunOptions& options, const Progress& progress = {});
 

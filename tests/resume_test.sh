@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# kill -9 and SIGINT during a driven DEM run, then --resume: the final state and fields must be
+# bitwise identical to an uninterrupted run (with a different thread count, too).
+set -u
+gw=$1
+src=$2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fails=0 passes=0
+check() { local name=$1; shift; if "$@"; then passes=$((passes + 1)); else echo "FAIL: $name"; fails=$((fails + 1)); fi; }
+cat > "$tmp/case.toml" <<TOML
+[system]
+particles = 400
+width_d = 20
+seed = 11
+[drive]
+wavelength_d = 20
+periods = 16
+discard_periods = 2
+[sampling]
+nx = 8
+nz = 8
+[dem]
+checkpoint_periods = 2
+TOML
+"$gw" prepare "$tmp/case.toml" --out "$tmp/p" > /dev/null 2>&1
+check "prepare exits 0" test -s "$tmp/p/packing.gwp"
+"$gw" dem "$tmp/case.toml" --out "$tmp/full" --packing "$tmp/p/packing.gwp" > /dev/null 2>&1
+check "uninterrupted run exits 0" test -s "$tmp/full/final.gwp"
+same() {
+  cmp -s "$tmp/full/final.gwp" "$1/final.gwp" &&
+    [ "$(ncdump -v E,T,szz "$tmp/full/fields.nc" | tail -n +25 | md5sum)" = "$(ncdump -v E,T,szz "$1/fields.nc" | tail -n +25 | md5sum)" ]
+}
+# kill -9 once a checkpoint exists
+"$gw" dem "$tmp/case.toml" --out "$tmp/k" --packing "$tmp/p/packing.gwp" --threads 2 > /dev/null 2>&1 &
+pid=$!
+for _ in $(seq 200); do [ -e "$tmp/k/checkpoint.bin" ] && break; sleep 0.05; done
+kill -9 $pid 2> /dev/null
+wait $pid 2> /dev/null
+check "killed run left no fields.nc" test ! -e "$tmp/k/fields.nc"
+check "killed run left a checkpoint" test -e "$tmp/k/checkpoint.bin"
+"$gw" dem "$tmp/case.toml" --out "$tmp/k" --resume > /dev/null 2>&1
+check "resume after kill -9 exits 0" test $? -eq 0
+check "resume after kill -9 is bitwise identical" same "$tmp/k"
+check "resume cleans up frames and checkpoint" test ! -e "$tmp/k/frames.bin" -a ! -e "$tmp/k/checkpoint.bin"
+# SIGINT: the run writes a checkpoint and exits 1
+"$gw" dem "$tmp/case.toml" --out "$tmp/i" --packing "$tmp/p/packing.gwp" > /dev/null 2> "$tmp/i.err" &
+pid=$!
+for _ in $(seq 200); do [ -e "$tmp/i/frames.bin" ] && [ -s "$tmp/i/frames.bin" ] && break; sleep 0.05; done
+kill -INT $pid
+wait $pid
+rc=$?
+check "SIGINT exits 1" test $rc -eq 1
+check "SIGINT message says how to resume" grep -q -- "--resume" "$tmp/i.err"
+"$gw" dem "$tmp/case.toml" --out "$tmp/i" --resume > /dev/null 2>&1
+check "resume after SIGINT is bitwise identical" same "$tmp/i"
+# a different case cannot resume
+sed 's/periods = 16/periods = 17/' "$tmp/case.toml" > "$tmp/other.toml"
+"$gw" dem "$tmp/case.toml" --out "$tmp/o" --packing "$tmp/p/packing.gwp" > /dev/null 2>&1 &
+pid=$!
+for _ in $(seq 200); do [ -e "$tmp/o/checkpoint.bin" ] && break; sleep 0.05; done
+kill -9 $pid 2> /dev/null; wait $pid 2> /dev/null
+"$gw" dem "$tmp/other.toml" --out "$tmp/o" --resume > /dev/null 2> "$tmp/o.err"
+check "resume with another case exits 2" test $? -eq 2
+echo "$passes passed, $fails failed"
+test $fails -eq 0
