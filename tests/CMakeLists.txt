@@ -32,3 +32,10 @@ set_tests_properties(cli.end_to_end PROPERTIES LABELS "cli" TIMEOUT 300)
 add_test(NAME dem.resume_bitwise
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/resume_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
 set_tests_properties(dem.resume_bitwise PROPERTIES LABELS "cli" TIMEOUT 300)
+
+# Opt-in: LAMMPS (Debian's lammps) on the shared packing against the engine. ctest -L lammps
+add_executable(granwave_lammps_tests test_lammps_crosscheck.cpp)
+target_link_libraries(granwave_lammps_tests PRIVATE granwave::dem GTest::gtest GTest::gtest_main)
+target_compile_definitions(granwave_lammps_tests PRIVATE GRANWAVE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_test(NAME lammps.driven_kinetic_energy COMMAND granwave_lammps_tests)
+set_tests_properties(lammps.driven_kinetic_energy PROPERTIES LABELS "lammps" TIMEOUT 600)
