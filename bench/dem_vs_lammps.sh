@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# granwave vs LAMMPS on the same driven packings (the shared deck in ../shared/anchors/lammps),
+# alternating, 1 and 2 threads/ranks, at 10,000 and 40,000 disks; prints particle-steps per
+# second and the ratios, and records them in bench/results/dem-vs-lammps-<date>.csv.
+# Needs Debian's lammps (apt-get install lammps). REPS=2 by default.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+deck=${DECK:-../shared/anchors/lammps}
+reps=${REPS:-2}
+cmake --preset release > /dev/null && cmake --build --preset release --target granwave > /dev/null
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+cp "$deck"/run_driven.in "$deck"/params.in "$work"/ && mkdir -p "$work/data" && cp "$deck"/data/packed_N*.data "$work/data/"
+out=bench/results/dem-vs-lammps-$(date +%Y%m%d).csv
+mkdir -p bench/results
+{
+  echo "# command: bench/dem_vs_lammps.sh (REPS=$reps); revision $(git describe --always --dirty)"
+  echo "# machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(free -g | awk '/Mem/{print $2}') GiB; LAMMPS $(dpkg-query -W -f='${Version}' lammps 2>/dev/null)"
+  echo "code,particles,workers,repeat,steps,wall_seconds,particle_steps_per_second"
+} > "$out"
+for cfg in "10000 125 5000" "40000 250 2000"; do
+  set -- $cfg
+  N=$1 L=$2 S=$3
+  for w in 1 2; do
+    for r in $(seq "$reps"); do
+      if [ "$w" -eq 1 ]; then
+        (cd "$work" && OMP_NUM_THREADS=1 lmp -in run_driven.in -var N $N -var L $L -var nsteps $S -log log.$N.$w.$r -screen none)
+      else
+        (cd "$work" && OMP_NUM_THREADS=1 mpirun --allow-run-as-root --oversubscribe -np 2 lmp -in run_driven.in -var N $N -var L $L -var nsteps $S -log log.$N.$w.$r -screen none)
+      fi
+      loop=$(grep -m1 "^Loop time" "$work/log.$N.$w.$r" | awk '{print $4}')
+      echo "lammps,$N,$w,$r,$S,$loop,$(awk -v n=$N -v s=$S -v t=$loop 'BEGIN{printf "%.4g", n*s/t}')" >> "$out"
+      j=$(./build/release/granwave dem bench/lammps_N$N.toml --out "$work/gw" --packing "$work/data/packed_N$N.data" --steps $S --threads $w --json 2>/dev/null)
+      t=$(echo "$j" | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['wall_seconds'])")
+      echo "granwave,$N,$w,$r,$S,$t,$(awk -v n=$N -v s=$S -v t=$t 'BEGIN{printf "%.4g", n*s/t}')" >> "$out"
+    done
+  done
+done
+cat "$out"
+/usr/bin/python3 - "$out" <<'PY'
+import csv, sys
+rows = [r for r in csv.reader(open(sys.argv[1])) if r and r[0] in ("granwave", "lammps")]
+best = {}
+for code, n, w, rep, s, t, ps in rows:
+    k = (code, int(n), int(w)); best[k] = max(best.get(k, 0), float(ps))
+print("best particle-steps/s and ratio granwave / LAMMPS (same workers):")
+for n in (10000, 40000):
+    for w in (1, 2):
+        g, l = best.get(("granwave", n, w)), best.get(("lammps", n, w))
+        if g and l: print(f"  N={n:6d} workers={w}: granwave {g:.3g}, LAMMPS {l:.3g}, ratio {g/l:.2f}")
+    g1, g2 = best.get(("granwave", n, 1)), best.get(("granwave", n, 2))
+    if g1 and g2: print(f"  N={n:6d}: granwave 2 threads / 1 thread = {g2/g1:.2f}")
+PY
