@@ -36,6 +36,25 @@ void add(Packing& p, double x, double z, double vx, double vz, double r, Species
   p.species.push_back(s);
 }
 
+// A jittered block of rows x cols disks (radii 0.5 +- 2.5 %, random velocities) between two
+// rows of wall disks at z = 0 and z = height, in a strip of the given width.
+Packing walled_gas(int width, double height, int rows, int cols, double spacing, double z0,
+                   std::uint64_t seed) {
+  Packing p = empty_box(width);
+  for (int i = 0; i < width; ++i) {
+    add(p, i + 0.5, 0.0, 0, 0, 0.5, kBottomWall);
+    add(p, i + 0.5, height, 0, 0, 0.5, kTopWall);
+  }
+  p.z_bot = 0.0;
+  p.z_top = height;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int row = 0; row < rows; ++row)
+    for (int col = 0; col < cols; ++col)
+      add(p, 0.6 + col * 1.15 + 0.05 * u(rng), z0 + row * spacing, u(rng), u(rng), 0.5 + 0.025 * u(rng));
+  return p;
+}
+
 struct Collision {
   double restitution, duration;
 };
@@ -189,18 +208,7 @@ TEST(DemContact, SlidingDiskSpinsUpAndRolls) {
 }
 
 double energy_drift(double dt) {
-  Packing p = empty_box(12);
-  for (int i = 0; i < 12; ++i) {
-    add(p, i + 0.5, 0.0, 0, 0, 0.5, kBottomWall);
-    add(p, i + 0.5, 9.0, 0, 0, 0.5, kTopWall);
-  }
-  p.z_bot = 0.0;
-  p.z_top = 9.0;
-  std::mt19937_64 rng(3);
-  std::uniform_real_distribution<double> u(-1, 1);
-  for (int row = 0; row < 6; ++row)
-    for (int col = 0; col < 10; ++col)
-      add(p, 0.6 + col * 1.15 + 0.05 * u(rng), 1.4 + row * 1.2, u(rng), u(rng), 0.5 + 0.025 * u(rng));
+  const Packing p = walled_gas(12, 9.0, 6, 10, 1.2, 1.4, 3);
   auto prm = engine_params(4000, 1.0, 0.0, 0.5, 1.0, 0.0, 0.5, DampingMode::clipped, dt, 0.25, 0.5);
   Engine e(p, prm);
   const double t_col = 0.0351;
@@ -241,18 +249,7 @@ TEST(DemConservation, MomentumOfAnIsolatedGas) {
 }
 
 TEST(DemDeterminism, OneAndTwoThreadsGiveBitwiseIdenticalStates) {
-  Packing p = empty_box(20);
-  for (int i = 0; i < 20; ++i) {
-    add(p, i + 0.5, 0.0, 0, 0, 0.5, kBottomWall);
-    add(p, i + 0.5, 12.0, 0, 0, 0.5, kTopWall);
-  }
-  p.z_bot = 0;
-  p.z_top = 12;
-  std::mt19937_64 rng(5);
-  std::uniform_real_distribution<double> u(-1, 1);
-  for (int row = 0; row < 9; ++row)
-    for (int col = 0; col < 17; ++col)
-      add(p, 0.6 + col * 1.15 + 0.05 * u(rng), 1.3 + row * 1.15, u(rng), u(rng), 0.5 + 0.025 * u(rng));
+  const Packing p = walled_gas(20, 12.0, 9, 17, 1.15, 1.3, 5);
   WallMotion m;
   m.amplitude = 0.3;
   m.omega = 4.0;

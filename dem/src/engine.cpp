@@ -279,16 +279,25 @@ void Engine::check_sanity() const {
   }
 }
 
-void Engine::step() {
-  const auto t0 = std::chrono::steady_clock::now();
-  const double dt = params_.dt, h = 0.5 * dt;
-  const double L = width_;
+void Engine::half_kick() {
+  const double h = 0.5 * params_.dt;
 #pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (inv_mass[i] == 0) continue;
     vx[i] += h * fx[i] * inv_mass[i];
     vz[i] += h * fz[i] * inv_mass[i];
     w[i] += h * tq[i] * inv_inertia[i];
+  }
+}
+
+void Engine::step() {
+  const auto t0 = std::chrono::steady_clock::now();
+  const double dt = params_.dt;
+  const double L = width_;
+  half_kick();
+#pragma omp parallel for num_threads(threads_) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (inv_mass[i] == 0) continue;
     x[i] += dt * vx[i];
     z[i] += dt * vz[i];
     if (x[i] >= L) x[i] -= L;
@@ -303,13 +312,7 @@ void Engine::step() {
   }
   compute_forces();
   const auto t1 = std::chrono::steady_clock::now();
-#pragma omp parallel for num_threads(threads_) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (inv_mass[i] == 0) continue;
-    vx[i] += h * fx[i] * inv_mass[i];
-    vz[i] += h * fz[i] * inv_mass[i];
-    w[i] += h * tq[i] * inv_inertia[i];
-  }
+  half_kick();
   ++steps_;
   profile.integrate_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
 }

@@ -103,6 +103,7 @@ class Engine {
 
  private:
   void place_walls(double t);
+  void half_kick();  // v += (dt/2) F/m, w += (dt/2) tau/I for the mobile disks
   void build_neighbours();
   bool needs_rebuild() const;
   void compute_forces();
