@@ -1,10 +1,13 @@
 // Opt-in (label "lammps"; needs Debian's lammps): the shared 10,000-disk packing driven by the
 // shared LAMMPS deck and by granwave's engine with the same (textbook, unclipped) law, dt and
-// drive; the kinetic energy per disk agrees within 1 % over the first 2,000 steps.
+// drive; the kinetic and the elastic energy agree within 1 % over the first 2,000 steps. LAMMPS'
+// granular pair styles report no pair energy, so its elastic energy is computed here from its
+// dumped positions and radii (1/2 k_n delta^2 over every contact with a mobile disk).
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -26,7 +29,7 @@ constexpr int kSteps = 2000, kEvery = 100;
 constexpr double kAgreement = 0.01;
 }  // namespace
 
-TEST(Lammps, DrivenKineticEnergyAgrees) {
+TEST(Lammps, DrivenKineticAndElasticEnergiesAgree) {
   if (std::system("command -v lmp > /dev/null 2>&1") != 0) GTEST_SKIP() << "lmp not installed";
   const auto work = fs::temp_directory_path() / "granwave_lammps";
   fs::remove_all(work);
@@ -35,7 +38,7 @@ TEST(Lammps, DrivenKineticEnergyAgrees) {
   fs::copy_file(kDeck / "data" / "packed_N10000.data", work / "data" / "packed_N10000.data");
   std::ostringstream cmd;
   cmd << "cd " << work << " && lmp -in run_driven.in -var N 10000 -var L 125 -var nsteps " << kSteps
-      << " -var thevery " << kEvery << " -var PAIR granular -log log.lammps -screen none";
+      << " -var thevery " << kEvery << " -var DUMP " << kEvery << " -var PAIR granular -log log.lammps -screen none";
   ASSERT_EQ(std::system(cmd.str().c_str()), 0);
   std::vector<double> lmp_ke;
   {
@@ -54,6 +57,39 @@ TEST(Lammps, DrivenKineticEnergyAgrees) {
   }
   ASSERT_EQ(lmp_ke.size(), static_cast<std::size_t>(kSteps / kEvery + 1));
 
+  // Elastic energy of every dumped frame: sort by height, sweep pairs within reach.
+  std::vector<double> lmp_el;
+  {
+    std::ifstream in(work / "dump_run_N10000.lammpstrj");
+    std::string line;
+    const double L = 125.0;
+    while (std::getline(in, line)) {
+      if (line.rfind("ITEM: NUMBER OF ATOMS", 0) != 0) continue;
+      std::size_t n = 0;
+      in >> n;
+      while (std::getline(in, line) && line.rfind("ITEM: ATOMS", 0) != 0) {}
+      struct A { double x, z, r; int type; };
+      std::vector<A> a(n);
+      for (auto& q : a) {
+        double id, vx, vy, w, fx, fy;
+        in >> id >> q.type >> q.r >> q.x >> q.z >> vx >> vy >> w >> fx >> fy;
+      }
+      std::sort(a.begin(), a.end(), [](const A& u, const A& v) { return u.z < v.z; });
+      double el = 0;
+      for (std::size_t i = 0; i < n; ++i)
+        for (std::size_t j = i + 1; j < n && a[j].z - a[i].z < a[i].r + 0.55; ++j) {
+          if (a[i].type != 1 && a[j].type != 1) continue;
+          double dx = a[i].x - a[j].x;
+          dx -= L * std::round(dx / L);
+          const double dz = a[i].z - a[j].z, rs = a[i].r + a[j].r;
+          const double r2 = dx * dx + dz * dz;
+          if (r2 < rs * rs) el += 0.5 * 4000.0 * std::pow(rs - std::sqrt(r2), 2);
+        }
+      lmp_el.push_back(el / 10000.0);
+    }
+  }
+  ASSERT_EQ(lmp_el.size(), lmp_ke.size());
+
   const auto p = read_lammps_data(kDeck / "data" / "packed_N10000.data");
   auto prm = engine_params(4000, 0.9, 0.1, 0.5, 0.1, 0.9, 0.5, DampingMode::textbook, kDt, 0.2, 0.5);
   Engine e(p, prm, 2);
@@ -63,14 +99,14 @@ TEST(Lammps, DrivenKineticEnergyAgrees) {
   m.k = 2 * M_PI / p.width;
   e.set_wall_motion(m);
   const double N = static_cast<double>(e.n_mobile);
-  double worst = 0, scale = 0;
+  double worst_ke = 0, worst_el = 0;
   for (int s = 0; s <= kSteps; s += kEvery) {
     if (s > 0) e.run(kEvery);
-    const double ke = e.kinetic_energy() / N;
-    const double ref = lmp_ke[static_cast<std::size_t>(s / kEvery)];
-    scale = std::max(scale, ref);
-    if (s > 0) worst = std::max(worst, std::abs(ke - ref) / ref);
+    const auto k = static_cast<std::size_t>(s / kEvery);
+    if (s > 0) worst_ke = std::max(worst_ke, std::abs(e.kinetic_energy() / N - lmp_ke[k]) / lmp_ke[k]);
+    worst_el = std::max(worst_el, std::abs(e.elastic_energy() / N - lmp_el[k]) / lmp_el[k]);
   }
-  std::printf("kinetic energy per disk: largest relative difference from LAMMPS %.3e\n", worst);
-  EXPECT_LT(worst, kAgreement) << "largest relative difference of the kinetic energy per disk";
+  std::printf("largest relative difference from LAMMPS: kinetic %.3e, elastic %.3e (per disk)\n", worst_ke, worst_el);
+  EXPECT_LT(worst_ke, kAgreement) << "kinetic energy per disk";
+  EXPECT_LT(worst_el, kAgreement) << "elastic energy per disk";
 }
