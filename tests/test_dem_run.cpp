@@ -41,9 +41,10 @@ TEST(DemPrepare, ReachesTheTargetVolumeFractionAndRelaxes) {
 }
 
 TEST(Validation, DemCompressionSpeedsFourApartGiveTheSamePressure) {
-  // Long (about a minute): the quick case's 2,000 disks compressed at 0.5 and 0.125 d/tau.
+  // Long (about a minute): 2,000 disks (cases/validation/compression_dem.toml) compressed at
+  // 0.5 and 0.125 d/tau.
   // (300 disks are too few: their pressures differ by 27 % from packing to packing.)
-  auto c = read_case(fs::path(GRANWAVE_SOURCE_DIR) / "cases" / "quick.toml");
+  auto c = read_case(fs::path(GRANWAVE_SOURCE_DIR) / "cases" / "validation" / "compression_dem.toml");
   c.preparation.compression_speed_d = 0.5;
   const auto fast = prepare_packing(c, 2);
   c.preparation.compression_speed_d = 0.125;
