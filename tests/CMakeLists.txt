@@ -39,3 +39,8 @@ target_link_libraries(granwave_lammps_tests PRIVATE granwave::dem GTest::gtest G
 target_compile_definitions(granwave_lammps_tests PRIVATE GRANWAVE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_test(NAME lammps.driven_energies COMMAND granwave_lammps_tests)
 set_tests_properties(lammps.driven_energies PROPERTIES LABELS "lammps" TIMEOUT 600)
+
+# Opt-in: the quick case end to end (prepare, dem, analyse, fit) in under 3 minutes.
+add_test(NAME validation.quick_case
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/quick_case.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
+set_tests_properties(validation.quick_case PROPERTIES LABELS "validation" TIMEOUT 600)
