@@ -3,14 +3,7 @@
 set -u
 gw=$1
 src=$2
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fails=0 passes=0
-check() {  # check NAME CONDITION...
-  local name=$1
-  shift
-  if "$@"; then passes=$((passes + 1)); else echo "FAIL: $name"; fails=$((fails + 1)); fi
-}
+source "$(dirname "$0")/check_lib.sh"
 py=/usr/bin/python3
 
 "$gw" --version > "$tmp/v" 2>&1
@@ -97,5 +90,4 @@ check "fit of a missing file exits 2" test $? -eq 2
 "$gw" analyse /nonexistent.nc --out "$tmp/x" > /dev/null 2>&1
 check "analyse of a missing file exits 2" test $? -eq 2
 
-echo "$passes passed, $fails failed"
-test $fails -eq 0
+finish

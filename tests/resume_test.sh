@@ -4,10 +4,7 @@
 set -u
 gw=$1
 src=$2
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fails=0 passes=0
-check() { local name=$1; shift; if "$@"; then passes=$((passes + 1)); else echo "FAIL: $name"; fails=$((fails + 1)); fi; }
+source "$(dirname "$0")/check_lib.sh"
 cat > "$tmp/case.toml" <<TOML
 [system]
 particles = 400
@@ -62,5 +59,4 @@ for _ in $(seq 200); do [ -e "$tmp/o/checkpoint.bin" ] && break; sleep 0.05; don
 kill -9 $pid 2> /dev/null; wait $pid 2> /dev/null
 "$gw" dem "$tmp/other.toml" --out "$tmp/o" --resume > /dev/null 2> "$tmp/o.err"
 check "resume with another case exits 2" test $? -eq 2
-echo "$passes passed, $fails failed"
-test $fails -eq 0
+finish
