@@ -200,7 +200,7 @@ bool Engine::needs_rebuild() const {
 #pragma omp parallel for num_threads(threads_) reduction(|| : rebuild) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     double dx = x[i] - xb_[i];
-    dx -= width_ * std::round(dx / width_);
+    dx = dx > 0.5 * width_ ? dx - width_ : (dx < -0.5 * width_ ? dx + width_ : dx);
     const double dz = z[i] - zb_[i];
     rebuild = rebuild || dx * dx + dz * dz > lim;
   }
@@ -214,18 +214,20 @@ void Engine::compute_forces() {
   const double kn = params_.disk.kn;
   const double L = width_;
   double worst = 0;
-#pragma omp parallel for num_threads(threads_) schedule(static) reduction(max : worst)
+  // Branch-free over the pair list so that g++ vectorises it (with -fno-math-errno for the
+  // square root): pairs apart get zero force through selects, not an early exit. The minimum
+  // image is a compare-and-subtract (|dx| < L holds for stored positions): std::round was a
+  // library call per pair.
+  const double half_L = 0.5 * L;
+#pragma omp parallel for simd num_threads(threads_) schedule(static) reduction(max : worst)
   for (std::size_t p = 0; p < np; ++p) {
     const std::size_t i = pi[p], j = pj[p];
     double dx = x[i] - x[j];
-    dx -= L * std::round(dx / L);
+    dx = dx > half_L ? dx - L : (dx < -half_L ? dx + L : dx);
     const double dz = z[i] - z[j];
     const double r2 = dx * dx + dz * dz;
     const double rs = p_rsum_[p];
-    if (r2 >= rs * rs) {
-      pfx[p] = pfz[p] = pft[p] = pdelta[p] = 0.0;
-      continue;
-    }
+    const bool touching = r2 < rs * rs;
     const double r = std::sqrt(r2);
     const double nx = dx / r, nz = dz / r;
     const double delta = rs - r;
@@ -234,15 +236,16 @@ void Engine::compute_forces() {
     // t = (-n_z, n_x); v_t includes the surface speeds of both disks.
     const double vt = -dvx * nz + dvz * nx - (radius[i] * w[i] + radius[j] * w[j]);
     double fn = kn * delta - p_eta_[p] * vn;
-    if (clip && fn < 0) fn = 0;
+    fn = clip && fn < 0 ? 0.0 : fn;
     const double cap = p_mu_[p] * std::abs(fn);
     const double visc = p_etat_[p] * std::abs(vt);
-    const double ft = vt > 0 ? -std::min(visc, cap) : (vt < 0 ? std::min(visc, cap) : 0.0);
-    pfx[p] = fn * nx - ft * nz;
-    pfz[p] = fn * nz + ft * nx;
-    pft[p] = ft;
-    pdelta[p] = delta;
-    worst = std::max(worst, delta);
+    const double mag = std::min(visc, cap);
+    const double ft = vt > 0 ? -mag : (vt < 0 ? mag : 0.0);
+    pfx[p] = touching ? fn * nx - ft * nz : 0.0;
+    pfz[p] = touching ? fn * nz + ft * nx : 0.0;
+    pft[p] = touching ? ft : 0.0;
+    pdelta[p] = touching ? delta : 0.0;
+    worst = std::max(worst, touching ? delta : 0.0);
   }
   if (worst > params_.max_overlap) check_sanity();
 #pragma omp parallel for num_threads(threads_) schedule(static)

@@ -39,7 +39,7 @@ void FieldSampler::sample(const Engine& en) {
     if (d <= 0) continue;
     const std::size_t i = en.pi[p], j = en.pj[p];
     const double quarter = 0.25 * kn * d * d;
-    const double fm = std::hypot(en.pfx[p], en.pfz[p]);
+    const double fm = std::sqrt(en.pfx[p] * en.pfx[p] + en.pfz[p] * en.pfz[p]);  // hypot is a slow call
     double rx = en.x[i] - en.x[j];
     rx -= width_ * std::round(rx / width_);
     const double rz = en.z[i] - en.z[j];
