@@ -48,11 +48,10 @@ DM create_strip_dm(MPI_Comm comm, const StripProblem& prob, PetscInt dof, const 
   return da;
 }
 
-GatherToZero::GatherToZero(DM da, Vec global) : da_(da) {
+GatherToZero::GatherToZero(DM da) : da_(da) {
   GW_PETSC(DMDACreateNaturalVector(da, &natural_));
   GW_PETSC(VecScatterCreateToZero(natural_, &scatter_, &zero_));
   GW_PETSC(VecGetSize(zero_, &n_));
-  (void)global;
 }
 
 const PetscScalar* GatherToZero::gather(Vec global) {

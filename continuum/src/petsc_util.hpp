@@ -70,7 +70,7 @@ DM create_strip_dm(MPI_Comm comm, const StripProblem& prob, PetscInt dof,
 // Gathers a global DMDA vector to rank 0 in natural (z-major, x fastest, dof innermost) order.
 class GatherToZero {
  public:
-  GatherToZero(DM da, Vec global);
+  explicit GatherToZero(DM da);
   // Returns the gathered values on rank 0 (empty elsewhere).
   const PetscScalar* gather(Vec global);
   [[nodiscard]] PetscInt size() const { return n_; }

@@ -224,7 +224,7 @@ Solution solve_time_domain(const StripProblem& prob, const TimeOptions& opt, Com
   PhaseLock lock(nzn, prob.omega, window, static_cast<std::size_t>(W),
                  static_cast<std::size_t>(opt.periods - opt.discard_periods),
                  static_cast<std::size_t>(opt.blocks));
-  detail::GatherToZero gather(da, acc);
+  detail::GatherToZero gather(da);
   std::vector<double> frame(rank == 0 ? nzn * nxn : 0), amps(nzn);
 
   const double w_end = 1.0 / (3.0 * static_cast<double>(S));
