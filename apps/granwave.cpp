@@ -207,7 +207,7 @@ int cmd_fit(const FitArgs& args) {
   if (!problems.empty()) throw gw::InputError(problems);
 
   std::vector<gw::Profile> profiles;
-  std::vector<gf::ProfileData> data, data_other;
+  std::vector<gf::ProfileData> data;
   gf::Reference ref;
   ref.kn = args.kn;
   for (const auto& file : args.files) {
@@ -222,22 +222,24 @@ int cmd_fit(const FitArgs& args) {
     const double lo = args.z_range.empty() ? p.z.front() + margin : args.z_range[0];
     const double hi = args.z_range.empty() ? p.z.back() - margin : args.z_range[1];
     data.push_back(gf::select_points(p, file, lo, hi, model));
-    // The comparison fits the other model on the same points (two-wave needs the most).
-    data_other.push_back(gf::select_points(p, file, lo, hi, gf::Model::two_wave));
   }
   const double c_star = args.youngs > 0 ? gf::material_speed(ref, args.youngs, args.poisson, args.density) : 0.0;
   json out;
   bool ok = true;
   if (data.size() == 1) {
     const auto f = gf::fit_profile(data[0], model);
-    const auto g = gf::fit_profile(data_other[0], model == gf::Model::plane ? gf::Model::two_wave : gf::Model::plane);
+    // The comparison fits the other model on the same points (when there are enough for it).
+    const auto other = model == gf::Model::plane ? gf::Model::two_wave : gf::Model::plane;
+    const bool comparable = data[0].z.size() > 3;  // two-wave: 6 parameters, 2 values per point
+    const auto g = comparable ? gf::fit_profile(data[0], other) : gf::ProfileFit{};
     out = fit_json(f, data[0], ref, c_star);
     out["file"] = args.files[0];
     const auto& plane = model == gf::Model::plane ? f : g;
     const auto& two = model == gf::Model::plane ? g : f;
     out["comparison"] = {{"plane", {{"chi2", plane.summary.chi2}, {"aic", plane.summary.aic}, {"status", plane.summary.status}}},
                          {"two-wave", {{"chi2", two.summary.chi2}, {"aic", two.summary.aic}, {"status", two.summary.status}}},
-                         {"preferred", two.summary.aic < plane.summary.aic ? "two-wave" : "plane"},
+                         {"preferred", !comparable ? std::string(gf::to_string(model))
+                                       : two.summary.aic < plane.summary.aic ? "two-wave" : "plane"},
                          {"delta_aic", plane.summary.aic - two.summary.aic}};
     ok = f.summary.converged;
     std::fprintf(stderr, "%s fit of %s: %s\n  q = %.8g %+.8gi  (+- %.2g, %.2g)\n  c = %.6g +- %.2g   D = %.6g +- %.2g\n"

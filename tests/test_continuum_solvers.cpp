@@ -9,6 +9,7 @@
 #include "granwave/continuum/solver.hpp"
 #include "granwave/core/case.hpp"
 #include "granwave/core/errors.hpp"
+#include "test_names.hpp"
 
 using namespace granwave;
 using namespace granwave::continuum;
@@ -120,9 +121,7 @@ TEST_P(BothTops, TimeDomainSteadyStateMatchesFrequencyDomain) {
 INSTANTIATE_TEST_SUITE_P(TopBoundaries, BothTops,
                          ::testing::Values(TopBoundary::dirichlet, TopBoundary::neumann,
                                            TopBoundary::absorbing),
-                         [](const ::testing::TestParamInfo<TopBoundary>& param_info) {
-                           return std::string(to_string(param_info.param));
-                         });
+                         top_boundary_name);
 
 TEST(TimeDomain, AdaptiveIntegratorReachesTheSameSteadyState) {
   // Both integrators against the frequency-domain solution of the same semi-discrete system:

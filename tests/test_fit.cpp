@@ -14,6 +14,7 @@
 #include "granwave/continuum/exact.hpp"
 #include "granwave/continuum/run.hpp"
 #include "granwave/core/errors.hpp"
+#include "test_names.hpp"
 #include "granwave/core/fields.hpp"
 #include "granwave/fit/analyse.hpp"
 #include "granwave/fit/profile_fit.hpp"
@@ -154,9 +155,7 @@ TEST_P(FitTops, NoisyRecoveryWithinStatedErrorsAndHonestCoverage) {
 INSTANTIATE_TEST_SUITE_P(TopBoundaries, FitTops,
                          ::testing::Values(TopBoundary::dirichlet, TopBoundary::neumann,
                                            TopBoundary::absorbing),
-                         [](const ::testing::TestParamInfo<TopBoundary>& param_info) {
-                           return std::string(to_string(param_info.param));
-                         });
+                         top_boundary_name);
 
 TEST(Fit, JointFitRecoversSharedSpeedAndDiffusivity) {
   std::mt19937_64 rng(5);

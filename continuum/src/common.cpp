@@ -21,6 +21,15 @@ int PetscSession::size() {
   return s;
 }
 
+void strip_nodes(const StripProblem& prob, std::vector<double>& x, std::vector<double>& z) {
+  const double dx = 1.0 / static_cast<double>(prob.nx);
+  const double dz = prob.height / static_cast<double>(prob.nz);
+  x.resize(static_cast<std::size_t>(prob.nx));
+  z.resize(static_cast<std::size_t>(prob.nz + 1));
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] = static_cast<double>(i) * dx;
+  for (std::size_t j = 0; j < z.size(); ++j) z[j] = static_cast<double>(j) * dz;
+}
+
 double relative_l2_error(const std::vector<double>& z, const std::vector<std::complex<double>>& p,
                          const StripProblem& prob) {
   const auto exact = exact_strip_mode(prob.omega, prob.k, prob.c, prob.D, prob.height, prob.top,

@@ -125,10 +125,7 @@ Solution solve_frequency_domain(const StripProblem& prob, Communicator which) {
   Solution sol;
   sol.solver = std::string("PETSc KSP ") + kt + " / PC " + pt;
   sol.ksp_iterations = its;
-  sol.x.resize(static_cast<std::size_t>(prob.nx));
-  sol.z.resize(static_cast<std::size_t>(prob.nz + 1));
-  for (std::size_t i = 0; i < sol.x.size(); ++i) sol.x[i] = static_cast<double>(i) * dx;
-  for (std::size_t j = 0; j < sol.z.size(); ++j) sol.z[j] = static_cast<double>(j) * dz;
+  strip_nodes(prob, sol.x, sol.z);
   detail::GatherToZero gather(da);
   const PetscScalar* a = gather.gather(P);
   if (rank == 0) {

@@ -142,10 +142,7 @@ RunResult run_continuum_case(const Case& c, const std::filesystem::path& out, co
     FrameSink sink = [&](std::int64_t, double t0, double t1, const std::vector<double>& frame) {
       if (!writer) {
         Solution geometry;
-        const double dx = 1.0 / static_cast<double>(r.problem.nx);
-        const double dz = r.problem.height / static_cast<double>(r.problem.nz);
-        for (std::int64_t i = 0; i < r.problem.nx; ++i) geometry.x.push_back(static_cast<double>(i) * dx);
-        for (std::int64_t j = 0; j <= r.problem.nz; ++j) geometry.z.push_back(static_cast<double>(j) * dz);
+        strip_nodes(r.problem, geometry.x, geometry.z);
         sub = std::make_unique<Subsample>(geometry, c);
         writer = std::make_unique<FieldsWriter>(
             r.fields_file, layout_for(c, r.problem, *sub, opt.periods, opt.discard_periods));

@@ -165,10 +165,7 @@ Solution solve_time_domain(const StripProblem& prob, const TimeOptions& opt, Com
   cx.imp_v = q.real() / prob.omega;
   cx.imp_e = q.imag();
   Solution sol;
-  sol.x.resize(static_cast<std::size_t>(prob.nx));
-  sol.z.resize(static_cast<std::size_t>(prob.nz + 1));
-  for (std::size_t i = 0; i < sol.x.size(); ++i) sol.x[i] = static_cast<double>(i) * dx;
-  for (std::size_t j = 0; j < sol.z.size(); ++j) sol.z[j] = static_cast<double>(j) * dz;
+  strip_nodes(prob, sol.x, sol.z);
   cx.sinkx.resize(sol.x.size());
   for (std::size_t i = 0; i < sol.x.size(); ++i)
     cx.sinkx[i] = prob.k == 0.0 ? 1.0 : std::sin(prob.k * sol.x[i]);

@@ -78,6 +78,9 @@ struct Solution {
   std::string solver;                      // what ran, for logs and reports
 };
 
+// The grid's nodes: x_i = i / nx (i < nx), z_j = j h / nz (j <= nz), in L.
+void strip_nodes(const StripProblem& prob, std::vector<double>& x, std::vector<double>& z);
+
 // The number of steps per period that the fixed integrator uses for `opt`.
 std::int64_t fixed_steps_per_period(const StripProblem& prob, const TimeOptions& opt);
 
