@@ -3,5 +3,7 @@ add_library(granwave_dem src/contact.cpp src/engine.cpp src/packing_io.cpp src/m
 add_library(granwave::dem ALIAS granwave_dem)
 target_include_directories(granwave_dem PUBLIC include PRIVATE src)
 target_link_libraries(granwave_dem PUBLIC granwave::core OpenMP::OpenMP_CXX PRIVATE granwave_warnings nlohmann_json::nlohmann_json)
-# sqrt without errno lets g++ vectorise the pair loop (bench/NOTES.md)
-target_compile_options(granwave_dem PRIVATE -fno-math-errno)
+# g++ vectorises the pair loop only if the square root sets no errno and floating-point
+# operations may be assumed not to trap (otherwise the selects stay branches and if-conversion
+# gives up: "tree could trap"); see bench/NOTES.md. Neither changes a result.
+target_compile_options(granwave_dem PRIVATE -fno-math-errno -fno-trapping-math)

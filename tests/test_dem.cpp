@@ -69,20 +69,22 @@ Collision collide(DampingMode mode, double speed, bool wall, double r1 = 0.5, do
   if (wall) p.z_bot = 0.0;
   const auto prm = params(mode);
   Engine e(p, prm);
-  const double v_before = e.vx[0] - e.vx[1];
+  // Slots move at neighbour rebuilds: look the two disks up by id each time.
+  const double v_before = e.vx[e.slot(0)] - e.vx[e.slot(1)];
   const auto& ct = wall ? prm.wall : prm.disk;
-  const double m1 = e.mass[0], m2 = e.mass[1];
+  const double m1 = e.mass[e.slot(0)], m2 = e.mass[e.slot(1)];
   const double mbar = wall ? m1 : m1 * m2 / (m1 + m2);
   double t_start = -1, t_end = -1, prev_f = 0, prev_t = 0;
   bool in_contact = false;
   for (int s = 0; s < 20000; ++s) {
     e.step();
-    const double gap = (e.x[1] - e.x[0]) - (r1 + r2);
+    const std::size_t a = e.slot(0), b = e.slot(1);
+    const double gap = (e.x[b] - e.x[a]) - (r1 + r2);
     const double delta = -gap;
     // The force saw the half-step velocity: v_{n+1/2} = v_{n+1} - (dt/2) F/m. With i = 0 on
     // the left, n = (x0 - x1)/r = -x, so v_n = -(v0 - v1).
     const double h = 0.5 * prm.dt;
-    const double v0 = e.vx[0] - h * e.fx[0] * e.inv_mass[0], v1 = e.vx[1] - h * e.fx[1] * e.inv_mass[1];
+    const double v0 = e.vx[a] - h * e.fx[a] * e.inv_mass[a], v1 = e.vx[b] - h * e.fx[b] * e.inv_mass[b];
     const double vn = -(v0 - v1);
     const double f = ct.kn * delta - ct.eta(mbar) * vn;
     const double ind = mode == DampingMode::clipped ? std::min(delta, f / ct.kn) : delta;
@@ -98,7 +100,7 @@ Collision collide(DampingMode mode, double speed, bool wall, double r1 = 0.5, do
     prev_f = ind;
     prev_t = e.time();
   }
-  return {-(e.vx[0] - e.vx[1]) / v_before, t_end - t_start};
+  return {-(e.vx[e.slot(0)] - e.vx[e.slot(1)]) / v_before, t_end - t_start};
 }
 
 // The restitution of one collision at a finite step depends on where in a step the contact
@@ -194,13 +196,14 @@ TEST(DemContact, SlidingDiskSpinsUpAndRolls) {
   auto prm = params(DampingMode::clipped);
   prm.skin = 0.25;
   Engine e(p, prm);
-  const std::size_t d = e.n - 1;
+  const std::size_t disk = e.n - 1;
   bool spun_right_way = true;
   for (int s = 0; s < 4000; ++s) {
     e.step();
-    e.vz[d] -= 10.0 * prm.dt;  // a steady push onto the floor (10 m g), as gravity would
-    spun_right_way = spun_right_way && e.w[d] <= 0.0;
+    e.vz[e.slot(disk)] -= 10.0 * prm.dt;  // a steady push onto the floor (10 m g), as gravity would
+    spun_right_way = spun_right_way && e.w[e.slot(disk)] <= 0.0;
   }
+  const std::size_t d = e.slot(disk);
   EXPECT_TRUE(spun_right_way);
   EXPECT_LT(e.w[d], -0.5);
   EXPECT_GT(e.vx[d], 0.3);
@@ -273,10 +276,11 @@ TEST(DemDeterminism, OneAndTwoThreadsGiveBitwiseIdenticalStates) {
   b.set_wall_motion(m);
   a.run(5000);
   b.run(5000);
+  const Packing pa = a.packing(), pb = b.packing();
   for (std::size_t i = 0; i < a.n; ++i) {
-    ASSERT_EQ(a.x[i], b.x[i]);
-    ASSERT_EQ(a.z[i], b.z[i]);
-    ASSERT_EQ(a.vx[i], b.vx[i]);
-    ASSERT_EQ(a.w[i], b.w[i]);
+    ASSERT_EQ(pa.x[i], pb.x[i]);
+    ASSERT_EQ(pa.z[i], pb.z[i]);
+    ASSERT_EQ(pa.vx[i], pb.vx[i]);
+    ASSERT_EQ(pa.w[i], pb.w[i]);
   }
 }

@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "granwave/core/errors.hpp"
+#include "kernels.hpp"
 
 namespace granwave::dem {
 
@@ -44,6 +45,64 @@ EngineParams engine_params(double kn, double en, double mu, double gt, double wa
   return p;
 }
 
+namespace {
+
+struct PairKernel {
+  const double *x, *z, *vx, *vz, *w, *r;
+  const std::uint32_t *pi, *pj;
+  const double *eta, *etat, *mu;
+  double *fx, *fz, *ti, *tj;
+  double kn, L, fn_floor;
+};
+
+// Pair forces over [b, e), branch-free so that it vectorises (pairs apart get zero force
+// through selects, not an early exit). Per-pair constants are doubles: a byte-sized contact
+// type would set g++'s vectorisation factor by its size, and the doubles would then spill.
+// The minimum image is a compare-and-subtract (|dx| < L holds for stored positions).
+// Returns the largest overlap.
+GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) {
+  const double L = k.L, half_L = 0.5 * L, kn = k.kn, fn_floor = k.fn_floor;
+  const double *__restrict x = k.x, *__restrict z = k.z, *__restrict vx = k.vx, *__restrict vz = k.vz,
+                           *__restrict w = k.w, *__restrict r = k.r, *__restrict eta = k.eta,
+                           *__restrict etat = k.etat, *__restrict mu = k.mu;
+  const std::uint32_t *__restrict pi = k.pi, *__restrict pj = k.pj;
+  double *__restrict ofx = k.fx, *__restrict ofz = k.fz, *__restrict oti = k.ti, *__restrict otj = k.tj;
+  double worst = 0;
+#pragma omp simd reduction(max : worst)
+  for (std::size_t p = b; p < e; ++p) {
+    const std::size_t i = pi[p], j = pj[p];
+    double dx = x[i] - x[j];
+    dx = dx > half_L ? dx - L : (dx < -half_L ? dx + L : dx);
+    const double dz = z[i] - z[j];
+    const double r2 = dx * dx + dz * dz;
+    const double ri = r[i], rj = r[j], rs = ri + rj;
+    const bool touching = r2 < rs * rs;
+    const double rr = std::sqrt(r2);
+    const double inv = 1.0 / rr;
+    const double nx = dx * inv, nz = dz * inv;
+    const double dl = rs - rr;
+    const double dvx = vx[i] - vx[j], dvz = vz[i] - vz[j];
+    const double vn = dvx * nx + dvz * nz;
+    // t = (-n_z, n_x); v_t includes the surface speeds of both disks.
+    const double vt = -dvx * nz + dvz * nx - (ri * w[i] + rj * w[j]);
+    const double et = eta[p];
+    const double fn = std::max(kn * dl - et * vn, fn_floor);  // clipping: a floor of 0
+    const double cap = mu[p] * std::abs(fn);
+    const double visc = etat[p] * std::abs(vt);
+    const double mag = std::min(visc, cap);
+    const double ft = vt > 0 ? -mag : (vt < 0 ? mag : 0.0);
+    // Torques: tau = -(R - delta/2) F_t on both disks.
+    ofx[p] = touching ? fn * nx - ft * nz : 0.0;
+    ofz[p] = touching ? fn * nz + ft * nx : 0.0;
+    oti[p] = touching ? -(ri - 0.5 * dl) * ft : 0.0;
+    otj[p] = touching ? -(rj - 0.5 * dl) * ft : 0.0;
+    worst = std::max(worst, touching ? dl : 0.0);
+  }
+  return worst;
+}
+
+}  // namespace
+
 Engine::Engine(const Packing& pk, const EngineParams& params, int threads)
     : params_(params), threads_(std::max(1, threads)), width_(pk.width), z_bot_(pk.z_bot),
       z_top0_(pk.z_top), z_top_now_(pk.z_top) {
@@ -63,9 +122,13 @@ Engine::Engine(const Packing& pk, const EngineParams& params, int threads)
   mass.resize(n);
   inv_mass.resize(n);
   inv_inertia.resize(n);
+  id.resize(n);
+  slot_.resize(n);
+  drive_shape_.assign(n, 0.0);
   x0 = x;
   z0 = z;
   for (std::size_t i = 0; i < n; ++i) {
+    id[i] = slot_[i] = static_cast<std::uint32_t>(i);
     // Uniform areal density: m = m_d (d_i / d)^2 = 4 R^2; I = m R^2 / 2. Walls: infinite mass.
     mass[i] = 4.0 * radius[i] * radius[i];
     const bool mobile = species[i] == kMobile;
@@ -78,15 +141,24 @@ Engine::Engine(const Packing& pk, const EngineParams& params, int threads)
       x[i] -= width_ * std::floor(x[i] / width_);
     }
   }
-  place_walls(0.0);
+  set_wall_motion(motion_);
   build_neighbours();
-  compute_forces();
+  forces_and_kick(false);
+}
+
+void Engine::set_wall_motion(const WallMotion& m) {
+  motion_ = m;
+  for (std::size_t i = 0; i < n; ++i)
+    drive_shape_[i] = species[i] != kBottomWall ? 0.0 : (m.k == 0 ? 1.0 : std::sin(m.k * x0[i]));
+  place_walls(time_);
 }
 
 void Engine::place_walls(double t) {
   const auto& m = motion_;
   const double td = t - m.drive_start;
-  const double s = std::sin(m.omega * td), c = std::cos(m.omega * td);
+  const bool driven = m.amplitude != 0 && td >= 0;
+  const double s = driven ? m.amplitude * std::sin(m.omega * td) : 0.0;
+  const double c = driven ? m.amplitude * m.omega * std::cos(m.omega * td) : 0.0;
   double ztop = z_top0_;
   double vtop = 0;
   if (m.top_speed != 0) {
@@ -95,16 +167,39 @@ void Engine::place_walls(double t) {
     vtop = ztop > m.top_stop ? -m.top_speed : 0.0;
   }
   z_top_now_ = ztop;
-  for (std::size_t i = 0; i < n; ++i) {
+  for (const std::uint32_t i : walls_) {
     if (species[i] == kBottomWall) {
-      const double sk = m.k == 0 ? 1.0 : std::sin(m.k * x0[i]);
-      z[i] = z_bot_ + (m.amplitude != 0 && td >= 0 ? m.amplitude * s * sk : 0.0);
-      vz[i] = m.amplitude != 0 && td >= 0 ? m.amplitude * m.omega * c * sk : 0.0;
-    } else if (species[i] == kTopWall) {
+      z[i] = z_bot_ + s * drive_shape_[i];
+      vz[i] = c * drive_shape_[i];
+    } else {
       z[i] = ztop;
       vz[i] = vtop;
     }
   }
+}
+
+// Counting sort of the slots by cell, ties in particle-id order: a pure function of the
+// positions, whatever the order before.
+void Engine::sort_by_cell(const std::vector<int>& cell, int cells) {
+  std::vector<std::uint32_t> start(static_cast<std::size_t>(cells) + 1, 0), order(n);
+  for (std::size_t s = 0; s < n; ++s) ++start[static_cast<std::size_t>(cell[s]) + 1];
+  for (std::size_t c = 0; c < static_cast<std::size_t>(cells); ++c) start[c + 1] += start[c];
+  for (std::size_t p = 0; p < n; ++p) {
+    const std::uint32_t s = slot_[p];
+    order[start[static_cast<std::size_t>(cell[s])]++] = s;
+  }
+  auto permute = [&](auto& v) {
+    auto tmp = v;
+    for (std::size_t k = 0; k < n; ++k) v[k] = tmp[order[k]];
+  };
+  for (auto* v : {&x, &z, &vx, &vz, &w, &fx, &fz, &tq, &radius, &mass, &inv_mass, &inv_inertia, &x0, &z0, &drive_shape_})
+    permute(*v);
+  permute(species);
+  permute(id);
+  for (std::size_t k = 0; k < n; ++k) slot_[id[k]] = static_cast<std::uint32_t>(k);
+  walls_.clear();
+  for (std::size_t k = 0; k < n; ++k)
+    if (species[k] != kMobile) walls_.push_back(static_cast<std::uint32_t>(k));
 }
 
 void Engine::build_neighbours() {
@@ -120,217 +215,272 @@ void Engine::build_neighbours() {
   const double cw = width_ / ncx;
   const int ncz = std::max(1, static_cast<int>(std::floor((zmax - zmin) / reach)) + 1);
   const double ch = std::max(reach, (zmax - zmin) / ncz + 1e-12);
-  std::vector<int> head(static_cast<std::size_t>(ncx * ncz), -1), next(n, -1), cell(n);
-  for (std::size_t k = n; k-- > 0;) {
-    int cx = static_cast<int>(std::floor(x[k] / cw));
+  const int cells = ncx * ncz;
+  std::vector<int> cell(n);
+  auto cell_of = [&](double px, double pz) {
+    int cx = static_cast<int>(std::floor(px / cw));
     cx = ((cx % ncx) + ncx) % ncx;
-    const int cz = std::min(ncz - 1, static_cast<int>((z[k] - zmin) / ch));
-    const int c = cz * ncx + cx;
-    cell[k] = c;
-    next[k] = head[static_cast<std::size_t>(c)];
-    head[static_cast<std::size_t>(c)] = static_cast<int>(k);
-  }
-  pi.clear();
-  pj.clear();
-  p_rsum_.clear();
-  p_eta_.clear();
-  p_etat_.clear();
-  p_mu_.clear();
-  for (std::size_t i = 0; i < n; ++i) {
-    const int cx = cell[i] % ncx, cz = cell[i] / ncx;
-    for (int dz = -1; dz <= 1; ++dz) {
-      const int zz = cz + dz;
-      if (zz < 0 || zz >= ncz) continue;
-      for (int dx = -1; dx <= 1; ++dx) {
-        const int xx = ((cx + dx) % ncx + ncx) % ncx;
-        for (int j = head[static_cast<std::size_t>(zz * ncx + xx)]; j >= 0; j = next[static_cast<std::size_t>(j)]) {
-          const auto ju = static_cast<std::size_t>(j);
-          if (ju <= i) continue;
-          if (species[i] != kMobile && species[ju] != kMobile) continue;  // rigid rows
-          double ddx = x[i] - x[ju];
-          ddx -= width_ * std::round(ddx / width_);
-          const double ddz = z[i] - z[ju];
-          const double cut = radius[i] + radius[ju] + params_.skin;
-          if (ddx * ddx + ddz * ddz >= cut * cut) continue;
-          const bool wall = species[i] != kMobile || species[ju] != kMobile;
-          const double mbar = wall ? (species[i] == kMobile ? mass[i] : mass[ju])
-                                   : mass[i] * mass[ju] / (mass[i] + mass[ju]);
-          const ContactType& ct = wall ? params_.wall : params_.disk;
-          const double eta = ct.eta(mbar);
-          pi.push_back(static_cast<std::uint32_t>(i));
-          pj.push_back(static_cast<std::uint32_t>(ju));
-          p_rsum_.push_back(radius[i] + radius[ju]);
-          p_eta_.push_back(eta);
-          p_etat_.push_back(ct.gt_ratio * eta);
-          p_mu_.push_back(ct.mu);
+    const int cz = std::min(ncz - 1, static_cast<int>((pz - zmin) / ch));
+    return cz * ncx + cx;
+  };
+  for (std::size_t k = 0; k < n; ++k) cell[k] = cell_of(x[k], z[k]);
+  sort_by_cell(cell, cells);
+  std::vector<std::uint32_t> cstart(static_cast<std::size_t>(cells) + 1, 0);
+  for (std::size_t k = 0; k < n; ++k) ++cstart[static_cast<std::size_t>(cell_of(x[k], z[k])) + 1];
+  for (std::size_t c = 0; c < static_cast<std::size_t>(cells); ++c) cstart[c + 1] += cstart[c];
+
+  // Pairs i < j within R_i + R_j + skin, generated per slot in slot order; each thread takes
+  // a contiguous range of cells and the ranges are concatenated in order, so the list is the
+  // same for any thread count.
+  struct Chunk {
+    std::vector<std::uint32_t> pi, pj;
+    std::vector<double> eta, etat, mu;
+  };
+  std::vector<Chunk> chunks(static_cast<std::size_t>(threads_));
+#pragma omp parallel num_threads(threads_)
+  {
+    std::size_t cb = 0, ce = 0;
+    thread_share(static_cast<std::size_t>(cells), cb, ce);
+    Chunk& ch_out = chunks[static_cast<std::size_t>(omp_get_thread_num())];
+    for (std::size_t c = cb; c < ce; ++c) {
+      const int cx = static_cast<int>(c) % ncx, cz = static_cast<int>(c) / ncx;
+      for (std::uint32_t i = cstart[c]; i < cstart[c + 1]; ++i) {
+        for (int dz = -1; dz <= 1; ++dz) {
+          const int zz = cz + dz;
+          if (zz < 0 || zz >= ncz) continue;
+          for (int dx = -1; dx <= 1; ++dx) {
+            const auto nc = static_cast<std::size_t>(zz * ncx + ((cx + dx) % ncx + ncx) % ncx);
+            for (std::uint32_t j = std::max(cstart[nc], i + 1); j < cstart[nc + 1]; ++j) {
+              if (species[i] != kMobile && species[j] != kMobile) continue;  // rigid rows
+              double ddx = x[i] - x[j];
+              ddx -= width_ * std::round(ddx / width_);
+              const double ddz = z[i] - z[j];
+              const double cut = radius[i] + radius[j] + params_.skin;
+              if (ddx * ddx + ddz * ddz >= cut * cut) continue;
+              const bool wall = species[i] != kMobile || species[j] != kMobile;
+              const double mbar = wall ? (species[i] == kMobile ? mass[i] : mass[j])
+                                       : mass[i] * mass[j] / (mass[i] + mass[j]);
+              const ContactType& ct = wall ? params_.wall : params_.disk;
+              ch_out.pi.push_back(i);
+              ch_out.pj.push_back(j);
+              const double eta = ct.eta(mbar);
+              ch_out.eta.push_back(eta);
+              ch_out.etat.push_back(ct.gt_ratio * eta);
+              ch_out.mu.push_back(ct.mu);
+            }
+          }
         }
       }
     }
   }
+  pi.clear();
+  pj.clear();
+  p_eta_.clear();
+  p_etat_.clear();
+  p_mu_.clear();
+  for (const auto& c : chunks) {
+    pi.insert(pi.end(), c.pi.begin(), c.pi.end());
+    pj.insert(pj.end(), c.pj.begin(), c.pj.end());
+    p_eta_.insert(p_eta_.end(), c.eta.begin(), c.eta.end());
+    p_etat_.insert(p_etat_.end(), c.etat.begin(), c.etat.end());
+    p_mu_.insert(p_mu_.end(), c.mu.begin(), c.mu.end());
+  }
   const std::size_t np = pi.size();
-  pfx.assign(np, 0.0);
-  pfz.assign(np, 0.0);
-  pft.assign(np, 0.0);
-  pdelta.assign(np, 0.0);
-  // Incidence lists in pair order: deterministic summation order per particle.
-  inc_start_.assign(n + 1, 0);
+  for (auto* v : {&pfx, &pfz, &pti, &ptj}) v->assign(np, 0.0);
+  // Pair lists per slot (pairs are ordered by pi): a fixed summation order per particle.
+  first_start_.assign(n + 1, 0);
+  second_start_.assign(n + 1, 0);
   for (std::size_t p = 0; p < np; ++p) {
-    ++inc_start_[pi[p] + 1];
-    ++inc_start_[pj[p] + 1];
+    ++first_start_[pi[p] + 1];
+    ++second_start_[pj[p] + 1];
   }
-  for (std::size_t i = 0; i < n; ++i) inc_start_[i + 1] += inc_start_[i];
-  inc_pair_.resize(2 * np);
-  inc_sign_.resize(2 * np);
-  std::vector<std::uint32_t> fill(inc_start_.begin(), inc_start_.end() - 1);
-  for (std::size_t p = 0; p < np; ++p) {
-    inc_pair_[fill[pi[p]]] = static_cast<std::uint32_t>(p);
-    inc_sign_[fill[pi[p]]++] = 1;
-    inc_pair_[fill[pj[p]]] = static_cast<std::uint32_t>(p);
-    inc_sign_[fill[pj[p]]++] = -1;
+  for (std::size_t i = 0; i < n; ++i) {
+    first_start_[i + 1] += first_start_[i];
+    second_start_[i + 1] += second_start_[i];
   }
+  second_pair_.resize(np);
+  std::vector<std::uint32_t> fill(second_start_.begin(), second_start_.end() - 1);
+  for (std::size_t p = 0; p < np; ++p) second_pair_[fill[pj[p]]++] = static_cast<std::uint32_t>(p);
+  // Thread ranges of slots holding equal shares of the pairs, and the slots that must wait
+  // for the other threads' pairs (see forces_and_kick).
+  const auto T = static_cast<std::size_t>(threads_);
+  thread_start_.assign(T + 1, n);
+  thread_start_[0] = 0;
+  for (std::size_t t = 1; t < T; ++t)
+    thread_start_[t] = static_cast<std::size_t>(
+        std::lower_bound(first_start_.begin(), first_start_.end() - 1, static_cast<std::uint32_t>(np * t / T)) -
+        first_start_.begin());
+  min_partner_.resize(n);
+  deferred_.clear();
+  for (std::size_t t = 0; t < T; ++t)
+    for (std::size_t i = thread_start_[t]; i < thread_start_[t + 1]; ++i) {
+      min_partner_[i] = second_start_[i] < second_start_[i + 1] ? pi[second_pair_[second_start_[i]]] : static_cast<std::uint32_t>(i);
+      if (min_partner_[i] < thread_start_[t]) deferred_.push_back(static_cast<std::uint32_t>(i));
+    }
   xb_ = x;
   zb_ = z;
   ++profile.rebuilds;
+  profile.pairs = np;
   profile.neighbour_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-bool Engine::needs_rebuild() const {
-  const double lim = 0.25 * params_.skin * params_.skin;  // (skin/2)^2
-  bool rebuild = false;
-#pragma omp parallel for num_threads(threads_) reduction(|| : rebuild) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    double dx = x[i] - xb_[i];
-    dx = dx > 0.5 * width_ ? dx - width_ : (dx < -0.5 * width_ ? dx + width_ : dx);
-    const double dz = z[i] - zb_[i];
-    rebuild = rebuild || dx * dx + dz * dz > lim;
-  }
-  return rebuild;
-}
-
-void Engine::compute_forces() {
+// Forces and the second half kick in one pass over cache-sized blocks of slots. Pairs are
+// ordered by their first slot and the second slot is always the larger, so once the pairs of
+// block [a, b) are computed every slot in the block whose partners all lie in this thread's
+// range has all its forces: it is summed and kicked while its pairs are still in cache. A
+// slot with a partner in an earlier thread's range waits for the barrier. Each slot sums its
+// pairs in one fixed order and is kicked only after every force on it is known, so the result
+// does not depend on the thread count.
+void Engine::forces_and_kick(bool kick) {
   const auto t0 = std::chrono::steady_clock::now();
-  const std::size_t np = pi.size();
-  const bool clip = params_.mode == DampingMode::clipped;
-  const double kn = params_.disk.kn;
-  const double L = width_;
-  double worst = 0;
-  // Branch-free over the pair list so that g++ vectorises it (with -fno-math-errno for the
-  // square root): pairs apart get zero force through selects, not an early exit. The minimum
-  // image is a compare-and-subtract (|dx| < L holds for stored positions): std::round was a
-  // library call per pair.
-  const double half_L = 0.5 * L;
-#pragma omp parallel for simd num_threads(threads_) schedule(static) reduction(max : worst)
-  for (std::size_t p = 0; p < np; ++p) {
-    const std::size_t i = pi[p], j = pj[p];
-    double dx = x[i] - x[j];
-    dx = dx > half_L ? dx - L : (dx < -half_L ? dx + L : dx);
-    const double dz = z[i] - z[j];
-    const double r2 = dx * dx + dz * dz;
-    const double rs = p_rsum_[p];
-    const bool touching = r2 < rs * rs;
-    const double r = std::sqrt(r2);
-    const double nx = dx / r, nz = dz / r;
-    const double delta = rs - r;
-    const double dvx = vx[i] - vx[j], dvz = vz[i] - vz[j];
-    const double vn = dvx * nx + dvz * nz;
-    // t = (-n_z, n_x); v_t includes the surface speeds of both disks.
-    const double vt = -dvx * nz + dvz * nx - (radius[i] * w[i] + radius[j] * w[j]);
-    double fn = kn * delta - p_eta_[p] * vn;
-    fn = clip && fn < 0 ? 0.0 : fn;
-    const double cap = p_mu_[p] * std::abs(fn);
-    const double visc = p_etat_[p] * std::abs(vt);
-    const double mag = std::min(visc, cap);
-    const double ft = vt > 0 ? -mag : (vt < 0 ? mag : 0.0);
-    pfx[p] = touching ? fn * nx - ft * nz : 0.0;
-    pfz[p] = touching ? fn * nz + ft * nx : 0.0;
-    pft[p] = touching ? ft : 0.0;
-    pdelta[p] = touching ? delta : 0.0;
-    worst = std::max(worst, touching ? delta : 0.0);
-  }
-  if (worst > params_.max_overlap) check_sanity();
-#pragma omp parallel for num_threads(threads_) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
+  const PairKernel k{x.data(), z.data(), vx.data(), vz.data(), w.data(), radius.data(), pi.data(), pj.data(),
+                     p_eta_.data(), p_etat_.data(), p_mu_.data(), pfx.data(), pfz.data(), pti.data(), ptj.data(),
+                     params_.disk.kn, width_,
+                     params_.mode == DampingMode::clipped ? 0.0 : -std::numeric_limits<double>::infinity()};
+  const double h = kick ? 0.5 * params_.dt : 0.0;
+  auto sum_one = [&](std::size_t i) {
     double sx = 0, sz = 0, st = 0;
-    for (std::uint32_t q = inc_start_[i]; q < inc_start_[i + 1]; ++q) {
-      const std::uint32_t p = inc_pair_[q];
-      const double sg = inc_sign_[q];
-      sx += sg * pfx[p];
-      sz += sg * pfz[p];
-      st += -(radius[i] - 0.5 * pdelta[p]) * pft[p];  // same sign on both disks
+    for (std::uint32_t p = first_start_[i]; p < first_start_[i + 1]; ++p) {
+      sx += pfx[p];
+      sz += pfz[p];
+      st += pti[p];
+    }
+    for (std::uint32_t q = second_start_[i]; q < second_start_[i + 1]; ++q) {
+      const std::uint32_t p = second_pair_[q];
+      sx -= pfx[p];
+      sz -= pfz[p];
+      st += ptj[p];
     }
     fx[i] = sx;
     fz[i] = sz;
     tq[i] = st;
+    vx[i] += h * sx * inv_mass[i];  // walls: inv_mass = 0
+    vz[i] += h * sz * inv_mass[i];
+    w[i] += h * st * inv_inertia[i];
+  };
+  constexpr std::size_t kBlock = 512;
+  double worst = 0;
+#pragma omp parallel num_threads(threads_) reduction(max : worst)
+  {
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    const std::size_t s0 = thread_start_[t], s1 = thread_start_[t + 1];
+    for (std::size_t a = s0; a < s1; a += kBlock) {
+      const std::size_t b = std::min(s1, a + kBlock);
+      worst = std::max(worst, pair_forces(k, first_start_[a], first_start_[b]));
+      for (std::size_t i = a; i < b; ++i)
+        if (min_partner_[i] >= s0) sum_one(i);
+    }
+#pragma omp barrier
+    std::size_t b = 0, e = 0;
+    thread_share(deferred_.size(), b, e);
+    for (std::size_t q = b; q < e; ++q) sum_one(deferred_[q]);
   }
+  if (worst > params_.max_overlap) check_sanity();
   profile.force_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 void Engine::check_sanity() const {
   for (std::size_t p = 0; p < pi.size(); ++p)
-    if (pdelta[p] > params_.max_overlap)
-      throw RunError("overlap " + std::to_string(pdelta[p]) + " d between particles " +
-                     std::to_string(pi[p]) + " and " + std::to_string(pj[p]) + " exceeds dem.max_overlap_d = " +
+    if (overlap(p) > params_.max_overlap)
+      throw RunError("overlap " + std::to_string(overlap(p)) + " d between particles " +
+                     std::to_string(id[pi[p]]) + " and " + std::to_string(id[pj[p]]) + " exceeds dem.max_overlap_d = " +
                      std::to_string(params_.max_overlap) + " at step " + std::to_string(steps_) +
                      ", t = " + std::to_string(time_) + " tau (time step too large or walls too fast?)");
   for (std::size_t i = 0; i < n; ++i) {
     if (!std::isfinite(x[i]) || !std::isfinite(z[i]) || !std::isfinite(vx[i]) || !std::isfinite(vz[i]))
-      throw RunError("non-finite state of particle " + std::to_string(i) + " at step " +
+      throw RunError("non-finite state of particle " + std::to_string(id[i]) + " at step " +
                      std::to_string(steps_) + ", t = " + std::to_string(time_) + " tau");
     if (species[i] == kMobile && (z[i] < z_bot_ - 2.0 || z[i] > z_top_now_ + 2.0))
-      throw RunError("particle " + std::to_string(i) + " left the strip (z = " + std::to_string(z[i]) +
+      throw RunError("particle " + std::to_string(id[i]) + " left the strip (z = " + std::to_string(z[i]) +
                      " d) at step " + std::to_string(steps_) + ", t = " + std::to_string(time_) + " tau");
   }
 }
 
-void Engine::half_kick() {
-  const double h = 0.5 * params_.dt;
-#pragma omp parallel for num_threads(threads_) schedule(static)
+double Engine::kick_drift() {
+  const double h = 0.5 * params_.dt, dt = params_.dt, L = width_, half_L = 0.5 * L;
+  double worst = 0;
+#pragma omp parallel for simd num_threads(threads_) schedule(static) reduction(max : worst)
   for (std::size_t i = 0; i < n; ++i) {
-    if (inv_mass[i] == 0) continue;
-    vx[i] += h * fx[i] * inv_mass[i];
-    vz[i] += h * fz[i] * inv_mass[i];
+    const double im = inv_mass[i];
+    const double mob = im != 0 ? 1.0 : 0.0;
+    vx[i] += h * fx[i] * im;
+    vz[i] += h * fz[i] * im;
     w[i] += h * tq[i] * inv_inertia[i];
+    double xi = x[i] + mob * dt * vx[i];
+    xi = xi >= L ? xi - L : (xi < 0 ? xi + L : xi);
+    x[i] = xi;
+    z[i] += mob * dt * vz[i];
+    double dx = xi - xb_[i];
+    dx = dx > half_L ? dx - L : (dx < -half_L ? dx + L : dx);
+    const double dz = z[i] - zb_[i];
+    worst = std::max(worst, dx * dx + dz * dz);
   }
+  return worst;
 }
 
 void Engine::step() {
   const auto t0 = std::chrono::steady_clock::now();
   const double dt = params_.dt;
-  const double L = width_;
-  half_kick();
-#pragma omp parallel for num_threads(threads_) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (inv_mass[i] == 0) continue;
-    x[i] += dt * vx[i];
-    z[i] += dt * vz[i];
-    if (x[i] >= L) x[i] -= L;
-    if (x[i] < 0) x[i] += L;
-  }
+  double moved = kick_drift();
   time_ = static_cast<double>(steps_ + 1) * dt;  // no drift from summing dt
   place_walls(time_);
+  // Wall disks are moved by place_walls, after the drift: check them here.
+  for (const std::uint32_t i : walls_) {
+    double dx = x[i] - xb_[i];
+    dx = dx > 0.5 * width_ ? dx - width_ : (dx < -0.5 * width_ ? dx + width_ : dx);
+    const double dz = z[i] - zb_[i];
+    moved = std::max(moved, dx * dx + dz * dz);
+  }
   profile.integrate_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (needs_rebuild()) {
+  if (moved > 0.25 * params_.skin * params_.skin) {  // someone moved more than skin/2
     check_sanity();
     build_neighbours();
   }
-  compute_forces();
-  const auto t1 = std::chrono::steady_clock::now();
-  half_kick();
+  forces_and_kick(true);
   ++steps_;
-  profile.integrate_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
 }
 
-void Engine::restore(double time, std::int64_t steps, const std::vector<double>& xbuild,
-                     const std::vector<double>& zbuild) {
+DynamicState Engine::state() const {
+  DynamicState s;
+  auto by_id = [&](const std::vector<double>& v) {
+    std::vector<double> o(n);
+    for (std::size_t k = 0; k < n; ++k) o[id[k]] = v[k];
+    return o;
+  };
+  s.x = by_id(x);
+  s.z = by_id(z);
+  s.vx = by_id(vx);
+  s.vz = by_id(vz);
+  s.w = by_id(w);
+  s.fx = by_id(fx);
+  s.fz = by_id(fz);
+  s.tq = by_id(tq);
+  s.xb = by_id(xb_);
+  s.zb = by_id(zb_);
+  return s;
+}
+
+void Engine::restore(double time, std::int64_t steps, const DynamicState& s) {
+  for (const auto* v : {&s.x, &s.z, &s.vx, &s.vz, &s.w, &s.fx, &s.fz, &s.tq, &s.xb, &s.zb})
+    if (v->size() != n) throw InputError("checkpoint holds " + std::to_string(v->size()) + " particles, the packing " + std::to_string(n));
   time_ = time;
   steps_ = steps;
-  // Rebuild the neighbour list exactly as it was, from the positions of its last build.
-  auto xs = x, zs = z;
-  x = xbuild;
-  z = zbuild;
+  auto from_id = [&](std::vector<double>& v, const std::vector<double>& src) {
+    for (std::size_t k = 0; k < n; ++k) v[k] = src[id[k]];
+  };
+  // Rebuild the neighbour list and slot order exactly as they were, from the positions of
+  // the last rebuild; then put the current positions back.
+  from_id(x, s.xb);
+  from_id(z, s.zb);
+  from_id(vx, s.vx);
+  from_id(vz, s.vz);
+  from_id(w, s.w);
+  from_id(fx, s.fx);
+  from_id(fz, s.fz);
+  from_id(tq, s.tq);
   build_neighbours();
-  x = xs;
-  z = zs;
+  from_id(x, s.x);
+  from_id(z, s.z);
   place_walls(time_);
 }
 
@@ -339,19 +489,23 @@ Packing Engine::packing() const {
   p.width = width_;
   p.z_bot = z_bot_;
   p.z_top = z_top_now_;
-  p.x = x;
-  p.z = z;
-  p.vx = vx;
-  p.vz = vz;
-  p.w = w;
-  p.radius = radius;
-  p.species = species;
-  // Wall rows at rest positions (the drive displacement is not part of a packing).
-  for (std::size_t i = 0; i < n; ++i)
-    if (species[i] == kBottomWall) {
+  for (auto* v : {&p.x, &p.z, &p.vx, &p.vz, &p.w, &p.radius}) v->resize(n);
+  p.species.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::uint32_t i = id[k];
+    p.x[i] = x[k];
+    p.z[i] = z[k];
+    p.vx[i] = vx[k];
+    p.vz[i] = vz[k];
+    p.w[i] = w[k];
+    p.radius[i] = radius[k];
+    p.species[i] = species[k];
+    // Wall rows at rest positions (the drive displacement is not part of a packing).
+    if (species[k] == kBottomWall) {
       p.z[i] = z_bot_;
       p.vz[i] = 0;
     }
+  }
   return p;
 }
 
@@ -373,7 +527,7 @@ double Engine::translational_kinetic_energy() const {
 
 double Engine::elastic_energy() const {
   double e = 0;
-  for (std::size_t p = 0; p < pi.size(); ++p) e += 0.5 * params_.disk.kn * pdelta[p] * pdelta[p];
+  for (std::size_t p = 0; p < pi.size(); ++p) e += 0.5 * params_.disk.kn * overlap(p) * overlap(p);
   return e;
 }
 
@@ -394,7 +548,7 @@ double Engine::top_wall_force() const {
 double Engine::mean_contacts() const {
   std::size_t c = 0;
   for (std::size_t p = 0; p < pi.size(); ++p)
-    if (pdelta[p] > 0) c += (species[pi[p]] == kMobile) + (species[pj[p]] == kMobile);
+    if (overlap(p) > 0) c += (species[pi[p]] == kMobile) + (species[pj[p]] == kMobile);
   return n_mobile ? static_cast<double>(c) / static_cast<double>(n_mobile) : 0.0;
 }
 

@@ -1,12 +1,50 @@
 #include "granwave/dem/measure.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
 
 #include "granwave/core/atomic_file.hpp"
+#include "kernels.hpp"
 
 namespace granwave::dem {
+
+namespace {
+
+struct PairShares {
+  const double *x, *z, *r, *fx, *fz;
+  const std::uint32_t *pi, *pj;
+  double *qe, *qf, *qxx, *qxz, *qzz;
+  double kn, L;
+};
+
+// Per pair over [b, e) (vectorised; pairs apart give zero): the spring energy, |F| and the
+// stress half-moment r_ij (x) F_ij / 2.
+GW_CLONES void pair_shares(const PairShares& s, std::size_t b, std::size_t e) {
+  const double L = s.L, half_L = 0.5 * L, kn = s.kn;
+  const double *__restrict x = s.x, *__restrict z = s.z, *__restrict r = s.r, *__restrict fx = s.fx,
+                           *__restrict fz = s.fz;
+  const std::uint32_t *__restrict pi = s.pi, *__restrict pj = s.pj;
+  double *__restrict qe = s.qe, *__restrict qf = s.qf, *__restrict qxx = s.qxx, *__restrict qxz = s.qxz,
+                     *__restrict qzz = s.qzz;
+#pragma omp simd
+  for (std::size_t p = b; p < e; ++p) {
+    const std::size_t i = pi[p], j = pj[p];
+    double rx = x[i] - x[j];
+    rx = rx > half_L ? rx - L : (rx < -half_L ? rx + L : rx);
+    const double rz = z[i] - z[j];
+    const double r2 = rx * rx + rz * rz, rs = r[i] + r[j];
+    const double d = r2 < rs * rs ? rs - std::sqrt(r2) : 0.0;
+    qe[p] = 0.25 * kn * d * d;  // half of the spring's energy to each disk
+    qf[p] = std::sqrt(fx[p] * fx[p] + fz[p] * fz[p]);  // hypot is a slow call
+    qxx[p] = 0.5 * rx * fx[p];
+    qxz[p] = 0.25 * (rx * fz[p] + rz * fx[p]);
+    qzz[p] = 0.5 * rz * fz[p];
+  }
+}
+
+}  // namespace
 
 const std::vector<FieldSpec>& FieldSampler::specs() {
   static const std::vector<FieldSpec> s{
@@ -27,60 +65,76 @@ FieldSampler::FieldSampler(std::size_t nx, std::size_t nz, double width, double 
 
 void FieldSampler::sample(const Engine& en) {
   const std::size_t n = en.n;
-  e.assign(n, 0.0);
-  k.assign(n, 0.0);
-  f.assign(n, 0.0);
-  sxx_.assign(n, 0.0);
-  sxz_.assign(n, 0.0);
-  szz_.assign(n, 0.0);
-  const double kn = en.params().disk.kn;
-  for (std::size_t p = 0; p < en.pi.size(); ++p) {
-    const double d = en.pdelta[p];
-    if (d <= 0) continue;
-    const std::size_t i = en.pi[p], j = en.pj[p];
-    const double quarter = 0.25 * kn * d * d;
-    const double fm = std::sqrt(en.pfx[p] * en.pfx[p] + en.pfz[p] * en.pfz[p]);  // hypot is a slow call
-    double rx = en.x[i] - en.x[j];
-    rx -= width_ * std::round(rx / width_);
-    const double rz = en.z[i] - en.z[j];
-    // r_ji (x) F_ji = r_ij (x) F_ij: the same half-moment for both disks.
-    const double mxx = 0.5 * rx * en.pfx[p], mxz = 0.25 * (rx * en.pfz[p] + rz * en.pfx[p]),
-                 mzz = 0.5 * rz * en.pfz[p];
-    for (std::size_t q : {i, j}) {
-      e[q] += quarter;
-      f[q] += fm;
-      sxx_[q] += mxx;
-      sxz_[q] += mxz;
-      szz_[q] += mzz;
+  e.resize(n);
+  k.resize(n);
+  f.resize(n);
+  sxx_.resize(n);
+  sxz_.resize(n);
+  szz_.resize(n);
+  const double kn = en.params().disk.kn, L = width_;
+  // Per pair (vectorised; pairs apart give zero): the spring energy, |F| and the stress
+  // half-moment r_ij (x) F_ij / 2, which r_ji (x) F_ji equals, so both disks get the same.
+  const std::size_t np = en.pi.size();
+  for (auto* v : {&q_e_, &q_f_, &q_xx_, &q_xz_, &q_zz_}) v->resize(np);
+  {
+    const PairShares ps{en.x.data(), en.z.data(), en.radius.data(), en.pfx.data(), en.pfz.data(), en.pi.data(),
+                        en.pj.data(), q_e_.data(), q_f_.data(), q_xx_.data(), q_xz_.data(), q_zz_.data(), kn, L};
+#pragma omp parallel num_threads(en.threads())
+    {
+      std::size_t lo = 0, hi = 0;
+      thread_share(np, lo, hi);
+      pair_shares(ps, lo, hi);
     }
   }
-  const std::size_t cells = nx_ * nz_;
-  std::vector<double> cnt(cells, 0.0), se(cells, 0.0), se2(cells, 0.0), sk(cells, 0.0), sf(cells, 0.0),
-      cxx(cells, 0.0), cxz(cells, 0.0), czz(cells, 0.0);
+  const auto& first = en.first_start();
+  const auto& second = en.second_start();
+  const auto& second_pair = en.second_pair();
+  // Per disk, over its pairs in a fixed order: independent of the thread count.
+#pragma omp parallel for num_threads(en.threads()) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
-    if (en.species[i] != kMobile) continue;
+    double se = 0, sf = 0, mxx = 0, mxz = 0, mzz = 0;
+    auto add = [&](std::size_t p) {
+      se += q_e_[p];
+      sf += q_f_[p];
+      mxx += q_xx_[p];
+      mxz += q_xz_[p];
+      mzz += q_zz_[p];
+    };
+    for (std::uint32_t p = first[i]; p < first[i + 1]; ++p) add(p);
+    for (std::uint32_t q = second[i]; q < second[i + 1]; ++q) add(second_pair[q]);
+    e[i] = se;
+    f[i] = sf;
+    sxx_[i] = mxx;
+    sxz_[i] = mxz;
+    szz_[i] = mzz;
     k[i] = 0.5 * en.mass[i] * (en.vx[i] * en.vx[i] + en.vz[i] * en.vz[i]) +
            0.25 * en.mass[i] * en.radius[i] * en.radius[i] * en.w[i] * en.w[i];
-    auto cx = static_cast<long>(en.x[i] / width_ * static_cast<double>(nx_));
-    auto cz = static_cast<long>(std::floor((en.z[i] - z_lo_) / (z_hi_ - z_lo_) * static_cast<double>(nz_)));
+  }
+  const std::size_t cells = nx_ * nz_;
+  sums_.assign(8 * cells, 0.0);  // count, e, e^2, k, f, sxx, sxz, szz per cell
+  const double sx = static_cast<double>(nx_) / width_, sz = static_cast<double>(nz_) / (z_hi_ - z_lo_);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (en.species[i] != kMobile) continue;
+    auto cx = static_cast<long>(en.x[i] * sx);
+    auto cz = static_cast<long>(std::floor((en.z[i] - z_lo_) * sz));
     cx = std::clamp<long>(cx, 0, static_cast<long>(nx_) - 1);
     cz = std::clamp<long>(cz, 0, static_cast<long>(nz_) - 1);
-    const std::size_t c = static_cast<std::size_t>(cz) * nx_ + static_cast<std::size_t>(cx);
-    cnt[c] += 1;
-    se[c] += e[i];
-    se2[c] += e[i] * e[i];
-    sk[c] += k[i];
-    sf[c] += f[i];
-    cxx[c] += sxx_[i];
-    cxz[c] += sxz_[i];
-    czz[c] += szz_[i];
+    double* c = sums_.data() + 8 * (static_cast<std::size_t>(cz) * nx_ + static_cast<std::size_t>(cx));
+    c[0] += 1;
+    c[1] += e[i];
+    c[2] += e[i] * e[i];
+    c[3] += k[i];
+    c[4] += f[i];
+    c[5] += sxx_[i];
+    c[6] += sxz_[i];
+    c[7] += szz_[i];
   }
   for (std::size_t c = 0; c < cells; ++c) {
-    if (cnt[c] == 0) continue;
-    const double inv = 1.0 / cnt[c];
-    const double me = se[c] * inv;
-    const double vals[7] = {me, se2[c] * inv - me * me, sk[c] * inv, sf[c] * inv,
-                            cxx[c] / area_, cxz[c] / area_, czz[c] / area_};
+    const double* s = sums_.data() + 8 * c;
+    if (s[0] == 0) continue;
+    const double inv = 1.0 / s[0];
+    const double me = s[1] * inv;
+    const double vals[7] = {me, s[2] * inv - me * me, s[3] * inv, s[4] * inv, s[5] / area_, s[6] / area_, s[7] / area_};
     for (std::size_t fld = 0; fld < 7; ++fld) acc_[fld * cells + c] += vals[fld];
     occupied_[c] += 1;
   }
@@ -117,6 +171,7 @@ void write_snapshot_vtk(const std::string& file, const Engine& en, const FieldSa
     os << "SCALARS " << name << " double 1\nLOOKUP_TABLE default\n";
     for (std::size_t i = 0; i < en.n; ++i) os << get(i) << "\n";
   };
+  scalar("id", [&](std::size_t i) { return static_cast<double>(en.id[i]); });
   scalar("radius", [&](std::size_t i) { return en.radius[i]; });
   scalar("species", [&](std::size_t i) { return static_cast<double>(en.species[i]); });
   scalar("force", [&](std::size_t i) { return s.f.empty() ? 0.0 : s.f[i]; });

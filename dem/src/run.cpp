@@ -25,22 +25,23 @@ struct Checkpoint {
   std::int64_t step = 0;
   double time = 0;
   std::int64_t windows = 0;
-  std::vector<double> x, z, vx, vz, w, fx, fz, tq, xb, zb;
+  DynamicState st;  // by particle id
 };
 
-// checkpoint.bin: "granwave-checkpoint 1\n", the case text's length and text, step, time,
-// windows, particle count, then the ten arrays (doubles).
+// checkpoint.bin: "granwave-checkpoint 2\n", the case text's length and text, step, time,
+// windows, particle count, then the ten arrays (doubles, in particle-id order).
 void write_checkpoint(const std::filesystem::path& file, const Checkpoint& c) {
-  std::string s = "granwave-checkpoint 1\n";
+  std::string s = "granwave-checkpoint 2\n";
   auto put = [&](const void* p, std::size_t n) { s.append(static_cast<const char*>(p), n); };
-  const std::uint64_t len = c.case_text.size(), n = c.x.size();
+  const std::uint64_t len = c.case_text.size(), n = c.st.x.size();
   put(&len, sizeof len);
   s += c.case_text;
   put(&c.step, sizeof c.step);
   put(&c.time, sizeof c.time);
   put(&c.windows, sizeof c.windows);
   put(&n, sizeof n);
-  for (const auto* v : {&c.x, &c.z, &c.vx, &c.vz, &c.w, &c.fx, &c.fz, &c.tq, &c.xb, &c.zb}) put(v->data(), v->size() * sizeof(double));
+  const auto& t = c.st;
+  for (const auto* v : {&t.x, &t.z, &t.vx, &t.vz, &t.w, &t.fx, &t.fz, &t.tq, &t.xb, &t.zb}) put(v->data(), v->size() * sizeof(double));
   write_file_atomic(file, s);
 }
 
@@ -49,7 +50,7 @@ Checkpoint read_checkpoint(const std::filesystem::path& file) {
   if (!in) throw InputError({{file.string(), "", "", "no checkpoint to resume from (run without --resume)"}});
   std::string magic;
   std::getline(in, magic);
-  if (magic != "granwave-checkpoint 1") throw InputError({{file.string(), "", "", "not a granwave checkpoint"}});
+  if (magic != "granwave-checkpoint 2") throw InputError({{file.string(), "", "", "not a granwave checkpoint"}});
   Checkpoint c;
   std::uint64_t len = 0, n = 0;
   in.read(reinterpret_cast<char*>(&len), sizeof len);
@@ -59,7 +60,8 @@ Checkpoint read_checkpoint(const std::filesystem::path& file) {
   in.read(reinterpret_cast<char*>(&c.time), sizeof c.time);
   in.read(reinterpret_cast<char*>(&c.windows), sizeof c.windows);
   in.read(reinterpret_cast<char*>(&n), sizeof n);
-  for (auto* v : {&c.x, &c.z, &c.vx, &c.vz, &c.w, &c.fx, &c.fz, &c.tq, &c.xb, &c.zb}) {
+  auto& t = c.st;
+  for (auto* v : {&t.x, &t.z, &t.vx, &t.vz, &t.w, &t.fx, &t.fz, &t.tq, &t.xb, &t.zb}) {
     v->resize(n);
     in.read(reinterpret_cast<char*>(v->data()), static_cast<std::streamsize>(n * sizeof(double)));
   }
@@ -186,9 +188,8 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
     const auto ck = read_checkpoint(ckpt_file);
     if (ck.case_text.substr(ck.case_text.find('[')) != case_text.substr(case_text.find('[')))
       throw InputError({{ckpt_file.string(), "", "", "was written for a different case; resume with the same case file"}});
-    if (ck.x.size() != e.n) throw InputError({{ckpt_file.string(), "", "", "was written for a different packing"}});
-    e.x = ck.x; e.z = ck.z; e.vx = ck.vx; e.vz = ck.vz; e.w = ck.w; e.fx = ck.fx; e.fz = ck.fz; e.tq = ck.tq;
-    e.restore(ck.time, ck.step, ck.xb, ck.zb);
+    if (ck.st.x.size() != e.n) throw InputError({{ckpt_file.string(), "", "", "was written for a different packing"}});
+    e.restore(ck.time, ck.step, ck.st);
     start_step = ck.step;
     written = ck.windows;
     std::filesystem::resize_file(frames_file, static_cast<std::uintmax_t>(written) * (2 + frame_values) * sizeof(double));
@@ -201,8 +202,7 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
   std::ofstream frames_out(frames_file, std::ios::binary | std::ios::app);
   auto checkpoint = [&]() {
     frames_out.flush();
-    Checkpoint ck{case_text, e.steps(), e.time(), written, e.x, e.z, e.vx, e.vz, e.w, e.fx, e.fz, e.tq,
-                  e.x_at_build(), e.z_at_build()};
+    Checkpoint ck{case_text, e.steps(), e.time(), written, e.state()};
     write_checkpoint(ckpt_file, ck);
   };
 
@@ -274,7 +274,7 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
                    {"restitution_pair_at_dt", settings.e_pair}, {"restitution_wall_at_dt", settings.e_wall},
                    {"restitution_pair_continuous", settings.e_pair_exact}, {"restitution_wall_continuous", settings.e_wall_exact},
                    {"damping", std::string(to_string(c.contact.damping))},
-                   {"neighbour_rebuilds", e.profile.rebuilds}, {"force_seconds", e.profile.force_s},
+                   {"neighbour_rebuilds", e.profile.rebuilds}, {"pairs_per_particle", static_cast<double>(e.profile.pairs) / static_cast<double>(e.n)}, {"force_seconds", e.profile.force_s},
                    {"integrate_seconds", e.profile.integrate_s}, {"neighbour_seconds", e.profile.neighbour_s},
                    {"version", version_string()}};
   write_file_atomic(out / "dem.json", j.dump(2) + "\n");

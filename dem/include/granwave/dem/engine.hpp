@@ -1,14 +1,20 @@
 // The DEM engine: state, neighbour lists, contact forces and velocity-Verlet integration of
 // polydisperse disks between two rough walls of attached disks, periodic in x (PHYSICS.md §3-4).
 //
-// State is structure-of-arrays, hot (positions, velocities, spins, forces) apart from cold
-// (radii, inverse masses, species). A step is: half kick, drift, walls to their prescribed
-// place, neighbour check, pair forces, per-particle sums, half kick. Pair forces go to a
-// per-pair buffer and are summed per particle over a fixed incidence list, so results are
-// bitwise identical for any number of threads. The engine knows nothing of measurement: it
-// exposes its pairs and their last forces, which dem/measure.hpp turns into fields.
+// State is structure-of-arrays in *slot* order: at every neighbour rebuild the particles are
+// counting-sorted by cell (ties by particle id), so neighbours sit close in memory; `id[slot]`
+// is a particle's index in the packing it came from and `slot(id)` finds it again. The sort
+// is a pure function of the positions at the rebuild, so a run resumed from a checkpoint
+// re-creates the same order. A step is: half kick + drift + displacement check (one pass),
+// walls to their prescribed place, neighbour rebuild when a disk moved more than skin/2,
+// then, over cache-sized blocks of slots, pair forces (vectorised, constants per pair
+// precomputed at rebuild, into a per-pair buffer) and per-particle sums in a fixed order
+// fused with the second half kick. No atomics, and results are bitwise identical for any number of threads. The engine
+// knows nothing of measurement: it exposes its pairs, their last forces and the incidence
+// lists, which dem/measure.hpp turns into fields.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -51,22 +57,28 @@ struct WallMotion {
   double top_speed = 0, top_stop = 0, top_start_time = 0;
 };
 
+// Per-particle dynamic state indexed by particle id (packing order), for checkpoints.
+struct DynamicState {
+  std::vector<double> x, z, vx, vz, w, fx, fz, tq, xb, zb;  // xb, zb: positions at the last rebuild
+};
+
 struct StepProfile {
   double force_s = 0, integrate_s = 0, neighbour_s = 0;
   std::int64_t rebuilds = 0;
+  std::size_t pairs = 0;  // in the list at the last rebuild
 };
 
 class Engine {
  public:
   Engine(const Packing& packing, const EngineParams& params, int threads = 1);
 
-  void set_wall_motion(const WallMotion& m) { motion_ = m; }
+  void set_wall_motion(const WallMotion& m);
   void step();
   void run(std::int64_t steps) {
     for (std::int64_t s = 0; s < steps; ++s) step();
   }
 
-  // Current state as a packing (walls included).
+  // Current state as a packing (walls included), in the packing's particle order.
   [[nodiscard]] Packing packing() const;
   [[nodiscard]] double time() const { return time_; }
   [[nodiscard]] std::int64_t steps() const { return steps_; }
@@ -74,6 +86,8 @@ class Engine {
   [[nodiscard]] double width() const { return width_; }
   [[nodiscard]] double z_bot() const { return z_bot_; }
   [[nodiscard]] double z_top() const { return z_top_now_; }
+  [[nodiscard]] int threads() const { return threads_; }
+  [[nodiscard]] std::size_t slot(std::size_t particle_id) const { return slot_[particle_id]; }
 
   // Energies of the mobile disks: translational + rotational kinetic, and elastic.
   [[nodiscard]] double kinetic_energy() const;
@@ -84,29 +98,42 @@ class Engine {
   [[nodiscard]] double top_wall_force() const;
   [[nodiscard]] double mean_contacts() const;  // contacts per mobile disk (walls count)
 
-  // Read access for measurement.
+  // Read access for measurement, in slot order.
   std::size_t n = 0, n_mobile = 0;
   std::vector<double> x, z, vx, vz, w, fx, fz, tq;
   std::vector<double> radius, mass, inv_mass, inv_inertia, x0, z0;
   std::vector<std::uint8_t> species;
-  // Pairs (i < j) within rsum + skin, and the last forces on i: (pfx, pfz) = F_n n + F_t t,
-  // pft = F_t, pdelta = overlap (0 when apart).
+  std::vector<std::uint32_t> id;  // particle id (packing index) of each slot
+  // Pairs (i < j, slots) within R_i + R_j + skin, ordered by i, and the last forces: on i
+  // (pfx, pfz) = F_n n + F_t t (on j the opposite), and the torques on i and j (zero apart).
   std::vector<std::uint32_t> pi, pj;
-  std::vector<double> pfx, pfz, pft, pdelta;
+  std::vector<double> pfx, pfz, pti, ptj;
   StepProfile profile;
+  // Overlap R_i + R_j - |r_ij| of pair p at the current positions (0 when apart).
+  [[nodiscard]] double overlap(std::size_t p) const {
+    double dx = x[pi[p]] - x[pj[p]];
+    dx = dx > 0.5 * width_ ? dx - width_ : (dx < -0.5 * width_ ? dx + width_ : dx);
+    const double dz = z[pi[p]] - z[pj[p]], rs = radius[pi[p]] + radius[pj[p]];
+    const double r2 = dx * dx + dz * dz;
+    return r2 < rs * rs ? rs - std::sqrt(r2) : 0.0;
+  }
+  // Pair lists per slot: pairs with pi == i are [first_start[i], first_start[i+1]); pairs with
+  // pj == i are second_pair[second_start[i] .. second_start[i+1]), in pair order.
+  [[nodiscard]] const std::vector<std::uint32_t>& first_start() const { return first_start_; }
+  [[nodiscard]] const std::vector<std::uint32_t>& second_start() const { return second_start_; }
+  [[nodiscard]] const std::vector<std::uint32_t>& second_pair() const { return second_pair_; }
 
-  // Restores dynamic state from a checkpoint (see dem/checkpoint.hpp).
-  void restore(double time, std::int64_t steps, const std::vector<double>& xbuild,
-               const std::vector<double>& zbuild);
-  [[nodiscard]] const std::vector<double>& x_at_build() const { return xb_; }
-  [[nodiscard]] const std::vector<double>& z_at_build() const { return zb_; }
+  // Checkpoints: the dynamic state by particle id, and its restoration (the neighbour list
+  // and slot order are rebuilt exactly as they were, from the positions of the last rebuild).
+  [[nodiscard]] DynamicState state() const;
+  void restore(double time, std::int64_t steps, const DynamicState& s);
 
  private:
   void place_walls(double t);
-  void half_kick();  // v += (dt/2) F/m, w += (dt/2) tau/I for the mobile disks
+  double kick_drift();  // half kick and drift; returns the largest squared displacement since the rebuild
   void build_neighbours();
-  bool needs_rebuild() const;
-  void compute_forces();
+  void sort_by_cell(const std::vector<int>& cell, int cells);
+  void forces_and_kick(bool kick);  // pair forces, per-particle sums, then (if kick) a half kick
   void check_sanity() const;
 
   EngineParams params_;
@@ -116,9 +143,12 @@ class Engine {
   double time_ = 0;
   std::int64_t steps_ = 0;
   std::vector<double> xb_, zb_;  // positions at the last neighbour build
-  std::vector<double> p_rsum_, p_eta_, p_etat_, p_mu_;
-  std::vector<std::uint32_t> inc_start_, inc_pair_;  // CSR: pairs touching each particle
-  std::vector<std::int8_t> inc_sign_;
+  std::vector<double> drive_shape_;  // sin(k x0) of bottom-wall slots (1 when k = 0), else 0
+  std::vector<std::uint32_t> slot_, walls_;  // slot of each particle id; slots of wall disks
+  std::vector<double> p_eta_, p_etat_, p_mu_;  // per pair: eta = gamma_n mbar, eta_t, mu
+  std::vector<std::uint32_t> first_start_, second_start_, second_pair_;
+  std::vector<std::size_t> thread_start_;  // slot range of each thread (equal pair shares)
+  std::vector<std::uint32_t> min_partner_, deferred_;  // smallest partner slot; slots summed after the barrier
 };
 
 // Coefficients from the case's restitution and friction (per contact type).

@@ -40,12 +40,15 @@ class FieldSampler {
   double width_, z_lo_, z_hi_, area_;
   std::size_t samples_ = 0;
   std::vector<double> sxx_, sxz_, szz_;
+  std::vector<double> sums_;     // per-sample cell sums
+  std::vector<double> q_e_, q_f_, q_xx_, q_xz_, q_zz_;  // per-pair shares
   std::vector<double> acc_;      // [field][cell]
   std::vector<double> occupied_;  // samples with a disk, per cell
 };
 
 // A particle snapshot as legacy VTK polydata (ParaView, VisIt): points with radius, velocity,
-// spin, contact force |F| and |F| / <|F|>, elastic and kinetic energy.
+// spin, contact force |F| and |F| / <|F|>, elastic and kinetic energy, and the particle id
+// (points are in the engine's slot order).
 void write_snapshot_vtk(const std::string& file, const Engine& e, const FieldSampler& s);
 
 }  // namespace granwave::dem

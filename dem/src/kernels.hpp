@@ -1,0 +1,28 @@
+// Helpers of the hot loops (internal to dem/).
+#pragma once
+
+#include <omp.h>
+
+#include <cstddef>
+
+// The hot loops are compiled twice, for AVX2 + FMA (x86-64-v3) and for the baseline, and the
+// loader picks one for the machine (GNU ifunc). Every thread runs the same clone, so results
+// stay bitwise identical across thread counts on one machine. Loops that use it are called
+// from inside an OpenMP region: the region's outlined body would not inherit the clones.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define GW_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define GW_CLONES
+#endif
+
+namespace granwave::dem {
+
+// The calling thread's share [b, e) of n items in a static split.
+inline void thread_share(std::size_t n, std::size_t& b, std::size_t& e) {
+  const auto t = static_cast<std::size_t>(omp_get_thread_num());
+  const auto T = static_cast<std::size_t>(omp_get_num_threads());
+  b = n * t / T;
+  e = n * (t + 1) / T;
+}
+
+}  // namespace granwave::dem
