@@ -179,23 +179,41 @@ void Engine::place_walls(double t) {
 }
 
 // Counting sort of the slots by cell, ties in particle-id order: a pure function of the
-// positions, whatever the order before.
+// positions, whatever the order before. Leaves cstart_ holding each cell's slot range.
 void Engine::sort_by_cell(const std::vector<int>& cell, int cells) {
-  std::vector<std::uint32_t> start(static_cast<std::size_t>(cells) + 1, 0), order(n);
-  for (std::size_t s = 0; s < n; ++s) ++start[static_cast<std::size_t>(cell[s]) + 1];
-  for (std::size_t c = 0; c < static_cast<std::size_t>(cells); ++c) start[c + 1] += start[c];
-  for (std::size_t p = 0; p < n; ++p) {
-    const std::uint32_t s = slot_[p];
-    order[start[static_cast<std::size_t>(cell[s])]++] = s;
+  cstart_.assign(static_cast<std::size_t>(cells) + 1, 0);
+  order_.resize(n);
+  for (std::size_t s = 0; s < n; ++s) ++cstart_[static_cast<std::size_t>(cell[s]) + 1];
+  for (std::size_t c = 0; c < static_cast<std::size_t>(cells); ++c) cstart_[c + 1] += cstart_[c];
+  {
+    std::vector<std::uint32_t> fill(cstart_.begin(), cstart_.end() - 1);
+    for (std::size_t p = 0; p < n; ++p) {
+      const std::uint32_t s = slot_[p];
+      order_[fill[static_cast<std::size_t>(cell[s])]++] = s;
+    }
   }
-  auto permute = [&](auto& v) {
-    auto tmp = v;
-    for (std::size_t k = 0; k < n; ++k) v[k] = tmp[order[k]];
-  };
-  for (auto* v : {&x, &z, &vx, &vz, &w, &fx, &fz, &tq, &radius, &mass, &inv_mass, &inv_inertia, &x0, &z0, &drive_shape_})
-    permute(*v);
-  permute(species);
-  permute(id);
+  // Permute every per-slot array through one scratch buffer, the arrays split over threads.
+  std::vector<std::vector<double>*> dbl{&x, &z, &vx, &vz, &w, &fx, &fz, &tq, &radius, &mass,
+                                        &inv_mass, &inv_inertia, &x0, &z0, &drive_shape_};
+#pragma omp parallel num_threads(threads_)
+  {
+    std::vector<double> tmp(n);
+    std::size_t b = 0, e = 0;
+    thread_share(dbl.size() + 2, b, e);
+    for (std::size_t a = b; a < e; ++a) {
+      if (a < dbl.size()) {
+        auto& v = *dbl[a];
+        for (std::size_t k = 0; k < n; ++k) tmp[k] = v[order_[k]];
+        v.swap(tmp);
+      } else if (a == dbl.size()) {
+        const auto old = species;
+        for (std::size_t k = 0; k < n; ++k) species[k] = old[order_[k]];
+      } else {
+        const auto old = id;
+        for (std::size_t k = 0; k < n; ++k) id[k] = old[order_[k]];
+      }
+    }
+  }
   for (std::size_t k = 0; k < n; ++k) slot_[id[k]] = static_cast<std::uint32_t>(k);
   walls_.clear();
   for (std::size_t k = 0; k < n; ++k)
@@ -217,17 +235,15 @@ void Engine::build_neighbours() {
   const double ch = std::max(reach, (zmax - zmin) / ncz + 1e-12);
   const int cells = ncx * ncz;
   std::vector<int> cell(n);
-  auto cell_of = [&](double px, double pz) {
-    int cx = static_cast<int>(std::floor(px / cw));
+#pragma omp parallel for num_threads(threads_) schedule(static)
+  for (std::size_t k = 0; k < n; ++k) {
+    int cx = static_cast<int>(std::floor(x[k] / cw));
     cx = ((cx % ncx) + ncx) % ncx;
-    const int cz = std::min(ncz - 1, static_cast<int>((pz - zmin) / ch));
-    return cz * ncx + cx;
-  };
-  for (std::size_t k = 0; k < n; ++k) cell[k] = cell_of(x[k], z[k]);
+    const int cz = std::min(ncz - 1, static_cast<int>((z[k] - zmin) / ch));
+    cell[k] = cz * ncx + cx;
+  }
   sort_by_cell(cell, cells);
-  std::vector<std::uint32_t> cstart(static_cast<std::size_t>(cells) + 1, 0);
-  for (std::size_t k = 0; k < n; ++k) ++cstart[static_cast<std::size_t>(cell_of(x[k], z[k])) + 1];
-  for (std::size_t c = 0; c < static_cast<std::size_t>(cells); ++c) cstart[c + 1] += cstart[c];
+  const auto& cstart = cstart_;
 
   // Pairs i < j within R_i + R_j + skin, generated per slot in slot order; each thread takes
   // a contiguous range of cells and the ranges are concatenated in order, so the list is the
@@ -250,10 +266,11 @@ void Engine::build_neighbours() {
           if (zz < 0 || zz >= ncz) continue;
           for (int dx = -1; dx <= 1; ++dx) {
             const auto nc = static_cast<std::size_t>(zz * ncx + ((cx + dx) % ncx + ncx) % ncx);
+            if (nc < c) continue;  // its slots are all below i: those pairs belong to them
             for (std::uint32_t j = std::max(cstart[nc], i + 1); j < cstart[nc + 1]; ++j) {
               if (species[i] != kMobile && species[j] != kMobile) continue;  // rigid rows
               double ddx = x[i] - x[j];
-              ddx -= width_ * std::round(ddx / width_);
+              ddx = ddx > 0.5 * width_ ? ddx - width_ : (ddx < -0.5 * width_ ? ddx + width_ : ddx);
               const double ddz = z[i] - z[j];
               const double cut = radius[i] + radius[j] + params_.skin;
               if (ddx * ddx + ddz * ddz >= cut * cut) continue;

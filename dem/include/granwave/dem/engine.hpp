@@ -144,7 +144,8 @@ class Engine {
   std::int64_t steps_ = 0;
   std::vector<double> xb_, zb_;  // positions at the last neighbour build
   std::vector<double> drive_shape_;  // sin(k x0) of bottom-wall slots (1 when k = 0), else 0
-  std::vector<std::uint32_t> slot_, walls_;  // slot of each particle id; slots of wall disks
+  std::vector<std::uint32_t> slot_, walls_;
+  std::vector<std::uint32_t> cstart_, order_;  // rebuild scratch: cell slot ranges, sort order  // slot of each particle id; slots of wall disks
   std::vector<double> p_eta_, p_etat_, p_mu_;  // per pair: eta = gamma_n mbar, eta_t, mu
   std::vector<std::uint32_t> first_start_, second_start_, second_pair_;
   std::vector<std::size_t> thread_start_;  // slot range of each thread (equal pair shares)
