@@ -24,6 +24,8 @@
 #include "granwave/fit/analyse.hpp"
 #include "granwave/fit/derived.hpp"
 #include "granwave/fit/profile_fit.hpp"
+#include "fit_json.hpp"
+#include "pipeline.hpp"
 #include "progress.hpp"
 
 namespace gw = granwave;
@@ -146,45 +148,6 @@ int cmd_analyse(const std::string& fields, const std::string& out, std::int64_t 
 
 namespace gf = granwave::fit;
 
-json fit_json(const gf::ProfileFit& f, const gf::ProfileData& d, const gf::Reference& ref,
-              double c_star_material) {
-  json j;
-  j["model"] = gf::to_string(f.model);
-  j["status"] = f.summary.status;
-  j["message"] = f.summary.message;
-  j["q"] = {{"re", f.q.real()}, {"im", f.q.imag()}};
-  j["q_err"] = {{"re", f.q_re_err}, {"im", f.q_im_err}, {"correlation", f.q_corr}};
-  auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
-  j["c"] = num(f.c);
-  j["D"] = num(f.D);
-  j["c_err"] = num(f.c_err);
-  j["D_err"] = num(f.D_err);
-  j["omega"] = d.omega;
-  j["k"] = d.k;
-  j["z_range"] = {d.z_min, d.z_max};
-  j["points"] = d.z.size();
-  j["weighted"] = d.weighted;
-  j["error_scale"] = f.error_scale;
-  j["residual"] = {{"chi2", f.summary.chi2}, {"dof", f.summary.dof},
-                   {"reduced_chi2", f.summary.reduced_chi2}, {"aic", f.summary.aic}};
-  j["iterations"] = f.summary.iterations;
-  json amps = json::array();
-  for (const auto& a : f.amplitudes) amps.push_back({{"re", a.real()}, {"im", a.imag()}});
-  j["amplitudes"] = amps;
-  if (f.inversion_ok) {
-    const double cL = gf::spring_network_speed(ref);
-    j["derived"] = {{"c_spring_network", cL},
-                    {"c_over_c_spring_network", f.c / cL},
-                    {"mean_free_path_spring_network_d", gf::mean_free_path(f.D, cL) * ref.width_d}};
-    if (c_star_material > 0) {
-      j["derived"]["c_star_material"] = c_star_material;
-      j["derived"]["c_over_c_star_material"] = f.c / c_star_material;
-      j["derived"]["mean_free_path_material_d"] = gf::mean_free_path(f.D, c_star_material) * ref.width_d;
-    }
-  }
-  return j;
-}
-
 struct FitArgs {
   std::vector<std::string> files;
   std::string model = "two-wave", out;
@@ -232,7 +195,7 @@ int cmd_fit(const FitArgs& args) {
     const auto other = model == gf::Model::plane ? gf::Model::two_wave : gf::Model::plane;
     const bool comparable = data[0].z.size() > 3;  // two-wave: 6 parameters, 2 values per point
     const auto g = comparable ? gf::fit_profile(data[0], other) : gf::ProfileFit{};
-    out = fit_json(f, data[0], ref, c_star);
+    out = gw::app::fit_json(f, data[0], ref, c_star);
     out["file"] = args.files[0];
     const auto& plane = model == gf::Model::plane ? f : g;
     const auto& two = model == gf::Model::plane ? g : f;
@@ -265,7 +228,7 @@ int cmd_fit(const FitArgs& args) {
     out["residual"] = {{"chi2", jf.summary.chi2}, {"dof", jf.summary.dof}, {"reduced_chi2", jf.summary.reduced_chi2}};
     json each = json::array();
     for (std::size_t i = 0; i < data.size(); ++i) {
-      auto e = fit_json(jf.each[i], data[i], ref, c_star);
+      auto e = gw::app::fit_json(jf.each[i], data[i], ref, c_star);
       e["file"] = args.files[i];
       e["q_joint"] = {{"re", jf.q[i].real()}, {"im", jf.q[i].imag()}};
       each.push_back(e);
@@ -451,6 +414,24 @@ int main(int argc, char** argv) {
   dem->add_flag("--resume", resume, "continue an interrupted run from OUT/checkpoint.bin");
   dem->add_flag("--json", json_out, "print a JSON summary (particles, steps, wall_seconds, particle_steps_per_second)");
 
+  std::vector<std::string> run_inputs;
+  gw::app::RunOptions run_opt;
+  std::string run_out, run_cache, run_packing;
+  bool no_report = false;
+  auto* run_cmd = app.add_subcommand(
+      "run", "the paired case end to end: packing -> DEM -> analysis -> fit -> continuum -> report; "
+             "several cases (or a folder of them) form a study with one joint fit and one report");
+  run_cmd->add_option("CASE", run_inputs, "case file(s) (TOML) or a folder of them")->required();
+  run_cmd->add_option("--out", run_out, "output directory (default out/<case or folder name>)");
+  run_cmd->add_option("--threads", run_opt.threads, "OpenMP threads (default: every core)");
+  run_cmd->add_flag("--resume", run_opt.resume, "continue an interrupted DEM from its checkpoint (finished stages are always kept)");
+  run_cmd->add_option("--packing-cache", run_cache, "packing cache (default $GRANWAVE_CACHE or ~/.cache/granwave/packings)");
+  run_cmd->add_option("--packing", run_packing, "use this packing (.gwp or LAMMPS data) instead of the cache");
+  run_cmd->add_flag("--no-report", no_report, "skip the report (make it later with granwave report)");
+  std::string report_dir;
+  auto* report_cmd = app.add_subcommand("report", "report.html with figures for a finished run or study");
+  report_cmd->add_option("DIR", report_dir, "run or study directory")->required();
+
   bool keys = false;
   auto* case_cmd = app.add_subcommand("case", "print a case fully resolved (defaults if no file)");
   case_cmd->add_option("CASE", case_file, "case file (TOML)");
@@ -477,6 +458,27 @@ int main(int argc, char** argv) {
     if (prep->parsed()) return cmd_prepare(case_file, out_dir, threads, json_out);
     if (dem->parsed()) return cmd_dem(case_file, out_dir, packing_file, dem_steps, threads, resume, json_out);
     if (fit->parsed()) return cmd_fit(fa);
+    if (report_cmd->parsed()) {
+      gw::app::make_report(report_dir);
+      return 0;
+    }
+    if (run_cmd->parsed()) {
+      run_opt.out = run_out;
+      run_opt.packing_cache = run_cache;
+      run_opt.packing = run_packing;
+      run_opt.report = !no_report;
+      std::vector<std::filesystem::path> inputs(run_inputs.begin(), run_inputs.end());
+      cont::PetscSession session(petsc_argc, petsc.data());
+      try {
+        return gw::app::run_cases(inputs, run_opt);
+      } catch (const gw::InputError& e) {
+        std::fprintf(stderr, "granwave: bad input:\n%s\n", e.what());
+        return kExitBadInput;
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "granwave: run failed: %s\n", e.what());
+        return kExitFailed;
+      }
+    }
     if (cont_cmd->parsed()) {
       gw::app::install_stop_handlers();
       cont::PetscSession session(petsc_argc, petsc.data());

@@ -33,6 +33,7 @@ std::string_view to_string(ContinuumMethod m) {
 }
 std::string_view to_string(Integrator i) { return i == Integrator::fixed ? "fixed" : "adaptive"; }
 std::string_view to_string(NormalDamping d) { return d == NormalDamping::clipped ? "clipped" : "textbook"; }
+std::string_view to_string(FitModel m) { return m == FitModel::plane ? "plane" : "two-wave"; }
 
 namespace {
 
@@ -251,6 +252,11 @@ const std::vector<Entry>& schema() {
                      "relaxation ends below this translational kinetic energy per disk [m g d]"));
     e.push_back(real("preparation", "max_relax_time", GW_REF(preparation.max_relax_time), positive(),
                      "relaxation gives up after this time [tau]"));
+    // [fit]
+    e.push_back(choice("fit", "model", GW_REF(fit.model), std::vector{FitModel::two_wave, FitModel::plane},
+                       "profile model whose c, D the run's continuum stage uses (both are fitted)"));
+    e.push_back(real("fit", "wall_margin_d", GW_REF(fit.wall_margin_d), at_least(0.0),
+                     "fit only z at least this far from each wall [d]"));
     return e;
   }();
   return entries;
@@ -296,6 +302,9 @@ void cross_checks(const Case& c, const std::string& src, std::vector<Problem>& p
     if (d.amplitude_d >= der.gap_d)
       problems.push_back({src, "drive.amplitude_d", format_real(d.amplitude_d),
                           "must be below the free gap " + format_real(der.gap_d) + " d"});
+    if (2 * c.fit.wall_margin_d >= der.gap_d)
+      problems.push_back({src, "fit.wall_margin_d", format_real(c.fit.wall_margin_d),
+                          "must be below half the free gap " + format_real(der.gap_d) + " d"});
   }
 }
 

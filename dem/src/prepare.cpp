@@ -2,6 +2,7 @@
 // density, the top wall moving down at a constant slow speed until the target volume fraction,
 // then relaxation with both walls fixed until the kinetic energy per disk is below a threshold.
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "granwave/core/errors.hpp"
@@ -9,7 +10,34 @@
 
 namespace granwave::dem {
 
-Packing prepare_packing(const Case& c, int threads, const Progress& progress) {
+Case packing_case(const Case& c) {
+  Case p;
+  p.source = c.source;
+  p.system = c.system;
+  p.contact = c.contact;
+  p.preparation = c.preparation;
+  p.dem.dt = c.dem.dt;
+  p.dem.steps_per_collision = c.dem.steps_per_collision;
+  p.dem.skin_d = c.dem.skin_d;
+  p.dem.max_overlap_d = c.dem.max_overlap_d;
+  return p;
+}
+
+std::string packing_key(const Case& c) {
+  const std::string text = to_toml(packing_case(c));
+  const std::string body = text.substr(std::min(text.size(), text.find('[')));  // not the version line
+  std::uint64_t h = 1469598103934665603ull;  // FNV-1a
+  for (const unsigned char ch : body) {
+    h ^= ch;
+    h *= 1099511628211ull;
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+Packing prepare_packing(const Case& case_in, int threads, const Progress& progress) {
+  const Case c = packing_case(case_in);
   const auto& s = c.system;
   const double L = s.width_d;
   const auto n_wall = static_cast<std::size_t>(std::llround(L));

@@ -18,11 +18,13 @@ enum class TopBoundary { dirichlet, neumann, absorbing };
 enum class ContinuumMethod { time, frequency };
 enum class Integrator { fixed, adaptive };
 enum class NormalDamping { clipped, textbook };
+enum class FitModel { plane, two_wave };
 
 std::string_view to_string(TopBoundary b);
 std::string_view to_string(ContinuumMethod m);
 std::string_view to_string(Integrator i);
 std::string_view to_string(NormalDamping d);
+std::string_view to_string(FitModel m);
 
 struct SystemOptions {
   std::int64_t particles = 40000;  // number of mobile disks, >= 1
@@ -97,6 +99,11 @@ struct PreparationOptions {
   double max_relax_time = 2000;          // give up relaxing after this time [tau]
 };
 
+struct FitOptions {
+  FitModel model = FitModel::two_wave;  // the fit whose c, D drive the continuum stage of `run`
+  double wall_margin_d = 5.0;           // fit z-range: leave out this much next to each wall [d]
+};
+
 struct Case {
   std::string source = "<defaults>";  // file the case came from (for messages)
   SystemOptions system;
@@ -106,6 +113,7 @@ struct Case {
   ContactOptions contact;
   DemOptions dem;
   PreparationOptions preparation;
+  FitOptions fit;
 };
 
 // Values derived once from a validated case; never stored beside the inputs.

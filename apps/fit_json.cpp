@@ -1,0 +1,48 @@
+#include "fit_json.hpp"
+
+#include <cmath>
+
+namespace granwave::app {
+
+nlohmann::json fit_json(const fit::ProfileFit& f, const fit::ProfileData& d, const fit::Reference& ref,
+                        double c_star_material) {
+  namespace gf = granwave::fit;
+  using nlohmann::json;
+  json j;
+  j["model"] = gf::to_string(f.model);
+  j["status"] = f.summary.status;
+  j["message"] = f.summary.message;
+  j["q"] = {{"re", f.q.real()}, {"im", f.q.imag()}};
+  j["q_err"] = {{"re", f.q_re_err}, {"im", f.q_im_err}, {"correlation", f.q_corr}};
+  auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  j["c"] = num(f.c);
+  j["D"] = num(f.D);
+  j["c_err"] = num(f.c_err);
+  j["D_err"] = num(f.D_err);
+  j["omega"] = d.omega;
+  j["k"] = d.k;
+  j["z_range"] = {d.z_min, d.z_max};
+  j["points"] = d.z.size();
+  j["weighted"] = d.weighted;
+  j["error_scale"] = f.error_scale;
+  j["residual"] = {{"chi2", f.summary.chi2}, {"dof", f.summary.dof},
+                   {"reduced_chi2", f.summary.reduced_chi2}, {"aic", f.summary.aic}};
+  j["iterations"] = f.summary.iterations;
+  json amps = json::array();
+  for (const auto& a : f.amplitudes) amps.push_back({{"re", a.real()}, {"im", a.imag()}});
+  j["amplitudes"] = amps;
+  if (f.inversion_ok) {
+    const double cL = gf::spring_network_speed(ref);
+    j["derived"] = {{"c_spring_network", cL},
+                    {"c_over_c_spring_network", f.c / cL},
+                    {"mean_free_path_spring_network_d", gf::mean_free_path(f.D, cL) * ref.width_d}};
+    if (c_star_material > 0) {
+      j["derived"]["c_star_material"] = c_star_material;
+      j["derived"]["c_over_c_star_material"] = f.c / c_star_material;
+      j["derived"]["mean_free_path_material_d"] = gf::mean_free_path(f.D, c_star_material) * ref.width_d;
+    }
+  }
+  return j;
+}
+
+}  // namespace granwave::app

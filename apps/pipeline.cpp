@@ -1,0 +1,374 @@
+// `granwave run` and `granwave report` (see pipeline.hpp).
+#include "pipeline.hpp"
+
+#include <omp.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "fit_json.hpp"
+#include "granwave/continuum/run.hpp"
+#include "granwave/core/atomic_file.hpp"
+#include "granwave/core/case.hpp"
+#include "granwave/core/errors.hpp"
+#include "granwave/core/profile.hpp"
+#include "granwave/core/version.hpp"
+#include "granwave/dem/packing_io.hpp"
+#include "granwave/dem/run.hpp"
+#include "granwave/fit/analyse.hpp"
+#include "granwave/fit/derived.hpp"
+#include "granwave/fit/profile_fit.hpp"
+#include "progress.hpp"
+
+namespace granwave::app {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+using clock_type = std::chrono::steady_clock;
+
+std::string case_hash(const Case& c) {
+  const std::string text = to_toml(c);
+  const std::string body = text.substr(std::min(text.size(), text.find('[')));
+  std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the case, not its version line
+  for (const unsigned char ch : body) {
+    h ^= ch;
+    h *= 1099511628211ull;
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+json read_json(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw RunError("cannot read " + file.string());
+  try {
+    return json::parse(in);
+  } catch (const std::exception& e) {
+    throw RunError(file.string() + ": not valid JSON (" + e.what() + ")");
+  }
+}
+
+bool stage_done(const fs::path& dir, const std::string& hash) {
+  const auto f = dir / "stage.json";
+  if (!fs::exists(f)) return false;
+  try {
+    return read_json(f).value("case_hash", "") == hash;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+void mark_done(const fs::path& dir, const std::string& stage, const std::string& hash, double seconds) {
+  write_file_atomic(dir / "stage.json", json{{"stage", stage}, {"case_hash", hash}, {"wall_seconds", seconds},
+                                             {"version", version_string()}}.dump(2) + "\n");
+}
+
+double seconds_since(clock_type::time_point t0) {
+  return std::chrono::duration<double>(clock_type::now() - t0).count();
+}
+
+fs::path default_cache() {
+  if (const char* e = std::getenv("GRANWAVE_CACHE"); e && *e) return e;
+  if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x) return fs::path(x) / "granwave" / "packings";
+  if (const char* h = std::getenv("HOME"); h && *h) return fs::path(h) / ".cache" / "granwave" / "packings";
+  return fs::path(".granwave-cache") / "packings";
+}
+
+fit::Reference reference(const Case& c) {
+  fit::Reference r;
+  r.width_d = c.system.width_d;
+  r.diameter_mm = c.system.diameter_mm;
+  r.reference_frequency_hz = c.drive.reference_frequency_hz;
+  r.kn = c.contact.kn;
+  return r;
+}
+
+fit::Model model_of(FitModel m) { return m == FitModel::plane ? fit::Model::plane : fit::Model::two_wave; }
+
+// The points of a profile that enter the fits: z at least wall_margin_d from each wall.
+fit::ProfileData fit_points(const Case& c, const fs::path& file, fit::Model m) {
+  const auto p = read_profile_csv(file);
+  const double margin = c.fit.wall_margin_d / c.system.width_d;
+  return fit::select_points(p, file.string(), p.z.front() + margin, p.z.back() - margin, m);
+}
+
+void say(const std::string& name, const std::string& what) {
+  std::fprintf(stderr, "granwave run [%s]: %s\n", name.c_str(), what.c_str());
+}
+
+struct CaseOutcome {
+  fs::path dir, e_profile;
+  Case c;
+  bool ok = true;
+};
+
+CaseOutcome run_one(const fs::path& case_file, const fs::path& dir, const RunOptions& opt, int threads) {
+  CaseOutcome out;
+  out.dir = dir;
+  out.c = read_case(case_file);
+  const Case& c = out.c;
+  const std::string name = case_file.stem().string();
+  // Each stage depends on part of the case: a changed [fit] or [continuum] redoes neither the
+  // DEM nor its analysis.
+  Case dem_part = c, fit_part = c;
+  dem_part.continuum = ContinuumOptions{};
+  dem_part.fit = FitOptions{};
+  fit_part.continuum = ContinuumOptions{};
+  const std::string hash = case_hash(dem_part), fit_hash = case_hash(fit_part);
+  fs::create_directories(dir);
+  write_resolved_case(c, dir);
+  json run = fs::exists(dir / "run.json") ? read_json(dir / "run.json") : json::object();
+  run["case"] = fs::absolute(case_file).string();
+  run["case_hash"] = case_hash(c);
+  run["version"] = version_string();
+  run["threads"] = threads;
+  auto save_run = [&] { write_file_atomic(dir / "run.json", run.dump(2) + "\n"); };
+
+  // 1. Packing: the cached one, or prepared and cached.
+  const auto dem_dir = dir / "dem";
+  dem::Packing packing;
+  auto t0 = clock_type::now();
+  if (!opt.packing.empty()) {
+    packing = dem::read_any_packing(opt.packing);
+    run["packing"] = {{"file", fs::absolute(opt.packing).string()}, {"source", "given"}};
+  } else if (stage_done(dem_dir, hash) || (opt.resume && fs::exists(dem_dir / "checkpoint.bin"))) {
+    packing = dem::read_packing(dem_dir / "packing.gwp");  // the run's own start
+  } else {
+    const auto cache = opt.packing_cache.empty() ? default_cache() : opt.packing_cache;
+    const auto key = dem::packing_key(c);
+    const auto file = cache / (key + ".gwp");
+    if (fs::exists(file)) {
+      packing = dem::read_packing(file);
+      say(name, "packing " + file.string() + " (cached)");
+      run["packing"] = {{"file", file.string()}, {"key", key}, {"source", "cache"}};
+    } else {
+      say(name, "preparing a packing of " + std::to_string(c.system.particles) + " disks -> " + file.string());
+      ProgressLine bar("prepare", "%", 100.0);
+      packing = dem::prepare_packing(c, threads, [&](double f) { return bar(f); });
+      bar(1.0);
+      fs::create_directories(cache);
+      dem::write_packing(file, packing);
+      dem::write_lammps_data(cache / (key + ".data"), packing);
+      run["packing"] = {{"file", file.string()}, {"key", key}, {"source", "prepared"},
+                        {"wall_seconds", seconds_since(t0)}};
+    }
+    run["packing"]["volume_fraction"] = packing.volume_fraction;
+    run["packing"]["pressure"] = packing.pressure;
+    run["packing"]["mean_contacts"] = packing.mean_contacts;
+    save_run();
+  }
+
+  // 2. Driven DEM.
+  if (!stage_done(dem_dir, hash)) {
+    t0 = clock_type::now();
+    dem::DemRunOptions dopt;
+    dopt.threads = threads;
+    dopt.resume = opt.resume && fs::exists(dem_dir / "checkpoint.bin");
+    const auto settings = dem::dem_settings(c, packing);
+    say(name, std::string(dopt.resume ? "resuming" : "running") + " the DEM: " +
+                  std::to_string(packing.mobile_count()) + " disks, " + std::to_string(c.drive.periods) + " periods x " +
+                  std::to_string(settings.steps_per_period) + " steps, " + std::to_string(threads) + " threads");
+    ProgressLine bar("dem", "Mparticle-steps",
+                     static_cast<double>(c.drive.periods * settings.steps_per_period) *
+                         static_cast<double>(packing.mobile_count()) * 1e-6);
+    const auto r = dem::run_dem(c, packing, dem_dir, dopt, [&](double f) { return bar(f); });
+    run["dem"] = {{"wall_seconds", r.wall_seconds}, {"particle_steps_per_second", r.particle_steps_per_second},
+                  {"steps", r.steps}, {"particles", r.particles}};
+    save_run();
+    mark_done(dem_dir, "dem", hash, seconds_since(t0));
+  }
+
+  // 3. Analysis of the DEM fields.
+  const auto an_dir = dir / "analysis";
+  if (!stage_done(an_dir, hash)) {
+    t0 = clock_type::now();
+    say(name, "analysing " + (dem_dir / "fields.nc").string());
+    fit::analyse_fields(dem_dir / "fields.nc", an_dir);
+    mark_done(an_dir, "analysis", hash, seconds_since(t0));
+  }
+  out.e_profile = an_dir / "profile_E.csv";
+
+  // 4. Fits: plane and two-wave, E and T.
+  const auto fit_dir = dir / "fit";
+  const auto ref = reference(c);
+  if (!stage_done(fit_dir, fit_hash)) {
+    t0 = clock_type::now();
+    json fits;
+    for (const std::string field : {"E", "T"}) {
+      for (const auto m : {fit::Model::plane, fit::Model::two_wave}) {
+        const auto d = fit_points(c, an_dir / ("profile_" + field + ".csv"), m);
+        const auto f = fit::fit_profile(d, m);
+        fits[field][std::string(fit::to_string(m))] = fit_json(f, d, ref);
+      }
+      const auto& pl = fits[field]["plane"]["residual"];
+      const auto& tw = fits[field]["two-wave"]["residual"];
+      fits[field]["preferred"] = tw["aic"].get<double>() < pl["aic"].get<double>() ? "two-wave" : "plane";
+    }
+    fits["primary"] = {{"field", "E"}, {"model", std::string(to_string(c.fit.model))}};
+    fits["wall_margin_d"] = c.fit.wall_margin_d;
+    fits["version"] = version_string();
+    fs::create_directories(fit_dir);
+    write_file_atomic(fit_dir / "fit.json", fits.dump(2) + "\n");
+    mark_done(fit_dir, "fit", fit_hash, seconds_since(t0));
+  }
+  const json fits = read_json(fit_dir / "fit.json");
+  const json& primary = fits["E"][std::string(to_string(c.fit.model))];
+  say(name, "E profile, " + std::string(to_string(c.fit.model)) + " fit: " + primary["message"].get<std::string>() +
+                "; c = " + (primary["c"].is_number() ? format_number(primary["c"].get<double>()) : "-") +
+                ", D = " + (primary["D"].is_number() ? format_number(primary["D"].get<double>()) : "-"));
+  if (primary["status"] != "converged" || !primary["c"].is_number() || !primary["D"].is_number()) {
+    say(name, "the primary fit gave no (c, D): the continuum stage is skipped");
+    out.ok = false;
+    run["continuum"] = {{"skipped", "the E profile's " + std::string(to_string(c.fit.model)) + " fit gave no c, D"}};
+    save_run();
+    return out;
+  }
+
+  // 5. Continuum with the fitted c, D in the DEM's strip, analysed and fitted the same way.
+  const auto co_dir = dir / "continuum";
+  Case cc = c;
+  cc.continuum.c = primary["c"].get<double>();
+  cc.continuum.D = primary["D"].get<double>();
+  cc.continuum.height = packing.gap() / c.system.width_d;
+  const std::string chash = case_hash(cc);
+  if (!stage_done(co_dir, chash)) {
+    t0 = clock_type::now();
+    say(name, "continuum solve with c = " + format_number(cc.continuum.c) + ", D = " + format_number(cc.continuum.D) +
+                  ", height " + format_number(cc.continuum.height) + " L (" + std::string(to_string(cc.continuum.method)) +
+                  " domain, top " + std::string(to_string(cc.continuum.top_boundary)) + ")");
+    ProgressLine bar("continuum", "periods", static_cast<double>(cc.continuum.periods));
+    const auto r = continuum::run_continuum_case(cc, co_dir, [&](double f) { return bar(f); });
+    fit::analyse_fields(r.fields_file, co_dir / "analysis");
+    run["continuum"] = {{"wall_seconds", r.solution.wall_seconds}, {"relative_l2_error_vs_exact", r.error_vs_exact},
+                        {"c", cc.continuum.c}, {"D", cc.continuum.D}, {"height", cc.continuum.height}};
+    save_run();
+    mark_done(co_dir, "continuum", chash, seconds_since(t0));
+  }
+  // The loop: the two-wave model is exact for a strip mode with any top boundary.
+  {
+    const auto d = fit_points(c, co_dir / "analysis" / "profile_E.csv", fit::Model::two_wave);
+    const auto f = fit::fit_profile(d, fit::Model::two_wave);
+    const double rc = std::abs(f.c / cc.continuum.c - 1), rD = std::abs(f.D / cc.continuum.D - 1);
+    const bool ok = f.summary.converged && f.inversion_ok && rc <= 5e-3 && rD <= 5e-3;
+    json loop{{"c_in", cc.continuum.c}, {"D_in", cc.continuum.D}, {"c_out", f.c}, {"D_out", f.D},
+              {"relative_difference_c", rc}, {"relative_difference_D", rD}, {"tolerance", 5e-3},
+              {"ok", ok}, {"fit", fit_json(f, d, ref)}};
+    write_file_atomic(dir / "loop.json", loop.dump(2) + "\n");
+    say(name, "continuum loop: c " + format_number(f.c) + " (" + format_number(rc) + " off), D " +
+                  format_number(f.D) + " (" + format_number(rD) + " off) " + (ok ? "ok" : "NOT within 0.5 %"));
+    if (!ok) out.ok = false;
+  }
+  save_run();
+  return out;
+}
+
+int report_script_status(const fs::path& dir) {
+  fs::path script;
+  if (const char* e = std::getenv("GRANWAVE_REPORT_SCRIPT"); e && *e) script = e;
+#ifdef GRANWAVE_INSTALLED_REPORT_SCRIPT
+  if (script.empty() && fs::exists(GRANWAVE_INSTALLED_REPORT_SCRIPT)) script = GRANWAVE_INSTALLED_REPORT_SCRIPT;
+#endif
+#ifdef GRANWAVE_SOURCE_REPORT_SCRIPT
+  if (script.empty() && fs::exists(GRANWAVE_SOURCE_REPORT_SCRIPT)) script = GRANWAVE_SOURCE_REPORT_SCRIPT;
+#endif
+  if (script.empty() || !fs::exists(script))
+    throw RunError("the report script (report.py) was not found; set GRANWAVE_REPORT_SCRIPT to its path");
+  if (!fs::exists("/usr/bin/python3")) throw RunError("/usr/bin/python3 is missing (apt-get install python3-matplotlib)");
+  const std::string cmd = "/usr/bin/python3 '" + script.string() + "' '" + dir.string() + "'";
+  const int st = std::system(cmd.c_str());
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 1;
+}
+
+}  // namespace
+
+void make_report(const fs::path& dir) {
+  if (!fs::exists(dir / "run.json") && !fs::exists(dir / "study.json"))
+    throw InputError({{dir.string(), "", "", "is not a granwave run or study directory (no run.json or study.json)"}});
+  const int st = report_script_status(dir);
+  if (st == 2) throw InputError({{dir.string(), "", "", "the report script could not read this directory (see above)"}});
+  if (st != 0) throw RunError("the report script failed (exit " + std::to_string(st) + ")");
+  std::fprintf(stderr, "granwave report: wrote %s\n", (dir / "report.html").c_str());
+}
+
+int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
+  std::vector<fs::path> files;
+  std::string study_name;
+  for (const auto& in : inputs) {
+    if (fs::is_directory(in)) {
+      std::vector<fs::path> found;
+      for (const auto& e : fs::directory_iterator(in))
+        if (e.path().extension() == ".toml") found.push_back(e.path());
+      std::sort(found.begin(), found.end());
+      if (found.empty()) throw InputError({{in.string(), "", "", "holds no case files (*.toml)"}});
+      files.insert(files.end(), found.begin(), found.end());
+      study_name = fs::absolute(in).lexically_normal().filename().string();
+      if (study_name.empty()) study_name = fs::absolute(in).lexically_normal().parent_path().filename().string();
+    } else {
+      if (!fs::exists(in)) throw InputError({{in.string(), "", "", "no such case file"}});
+      files.push_back(in);
+    }
+  }
+  // Read every case first: bad input stops the run before any work.
+  {
+    std::vector<Problem> problems;
+    for (const auto& f : files) {
+      try {
+        (void)read_case(f);
+      } catch (const InputError& e) {
+        problems.insert(problems.end(), e.problems().begin(), e.problems().end());
+      }
+    }
+    if (!problems.empty()) throw InputError(problems);
+  }
+  const bool study = files.size() > 1;
+  if (study_name.empty()) study_name = study ? "study" : files[0].stem().string();
+  const fs::path out = opt.out.empty() ? fs::path("out") / study_name : opt.out;
+  const int threads = opt.threads > 0 ? opt.threads : std::max(1, omp_get_num_procs());
+  install_stop_handlers();
+
+  std::vector<CaseOutcome> outcomes;
+  bool ok = true;
+  for (const auto& f : files) {
+    const fs::path dir = study ? out / f.stem() : out;
+    outcomes.push_back(run_one(f, dir, opt, threads));
+    ok = ok && outcomes.back().ok;
+    if (opt.report && !study) make_report(dir);
+  }
+  if (study) {
+    // One joint (c, D) over the cases' E profiles, each with its own amplitudes.
+    json st{{"cases", json::array()}, {"version", version_string()}};
+    std::vector<fit::ProfileData> data;
+    const auto model = model_of(outcomes[0].c.fit.model);
+    for (const auto& o : outcomes) {
+      st["cases"].push_back({{"name", o.dir.filename().string()}, {"dir", o.dir.string()}, {"ok", o.ok}});
+      data.push_back(fit_points(o.c, o.e_profile, model));
+    }
+    const auto jf = fit::fit_joint(data, model, false);
+    st["joint"] = {{"model", std::string(fit::to_string(model))}, {"status", jf.summary.status},
+                   {"message", jf.summary.message}, {"c", jf.c}, {"D", jf.D}, {"c_err", jf.c_err},
+                   {"D_err", jf.D_err}, {"reduced_chi2", jf.summary.reduced_chi2}};
+    for (std::size_t i = 0; i < jf.q.size(); ++i)
+      st["cases"][i]["q_joint"] = {{"re", jf.q[i].real()}, {"im", jf.q[i].imag()}};
+    fs::create_directories(out);
+    write_file_atomic(out / "study.json", st.dump(2) + "\n");
+    std::fprintf(stderr, "granwave run: joint %s fit over %zu cases: %s; c = %.5g +- %.2g, D = %.5g +- %.2g\n",
+                 std::string(fit::to_string(model)).c_str(), data.size(), jf.summary.message.c_str(), jf.c, jf.c_err,
+                 jf.D, jf.D_err);
+    if (!jf.summary.converged) ok = false;
+    if (opt.report) make_report(out);
+  }
+  return ok ? 0 : 1;
+}
+
+}  // namespace granwave::app

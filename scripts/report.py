@@ -1,0 +1,418 @@
+#!/usr/bin/python3
+"""granwave report: report.html with PNG figures for a finished `granwave run` directory (one
+case) or study directory (several cases, study.json). Run by `granwave report DIR` and as the
+last stage of `granwave run`; needs Debian's python3-matplotlib, python3-numpy and
+python3-netcdf4. Exit codes: 0 written, 2 not a readable run directory, 1 anything else.
+
+Figures (PHYSICS.md section 9):
+  fig1_packing.png   the packing soon after the drive starts, disks coloured by |F| / <|F|>
+  fig2_energy.png    the elastic-energy field at four phases of one period (its fluctuation
+                     about the period mean, where the wave is)
+  fig3_profiles.png  dominant-mode profiles of E and T: real part and modulus, block-error
+                     bands, the fitted model and the continuum profile with the fitted c, D
+  fig4_cases.png     (study) the same for every case of the study, one panel each
+  spectrum.png       space-time power of E at mid-height: which (k, omega) dominates
+"""
+import html
+import json
+import math
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import EllipseCollection  # noqa: E402
+
+LETTER = {"c": 0.025, "D": 0.01, "c_over_cstar": 0.1, "l_d": "30-40"}
+
+
+class BadRun(Exception):
+    pass
+
+
+def read_json(path):
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except FileNotFoundError:
+        raise BadRun(f"{path}: missing")
+    except ValueError as e:
+        raise BadRun(f"{path}: not valid JSON ({e})")
+
+
+def read_profile(path):
+    meta, rows = {}, []
+    with open(path) as f:
+        header = None
+        for line in f:
+            line = line.strip()
+            if not line:
+                continue
+            if line.startswith("#"):
+                if "=" in line:
+                    k, v = line[1:].split("=", 1)
+                    meta[k.strip()] = v.strip()
+                continue
+            if header is None:
+                header = line.split(",")
+                continue
+            rows.append([float(x) if x else math.nan for x in line.split(",")])
+    a = np.array(rows)
+    col = {h: i for i, h in enumerate(header)}
+    p = {"z": a[:, col["z"]], "p": a[:, col["re"]] + 1j * a[:, col["im"]], "meta": meta}
+    if "re_err" in col and not np.all(np.isnan(a[:, col["re_err"]])):
+        p["err"] = np.hypot(a[:, col["re_err"]], a[:, col["im_err"]])
+    return p
+
+
+def model_curve(fit, z):
+    q = complex(fit["q"]["re"], fit["q"]["im"])
+    amps = [complex(a["re"], a["im"]) for a in fit["amplitudes"]]
+    out = amps[0] * np.exp(1j * q * z)
+    if len(amps) > 1:
+        out = out + amps[1] * np.exp(-1j * q * z)
+    return out
+
+
+def scale_to(ref, other):
+    """The complex factor s minimising |ref - s other| (the continuum's drive amplitude is
+    arbitrary: only its shape is compared)."""
+    den = np.vdot(other, other)
+    return np.vdot(other, ref) / den if abs(den) > 0 else 1.0
+
+
+def fmt(v, err=None, digits=4):
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "–"
+    s = f"{v:.{digits}g}"
+    if err is not None and isinstance(err, (int, float)) and math.isfinite(err):
+        s += f" ± {err:.2g}"
+    return s
+
+
+# ---------------------------------------------------------------------------------------------
+# Fig. 1: the packing snapshot (legacy VTK polydata written by granwave dem)
+
+def read_vtk(path):
+    with open(path) as f:
+        tok = f.read().split("\n")
+    pts, scal, i = None, {}, 0
+    while i < len(tok):
+        line = tok[i].strip()
+        if line.startswith("POINTS"):
+            n = int(line.split()[1])
+            pts = np.loadtxt(tok[i + 1:i + 1 + n])
+            i += n + 1
+            continue
+        if line.startswith("SCALARS"):
+            name = line.split()[1]
+            n = len(pts)
+            scal[name] = np.array([float(x) for x in tok[i + 2:i + 2 + n]])
+            i += n + 2
+            continue
+        i += 1
+    return pts, scal
+
+
+def fig_packing(case_dir, figdir):
+    dem = os.path.join(case_dir, "dem")
+    snaps = sorted((f for f in os.listdir(dem) if f.startswith("snapshot_") and f.endswith(".vtk")),
+                   key=lambda f: int(f[9:-4])) if os.path.isdir(dem) else []
+    if not snaps:
+        return None, "no particle snapshot (dem.snapshot_period < 0)"
+    pts, s = read_vtk(os.path.join(dem, snaps[0]))
+    x, z, r = pts[:, 0], pts[:, 1], s["radius"]
+    col = s.get("force_over_mean", np.zeros_like(x))
+    mobile = s["species"] == 0
+    width = x.max() - x.min() + 1
+    height = z.max() - z.min() + 1
+    fig_w = 10.0
+    fig_h = max(2.5, min(14.0, fig_w * height / width + 0.8))
+    fig, ax = plt.subplots(figsize=(fig_w, fig_h))
+    ec = EllipseCollection(2 * r[mobile], 2 * r[mobile], np.zeros(mobile.sum()), units="xy",
+                           offsets=np.column_stack([x[mobile], z[mobile]]), transOffset=ax.transData,
+                           cmap="inferno", linewidths=0)
+    ec.set_array(col[mobile])
+    ec.set_clim(0, np.percentile(col[mobile], 99.5) if mobile.any() else 1)
+    ax.add_collection(ec)
+    ax.add_collection(EllipseCollection(2 * r[~mobile], 2 * r[~mobile], np.zeros((~mobile).sum()), units="xy",
+                                        offsets=np.column_stack([x[~mobile], z[~mobile]]),
+                                        transOffset=ax.transData, facecolors="0.55", linewidths=0))
+    ax.set_xlim(x.min() - 0.6, x.max() + 0.6)
+    ax.set_ylim(z.min() - 0.6, z.max() + 0.6)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [d]")
+    ax.set_ylabel("z [d]")
+    step = int(snaps[0][9:-4])
+    fig.colorbar(ec, ax=ax, label=r"$\sum_j |F_{ij}|$ / mean", shrink=0.8)
+    ax.set_title(f"Fig. 1 — contact forces soon after the drive starts (step {step}); walls grey")
+    fig.tight_layout()
+    out = os.path.join(figdir, "fig1_packing.png")
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out, snaps[0]
+
+
+# ---------------------------------------------------------------------------------------------
+# Fig. 2: E on the cell grid at four phases of one period
+
+def fig_energy(case_dir, figdir):
+    from netCDF4 import Dataset
+    path = os.path.join(case_dir, "dem", "fields.nc")
+    if not os.path.exists(path):
+        return None, "no dem/fields.nc"
+    with Dataset(path) as ds:
+        W = int(ds.getncattr("windows_per_period"))
+        E = ds.variables["E"]
+        nt = E.shape[0]
+        if nt < W:
+            return None, "fewer windows than one period"
+        t0 = (nt // W - 1) * W  # the last whole period
+        period = np.array(E[t0:t0 + W, :, :], dtype=float)
+        x = np.array(ds.variables["x"][:])
+        zc = np.array(ds.variables["z"][:])
+    mean = period.mean(axis=0)
+    fluct = period - mean
+    lim = np.percentile(np.abs(fluct), 99) or 1.0
+    fig, axes = plt.subplots(1, 4, figsize=(13, 4.2), sharey=True)
+    for n, ax in enumerate(axes):
+        w = n * W // 4
+        im = ax.pcolormesh(x, zc, fluct[w], cmap="RdBu_r", vmin=-lim, vmax=lim, shading="nearest")
+        ax.set_title(f"phase {n}/4 of a period")
+        ax.set_xlabel("x [L]")
+    axes[0].set_ylabel("z [L]")
+    fig.colorbar(im, ax=axes, label=r"$E - \langle E\rangle_{period}$  [m g d]", shrink=0.85)
+    fig.suptitle("Fig. 2 — elastic energy per disk on the cell grid, minus its period mean (last period)")
+    out = os.path.join(figdir, "fig2_energy.png")
+    fig.savefig(out, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return out, None
+
+
+# ---------------------------------------------------------------------------------------------
+# Fig. 3 / Fig. 4: profiles
+
+def profile_panel(ax_re, ax_abs, prof, fit, cont, label, colour):
+    z, p = prof["z"], prof["p"]
+    err = prof.get("err")
+    ax_re.plot(z, p.real, ".", ms=3, color=colour, label=f"{label} DEM")
+    ax_abs.plot(z, np.abs(p), ".", ms=3, color=colour, label=f"{label} DEM")
+    if err is not None:
+        ax_re.fill_between(z, p.real - err, p.real + err, color=colour, alpha=0.2, lw=0)
+        ax_abs.fill_between(z, np.abs(p) - err, np.abs(p) + err, color=colour, alpha=0.2, lw=0)
+    if fit is not None and fit.get("status") == "converged":
+        zz = np.linspace(fit["z_range"][0], fit["z_range"][1], 300)
+        m = model_curve(fit, zz)
+        ax_re.plot(zz, m.real, "-", color=colour, lw=1.2, label=f"{label} {fit['model']} fit")
+        ax_abs.plot(zz, np.abs(m), "-", color=colour, lw=1.2, label=f"{label} {fit['model']} fit")
+    if cont is not None:
+        sel = (cont["z"] >= z.min()) & (cont["z"] <= z.max())
+        zc = cont["z"][sel]
+        pc = cont["p"][sel] * scale_to(np.interp(zc, z, p.real) + 1j * np.interp(zc, z, p.imag), cont["p"][sel])
+        top = cont["meta"].get("top_boundary", "?")
+        ax_re.plot(zc, pc.real, "--", color="k", lw=1, label=f"continuum (fitted c, D, {top} top; scaled)")
+        ax_abs.plot(zc, np.abs(pc), "--", color="k", lw=1, label="continuum (fitted c, D; scaled)")
+
+
+def load_case(case_dir):
+    fits = read_json(os.path.join(case_dir, "fit", "fit.json"))
+    an = os.path.join(case_dir, "analysis")
+    profs = {f: read_profile(os.path.join(an, f"profile_{f}.csv")) for f in ("E", "T")}
+    cpath = os.path.join(case_dir, "continuum", "analysis", "profile_E.csv")
+    cont = read_profile(cpath) if os.path.exists(cpath) else None
+    return fits, profs, cont
+
+
+def fig_profiles(case_dir, figdir):
+    fits, profs, cont = load_case(case_dir)
+    model = fits["primary"]["model"]
+    fig, axes = plt.subplots(2, 2, figsize=(12, 7), sharex=True)
+    for col, (field, colour) in enumerate((("E", "C0"), ("T", "C3"))):
+        profile_panel(axes[0, col], axes[1, col], profs[field], fits[field].get(model),
+                      cont if field == "E" else None, field, colour)
+        axes[0, col].set_title(f"{field}: dominant mode P(z)")
+        axes[0, col].set_ylabel("Re P")
+        axes[1, col].set_ylabel("|P|")
+        axes[1, col].set_xlabel("z [L] from the driven wall")
+        axes[0, col].legend(fontsize=7)
+        axes[0, col].axhline(0, color="0.8", lw=0.5)
+    fig.suptitle("Fig. 3 — dominant Fourier mode of E and T; bands: block standard errors")
+    fig.tight_layout()
+    out = os.path.join(figdir, "fig3_profiles.png")
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def fig_cases(study_dir, cases, figdir):
+    n = len(cases)
+    cols = min(n, 3)
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(2 * rows, cols, figsize=(4.6 * cols, 5.2 * rows), squeeze=False)
+    for i, c in enumerate(cases):
+        fits, profs, cont = load_case(c["dir"])
+        r, k = 2 * (i // cols), i % cols
+        profile_panel(axes[r, k], axes[r + 1, k], profs["E"], fits["E"].get(fits["primary"]["model"]), cont, "E", "C0")
+        axes[r, k].set_title(c["name"], fontsize=9)
+        axes[r, k].set_ylabel("Re P")
+        axes[r + 1, k].set_ylabel("|P|")
+        axes[r + 1, k].set_xlabel("z [L]")
+    for j in range(n, rows * cols):
+        axes[2 * (j // cols), j % cols].axis("off")
+        axes[2 * (j // cols) + 1, j % cols].axis("off")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("Fig. 4 — the E profile of every case of the study")
+    fig.tight_layout()
+    out = os.path.join(figdir, "fig4_cases.png")
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
+def fig_spectrum(case_dir, figdir):
+    from netCDF4 import Dataset
+    path = os.path.join(case_dir, "analysis", "spectrum.nc")
+    if not os.path.exists(path):
+        return None
+    with Dataset(path) as ds:
+        z = np.array(ds.variables["z"][:])
+        kx = np.array(ds.variables["kx"][:])
+        om = np.array(ds.variables["omega"][:])
+        pw = np.array(ds.variables["power_E"][:], dtype=float)  # (z, kx, omega)
+    mid = pw[len(z) // 4: 3 * len(z) // 4].mean(axis=0)
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    im = ax.pcolormesh(om, kx, np.log10(mid + mid.max() * 1e-12), shading="nearest", cmap="viridis")
+    ax.set_xlabel(r"$\omega$ [$\omega_p$]")
+    ax.set_ylabel(r"$k_x$ [1/L]")
+    fig.colorbar(im, ax=ax, label=r"log$_{10}$ power of E (mean over the middle half in z)")
+    ax.set_title("space-time power spectrum of E (the mean, at ω = 0, included)")
+    fig.tight_layout()
+    out = os.path.join(figdir, "spectrum.png")
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+
+def value_rows(name, fits, loop):
+    rows = []
+    for field in ("E", "T"):
+        for model in ("plane", "two-wave"):
+            f = fits[field].get(model)
+            if not f:
+                continue
+            d = f.get("derived")
+            q = f"{f['q']['re']:.4g} {f['q']['im']:+.4g}i"
+            c, D = (fmt(f["c"], f["c_err"]), fmt(f["D"], f["D_err"])) if d else ("–", "–")  # no (c, D) for this q
+            d = d or {}
+            rows.append([name, field, model, f["status"], q, c, D,
+                         fmt(d.get("c_over_c_spring_network")), fmt(d.get("mean_free_path_spring_network_d"), digits=3),
+                         fmt(f["residual"]["reduced_chi2"], digits=3),
+                         "yes" if fits[field].get("preferred") == model else ""])
+    return rows
+
+
+def table(header, rows):
+    h = "".join(f"<th>{html.escape(x)}</th>" for x in header)
+    b = "".join("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in r) + "</tr>" for r in rows)
+    return f"<table><tr>{h}</tr>{b}</table>"
+
+
+HEADER = ["case", "field", "model", "status", "q [1/L]", "c [L ω_p]", "D [L² ω_p]", "c / c_L", "l [d]",
+          "χ²/dof", "AIC prefers"]
+LETTER_ROW = ["the letter (λ = L, 30 Hz)", "E", "plane", "", "", f"≈ {LETTER['c']}", f"≈ {LETTER['D']}",
+              f"c/c* ≈ {LETTER['c_over_cstar']}", LETTER["l_d"], "", ""]
+
+CSS = """body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}
+table{border-collapse:collapse;font-size:0.85em;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 7px}
+th{background:#eee}img{max-width:100%;border:1px solid #ddd;margin:0.5em 0}.note{color:#555;font-size:0.9em}
+code{background:#f4f4f4;padding:0 3px}"""
+
+
+def case_section(case_dir, figdir, rel):
+    run = read_json(os.path.join(case_dir, "run.json"))
+    fits = read_json(os.path.join(case_dir, "fit", "fit.json"))
+    loop = read_json(os.path.join(case_dir, "loop.json")) if os.path.exists(os.path.join(case_dir, "loop.json")) else None
+    parts = []
+    f1, note1 = fig_packing(case_dir, figdir)
+    f2, note2 = fig_energy(case_dir, figdir)
+    f3 = fig_profiles(case_dir, figdir)
+    fs = fig_spectrum(case_dir, figdir)
+    dem = run.get("dem", {})
+    pk = run.get("packing", {})
+    facts = [["case file", run.get("case", "")], ["packing", f"{pk.get('file', '')} ({pk.get('source', '')})"],
+             ["DEM wall time", fmt(dem.get("wall_seconds"), digits=4) + " s"],
+             ["DEM particle-steps/s", fmt(dem.get("particle_steps_per_second"), digits=3)],
+             ["threads", run.get("threads", "")], ["granwave", run.get("version", "")]]
+    if loop:
+        facts.append(["continuum loop", f"given c = {loop['c_in']:.6g}, D = {loop['D_in']:.6g}; fitted back "
+                      f"c = {loop['c_out']:.6g}, D = {loop['D_out']:.6g} "
+                      f"({loop['relative_difference_c']:.1e}, {loop['relative_difference_D']:.1e} off: "
+                      f"{'within' if loop['ok'] else 'NOT within'} 0.5 %)"])
+    elif "continuum" in run and "skipped" in run["continuum"]:
+        facts.append(["continuum", run["continuum"]["skipped"]])
+    parts.append(table(["", ""], facts))
+    parts.append("<h3>Fitted values</h3>")
+    parts.append(table(HEADER, value_rows(os.path.basename(os.path.abspath(case_dir)), fits, loop) + [LETTER_ROW]))
+    parts.append('<p class="note">c_L: longitudinal speed of the triangular spring network, '
+                 'd·sqrt(9 k_n / 8 m) (the DEM reference for the letter\'s c*); l = 3D / c_L. '
+                 'Model units: length L, time 1/ω_p (PHYSICS.md §2).</p>')
+    for f, cap in ((f1, note1), (f2, note2), (f3, None), (fs, None)):
+        if f:
+            parts.append(f'<img src="{rel}/{os.path.basename(f)}" alt="{os.path.basename(f)}">')
+        elif cap:
+            parts.append(f'<p class="note">(figure left out: {html.escape(cap)})</p>')
+    return "\n".join(parts)
+
+
+def main(argv):
+    if len(argv) != 2:
+        print("usage: report.py RUN_OR_STUDY_DIR", file=sys.stderr)
+        return 2
+    d = argv[1]
+    figdir = os.path.join(d, "figures")
+    os.makedirs(figdir, exist_ok=True)
+    body = []
+    if os.path.exists(os.path.join(d, "study.json")):
+        st = read_json(os.path.join(d, "study.json"))
+        j = st["joint"]
+        title = f"granwave study: {os.path.basename(os.path.abspath(d))}"
+        body.append(f"<h1>{html.escape(title)}</h1>")
+        body.append(f"<p>Joint {j['model']} fit of the E profiles of {len(st['cases'])} cases: {html.escape(j['message'])}; "
+                    f"c = {fmt(j['c'], j['c_err'])}, D = {fmt(j['D'], j['D_err'])} (letter: c ≈ {LETTER['c']}, "
+                    f"D ≈ {LETTER['D']}).</p>")
+        rows = []
+        for c in st["cases"]:
+            rows += value_rows(c["name"], read_json(os.path.join(c["dir"], "fit", "fit.json")), None)
+        body.append(table(HEADER, rows + [LETTER_ROW]))
+        body.append(f'<img src="figures/{os.path.basename(fig_cases(d, st["cases"], figdir))}" alt="fig4">')
+        for c in st["cases"]:
+            sub = os.path.join(figdir, c["name"])
+            os.makedirs(sub, exist_ok=True)
+            body.append(f"<h2>{html.escape(c['name'])}</h2>")
+            body.append(case_section(c["dir"], sub, f"figures/{c['name']}"))
+    elif os.path.exists(os.path.join(d, "run.json")):
+        title = f"granwave run: {os.path.basename(os.path.abspath(d))}"
+        body.append(f"<h1>{html.escape(title)}</h1>")
+        body.append(case_section(d, figdir, "figures"))
+    else:
+        raise BadRun(f"{d}: neither run.json nor study.json")
+    page = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+            f"<style>{CSS}</style></head><body>{''.join(body)}</body></html>\n")
+    tmp = os.path.join(d, ".report.html.tmp")
+    with open(tmp, "w") as f:
+        f.write(page)
+    os.replace(tmp, os.path.join(d, "report.html"))
+    return 0
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main(sys.argv))
+    except BadRun as e:
+        print(f"report.py: {e}", file=sys.stderr)
+        sys.exit(2)
