@@ -44,3 +44,8 @@ set_tests_properties(lammps.driven_energies PROPERTIES LABELS "lammps" TIMEOUT 6
 add_test(NAME validation.quick_case
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/quick_case.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
 set_tests_properties(validation.quick_case PROPERTIES LABELS "validation" TIMEOUT 600)
+
+# granwave run / report end to end on a tiny case (seconds): files, figures, the continuum loop.
+add_test(NAME cli.run_end_to_end
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli.run_end_to_end PROPERTIES LABELS "cli" TIMEOUT 300)

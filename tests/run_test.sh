@@ -1,0 +1,85 @@
+#!/usr/bin/env bash
+# `granwave run` and `granwave report` end to end on a tiny case (seconds): every output file,
+# the report's figures, the continuum loop returning its input c, D within 0.5 %, finished
+# stages kept on a second run, a study of two cases sharing one cached packing, and bad input.
+set -u
+gw=$1
+src=$2
+source "$(dirname "$0")/check_lib.sh"
+py=/usr/bin/python3
+case_file=$src/tests/data/tiny_run.toml
+out=$tmp/run
+cache=$tmp/cache
+
+"$gw" run "$case_file" --out "$out" --packing-cache "$cache" --threads 2 > "$tmp/run.out" 2> "$tmp/run.err"
+rc=$?
+check "run exits 0" test $rc -eq 0
+[ $rc -eq 0 ] || tail -20 "$tmp/run.err"
+for f in case.resolved.toml run.json loop.json report.html dem/fields.nc dem/dem.json dem/packing.gwp dem/final.gwp \
+         analysis/profile_E.csv analysis/profile_T.csv analysis/spectrum.nc analysis/analysis.json fit/fit.json \
+         continuum/fields.nc continuum/profile_E.csv continuum/analysis/profile_E.csv \
+         figures/fig1_packing.png figures/fig2_energy.png figures/fig3_profiles.png figures/spectrum.png; do
+  check "run wrote $f" test -s "$out/$f"
+done
+check "no checkpoint or frames left behind" test ! -e "$out/dem/checkpoint.bin" -a ! -e "$out/dem/frames.bin"
+check "the packing went to the cache" test "$(ls "$cache"/*.gwp 2>/dev/null | wc -l)" -eq 1
+check "figures are PNG images" "$py" -c "
+import glob,sys
+fs=glob.glob('$out/figures/*.png'); sys.exit(0 if len(fs)==4 and all(open(f,'rb').read(8)==b'\x89PNG\r\n\x1a\n' for f in fs) else 1)"
+check "report.html shows every figure and the letter's values" "$py" -c "
+import sys; h=open('$out/report.html').read()
+need=['figures/fig1_packing.png','figures/fig2_energy.png','figures/fig3_profiles.png','figures/spectrum.png','0.025','0.01']
+sys.exit(0 if all(n in h for n in need) else 1)"
+check "fit.json: E and T, plane and two-wave, a converged primary with c, D and errors" "$py" -c "
+import json,sys; j=json.load(open('$out/fit/fit.json'))
+p=j['E'][j['primary']['model']]
+ok=all(m in j[f] for f in ('E','T') for m in ('plane','two-wave')) and p['status']=='converged' and p['c']>0 and p['D']>0 and p['c_err']>0 and p['D_err']>0
+sys.exit(0 if ok else 1)"
+check "the continuum loop returns its input c, D within 0.5 %" "$py" -c "
+import json,sys; l=json.load(open('$out/loop.json'))
+sys.exit(0 if l['ok'] and l['relative_difference_c']<5e-3 and l['relative_difference_D']<5e-3 and l['c_in']>0 else 1)"
+check "the continuum ran with the fitted c, D" "$py" -c "
+import json,sys; j=json.load(open('$out/fit/fit.json')); p=j['E'][j['primary']['model']]; l=json.load(open('$out/loop.json'))
+sys.exit(0 if l['c_in']==p['c'] and l['D_in']==p['D'] else 1)"
+
+# A second run keeps every finished stage (their stage.json files are not rewritten).
+stamp=$(stat -c %Y.%N "$out/dem/stage.json" "$out/analysis/stage.json" "$out/fit/stage.json" "$out/continuum/stage.json" | md5sum)
+sleep 1
+"$gw" run "$case_file" --out "$out" --packing-cache "$cache" --no-report > /dev/null 2> "$tmp/rerun.err"
+check "second run exits 0" test $? -eq 0
+check "second run redoes no stage" test "$(stat -c %Y.%N "$out/dem/stage.json" "$out/analysis/stage.json" "$out/fit/stage.json" "$out/continuum/stage.json" | md5sum)" = "$stamp"
+check "second run runs no DEM" bash -c "! grep -q 'running the DEM' '$tmp/rerun.err'"
+
+# granwave report on its own rewrites the report.
+rm -f "$out/report.html"
+"$gw" report "$out" > /dev/null 2>&1
+check "report DIR exits 0 and writes report.html" test $? -eq 0 -a -s "$out/report.html"
+"$gw" report "$tmp" > /dev/null 2> "$tmp/rep.err"
+check "report of a non-run directory exits 2" test $? -eq 2
+check "its message names the directory" grep -q "is not a granwave run" "$tmp/rep.err"
+
+# A study: two cases that differ only in the drive share the cached packing; one joint fit.
+mkdir -p "$tmp/study"
+cp "$case_file" "$tmp/study/a_30hz.toml"
+sed 's/^\[drive\]/[drive]\nfrequency_hz = 40/' "$case_file" > "$tmp/study/b_40hz.toml"
+"$gw" run "$tmp/study" --out "$tmp/study_out" --packing-cache "$cache" > /dev/null 2> "$tmp/study.err"
+rc=$?
+check "study run exits 0" test $rc -eq 0
+[ $rc -eq 0 ] || tail -20 "$tmp/study.err"
+check "both study cases reused the cached packing" test "$(grep -c '(cached)' "$tmp/study.err")" -eq 2
+check "still one packing in the cache" test "$(ls "$cache"/*.gwp | wc -l)" -eq 1
+check "study.json holds a converged joint fit over both cases" "$py" -c "
+import json,sys; s=json.load(open('$tmp/study_out/study.json'))
+sys.exit(0 if len(s['cases'])==2 and s['joint']['status']=='converged' and s['joint']['c']>0 else 1)"
+check "the study report has the per-case figure" test -s "$tmp/study_out/figures/fig4_cases.png" -a -s "$tmp/study_out/report.html"
+
+# Bad input: exit 2 with the file named, nothing run.
+"$gw" run "$tmp/none.toml" --out "$tmp/x" > /dev/null 2> "$tmp/bad.err"
+check "a missing case file exits 2" test $? -eq 2
+check "its message names the file" grep -q "none.toml" "$tmp/bad.err"
+printf '[drive]\nperiods = 0\n' > "$tmp/bad.toml"
+"$gw" run "$tmp/bad.toml" --out "$tmp/y" > /dev/null 2> "$tmp/bad2.err"
+check "an out-of-range key exits 2" test $? -eq 2
+check "its message names the key and the rule" grep -q "drive.periods" "$tmp/bad2.err"
+check "bad input leaves no output directory" test ! -e "$tmp/y"
+finish
