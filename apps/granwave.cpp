@@ -320,7 +320,12 @@ int cmd_dem(const std::string& case_file, const std::string& out, const std::str
   return 0;
 }
 
-int cmd_case(const std::string& case_file, bool keys_markdown) {
+int cmd_case(const std::string& case_file, bool keys_markdown, bool packing_key) {
+  if (packing_key) {
+    const auto c = case_file.empty() ? gw::Case{} : gw::read_case(case_file);
+    std::cout << granwave::dem::packing_key(c) << "\n";
+    return 0;
+  }
   if (keys_markdown) {
     std::string section;
     for (const auto& row : gw::case_key_docs()) {
@@ -436,6 +441,8 @@ int main(int argc, char** argv) {
   auto* case_cmd = app.add_subcommand("case", "print a case fully resolved (defaults if no file)");
   case_cmd->add_option("CASE", case_file, "case file (TOML)");
   case_cmd->add_flag("--keys", keys, "print every key with its default and meaning (Markdown)");
+  bool want_key = false;
+  case_cmd->add_flag("--packing-key", want_key, "print the key under which granwave run caches this case's packing");
 
   try {
     app.parse(static_cast<int>(ours.size()), ours.data());
@@ -452,7 +459,7 @@ int main(int argc, char** argv) {
 
   try {
     if (disp->parsed()) return cmd_dispersion(c, D, omega, k, width_d, json_out);
-    if (case_cmd->parsed()) return cmd_case(case_file, keys);
+    if (case_cmd->parsed()) return cmd_case(case_file, keys, want_key);
     if (an->parsed()) return cmd_analyse(fields_file, out_dir, blocks, json_out);
     if (prep->parsed() || dem->parsed()) gw::app::install_stop_handlers();
     if (prep->parsed()) return cmd_prepare(case_file, out_dir, threads, json_out);
