@@ -298,8 +298,11 @@ def fig_spectrum(case_dir, figdir):
 
 # ---------------------------------------------------------------------------------------------
 
-def value_rows(name, fits, loop):
+def value_rows(name, fits, width_d=250.0):
+    """One row per field and model. c and D are in the run's model units (length L = width_d);
+    the last two columns restate them with the letter's L = 250 d (c ~ 1/L, D ~ 1/L^2)."""
     rows = []
+    s = width_d / 250.0
     for field in ("E", "T"):
         for model in ("plane", "two-wave"):
             f = fits[field].get(model)
@@ -308,8 +311,9 @@ def value_rows(name, fits, loop):
             d = f.get("derived")
             q = f"{f['q']['re']:.4g} {f['q']['im']:+.4g}i"
             c, D = (fmt(f["c"], f["c_err"]), fmt(f["D"], f["D_err"])) if d else ("–", "–")  # no (c, D) for this q
+            c250, D250 = (fmt(f["c"] * s), fmt(f["D"] * s * s)) if d else ("–", "–")
             d = d or {}
-            rows.append([name, field, model, f["status"], q, c, D,
+            rows.append([name, field, model, f["status"], q, c, D, c250, D250,
                          fmt(d.get("c_over_c_spring_network")), fmt(d.get("mean_free_path_spring_network_d"), digits=3),
                          fmt(f["residual"]["reduced_chi2"], digits=3),
                          "yes" if fits[field].get("preferred") == model else ""])
@@ -317,14 +321,25 @@ def value_rows(name, fits, loop):
 
 
 def table(header, rows):
-    h = "".join(f"<th>{html.escape(x)}</th>" for x in header)
+    h = "<tr>" + "".join(f"<th>{html.escape(x)}</th>" for x in header) + "</tr>" if header else ""
     b = "".join("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in r) + "</tr>" for r in rows)
-    return f"<table><tr>{h}</tr>{b}</table>"
+    return f"<table>{h}{b}</table>"
 
 
-HEADER = ["case", "field", "model", "status", "q [1/L]", "c [L ω_p]", "D [L² ω_p]", "c / c_L", "l [d]",
-          "χ²/dof", "AIC prefers"]
+def case_width(case_dir):
+    """The strip width L [d] of a run (its case.resolved.toml), 250 if unreadable."""
+    try:
+        import tomllib
+        with open(os.path.join(case_dir, "case.resolved.toml"), "rb") as f:
+            return float(tomllib.load(f)["system"]["width_d"])
+    except Exception:
+        return 250.0
+
+
+HEADER = ["case", "field", "model", "status", "q [1/L]", "c [L ω_p]", "D [L² ω_p]", "c at L = 250 d",
+          "D at L = 250 d", "c / c_L", "l [d]", "χ²/dof", "AIC prefers"]
 LETTER_ROW = ["the letter (λ = L, 30 Hz)", "E", "plane", "", "", f"≈ {LETTER['c']}", f"≈ {LETTER['D']}",
+              f"≈ {LETTER['c']}", f"≈ {LETTER['D']}",
               f"c/c* ≈ {LETTER['c_over_cstar']}", LETTER["l_d"], "", ""]
 
 CSS = """body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}
@@ -355,12 +370,15 @@ def case_section(case_dir, figdir, rel):
                       f"{'within' if loop['ok'] else 'NOT within'} 0.5 %)"])
     elif "continuum" in run and "skipped" in run["continuum"]:
         facts.append(["continuum", run["continuum"]["skipped"]])
-    parts.append(table(["", ""], facts))
+    parts.append(table(None, facts))
     parts.append("<h3>Fitted values</h3>")
-    parts.append(table(HEADER, value_rows(os.path.basename(os.path.abspath(case_dir)), fits, loop) + [LETTER_ROW]))
+    parts.append(table(HEADER, value_rows(os.path.basename(os.path.abspath(case_dir)), fits, case_width(case_dir)) + [LETTER_ROW]))
     parts.append('<p class="note">c_L: longitudinal speed of the triangular spring network, '
                  'd·sqrt(9 k_n / 8 m) (the DEM reference for the letter\'s c*); l = 3D / c_L. '
-                 'Model units: length L, time 1/ω_p (PHYSICS.md §2).</p>')
+                 'Model units: length L (this strip\'s width), time 1/ω_p (PHYSICS.md §2); the '
+                 '"at L = 250 d" columns restate c and D with the letter\'s L (c ∝ 1/L, D ∝ 1/L²). '
+                 'Errors are statistical (block errors through the fit); a χ²/dof well above 1 '
+                 'says the model does not describe the profile within them.</p>')
     for f, cap in ((f1, note1), (f2, note2), (f3, None), (fs, None)):
         if f:
             parts.append(f'<img src="{rel}/{os.path.basename(f)}" alt="{os.path.basename(f)}">')
@@ -387,7 +405,7 @@ def main(argv):
                     f"D ≈ {LETTER['D']}).</p>")
         rows = []
         for c in st["cases"]:
-            rows += value_rows(c["name"], read_json(os.path.join(c["dir"], "fit", "fit.json")), None)
+            rows += value_rows(c["name"], read_json(os.path.join(c["dir"], "fit", "fit.json")), case_width(c["dir"]))
         body.append(table(HEADER, rows + [LETTER_ROW]))
         body.append(f'<img src="figures/{os.path.basename(fig_cases(d, st["cases"], figdir))}" alt="fig4">')
         for c in st["cases"]:
