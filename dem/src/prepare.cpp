@@ -14,6 +14,9 @@ Case packing_case(const Case& c) {
   Case p;
   p.source = c.source;
   p.system = c.system;
+  // The physical diameter only converts the drive's Hz to 1/tau (and so the dt fitted to its
+  // windows); a packing in DEM units does not depend on it.
+  p.system.diameter_mm = SystemOptions{}.diameter_mm;
   p.contact = c.contact;
   p.preparation = c.preparation;
   p.dem.dt = c.dem.dt;

@@ -27,9 +27,9 @@ struct DemSettings {
 // InputError (naming the key, value and bound) for a dt above the stable bound.
 DemSettings dem_settings(const Case& c, const Packing& p);
 
-// The part of a case that determines its packing: [system], [contact], [preparation] and the
-// integration keys of [dem]; everything else at its default (so the drive, which sets dt
-// through the windows, does not change the packing). prepare_packing uses it, and
+// The part of a case that determines its packing: [system] (but the physical diameter),
+// [contact], [preparation] and the integration keys of [dem]; everything else at its default
+// (so the drive and the diameter, which set dt through the windows, do not change the packing). prepare_packing uses it, and
 // packing_key hashes it: cases of one study that differ only in the drive share a packing.
 Case packing_case(const Case& c);
 std::string packing_key(const Case& c);  // 16 hex digits
