@@ -324,7 +324,11 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     std::vector<Problem> problems;
     for (const auto& f : files) {
       try {
-        (void)read_case(f);
+        const auto c = read_case(f);
+        const double gap = derive(c).gap_d;
+        if (2 * c.fit.wall_margin_d >= gap)
+          problems.push_back({c.source, "fit.wall_margin_d", format_number(c.fit.wall_margin_d),
+                              "must be below half the free gap " + format_number(gap) + " d (the fit needs an interior)"});
       } catch (const InputError& e) {
         problems.insert(problems.end(), e.problems().begin(), e.problems().end());
       }

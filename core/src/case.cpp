@@ -302,9 +302,6 @@ void cross_checks(const Case& c, const std::string& src, std::vector<Problem>& p
     if (d.amplitude_d >= der.gap_d)
       problems.push_back({src, "drive.amplitude_d", format_real(d.amplitude_d),
                           "must be below the free gap " + format_real(der.gap_d) + " d"});
-    if (2 * c.fit.wall_margin_d >= der.gap_d)
-      problems.push_back({src, "fit.wall_margin_d", format_real(c.fit.wall_margin_d),
-                          "must be below half the free gap " + format_real(der.gap_d) + " d"});
   }
 }
 

@@ -101,6 +101,67 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) 
   return worst;
 }
 
+// Per-disk sums of the pair forces and torques, then the half kick, over slots [b, e),
+// vectorised across disks: each disk's first kSide pairs on each side (as first disk, then as
+// second) are read with masks, an absent entry reading the zero pair at index np (adding +0.0
+// leaves a sum unchanged). Disks with more pairs on a side are listed in `overflow` and
+// finished by finish_overflow, which adds the rest in the same order and kicks them.
+constexpr std::uint32_t kSide = 4;  // the kernel below is unrolled for it
+
+struct SumKernel {
+  const std::uint32_t *first_start, *second_start, *second_pair;
+  const double *fx, *fz, *ti, *tj, *inv_mass, *inv_inertia;
+  const double* kick_scale;  // 0 for a disk with more than kSide pairs on a side, else 1
+  double *Fx, *Fz, *T, *vx, *vz, *w;
+  std::uint32_t zero;  // index of the zero pair (np)
+  double h;
+};
+
+GW_CLONES void sum_and_kick_range(const SumKernel& k, std::size_t b, std::size_t e) {
+  const std::uint32_t *__restrict fs = k.first_start, *__restrict ss = k.second_start, *__restrict sp = k.second_pair;
+  const double *__restrict fx = k.fx, *__restrict fz = k.fz, *__restrict ti = k.ti, *__restrict tj = k.tj,
+                           *__restrict im = k.inv_mass, *__restrict ii = k.inv_inertia;
+  const double* __restrict ks = k.kick_scale;
+  double *__restrict Fx = k.Fx, *__restrict Fz = k.Fz, *__restrict T = k.T, *__restrict vx = k.vx,
+                     *__restrict vz = k.vz, *__restrict w = k.w;
+  const std::uint32_t zero = k.zero;
+  const double h = k.h;
+#pragma omp simd
+  for (std::size_t i = b; i < e; ++i) {
+    const std::uint32_t f0 = fs[i], nf = fs[i + 1] - f0, s0 = ss[i], ns = ss[i + 1] - s0;
+    double sx = 0, sz = 0, st = 0;
+    // Unrolled by hand (kSide = 4): g++ does not vectorise the outer loop over inner ones.
+#define GW_FIRST(u)                                         \
+  {                                                         \
+    const std::uint32_t sel = (u) < nf ? 0u : ~0u;          \
+    const std::uint32_t p = ((f0 + (u)) & ~sel) | (zero & sel); \
+    sx += fx[p];                                            \
+    sz += fz[p];                                            \
+    st += ti[p];                                            \
+  }
+#define GW_SECOND(u)                                        \
+  {                                                         \
+    const std::uint32_t q = sp[s0 + (u)]; /* padded list */ \
+    const std::uint32_t sel = (u) < ns ? 0u : ~0u;          \
+    const std::uint32_t p = (q & ~sel) | (zero & sel);      \
+    sx -= fx[p];                                            \
+    sz -= fz[p];                                            \
+    st += tj[p];                                            \
+  }
+    GW_FIRST(0u) GW_FIRST(1u) GW_FIRST(2u) GW_FIRST(3u)
+    GW_SECOND(0u) GW_SECOND(1u) GW_SECOND(2u) GW_SECOND(3u)
+#undef GW_FIRST
+#undef GW_SECOND
+    Fx[i] = sx;
+    Fz[i] = sz;
+    T[i] = st;
+    const double hk = ks[i] * h;  // an overflow disk is kicked once it is complete
+    vx[i] += hk * sx * im[i];                 // walls: inv_mass = 0
+    vz[i] += hk * sz * im[i];
+    w[i] += hk * st * ii[i];
+  }
+}
+
 }  // namespace
 
 Engine::Engine(const Packing& pk, const EngineParams& params, int threads)
@@ -303,7 +364,11 @@ void Engine::build_neighbours() {
     p_mu_.insert(p_mu_.end(), c.mu.begin(), c.mu.end());
   }
   const std::size_t np = pi.size();
-  for (auto* v : {&pfx, &pfz, &pti, &ptj}) v->assign(np, 0.0);
+  // One zero pair past the end (index np) for the masked reads of the sums; size() stays np.
+  for (auto* v : {&pfx, &pfz, &pti, &ptj}) {
+    v->assign(np + 1, 0.0);
+    v->resize(np);
+  }
   // Pair lists per slot (pairs are ordered by pi): a fixed summation order per particle.
   first_start_.assign(n + 1, 0);
   second_start_.assign(n + 1, 0);
@@ -315,24 +380,16 @@ void Engine::build_neighbours() {
     first_start_[i + 1] += first_start_[i];
     second_start_[i + 1] += second_start_[i];
   }
-  second_pair_.resize(np);
+  second_pair_.assign(np + kSide, static_cast<std::uint32_t>(np));  // padded: masked reads stay inside
   std::vector<std::uint32_t> fill(second_start_.begin(), second_start_.end() - 1);
   for (std::size_t p = 0; p < np; ++p) second_pair_[fill[pj[p]]++] = static_cast<std::uint32_t>(p);
-  // Thread ranges of slots holding equal shares of the pairs, and the slots that must wait
-  // for the other threads' pairs (see forces_and_kick).
-  const auto T = static_cast<std::size_t>(threads_);
-  thread_start_.assign(T + 1, n);
-  thread_start_[0] = 0;
-  for (std::size_t t = 1; t < T; ++t)
-    thread_start_[t] = static_cast<std::size_t>(
-        std::lower_bound(first_start_.begin(), first_start_.end() - 1, static_cast<std::uint32_t>(np * t / T)) -
-        first_start_.begin());
-  min_partner_.resize(n);
-  deferred_.clear();
-  for (std::size_t t = 0; t < T; ++t)
-    for (std::size_t i = thread_start_[t]; i < thread_start_[t + 1]; ++i) {
-      min_partner_[i] = second_start_[i] < second_start_[i + 1] ? pi[second_pair_[second_start_[i]]] : static_cast<std::uint32_t>(i);
-      if (min_partner_[i] < thread_start_[t]) deferred_.push_back(static_cast<std::uint32_t>(i));
+  // Disks with more than kSide pairs on a side: their sums are finished after the vector pass.
+  kick_scale_.assign(n, 1.0);
+  overflow_list_.clear();
+  for (std::size_t i = 0; i < n; ++i)
+    if (first_start_[i + 1] - first_start_[i] > kSide || second_start_[i + 1] - second_start_[i] > kSide) {
+      kick_scale_[i] = 0.0;
+      overflow_list_.push_back(static_cast<std::uint32_t>(i));
     }
   xb_ = x;
   zb_ = z;
@@ -341,56 +398,53 @@ void Engine::build_neighbours() {
   profile.neighbour_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Forces and the second half kick in one pass over cache-sized blocks of slots. Pairs are
-// ordered by their first slot and the second slot is always the larger, so once the pairs of
-// block [a, b) are computed every slot in the block whose partners all lie in this thread's
-// range has all its forces: it is summed and kicked while its pairs are still in cache. A
-// slot with a partner in an earlier thread's range waits for the barrier. Each slot sums its
-// pairs in one fixed order and is kicked only after every force on it is known, so the result
-// does not depend on the thread count.
+// Pair forces (each thread a range of pairs), a barrier, then per-disk sums and the second
+// half kick (each thread a range of disks). Each disk sums its pairs in one fixed order and is
+// kicked only when every force on it is known, so the result does not depend on the thread
+// count.
 void Engine::forces_and_kick(bool kick) {
   const auto t0 = std::chrono::steady_clock::now();
+  const std::size_t np = pi.size();
   const PairKernel k{x.data(), z.data(), vx.data(), vz.data(), w.data(), radius.data(), pi.data(), pj.data(),
                      p_eta_.data(), p_etat_.data(), p_mu_.data(), pfx.data(), pfz.data(), pti.data(), ptj.data(),
                      params_.disk.kn, width_,
                      params_.mode == DampingMode::clipped ? 0.0 : -std::numeric_limits<double>::infinity()};
   const double h = kick ? 0.5 * params_.dt : 0.0;
-  auto sum_one = [&](std::size_t i) {
-    double sx = 0, sz = 0, st = 0;
-    for (std::uint32_t p = first_start_[i]; p < first_start_[i + 1]; ++p) {
-      sx += pfx[p];
-      sz += pfz[p];
-      st += pti[p];
-    }
-    for (std::uint32_t q = second_start_[i]; q < second_start_[i + 1]; ++q) {
-      const std::uint32_t p = second_pair_[q];
-      sx -= pfx[p];
-      sz -= pfz[p];
-      st += ptj[p];
-    }
-    fx[i] = sx;
-    fz[i] = sz;
-    tq[i] = st;
-    vx[i] += h * sx * inv_mass[i];  // walls: inv_mass = 0
-    vz[i] += h * sz * inv_mass[i];
-    w[i] += h * st * inv_inertia[i];
-  };
-  constexpr std::size_t kBlock = 512;
+  const SumKernel sk{first_start_.data(), second_start_.data(), second_pair_.data(), pfx.data(), pfz.data(),
+                     pti.data(), ptj.data(), inv_mass.data(), inv_inertia.data(), kick_scale_.data(), fx.data(),
+                     fz.data(), tq.data(), vx.data(), vz.data(), w.data(), static_cast<std::uint32_t>(np), h};
   double worst = 0;
 #pragma omp parallel num_threads(threads_) reduction(max : worst)
   {
-    const auto t = static_cast<std::size_t>(omp_get_thread_num());
-    const std::size_t s0 = thread_start_[t], s1 = thread_start_[t + 1];
-    for (std::size_t a = s0; a < s1; a += kBlock) {
-      const std::size_t b = std::min(s1, a + kBlock);
-      worst = std::max(worst, pair_forces(k, first_start_[a], first_start_[b]));
-      for (std::size_t i = a; i < b; ++i)
-        if (min_partner_[i] >= s0) sum_one(i);
-    }
-#pragma omp barrier
     std::size_t b = 0, e = 0;
-    thread_share(deferred_.size(), b, e);
-    for (std::size_t q = b; q < e; ++q) sum_one(deferred_[q]);
+    thread_share(np, b, e);
+    worst = std::max(worst, pair_forces(k, b, e));
+#pragma omp barrier
+    thread_share(n, b, e);
+    sum_and_kick_range(sk, b, e);
+#pragma omp barrier
+    thread_share(overflow_list_.size(), b, e);
+    for (std::size_t q = b; q < e; ++q) {
+      const std::size_t i = overflow_list_[q];
+      double sx = fx[i], sz = fz[i], st = tq[i];
+      for (std::uint32_t p = first_start_[i] + kSide; p < first_start_[i + 1]; ++p) {
+        sx += pfx[p];
+        sz += pfz[p];
+        st += pti[p];
+      }
+      for (std::uint32_t r = second_start_[i] + kSide; r < second_start_[i + 1]; ++r) {
+        const std::uint32_t p = second_pair_[r];
+        sx -= pfx[p];
+        sz -= pfz[p];
+        st += ptj[p];
+      }
+      fx[i] = sx;
+      fz[i] = sz;
+      tq[i] = st;
+      vx[i] += h * sx * inv_mass[i];
+      vz[i] += h * sz * inv_mass[i];
+      w[i] += h * st * inv_inertia[i];
+    }
   }
   if (worst > params_.max_overlap) check_sanity();
   profile.force_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -86,6 +86,8 @@ void FieldSampler::sample(const Engine& en) {
       pair_shares(ps, lo, hi);
     }
   }
+  cell_.resize(n);
+  const double sx = static_cast<double>(nx_) / width_, sz = static_cast<double>(nz_) / (z_hi_ - z_lo_);
   const auto& first = en.first_start();
   const auto& second = en.second_start();
   const auto& second_pair = en.second_pair();
@@ -109,34 +111,44 @@ void FieldSampler::sample(const Engine& en) {
     szz_[i] = mzz;
     k[i] = 0.5 * en.mass[i] * (en.vx[i] * en.vx[i] + en.vz[i] * en.vz[i]) +
            0.25 * en.mass[i] * en.radius[i] * en.radius[i] * en.w[i] * en.w[i];
+    auto cx = static_cast<std::int64_t>(en.x[i] * sx);
+    auto cz = static_cast<std::int64_t>(std::floor((en.z[i] - z_lo_) * sz));
+    cx = std::clamp<std::int64_t>(cx, 0, static_cast<std::int64_t>(nx_) - 1);
+    cz = std::clamp<std::int64_t>(cz, 0, static_cast<std::int64_t>(nz_) - 1);
+    cell_[i] = en.species[i] != kMobile ? -1 : cz * static_cast<std::int64_t>(nx_) + cx;
   }
   const std::size_t cells = nx_ * nz_;
-  sums_.assign(8 * cells, 0.0);  // count, e, e^2, k, f, sxx, sxz, szz per cell
-  const double sx = static_cast<double>(nx_) / width_, sz = static_cast<double>(nz_) / (z_hi_ - z_lo_);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (en.species[i] != kMobile) continue;
-    auto cx = static_cast<long>(en.x[i] * sx);
-    auto cz = static_cast<long>(std::floor((en.z[i] - z_lo_) * sz));
-    cx = std::clamp<long>(cx, 0, static_cast<long>(nx_) - 1);
-    cz = std::clamp<long>(cz, 0, static_cast<long>(nz_) - 1);
-    double* c = sums_.data() + 8 * (static_cast<std::size_t>(cz) * nx_ + static_cast<std::size_t>(cx));
-    c[0] += 1;
-    c[1] += e[i];
-    c[2] += e[i] * e[i];
-    c[3] += k[i];
-    c[4] += f[i];
-    c[5] += sxx_[i];
-    c[6] += sxz_[i];
-    c[7] += szz_[i];
-  }
-  for (std::size_t c = 0; c < cells; ++c) {
-    const double* s = sums_.data() + 8 * c;
-    if (s[0] == 0) continue;
-    const double inv = 1.0 / s[0];
-    const double me = s[1] * inv;
-    const double vals[7] = {me, s[2] * inv - me * me, s[3] * inv, s[4] * inv, s[5] / area_, s[6] / area_, s[7] / area_};
-    for (std::size_t fld = 0; fld < 7; ++fld) acc_[fld * cells + c] += vals[fld];
-    occupied_[c] += 1;
+  sums_.resize(8 * cells);  // count, e, e^2, k, f, sxx, sxz, szz per cell
+  // Cells by rows to threads: each thread adds, in slot order, the disks whose cell it owns,
+  // so every cell's sums run in one order whatever the thread count.
+#pragma omp parallel num_threads(en.threads())
+  {
+    std::size_t r0 = 0, r1 = 0;
+    thread_share(nz_, r0, r1);
+    const auto c0 = static_cast<std::int64_t>(r0 * nx_), c1 = static_cast<std::int64_t>(r1 * nx_);
+    std::fill(sums_.begin() + static_cast<std::ptrdiff_t>(8 * c0), sums_.begin() + static_cast<std::ptrdiff_t>(8 * c1), 0.0);
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::int64_t ci = cell_[i];
+      if (ci < c0 || ci >= c1) continue;  // a wall disk (-1) or another thread's cell
+      double* c = sums_.data() + 8 * ci;
+      c[0] += 1;
+      c[1] += e[i];
+      c[2] += e[i] * e[i];
+      c[3] += k[i];
+      c[4] += f[i];
+      c[5] += sxx_[i];
+      c[6] += sxz_[i];
+      c[7] += szz_[i];
+    }
+    for (auto c = static_cast<std::size_t>(c0); c < static_cast<std::size_t>(c1); ++c) {
+      const double* sc = sums_.data() + 8 * c;
+      if (sc[0] == 0) continue;
+      const double inv = 1.0 / sc[0];
+      const double me = sc[1] * inv;
+      const double vals[7] = {me, sc[2] * inv - me * me, sc[3] * inv, sc[4] * inv, sc[5] / area_, sc[6] / area_, sc[7] / area_};
+      for (std::size_t fld = 0; fld < 7; ++fld) acc_[fld * cells + c] += vals[fld];
+      occupied_[c] += 1;
+    }
   }
   ++samples_;
 }

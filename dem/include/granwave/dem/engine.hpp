@@ -7,9 +7,9 @@
 // is a pure function of the positions at the rebuild, so a run resumed from a checkpoint
 // re-creates the same order. A step is: half kick + drift + displacement check (one pass),
 // walls to their prescribed place, neighbour rebuild when a disk moved more than skin/2,
-// then, over cache-sized blocks of slots, pair forces (vectorised, constants per pair
-// precomputed at rebuild, into a per-pair buffer) and per-particle sums in a fixed order
-// fused with the second half kick. No atomics, and results are bitwise identical for any number of threads. The engine
+// pair forces (vectorised, constants per pair precomputed at rebuild, into a per-pair
+// buffer), then per-particle sums in a fixed order (vectorised across disks) fused with the
+// second half kick. No atomics, and results are bitwise identical for any number of threads. The engine
 // knows nothing of measurement: it exposes its pairs, their last forces and the incidence
 // lists, which dem/measure.hpp turns into fields.
 #pragma once
@@ -148,8 +148,8 @@ class Engine {
   std::vector<std::uint32_t> cstart_, order_;  // rebuild scratch: cell slot ranges, sort order  // slot of each particle id; slots of wall disks
   std::vector<double> p_eta_, p_etat_, p_mu_;  // per pair: eta = gamma_n mbar, eta_t, mu
   std::vector<std::uint32_t> first_start_, second_start_, second_pair_;
-  std::vector<std::size_t> thread_start_;  // slot range of each thread (equal pair shares)
-  std::vector<std::uint32_t> min_partner_, deferred_;  // smallest partner slot; slots summed after the barrier
+  std::vector<double> kick_scale_;            // 0: a disk with more pairs on a side than the vector sum reads
+  std::vector<std::uint32_t> overflow_list_;  // those disks
 };
 
 // Coefficients from the case's restitution and friction (per contact type).

@@ -14,6 +14,7 @@
 // samples in which the cell held a disk.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,7 @@ class FieldSampler {
   std::size_t samples_ = 0;
   std::vector<double> sxx_, sxz_, szz_;
   std::vector<double> sums_;     // per-sample cell sums
+  std::vector<std::int64_t> cell_;  // cell of each slot in this sample (-1: a wall disk)
   std::vector<double> q_e_, q_f_, q_xx_, q_xz_, q_zz_;  // per-pair shares
   std::vector<double> acc_;      // [field][cell]
   std::vector<double> occupied_;  // samples with a disk, per cell
