@@ -402,7 +402,12 @@ def main(argv):
         body.append(f"<h1>{html.escape(title)}</h1>")
         body.append(f"<p>Joint {j['model']} fit of the E profiles of {len(st['cases'])} cases: {html.escape(j['message'])}; "
                     f"c = {fmt(j['c'], j['c_err'])}, D = {fmt(j['D'], j['D_err'])} (letter: c ≈ {LETTER['c']}, "
-                    f"D ≈ {LETTER['D']}).</p>")
+                    f"D ≈ {LETTER['D']}); χ²/dof {fmt(j.get('reduced_chi2'), digits=3)}.</p>")
+        jp = st.get("joint_d_power")
+        if jp:
+            body.append(f"<p>With D = D0 ω^β (ω in ω_p): {html.escape(jp['message'])}; c = {fmt(jp['c'], jp['c_err'])}, "
+                        f"D0 = {fmt(jp['D0'], jp['D0_err'])}, β = {fmt(jp['beta'], jp['beta_err'])}; "
+                        f"χ²/dof {fmt(jp.get('reduced_chi2'), digits=3)}.</p>")
         rows = []
         for c in st["cases"]:
             rows += value_rows(c["name"], read_json(os.path.join(c["dir"], "fit", "fit.json")), case_width(c["dir"]))

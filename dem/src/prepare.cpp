@@ -22,7 +22,6 @@ Case packing_case(const Case& c) {
   p.dem.dt = c.dem.dt;
   p.dem.steps_per_collision = c.dem.steps_per_collision;
   p.dem.skin_d = c.dem.skin_d;
-  p.dem.max_overlap_d = c.dem.max_overlap_d;
   return p;
 }
 
