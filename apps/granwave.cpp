@@ -37,6 +37,20 @@ namespace {
 constexpr int kExitFailed = 1;
 constexpr int kExitBadInput = 2;
 
+// Runs a subcommand and turns its errors into the exit codes of INTERFACE.md.
+template <class F>
+int with_exit_codes(F&& f) {
+  try {
+    return f();
+  } catch (const gw::InputError& e) {
+    std::fprintf(stderr, "granwave: bad input:\n%s\n", e.what());
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "granwave: run failed: %s\n", e.what());
+    return kExitFailed;
+  }
+}
+
 
 int cmd_dispersion(double c, double D, double omega, double k, double width_d, bool as_json) {
   std::vector<gw::Problem> problems;
@@ -457,7 +471,7 @@ int main(int argc, char** argv) {
     return kExitBadInput;
   }
 
-  try {
+  return with_exit_codes([&]() -> int {
     if (disp->parsed()) return cmd_dispersion(c, D, omega, k, width_d, json_out);
     if (case_cmd->parsed()) return cmd_case(case_file, keys, want_key);
     if (an->parsed()) return cmd_analyse(fields_file, out_dir, blocks, json_out);
@@ -475,36 +489,15 @@ int main(int argc, char** argv) {
       run_opt.packing = run_packing;
       run_opt.report = !no_report;
       std::vector<std::filesystem::path> inputs(run_inputs.begin(), run_inputs.end());
+      // The session outlives the run and is closed after its errors are reported.
       cont::PetscSession session(petsc_argc, petsc.data());
-      try {
-        return gw::app::run_cases(inputs, run_opt);
-      } catch (const gw::InputError& e) {
-        std::fprintf(stderr, "granwave: bad input:\n%s\n", e.what());
-        return kExitBadInput;
-      } catch (const std::exception& e) {
-        std::fprintf(stderr, "granwave: run failed: %s\n", e.what());
-        return kExitFailed;
-      }
+      return with_exit_codes([&] { return gw::app::run_cases(inputs, run_opt); });
     }
     if (cont_cmd->parsed()) {
       gw::app::install_stop_handlers();
       cont::PetscSession session(petsc_argc, petsc.data());
-      try {
-        return cmd_continuum(case_file, out_dir, method, json_out);
-      } catch (const gw::InputError& e) {
-        std::fprintf(stderr, "granwave: bad input:\n%s\n", e.what());
-        return kExitBadInput;
-      } catch (const std::exception& e) {
-        std::fprintf(stderr, "granwave: run failed: %s\n", e.what());
-        return kExitFailed;
-      }
+      return with_exit_codes([&] { return cmd_continuum(case_file, out_dir, method, json_out); });
     }
-  } catch (const gw::InputError& e) {
-    std::fprintf(stderr, "granwave: bad input:\n%s\n", e.what());
-    return kExitBadInput;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "granwave: run failed: %s\n", e.what());
-    return kExitFailed;
-  }
-  return 0;
+    return 0;
+  });
 }

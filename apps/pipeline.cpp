@@ -36,18 +36,7 @@ namespace {
 
 using clock_type = std::chrono::steady_clock;
 
-std::string case_hash(const Case& c) {
-  const std::string text = to_toml(c);
-  const std::string body = text.substr(std::min(text.size(), text.find('[')));
-  std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the case, not its version line
-  for (const unsigned char ch : body) {
-    h ^= ch;
-    h *= 1099511628211ull;
-  }
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
-  return buf;
-}
+std::string case_hash(const Case& c) { return case_digest(c); }
 
 json read_json(const fs::path& file) {
   std::ifstream in(file);

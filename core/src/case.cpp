@@ -4,6 +4,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <functional>
 #include <limits>
@@ -393,6 +394,19 @@ std::string to_toml(const Case& c) {
     os << e.key << " = " << e.get(c) << "  # " << e.doc << "\n";
   }
   return os.str();
+}
+
+std::string case_digest(const Case& c) {
+  const std::string text = to_toml(c);
+  const std::string body = text.substr(std::min(text.size(), text.find('[')));  // not the version line
+  std::uint64_t h = 1469598103934665603ull;
+  for (const unsigned char ch : body) {
+    h ^= ch;
+    h *= 1099511628211ull;
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
 }
 
 void write_resolved_case(const Case& c, const std::filesystem::path& dir) {

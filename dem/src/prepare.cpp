@@ -25,18 +25,7 @@ Case packing_case(const Case& c) {
   return p;
 }
 
-std::string packing_key(const Case& c) {
-  const std::string text = to_toml(packing_case(c));
-  const std::string body = text.substr(std::min(text.size(), text.find('[')));  // not the version line
-  std::uint64_t h = 1469598103934665603ull;  // FNV-1a
-  for (const unsigned char ch : body) {
-    h ^= ch;
-    h *= 1099511628211ull;
-  }
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
-  return buf;
-}
+std::string packing_key(const Case& c) { return case_digest(packing_case(c)); }
 
 Packing prepare_packing(const Case& case_in, int threads, const Progress& progress) {
   const Case c = packing_case(case_in);

@@ -134,6 +134,9 @@ Case read_case(const std::filesystem::path& file);
 
 // The fully resolved case as TOML (every key, with the program version in a comment).
 std::string to_toml(const Case& c);
+// 16 hex digits identifying the case's values (FNV-1a of to_toml without its version line):
+// equal for cases that resolve to the same parameters.
+std::string case_digest(const Case& c);
 // Writes DIR/case.resolved.toml atomically.
 void write_resolved_case(const Case& c, const std::filesystem::path& dir);
 
