@@ -84,6 +84,17 @@ def scale_to(ref, other):
     return np.vdot(other, ref) / den if abs(den) > 0 else 1.0
 
 
+def save(fig, figdir, name, title=None, dpi=110):
+    """Titles, lays out, writes figdir/name and closes the figure; returns the path."""
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    out = os.path.join(figdir, name)
+    fig.savefig(out, dpi=dpi)
+    plt.close(fig)
+    return out
+
+
 def fmt(v, err=None, digits=4):
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "–"
@@ -149,11 +160,7 @@ def fig_packing(case_dir, figdir):
     step = int(snaps[0][9:-4])
     fig.colorbar(ec, ax=ax, label=r"$\sum_j |F_{ij}|$ / mean", shrink=0.8)
     ax.set_title(f"Fig. 1 — contact forces soon after the drive starts (step {step}); walls grey")
-    fig.tight_layout()
-    out = os.path.join(figdir, "fig1_packing.png")
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out, snaps[0]
+    return save(fig, figdir, "fig1_packing.png"), snaps[0]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -239,12 +246,7 @@ def fig_profiles(case_dir, figdir):
         axes[1, col].set_xlabel("z [L] from the driven wall")
         axes[0, col].legend(fontsize=7)
         axes[0, col].axhline(0, color="0.8", lw=0.5)
-    fig.suptitle("Fig. 3 — dominant Fourier mode of E and T; bands: block standard errors")
-    fig.tight_layout()
-    out = os.path.join(figdir, "fig3_profiles.png")
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return save(fig, figdir, "fig3_profiles.png", "Fig. 3 — dominant Fourier mode of E and T; bands: block standard errors")
 
 
 def fig_cases(study_dir, cases, figdir):
@@ -264,12 +266,7 @@ def fig_cases(study_dir, cases, figdir):
         axes[2 * (j // cols), j % cols].axis("off")
         axes[2 * (j // cols) + 1, j % cols].axis("off")
     axes[0, 0].legend(fontsize=7)
-    fig.suptitle("Fig. 4 — the E profile of every case of the study")
-    fig.tight_layout()
-    out = os.path.join(figdir, "fig4_cases.png")
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
-    return out
+    return save(fig, figdir, "fig4_cases.png", "Fig. 4 — the E profile of every case of the study", dpi=100)
 
 
 def fig_spectrum(case_dir, figdir):
@@ -289,11 +286,7 @@ def fig_spectrum(case_dir, figdir):
     ax.set_ylabel(r"$k_x$ [1/L]")
     fig.colorbar(im, ax=ax, label=r"log$_{10}$ power of E (mean over the middle half in z)")
     ax.set_title("space-time power spectrum of E (the mean, at ω = 0, included)")
-    fig.tight_layout()
-    out = os.path.join(figdir, "spectrum.png")
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return save(fig, figdir, "spectrum.png")
 
 
 # ---------------------------------------------------------------------------------------------
