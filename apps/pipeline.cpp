@@ -36,8 +36,6 @@ namespace {
 
 using clock_type = std::chrono::steady_clock;
 
-std::string case_hash(const Case& c) { return case_digest(c); }
-
 json read_json(const fs::path& file) {
   std::ifstream in(file);
   if (!in) throw RunError("cannot read " + file.string());
@@ -102,10 +100,11 @@ struct CaseOutcome {
   bool ok = true;
 };
 
-CaseOutcome run_one(const fs::path& case_file, const fs::path& dir, const RunOptions& opt, int threads) {
+CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& dir, const RunOptions& opt,
+                    int threads) {
   CaseOutcome out;
   out.dir = dir;
-  out.c = read_case(case_file);
+  out.c = std::move(case_read);
   const Case& c = out.c;
   const std::string name = case_file.stem().string();
   // Each stage depends on part of the case: a changed [fit] or [continuum] redoes neither the
@@ -114,12 +113,12 @@ CaseOutcome run_one(const fs::path& case_file, const fs::path& dir, const RunOpt
   dem_part.continuum = ContinuumOptions{};
   dem_part.fit = FitOptions{};
   fit_part.continuum = ContinuumOptions{};
-  const std::string hash = case_hash(dem_part), fit_hash = case_hash(fit_part);
+  const std::string hash = case_digest(dem_part), fit_hash = case_digest(fit_part);
   fs::create_directories(dir);
   write_resolved_case(c, dir);
   json run = fs::exists(dir / "run.json") ? read_json(dir / "run.json") : json::object();
   run["case"] = fs::absolute(case_file).string();
-  run["case_hash"] = case_hash(c);
+  run["case_hash"] = case_digest(c);
   run["version"] = version_string();
   run["threads"] = threads;
   auto save_run = [&] { write_file_atomic(dir / "run.json", run.dump(2) + "\n"); };
@@ -230,7 +229,7 @@ CaseOutcome run_one(const fs::path& case_file, const fs::path& dir, const RunOpt
   cc.continuum.c = primary["c"].get<double>();
   cc.continuum.D = primary["D"].get<double>();
   cc.continuum.height = packing.gap() / c.system.width_d;
-  const std::string chash = case_hash(cc);
+  const std::string chash = case_digest(cc);
   if (!stage_done(co_dir, chash)) {
     t0 = clock_type::now();
     say(name, "continuum solve with c = " + format_number(cc.continuum.c) + ", D = " + format_number(cc.continuum.D) +
@@ -309,11 +308,12 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     }
   }
   // Read every case first: bad input stops the run before any work.
+  std::vector<Case> cases;
   {
     std::vector<Problem> problems;
     for (const auto& f : files) {
       try {
-        const auto c = read_case(f);
+        const auto& c = cases.emplace_back(read_case(f));
         const double gap = derive(c).gap_d;
         if (2 * c.fit.wall_margin_d >= gap)
           problems.push_back({c.source, "fit.wall_margin_d", format_number(c.fit.wall_margin_d),
@@ -332,9 +332,9 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
 
   std::vector<CaseOutcome> outcomes;
   bool ok = true;
-  for (const auto& f : files) {
-    const fs::path dir = study ? out / f.stem() : out;
-    outcomes.push_back(run_one(f, dir, opt, threads));
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    const fs::path dir = study ? out / files[i].stem() : out;
+    outcomes.push_back(run_one(files[i], cases[i], dir, opt, threads));
     ok = ok && outcomes.back().ok;
     if (opt.report && !study) make_report(dir);
   }

@@ -58,10 +58,9 @@ struct PairKernel {
 // Pair forces over [b, e), branch-free so that it vectorises (pairs apart get zero force
 // through selects, not an early exit). Per-pair constants are doubles: a byte-sized contact
 // type would set g++'s vectorisation factor by its size, and the doubles would then spill.
-// The minimum image is a compare-and-subtract (|dx| < L holds for stored positions).
 // Returns the largest overlap.
 GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) {
-  const double L = k.L, half_L = 0.5 * L, kn = k.kn, fn_floor = k.fn_floor;
+  const double L = k.L, kn = k.kn, fn_floor = k.fn_floor;
   const double *__restrict x = k.x, *__restrict z = k.z, *__restrict vx = k.vx, *__restrict vz = k.vz,
                            *__restrict w = k.w, *__restrict r = k.r, *__restrict eta = k.eta,
                            *__restrict etat = k.etat, *__restrict mu = k.mu;
@@ -71,8 +70,7 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) 
 #pragma omp simd reduction(max : worst)
   for (std::size_t p = b; p < e; ++p) {
     const std::size_t i = pi[p], j = pj[p];
-    double dx = x[i] - x[j];
-    dx = dx > half_L ? dx - L : (dx < -half_L ? dx + L : dx);
+    const double dx = min_image(x[i] - x[j], L);
     const double dz = z[i] - z[j];
     const double r2 = dx * dx + dz * dz;
     const double ri = r[i], rj = r[j], rs = ri + rj;
@@ -104,8 +102,8 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) 
 // Per-disk sums of the pair forces and torques, then the half kick, over slots [b, e),
 // vectorised across disks: each disk's first kSide pairs on each side (as first disk, then as
 // second) are read with masks, an absent entry reading the zero pair at index np (adding +0.0
-// leaves a sum unchanged). Disks with more pairs on a side are listed in `overflow` and
-// finished by finish_overflow, which adds the rest in the same order and kicks them.
+// leaves a sum unchanged). Disks with more pairs on a side (overflow_list_, kick_scale_ 0) are
+// finished in forces_and_kick, which adds the rest in the same order and then kicks them.
 constexpr std::uint32_t kSide = 4;  // the kernel below is unrolled for it
 
 struct SumKernel {
@@ -330,8 +328,7 @@ void Engine::build_neighbours() {
             if (nc < c) continue;  // its slots are all below i: those pairs belong to them
             for (std::uint32_t j = std::max(cstart[nc], i + 1); j < cstart[nc + 1]; ++j) {
               if (species[i] != kMobile && species[j] != kMobile) continue;  // rigid rows
-              double ddx = x[i] - x[j];
-              ddx = ddx > 0.5 * width_ ? ddx - width_ : (ddx < -0.5 * width_ ? ddx + width_ : ddx);
+              const double ddx = min_image(x[i] - x[j], width_);
               const double ddz = z[i] - z[j];
               const double cut = radius[i] + radius[j] + params_.skin;
               if (ddx * ddx + ddz * ddz >= cut * cut) continue;
@@ -468,7 +465,7 @@ void Engine::check_sanity() const {
 }
 
 double Engine::kick_drift() {
-  const double h = 0.5 * params_.dt, dt = params_.dt, L = width_, half_L = 0.5 * L;
+  const double h = 0.5 * params_.dt, dt = params_.dt, L = width_;
   double worst = 0;
 #pragma omp parallel for simd num_threads(threads_) schedule(static) reduction(max : worst)
   for (std::size_t i = 0; i < n; ++i) {
@@ -481,8 +478,7 @@ double Engine::kick_drift() {
     xi = xi >= L ? xi - L : (xi < 0 ? xi + L : xi);
     x[i] = xi;
     z[i] += mob * dt * vz[i];
-    double dx = xi - xb_[i];
-    dx = dx > half_L ? dx - L : (dx < -half_L ? dx + L : dx);
+    const double dx = min_image(xi - xb_[i], L);
     const double dz = z[i] - zb_[i];
     worst = std::max(worst, dx * dx + dz * dz);
   }
@@ -497,8 +493,7 @@ void Engine::step() {
   place_walls(time_);
   // Wall disks are moved by place_walls, after the drift: check them here.
   for (const std::uint32_t i : walls_) {
-    double dx = x[i] - xb_[i];
-    dx = dx > 0.5 * width_ ? dx - width_ : (dx < -0.5 * width_ ? dx + width_ : dx);
+    const double dx = min_image(x[i] - xb_[i], width_);
     const double dz = z[i] - zb_[i];
     moved = std::max(moved, dx * dx + dz * dz);
   }
@@ -598,7 +593,10 @@ double Engine::translational_kinetic_energy() const {
 
 double Engine::elastic_energy() const {
   double e = 0;
-  for (std::size_t p = 0; p < pi.size(); ++p) e += 0.5 * params_.disk.kn * overlap(p) * overlap(p);
+  for (std::size_t p = 0; p < pi.size(); ++p) {
+    const double d = overlap(p);
+    e += 0.5 * params_.disk.kn * d * d;
+  }
   return e;
 }
 

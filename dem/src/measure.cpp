@@ -22,7 +22,7 @@ struct PairShares {
 // Per pair over [b, e) (vectorised; pairs apart give zero): the spring energy, |F| and the
 // stress half-moment r_ij (x) F_ij / 2.
 GW_CLONES void pair_shares(const PairShares& s, std::size_t b, std::size_t e) {
-  const double L = s.L, half_L = 0.5 * L, kn = s.kn;
+  const double L = s.L, kn = s.kn;
   const double *__restrict x = s.x, *__restrict z = s.z, *__restrict r = s.r, *__restrict fx = s.fx,
                            *__restrict fz = s.fz;
   const std::uint32_t *__restrict pi = s.pi, *__restrict pj = s.pj;
@@ -31,8 +31,7 @@ GW_CLONES void pair_shares(const PairShares& s, std::size_t b, std::size_t e) {
 #pragma omp simd
   for (std::size_t p = b; p < e; ++p) {
     const std::size_t i = pi[p], j = pj[p];
-    double rx = x[i] - x[j];
-    rx = rx > half_L ? rx - L : (rx < -half_L ? rx + L : rx);
+    const double rx = min_image(x[i] - x[j], L);
     const double rz = z[i] - z[j];
     const double r2 = rx * rx + rz * rz, rs = r[i] + r[j];
     const double d = r2 < rs * rs ? rs - std::sqrt(r2) : 0.0;

@@ -2,7 +2,6 @@
 // density, the top wall moving down at a constant slow speed until the target volume fraction,
 // then relaxation with both walls fixed until the kinetic energy per disk is below a threshold.
 #include <cmath>
-#include <cstdio>
 #include <random>
 
 #include "granwave/core/errors.hpp"

@@ -26,6 +26,12 @@ namespace granwave::dem {
 
 enum Species : std::uint8_t { kMobile = 0, kBottomWall = 1, kTopWall = 2 };
 
+// Minimum image of an x difference in a strip of width L, for |dx| < L (positions in [0, L)):
+// a compare-and-subtract that vectorises (std::round would be a library call per pair).
+inline double min_image(double dx, double L) {
+  return dx > 0.5 * L ? dx - L : (dx < -0.5 * L ? dx + L : dx);
+}
+
 // A packing: every disk, walls included, in DEM units (d, tau). z is wall-normal.
 struct Packing {
   double width = 250;         // L [d]
@@ -111,8 +117,7 @@ class Engine {
   StepProfile profile;
   // Overlap R_i + R_j - |r_ij| of pair p at the current positions (0 when apart).
   [[nodiscard]] double overlap(std::size_t p) const {
-    double dx = x[pi[p]] - x[pj[p]];
-    dx = dx > 0.5 * width_ ? dx - width_ : (dx < -0.5 * width_ ? dx + width_ : dx);
+    const double dx = min_image(x[pi[p]] - x[pj[p]], width_);
     const double dz = z[pi[p]] - z[pj[p]], rs = radius[pi[p]] + radius[pj[p]];
     const double r2 = dx * dx + dz * dz;
     return r2 < rs * rs ? rs - std::sqrt(r2) : 0.0;
