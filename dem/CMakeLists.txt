@@ -6,4 +6,7 @@ target_link_libraries(granwave_dem PUBLIC granwave::core OpenMP::OpenMP_CXX PRIV
 # g++ vectorises the pair loop only if the square root sets no errno and floating-point
 # operations may be assumed not to trap (otherwise the selects stay branches and if-conversion
 # gives up: "tree could trap"); see bench/NOTES.md. Neither changes a result.
-target_compile_options(granwave_dem PRIVATE -fno-math-errno -fno-trapping-math)
+# -ffp-contract=off: g++ fused multiply-adds differently in a vectorised loop body and its
+# scalar remainder, so a pair's contact-event test could differ with the thread split (which
+# moves pairs between the two); without contraction both round alike (docs/dem.md).
+target_compile_options(granwave_dem PRIVATE -fno-math-errno -fno-trapping-math -ffp-contract=off)

@@ -96,25 +96,34 @@ Collision collide(DampingMode mode, double speed, bool wall, double r1 = 0.5, do
     } else if (in_contact && t_end < 0 && ind <= 0) {
       t_end = prev_t + prm.dt * prev_f / (prev_f - ind);
     }
-    if (t_end >= 0 && delta < 0) break;  // apart: the velocities are final
+    if (t_end >= 0 && delta < 0) {  // apart: one more step (the second half of a contact-end
+      e.step();                        // kick is given with the next step) and the velocities are final
+      break;
+    }
     prev_f = ind;
     prev_t = e.time();
   }
   return {-(e.vx[e.slot(0)] - e.vx[e.slot(1)]) / v_before, t_end - t_start};
 }
 
-// The restitution of one collision at a finite step depends on where in a step the contact
-// starts (a spread of +-2e-3 for disk pairs and +-6e-3 for wall contacts at the default dt,
-// in both modes). Averaged over that phase, as in a packing, it is what the calibration sets.
-Collision collide_over_phases(DampingMode mode, double speed, bool wall, double dt) {
-  constexpr int kPhases = 16;
+// One collision per phase of the first contact within a step (16 phases). Plain velocity
+// Verlet restitutes with a spread over that phase of +-2e-3 for disk pairs and +-6e-3 for
+// wall contacts at the default dt; the contact-event kick takes it below 1e-5 (docs/dem.md).
+struct PhaseSweep {
   Collision mean{0, 0};
+  double e_min = 1e9, e_max = -1e9;
+};
+PhaseSweep collide_over_phases(DampingMode mode, double speed, bool wall, double dt) {
+  constexpr int kPhases = 16;
+  PhaseSweep s;
   for (int k = 0; k < kPhases; ++k) {
     const auto c = collide(mode, speed, wall, 0.5, 0.5, (k + 0.5) / kPhases * speed * dt);
-    mean.restitution += c.restitution / kPhases;
-    mean.duration += c.duration / kPhases;
+    s.mean.restitution += c.restitution / kPhases;
+    s.mean.duration += c.duration / kPhases;
+    s.e_min = std::min(s.e_min, c.restitution);
+    s.e_max = std::max(s.e_max, c.restitution);
   }
-  return mean;
+  return s;
 }
 }  // namespace
 
@@ -137,12 +146,14 @@ TEST(DemContact, DampingCoefficientsOfTheLetter) {
 class DemCollision : public ::testing::TestWithParam<std::tuple<DampingMode, bool>> {};
 
 TEST_P(DemCollision, RestitutionAndContactTimeAtTheDefaultStep) {
-  // e_n to 1e-3 and the contact time to 1 % of the exact (continuous) values where the
-  // integrator allows it at the default step: disk pairs in both modes, wall contacts in the
-  // clipped mode for e_n. The heavily damped wall contact (zeta ~ 0.6-1.2) lasts about 42
-  // steps, and the half-step lag of the damping force shortens it by ~4 % at the default dt
-  // in both modes (LAMMPS' velocity Verlet does the same): there the engine is checked against
-  // the discrete collision it must reproduce, and against the exact time at dt / 8.
+  // e_n to 1e-3 for every single collision (each phase of the first contact within a step)
+  // and the contact time to 1 % of the exact (continuous) values where the integrator allows
+  // it at the default step: disk pairs in both modes, wall contacts in the clipped mode for
+  // e_n. The heavily damped wall contact (zeta ~ 0.6-1.2) lasts about 42 steps, and the
+  // half-step lag of the damping force shortens it by ~4 % at the default dt in both modes
+  // and, in the textbook mode, restitutes 0.096 instead of 0.1 (LAMMPS' velocity Verlet does
+  // the same): there the engine is checked against the discrete collision it must reproduce,
+  // and against the exact time at dt / 8.
   const auto [mode, wall] = GetParam();
   const double e_target = wall ? 0.1 : 0.9;
   const double mbar = wall ? 1.0 : 0.5, w0 = std::sqrt(4000 / mbar);
@@ -151,13 +162,17 @@ TEST_P(DemCollision, RestitutionAndContactTimeAtTheDefaultStep) {
   const double t_exact = collision_outcome(zeta, mode).duration / w0;
   const auto discrete = discrete_collision_outcome(zeta, mode, w0 * prm.dt);
   for (double speed : {0.05, 0.5, 2.0}) {
-    const auto c = collide_over_phases(mode, speed, wall, prm.dt);
-    // the engine reproduces the discrete collision model
-    // (16 phases sample a spread of +-6e-3 for wall contacts: the means agree to ~3e-4)
-    EXPECT_NEAR(c.restitution, discrete.restitution, 1e-3) << "speed " << speed;
+    const auto sweep = collide_over_phases(mode, speed, wall, prm.dt);
+    const auto& c = sweep.mean;
+    // every single collision, whatever its phase within a step, restitutes alike (to < 1e-5;
+    // 1.3e-4 for the textbook wall contact, whose damping force lags by half a step)
+    EXPECT_LT(sweep.e_max - sweep.e_min, 2e-4) << "speed " << speed;
+    // the engine reproduces the discrete collision model (engine.cpp vs contact.cpp)
+    EXPECT_NEAR(c.restitution, discrete.restitution, 1e-4) << "speed " << speed;
     EXPECT_NEAR(c.duration, discrete.duration / w0, 0.01 * t_exact) << "speed " << speed;
     if (!(wall && mode == DampingMode::textbook)) {
-      EXPECT_NEAR(c.restitution, e_target, 1e-3) << "speed " << speed;
+      EXPECT_NEAR(sweep.e_min, e_target, 1e-3) << "speed " << speed;
+      EXPECT_NEAR(sweep.e_max, e_target, 1e-3) << "speed " << speed;
     }
     if (!wall) {
       EXPECT_NEAR(c.duration, t_exact, 0.01 * t_exact) << "speed " << speed;
@@ -181,9 +196,9 @@ INSTANTIATE_TEST_SUITE_P(Modes, DemCollision,
                          });
 
 TEST(DemContact, UnequalDisksUseTheirReducedMass) {
-  // mbar = 0.4489 instead of 1/2: same zeta, so the same restitution (up to the phase spread).
+  // mbar = 0.4489 instead of 1/2: same zeta, so the same restitution.
   const auto c = collide(DampingMode::clipped, 0.5, false, 0.475, 0.525);
-  EXPECT_NEAR(c.restitution, 0.9, 3e-3);
+  EXPECT_NEAR(c.restitution, 0.9, 1e-3);
 }
 
 TEST(DemContact, SlidingDiskSpinsUpAndRolls) {
@@ -229,27 +244,34 @@ double energy_drift(double dt, std::uint64_t seed = 3) {
 }
 
 TEST(DemConservation, ElasticFrictionlessGasConservesEnergy) {
-  // e_n = 1, mu = 0 everywhere, walls at rest, over 10^4 collision times. Velocity Verlet's
-  // energy oscillates by O((omega_0 dt)^2) ~ 1e-3 while contacts are open, so the drift is taken
-  // between the mean energies of the first and last tenth of the run. Each collision leaves an
-  // O((omega_0 dt)^2) energy error of either sign (the force is not smooth at contact), so the
-  // energy random-walks: over ~1e5 collisions of this gas its rms is ~2e-3 at the default dt
-  // and 4x less at dt/2 (Validation.DemEnergyDriftShrinksAsDtSquared). This seed drifts 2.6e-4;
-  // the 1e-4 would need about dt/4. The bound catches damping or force errors, which
-  // drift by orders of magnitude more.
-  EXPECT_LE(energy_drift(kDefaultDt), 1e-3);
+  // e_n = 1, mu = 0 everywhere, walls at rest, over 10^4 collision times (~1e5 collisions of
+  // this 60-disk gas). Velocity Verlet's energy oscillates by O((omega_0 dt)^2) ~ 1e-3 while
+  // contacts are open, so the drift is taken between the mean energies of the first and last
+  // tenth of the run. Plain velocity Verlet leaves each collision an O((omega_0 dt)^2) energy
+  // error of either sign (the force is not smooth at contact) and the energy random-walks to
+  // ~2e-3; the contact-event kick carries the spring's discrete energy across the start and
+  // end of each contact, and this gas drifts 1.5e-5 (Validation.DemEnergyDriftOfSixGases).
+  EXPECT_LE(energy_drift(kDefaultDt), 1e-4);
 }
 
-TEST(Validation, DemEnergyDriftShrinksAsDtSquared) {
-  // rms drift over six gases at dt and dt/2: a second-order random walk gives a ratio of 4.
-  double s1 = 0, s2 = 0;
-  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
-    s1 += std::pow(energy_drift(kDefaultDt, seed), 2);
-    s2 += std::pow(energy_drift(kDefaultDt / 2, seed), 2);
+TEST(DemConservation, IsolatedElasticCollisionsConserveEnergyToRoundOff) {
+  // Head-on, any phase of the first contact within a step: the event kick is exact for an
+  // isolated linear spring (without it the error is up to 1.4e-4 of the collision's energy).
+  for (int k = 0; k < 16; ++k) {
+    Packing p = empty_box();
+    add(p, 10.0, 0.0, 0.5, 0.0, 0.5);
+    add(p, 11.01 + (k + 0.5) / 16 * kDefaultDt, 0.0, -0.5, 0.0, 0.5);
+    Engine e(p, engine_params(4000, 1.0, 0.0, 0.5, 1.0, 0.0, 0.5, DampingMode::clipped, kDefaultDt, 0.25, 0.5));
+    const double E0 = e.kinetic_energy();
+    e.run(400);
+    EXPECT_EQ(e.elastic_energy(), 0.0);
+    EXPECT_NEAR(e.kinetic_energy() / E0, 1.0, 1e-10) << "phase " << k;
   }
-  const double ratio = std::sqrt(s1 / s2);
-  EXPECT_GT(ratio, 2.0);  // six samples: the ratio is known to about +-40 %
-  EXPECT_LT(ratio, 8.0);
+}
+
+TEST(Validation, DemEnergyDriftOfSixGases) {
+  // The requirement over six gases rather than one (about 3 minutes).
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) EXPECT_LE(energy_drift(kDefaultDt, seed), 1e-4) << "seed " << seed;
 }
 
 TEST(DemConservation, MomentumOfAnIsolatedGas) {

@@ -8,6 +8,7 @@
 // bisecting; complex arithmetic covers under- and overdamped contacts alike.
 #include "granwave/dem/contact.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <limits>
@@ -74,8 +75,47 @@ double damping_ratio(double e_n, DampingMode mode) {
   return 0.5 * (lo + hi);
 }
 
+ContactStep contact_step(double x, double v, double h, double zeta, DampingMode mode) {
+  const bool clipped = mode == DampingMode::clipped;
+  const double x0 = x - h * v;
+  const double g1 = x + 2 * zeta * v, g0 = x0 + 2 * zeta * v;
+  ContactStep c;
+  c.c1 = x > 0 && (!clipped || g1 > 0);
+  c.c0 = x0 > 0 && (!clipped || g0 > 0);
+  const double f1 = c.c1 ? g1 : 0.0;
+  c.start = c.c0 ? g0 : 0.0;
+  if (c.c0 == c.c1) {  // plain velocity Verlet
+    c.kick = c.mean = f1;
+    c.span = c.c1 ? 1.0 : 0.0;
+    return c;
+  }
+  const bool rising = x > x0;
+  // The contact's part [lo, hi] of the step s in [0, 1], x and g linear in s.
+  const double rd = std::clamp(x0 / (x0 - x), 0.0, 1.0);
+  const double rg = clipped ? std::clamp(g0 / (g0 - g1), 0.0, 1.0) : (rising ? 0.0 : 1.0);
+  const double lo = rising ? std::max(rd, rg) : 0.0, hi = rising ? 1.0 : std::min(rd, rg);
+  c.span = std::max(hi - lo, 0.0);
+  c.mean = c.span * 0.5 * ((g0 + (g1 - g0) * lo) + (g0 + (g1 - g0) * hi));
+  const bool overlap_event = (x0 > 0) != (x > 0) && !(clipped && !rising && zeta > 0);
+  if (overlap_event) {
+    // Spring: the rate u' after the kick keeps velocity Verlet's discrete energy of the spring,
+    // u^2 + x_n x_{n+1} inside a contact and u^2 outside: entering, u'^2 + x (x + h u') = v^2;
+    // leaving, u'^2 = v^2 + x0 x. (v - u') / h written without cancellation. Dashpot: its
+    // exact impulse over the contact part.
+    const double spring = rising
+        ? 2 * x * (v * h + x) / (h * (2 * v + h * x + std::sqrt(std::max(h * h * x * x - 4 * (x * x - v * v), 0.0))))
+        : x0 * x / (h * (std::sqrt(std::max(v * v + x0 * x, 0.0)) - v));
+    c.kick = spring + 2 * zeta * v * (c.span - 0.5 * (c.c0 ? 1.0 : 0.0) + 0.5 * (c.c1 ? 1.0 : 0.0));
+  } else {
+    // Exact mean force over the step's contact part, less the half kick given at its start.
+    c.kick = c.mean - 0.5 * c.start + 0.5 * f1;
+  }
+  return c;
+}
+
 CollisionOutcome discrete_collision_outcome(double zeta, DampingMode mode, double h) {
-  // Overlap x, its rate v = x' (= -v_n); force on the pair F = x + 2 zeta v (clipped >= 0).
+  // Overlap x, its rate v = x' (= -v_n); force on the pair F = x + 2 zeta v (clipped >= 0),
+  // integrated as the engine does it: velocity Verlet with the contact-event kick.
   constexpr int kPhases = 16;
   double e_sum = 0, t_sum = 0;
   for (int ph = 0; ph < kPhases; ++ph) {
@@ -88,16 +128,17 @@ CollisionOutcome discrete_collision_outcome(double zeta, DampingMode mode, doubl
       v += 0.5 * h * a;
       x += h * v;
       t += h;
-      double f = x > 0 ? x + 2 * zeta * v : 0.0;
-      const double unclipped = f;
-      if (mode == DampingMode::clipped && f < 0) f = 0;
-      a = -f;
+      const double unclipped = x > 0 ? x + 2 * zeta * v : 0.0;
+      a = -contact_step(x, v, h, zeta, mode).kick;
       v += 0.5 * h * a;
       if (x > 0) touched = true;
       const double end_ind = mode == DampingMode::clipped ? std::min(x, unclipped) : x;
       if (touched && t_end < 0 && end_ind <= 0) t_end = t - h + h * prev_f / (prev_f - end_ind);
       prev_f = end_ind;
-      if (touched && x <= 0 && v < 0) break;
+      if (touched && x <= 0 && v < 0) {
+        v += 0.5 * h * a;  // a contact-end kick's second half comes with the next step
+        break;
+      }
     }
     e_sum += -v;
     t_sum += t_end - t_start;

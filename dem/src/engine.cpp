@@ -50,22 +50,29 @@ namespace {
 struct PairKernel {
   const double *x, *z, *vx, *vz, *w, *r;
   const std::uint32_t *pi, *pj;
-  const double *eta, *etat, *mu;
-  double *fx, *fz, *ti, *tj;
+  const double *eta, *etat, *mu, *inv_mbar;
+  double *fx, *fz, *ti, *tj, *event;
   double kn, L, fn_floor;
+  double h;  // the step just drifted (0: no previous step, no contact events)
+  DampingMode mode;
 };
 
 // Pair forces over [b, e), branch-free so that it vectorises (pairs apart get zero force
 // through selects, not an early exit). Per-pair constants are doubles: a byte-sized contact
 // type would set g++'s vectorisation factor by its size, and the doubles would then spill.
-// Returns the largest overlap.
+// Marks (event[p] = 1) the pairs whose contact state differs between the start and the end of
+// the step just drifted, on its straight path (overlap at the start delta + h v_n, v_n the
+// half-step normal velocity the dashpot sees): contact_events then gives them the
+// contact-event kick (contact.hpp, docs/dem.md). Returns the largest overlap.
 GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) {
-  const double L = k.L, kn = k.kn, fn_floor = k.fn_floor;
+  const double L = k.L, kn = k.kn, fn_floor = k.fn_floor, h = k.h;
+  const bool clipped = fn_floor == 0.0;
   const double *__restrict x = k.x, *__restrict z = k.z, *__restrict vx = k.vx, *__restrict vz = k.vz,
                            *__restrict w = k.w, *__restrict r = k.r, *__restrict eta = k.eta,
                            *__restrict etat = k.etat, *__restrict mu = k.mu;
   const std::uint32_t *__restrict pi = k.pi, *__restrict pj = k.pj;
-  double *__restrict ofx = k.fx, *__restrict ofz = k.fz, *__restrict oti = k.ti, *__restrict otj = k.tj;
+  double *__restrict ofx = k.fx, *__restrict ofz = k.fz, *__restrict oti = k.ti, *__restrict otj = k.tj,
+                     *__restrict oev = k.event;
   double worst = 0;
 #pragma omp simd reduction(max : worst)
   for (std::size_t p = b; p < e; ++p) {
@@ -84,11 +91,19 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) 
     // t = (-n_z, n_x); v_t includes the surface speeds of both disks.
     const double vt = -dvx * nz + dvz * nx - (ri * w[i] + rj * w[j]);
     const double et = eta[p];
-    const double fn = std::max(kn * dl - et * vn, fn_floor);  // clipping: a floor of 0
+    const double g1 = kn * dl - et * vn;
+    const double fn = std::max(g1, fn_floor);  // clipping: a floor of 0
     const double cap = mu[p] * std::abs(fn);
     const double visc = etat[p] * std::abs(vt);
     const double mag = std::min(visc, cap);
     const double ft = vt > 0 ? -mag : (vt < 0 ? mag : 0.0);
+    // Contact state at the step's start and end (bitwise & and |: short-circuit operators
+    // are control flow to g++).
+    const double dl0 = dl + h * vn;
+    const double g0 = kn * dl0 - et * vn;
+    const bool c1 = touching & (!clipped | (g1 > 0.0));
+    const bool c0 = (dl0 > 0.0) & (!clipped | (g0 > 0.0));
+    oev[p] = c0 != c1 ? 1.0 : 0.0;
     // Torques: tau = -(R - delta/2) F_t on both disks.
     ofx[p] = touching ? fn * nx - ft * nz : 0.0;
     ofz[p] = touching ? fn * nz + ft * nx : 0.0;
@@ -97,6 +112,44 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) 
     worst = std::max(worst, touching ? dl : 0.0);
   }
   return worst;
+}
+
+// The contact-event kick (contact_step, in the pair's normal coordinate) for the pairs of
+// [b, e) that pair_forces marked: few per step, scalar. Friction takes the step's mean Coulomb
+// cap mu |F_mean| and the viscous force over the contact part, less the half kick given at the
+// step's start. The kick force replaces the pair's force for both half kicks around the step's
+// end: positions and half-step velocities are those of the split kick (the event's share in
+// the second half kick, the plain force in the next step's first); only the full-step velocity
+// of the two disks at this step differs, by O(h K / m).
+void contact_events(const PairKernel& k, std::size_t b, std::size_t e) {
+  for (std::size_t p = b; p < e; ++p) {
+    if (k.event[p] == 0.0) continue;
+    const std::size_t i = k.pi[p], j = k.pj[p];
+    const double dx = min_image(k.x[i] - k.x[j], k.L), dz = k.z[i] - k.z[j];
+    const double rr = std::sqrt(dx * dx + dz * dz);
+    const double nx = dx / rr, nz = dz / rr;
+    const double ri = k.r[i], rj = k.r[j], dl = ri + rj - rr;
+    const double dvx = k.vx[i] - k.vx[j], dvz = k.vz[i] - k.vz[j];
+    const double vn = dvx * nx + dvz * nz;
+    const double vt = -dvx * nz + dvz * nx - (ri * k.w[i] + rj * k.w[j]);
+    // Normal coordinate in units k_n = mbar = 1: time omega_0 t, rate -v_n / omega_0.
+    const double w0 = std::sqrt(k.kn * k.inv_mbar[p]);
+    const double zeta = 0.5 * k.eta[p] * w0 / k.kn;  // eta = 2 zeta k_n / omega_0
+    const ContactStep cs = contact_step(dl, -vn / w0, w0 * k.h, zeta, k.mode);
+    const double kfn = k.kn * cs.kick, f_mean = k.kn * cs.mean, f0 = k.kn * cs.start;
+    const double g1 = k.kn * dl - k.eta[p] * vn;
+    const double f1 = cs.c1 ? std::max(g1, k.fn_floor) : 0.0;
+    const double visc = k.etat[p] * std::abs(vt), m = k.mu[p];
+    const double sgn = vt > 0 ? -1.0 : (vt < 0 ? 1.0 : 0.0);
+    const double ft0 = cs.c0 ? sgn * std::min(visc, m * std::abs(f0)) : 0.0;
+    const double ft1 = cs.c1 ? sgn * std::min(visc, m * std::abs(f1)) : 0.0;
+    const double ft_mean = sgn * std::min(visc * cs.span, m * std::abs(f_mean));
+    const double kft = ft_mean - 0.5 * ft0 + 0.5 * ft1;
+    k.fx[p] = kfn * nx - kft * nz;
+    k.fz[p] = kfn * nz + kft * nx;
+    k.ti[p] = -(ri - 0.5 * dl) * kft;
+    k.tj[p] = -(rj - 0.5 * dl) * kft;
+  }
 }
 
 // Per-disk sums of the pair forces and torques, then the half kick, over slots [b, e),
@@ -309,7 +362,7 @@ void Engine::build_neighbours() {
   // same for any thread count.
   struct Chunk {
     std::vector<std::uint32_t> pi, pj;
-    std::vector<double> eta, etat, mu;
+    std::vector<double> eta, etat, mu, imb;
   };
   std::vector<Chunk> chunks(static_cast<std::size_t>(threads_));
 #pragma omp parallel num_threads(threads_)
@@ -342,6 +395,7 @@ void Engine::build_neighbours() {
               ch_out.eta.push_back(eta);
               ch_out.etat.push_back(ct.gt_ratio * eta);
               ch_out.mu.push_back(ct.mu);
+              ch_out.imb.push_back(1.0 / mbar);
             }
           }
         }
@@ -353,15 +407,18 @@ void Engine::build_neighbours() {
   p_eta_.clear();
   p_etat_.clear();
   p_mu_.clear();
+  p_imb_.clear();
   for (const auto& c : chunks) {
     pi.insert(pi.end(), c.pi.begin(), c.pi.end());
     pj.insert(pj.end(), c.pj.begin(), c.pj.end());
     p_eta_.insert(p_eta_.end(), c.eta.begin(), c.eta.end());
     p_etat_.insert(p_etat_.end(), c.etat.begin(), c.etat.end());
     p_mu_.insert(p_mu_.end(), c.mu.begin(), c.mu.end());
+    p_imb_.insert(p_imb_.end(), c.imb.begin(), c.imb.end());
   }
   const std::size_t np = pi.size();
   // One zero pair past the end (index np) for the masked reads of the sums; size() stays np.
+  p_event_.assign(np, 0.0);
   for (auto* v : {&pfx, &pfz, &pti, &ptj}) {
     v->assign(np + 1, 0.0);
     v->resize(np);
@@ -403,9 +460,11 @@ void Engine::forces_and_kick(bool kick) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t np = pi.size();
   const PairKernel k{x.data(), z.data(), vx.data(), vz.data(), w.data(), radius.data(), pi.data(), pj.data(),
-                     p_eta_.data(), p_etat_.data(), p_mu_.data(), pfx.data(), pfz.data(), pti.data(), ptj.data(),
+                     p_eta_.data(), p_etat_.data(), p_mu_.data(), p_imb_.data(), pfx.data(), pfz.data(), pti.data(), ptj.data(),
+                     p_event_.data(),
                      params_.disk.kn, width_,
-                     params_.mode == DampingMode::clipped ? 0.0 : -std::numeric_limits<double>::infinity()};
+                     params_.mode == DampingMode::clipped ? 0.0 : -std::numeric_limits<double>::infinity(),
+                     kick ? params_.dt : 0.0, params_.mode};
   const double h = kick ? 0.5 * params_.dt : 0.0;
   const SumKernel sk{first_start_.data(), second_start_.data(), second_pair_.data(), pfx.data(), pfz.data(),
                      pti.data(), ptj.data(), inv_mass.data(), inv_inertia.data(), kick_scale_.data(), fx.data(),
@@ -416,6 +475,7 @@ void Engine::forces_and_kick(bool kick) {
     std::size_t b = 0, e = 0;
     thread_share(np, b, e);
     worst = std::max(worst, pair_forces(k, b, e));
+    contact_events(k, b, e);
 #pragma omp barrier
     thread_share(n, b, e);
     sum_and_kick_range(sk, b, e);

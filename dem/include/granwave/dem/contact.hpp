@@ -34,6 +34,25 @@ CollisionOutcome collision_outcome(double zeta, DampingMode mode);
 // within a step. At the default dt this differs from the exact restitution by up to 4e-3 for
 // the heavily damped wall contact.
 CollisionOutcome discrete_collision_outcome(double zeta, DampingMode mode, double h);
+// One step of a contact in its normal coordinate, in units k_n = mbar = 1 (omega_0 = 1): the
+// overlap x at the end of the step just drifted, its rate v over the step (x grew by h v),
+// step h, damping ratio zeta. Where the contact state (overlap > 0, and clipped force > 0 when
+// clipped) is the same at both ends of the step, the kick force is the plain one (velocity
+// Verlet). Where it differs (the contact-event kick, docs/dem.md), kick is the force to use
+// for both half kicks around the step's end: across a sign change of the overlap its spring
+// share keeps velocity Verlet's discrete energy of the spring, u_{n+1/2}^2 + x_n x_{n+1}
+// inside a contact and u^2 outside, continuous, and its dashpot share is the exact impulse;
+// across the end of a damped clipped contact (the force, not the overlap, reaching 0) it gives
+// the exact impulse of the clipped force along the step's straight path.
+struct ContactStep {
+  double kick = 0;   // the kick force
+  double mean = 0;   // the step's mean normal force on its straight path
+  double start = 0;  // the force at the step's start
+  double span = 0;   // the part of the step in contact
+  bool c0 = false, c1 = false;  // in contact at the start, at the end
+};
+ContactStep contact_step(double x, double v, double h, double zeta, DampingMode mode);
+
 // zeta whose discrete collision at step h has restitution e_n.
 double discrete_damping_ratio(double e_n, DampingMode mode, double h);
 

@@ -151,7 +151,8 @@ class Engine {
   std::vector<double> drive_shape_;  // sin(k x0) of bottom-wall slots (1 when k = 0), else 0
   std::vector<std::uint32_t> slot_, walls_;
   std::vector<std::uint32_t> cstart_, order_;  // rebuild scratch: cell slot ranges, sort order  // slot of each particle id; slots of wall disks
-  std::vector<double> p_eta_, p_etat_, p_mu_;  // per pair: eta = gamma_n mbar, eta_t, mu
+  std::vector<double> p_eta_, p_etat_, p_mu_, p_imb_;  // per pair: eta = gamma_n mbar, eta_t, mu, 1 / mbar
+  std::vector<double> p_event_;  // per pair: 1 where the last force evaluation met a contact event
   std::vector<std::uint32_t> first_start_, second_start_, second_pair_;
   std::vector<double> kick_scale_;            // 0: a disk with more pairs on a side than the vector sum reads
   std::vector<std::uint32_t> overflow_list_;  // those disks
