@@ -151,8 +151,8 @@ TEST_P(DemCollision, RestitutionAndContactTimeAtTheDefaultStep) {
   // it at the default step: disk pairs in both modes, wall contacts in the clipped mode for
   // e_n. The heavily damped wall contact (zeta ~ 0.6-1.2) lasts about 42 steps, and the
   // half-step lag of the damping force shortens it by ~4 % at the default dt in both modes
-  // and, in the textbook mode, restitutes 0.096 instead of 0.1 (LAMMPS' velocity Verlet does
-  // the same): there the engine is checked against the discrete collision it must reproduce,
+  // and, in the textbook mode, restitutes 0.0953 instead of 0.1 (LAMMPS' plain velocity
+  // Verlet: 0.096): there the engine is checked against the discrete collision it must reproduce,
   // and against the exact time at dt / 8.
   const auto [mode, wall] = GetParam();
   const double e_target = wall ? 0.1 : 0.9;
@@ -167,7 +167,7 @@ TEST_P(DemCollision, RestitutionAndContactTimeAtTheDefaultStep) {
     // every single collision, whatever its phase within a step, restitutes alike (to < 1e-5;
     // 1.3e-4 for the textbook wall contact, whose damping force lags by half a step)
     EXPECT_LT(sweep.e_max - sweep.e_min, 2e-4) << "speed " << speed;
-    // the engine reproduces the discrete collision model (engine.cpp vs contact.cpp)
+    // the 2D engine reproduces the 1D reference integration (discrete_collision_outcome)
     EXPECT_NEAR(c.restitution, discrete.restitution, 1e-4) << "speed " << speed;
     EXPECT_NEAR(c.duration, discrete.duration / w0, 0.01 * t_exact) << "speed " << speed;
     if (!(wall && mode == DampingMode::textbook)) {
@@ -250,7 +250,7 @@ TEST(DemConservation, ElasticFrictionlessGasConservesEnergy) {
   // tenth of the run. Plain velocity Verlet leaves each collision an O((omega_0 dt)^2) energy
   // error of either sign (the force is not smooth at contact) and the energy random-walks to
   // ~2e-3; the contact-event kick carries the spring's discrete energy across the start and
-  // end of each contact, and this gas drifts 1.5e-5 (Validation.DemEnergyDriftOfSixGases).
+  // end of each contact, and this gas drifts 3.3e-6 (Validation.DemEnergyDriftOfSixGases).
   EXPECT_LE(energy_drift(kDefaultDt), 1e-4);
 }
 

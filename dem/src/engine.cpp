@@ -66,7 +66,7 @@ struct PairKernel {
 // contact-event kick (contact.hpp, docs/dem.md). Returns the largest overlap.
 GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) {
   const double L = k.L, kn = k.kn, fn_floor = k.fn_floor, h = k.h;
-  const bool clipped = fn_floor == 0.0;
+  const bool clipped = k.mode == DampingMode::clipped;
   const double *__restrict x = k.x, *__restrict z = k.z, *__restrict vx = k.vx, *__restrict vz = k.vz,
                            *__restrict w = k.w, *__restrict r = k.r, *__restrict eta = k.eta,
                            *__restrict etat = k.etat, *__restrict mu = k.mu;
@@ -138,7 +138,7 @@ void contact_events(const PairKernel& k, std::size_t b, std::size_t e) {
     const ContactStep cs = contact_step(dl, -vn / w0, w0 * k.h, zeta, k.mode);
     const double kfn = k.kn * cs.kick, f_mean = k.kn * cs.mean, f0 = k.kn * cs.start;
     const double g1 = k.kn * dl - k.eta[p] * vn;
-    const double f1 = cs.c1 ? std::max(g1, k.fn_floor) : 0.0;
+    const double f1 = cs.c1 ? g1 : 0.0;  // in contact at the end: g1 > 0 when clipped
     const double visc = k.etat[p] * std::abs(vt), m = k.mu[p];
     const double sgn = vt > 0 ? -1.0 : (vt < 0 ? 1.0 : 0.0);
     const double ft0 = cs.c0 ? sgn * std::min(visc, m * std::abs(f0)) : 0.0;

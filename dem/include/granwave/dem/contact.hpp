@@ -29,10 +29,10 @@ struct CollisionOutcome {
 };
 CollisionOutcome collision_outcome(double zeta, DampingMode mode);
 
-// The same collision integrated as the engine does it (velocity Verlet, damping seeing the
-// half-step velocity) with step h = omega_0 dt, averaged over the phase of the first contact
-// within a step. At the default dt this differs from the exact restitution by up to 4e-3 for
-// the heavily damped wall contact.
+// The same collision integrated as the engine does it (velocity Verlet with the contact-event
+// kick of contact_step, damping seeing the half-step velocity) with step h = omega_0 dt,
+// averaged over the phase of the first contact within a step. At the default dt this differs
+// from the exact restitution by 4.7e-3 for the heavily damped textbook wall contact (0.0953).
 CollisionOutcome discrete_collision_outcome(double zeta, DampingMode mode, double h);
 // One step of a contact in its normal coordinate, in units k_n = mbar = 1 (omega_0 = 1): the
 // overlap x at the end of the step just drifted, its rate v over the step (x grew by h v),
