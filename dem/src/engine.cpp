@@ -114,42 +114,50 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) 
   return worst;
 }
 
-// The contact-event kick (contact_step, in the pair's normal coordinate) for the pairs of
-// [b, e) that pair_forces marked: few per step, scalar. Friction takes the step's mean Coulomb
+// The contact-event kick (contact_step, in the pair's normal coordinate) for a pair that
+// pair_forces marked, scalar. Friction takes the step's mean Coulomb
 // cap mu |F_mean| and the viscous force over the contact part, less the half kick given at the
 // step's start. The kick force replaces the pair's force for both half kicks around the step's
 // end: positions and half-step velocities are those of the split kick (the event's share in
 // the second half kick, the plain force in the next step's first); only the full-step velocity
 // of the two disks at this step differs, by O(h K / m).
-void contact_events(const PairKernel& k, std::size_t b, std::size_t e) {
-  for (std::size_t p = b; p < e; ++p) {
-    if (k.event[p] == 0.0) continue;
-    const std::size_t i = k.pi[p], j = k.pj[p];
-    const double dx = min_image(k.x[i] - k.x[j], k.L), dz = k.z[i] - k.z[j];
-    const double rr = std::sqrt(dx * dx + dz * dz);
-    const double nx = dx / rr, nz = dz / rr;
-    const double ri = k.r[i], rj = k.r[j], dl = ri + rj - rr;
-    const double dvx = k.vx[i] - k.vx[j], dvz = k.vz[i] - k.vz[j];
-    const double vn = dvx * nx + dvz * nz;
-    const double vt = -dvx * nz + dvz * nx - (ri * k.w[i] + rj * k.w[j]);
-    // Normal coordinate in units k_n = mbar = 1: time omega_0 t, rate -v_n / omega_0.
-    const double w0 = std::sqrt(k.kn * k.inv_mbar[p]);
-    const double zeta = 0.5 * k.eta[p] * w0 / k.kn;  // eta = 2 zeta k_n / omega_0
-    const ContactStep cs = contact_step(dl, -vn / w0, w0 * k.h, zeta, k.mode);
-    const double kfn = k.kn * cs.kick, f_mean = k.kn * cs.mean, f0 = k.kn * cs.start;
-    const double g1 = k.kn * dl - k.eta[p] * vn;
-    const double f1 = cs.c1 ? g1 : 0.0;  // in contact at the end: g1 > 0 when clipped
-    const double visc = k.etat[p] * std::abs(vt), m = k.mu[p];
-    const double sgn = vt > 0 ? -1.0 : (vt < 0 ? 1.0 : 0.0);
-    const double ft0 = cs.c0 ? sgn * std::min(visc, m * std::abs(f0)) : 0.0;
-    const double ft1 = cs.c1 ? sgn * std::min(visc, m * std::abs(f1)) : 0.0;
-    const double ft_mean = sgn * std::min(visc * cs.span, m * std::abs(f_mean));
-    const double kft = ft_mean - 0.5 * ft0 + 0.5 * ft1;
-    k.fx[p] = kfn * nx - kft * nz;
-    k.fz[p] = kfn * nz + kft * nx;
-    k.ti[p] = -(ri - 0.5 * dl) * kft;
-    k.tj[p] = -(rj - 0.5 * dl) * kft;
-  }
+void event_kick(const PairKernel& k, std::size_t p) {
+  const std::size_t i = k.pi[p], j = k.pj[p];
+  const double dx = min_image(k.x[i] - k.x[j], k.L), dz = k.z[i] - k.z[j];
+  const double rr = std::sqrt(dx * dx + dz * dz);
+  const double nx = dx / rr, nz = dz / rr;
+  const double ri = k.r[i], rj = k.r[j], dl = ri + rj - rr;
+  const double dvx = k.vx[i] - k.vx[j], dvz = k.vz[i] - k.vz[j];
+  const double vn = dvx * nx + dvz * nz;
+  const double vt = -dvx * nz + dvz * nx - (ri * k.w[i] + rj * k.w[j]);
+  // Normal coordinate in units k_n = mbar = 1: time omega_0 t, rate -v_n / omega_0.
+  const double w0 = std::sqrt(k.kn * k.inv_mbar[p]);
+  const double zeta = 0.5 * k.eta[p] * w0 / k.kn;  // eta = 2 zeta k_n / omega_0
+  const ContactStep cs = contact_step(dl, -vn / w0, w0 * k.h, zeta, k.mode);
+  const double kfn = k.kn * cs.kick, f_mean = k.kn * cs.mean, f0 = k.kn * cs.start;
+  const double g1 = k.kn * dl - k.eta[p] * vn;
+  const double f1 = cs.c1 ? g1 : 0.0;  // in contact at the end: g1 > 0 when clipped
+  const double visc = k.etat[p] * std::abs(vt), m = k.mu[p];
+  const double sgn = vt > 0 ? -1.0 : (vt < 0 ? 1.0 : 0.0);
+  const double ft0 = cs.c0 ? sgn * std::min(visc, m * std::abs(f0)) : 0.0;
+  const double ft1 = cs.c1 ? sgn * std::min(visc, m * std::abs(f1)) : 0.0;
+  const double ft_mean = sgn * std::min(visc * cs.span, m * std::abs(f_mean));
+  const double kft = ft_mean - 0.5 * ft0 + 0.5 * ft1;
+  k.fx[p] = kfn * nx - kft * nz;
+  k.fz[p] = kfn * nz + kft * nx;
+  k.ti[p] = -(ri - 0.5 * dl) * kft;
+  k.tj[p] = -(rj - 0.5 * dl) * kft;
+}
+
+// The kick for the marked pairs of [b, e); returns how many there were.
+std::size_t contact_events(const PairKernel& k, std::size_t b, std::size_t e) {
+  std::size_t count = 0;  // (1.5e-4 of the pair-steps of the driven 40,000-disk packing)
+  for (std::size_t p = b; p < e; ++p)
+    if (k.event[p] != 0.0) {
+      event_kick(k, p);
+      ++count;
+    }
+  return count;
 }
 
 // Per-disk sums of the pair forces and torques, then the half kick, over slots [b, e),
@@ -470,12 +478,13 @@ void Engine::forces_and_kick(bool kick) {
                      pti.data(), ptj.data(), inv_mass.data(), inv_inertia.data(), kick_scale_.data(), fx.data(),
                      fz.data(), tq.data(), vx.data(), vz.data(), w.data(), static_cast<std::uint32_t>(np), h};
   double worst = 0;
-#pragma omp parallel num_threads(threads_) reduction(max : worst)
+  std::size_t events = 0;
+#pragma omp parallel num_threads(threads_) reduction(max : worst) reduction(+ : events)
   {
     std::size_t b = 0, e = 0;
     thread_share(np, b, e);
     worst = std::max(worst, pair_forces(k, b, e));
-    contact_events(k, b, e);
+    events += contact_events(k, b, e);
 #pragma omp barrier
     thread_share(n, b, e);
     sum_and_kick_range(sk, b, e);
@@ -503,6 +512,7 @@ void Engine::forces_and_kick(bool kick) {
       w[i] += h * st * inv_inertia[i];
     }
   }
+  profile.contact_events += static_cast<std::int64_t>(events);
   if (worst > params_.max_overlap) check_sanity();
   profile.force_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }

@@ -71,6 +71,7 @@ struct DynamicState {
 struct StepProfile {
   double force_s = 0, integrate_s = 0, neighbour_s = 0;
   std::int64_t rebuilds = 0;
+  std::int64_t contact_events = 0;  // pair-steps given the contact-event kick
   std::size_t pairs = 0;  // in the list at the last rebuild
 };
 
