@@ -41,16 +41,22 @@ TEST(DemPrepare, ReachesTheTargetVolumeFractionAndRelaxes) {
 }
 
 TEST(Validation, DemCompressionSpeedsFourApartGiveTheSamePressure) {
-  // Long (about a minute): 2,000 disks (cases/validation/compression_dem.toml) compressed at
-  // 0.5 and 0.125 d/tau.
+  // Long (about 80 s): 2,000 disks (cases/validation/compression_dem.toml) compressed at
+  // 0.5 and 0.125 d/tau, the mean pressure over the packings of four seeds at each speed. One
+  // packing is not enough: the two speeds' pressures of one seed differ by -16 % to +12 %
+  // (seeds 7-10: 53.1 / 59.4, 51.7 / 48.4, 66.9 / 63.2, 64.6 / 54.5 m g/d), so the mean of
+  // four differences still carries about 6 % of noise (docs/validation.md).
   // (300 disks are too few: their pressures differ by 27 % from packing to packing.)
   auto c = read_case(fs::path(GRANWAVE_SOURCE_DIR) / "cases" / "validation" / "compression_dem.toml");
-  c.preparation.compression_speed_d = 0.5;
-  const auto fast = prepare_packing(c, 2);
-  c.preparation.compression_speed_d = 0.125;
-  const auto slow = prepare_packing(c, 2);
-  EXPECT_NEAR(slow.pressure / fast.pressure, 1.0, 0.05)
-      << "pressures " << slow.pressure << " and " << fast.pressure;
+  double fast = 0, slow = 0;
+  for (const std::int64_t seed : {7, 8, 9, 10}) {
+    c.system.seed = seed;
+    c.preparation.compression_speed_d = 0.5;
+    fast += prepare_packing(c, 2).pressure / 4;
+    c.preparation.compression_speed_d = 0.125;
+    slow += prepare_packing(c, 2).pressure / 4;
+  }
+  EXPECT_NEAR(slow / fast, 1.0, 0.05) << "mean pressures " << slow << " and " << fast;
 }
 
 TEST(DemPackingIo, OwnFormatRoundTripsExactly) {
