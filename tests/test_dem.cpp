@@ -81,10 +81,10 @@ Collision collide(DampingMode mode, double speed, bool wall, double r1 = 0.5, do
     const std::size_t a = e.slot(0), b = e.slot(1);
     const double gap = (e.x[b] - e.x[a]) - (r1 + r2);
     const double delta = -gap;
-    // The force saw the half-step velocity: v_{n+1/2} = v_{n+1} - (dt/2) F/m. With i = 0 on
-    // the left, n = (x0 - x1)/r = -x, so v_n = -(v0 - v1).
-    const double h = 0.5 * prm.dt;
-    const double v0 = e.vx[a] - h * e.fx[a] * e.inv_mass[a], v1 = e.vx[b] - h * e.fx[b] * e.inv_mass[b];
+    // The damping saw the velocity predicted at the step's end, v_{n+1/2} + (dt/2) a_n, which
+    // is the full-step velocity to O(dt^2). With i = 0 on the left, n = (x0 - x1)/r = -x, so
+    // v_n = -(v0 - v1).
+    const double v0 = e.vx[a], v1 = e.vx[b];
     const double vn = -(v0 - v1);
     const double f = ct.kn * delta - ct.eta(mbar) * vn;
     const double ind = mode == DampingMode::clipped ? std::min(delta, f / ct.kn) : delta;
@@ -147,13 +147,11 @@ class DemCollision : public ::testing::TestWithParam<std::tuple<DampingMode, boo
 
 TEST_P(DemCollision, RestitutionAndContactTimeAtTheDefaultStep) {
   // e_n to 1e-3 for every single collision (each phase of the first contact within a step)
-  // and the contact time to 1 % of the exact (continuous) values where the integrator allows
-  // it at the default step: disk pairs in both modes, wall contacts in the clipped mode for
-  // e_n. The heavily damped wall contact (zeta ~ 0.6-1.2) lasts about 42 steps, and the
-  // half-step lag of the damping force shortens it by ~4 % at the default dt in both modes
-  // and, in the textbook mode, restitutes 0.0953 instead of 0.1 (LAMMPS' plain velocity
-  // Verlet: 0.096): there the engine is checked against the discrete collision it must reproduce,
-  // and against the exact time at dt / 8.
+  // and the contact time to 1 % of the exact (continuous) values at the default step, for
+  // disk pairs and wall contacts in both modes. The heavily damped wall contact (zeta ~
+  // 0.6-1.2, about 42 steps) is what needs the damping to see the velocity predicted at the
+  // step's end: with the half-step velocity (LAMMPS' velocity Verlet) it lasted ~4 % less and
+  // the textbook one restituted 0.0953 (LAMMPS with the shared deck: 0.096).
   const auto [mode, wall] = GetParam();
   const double e_target = wall ? 0.1 : 0.9;
   const double mbar = wall ? 1.0 : 0.5, w0 = std::sqrt(4000 / mbar);
@@ -164,26 +162,14 @@ TEST_P(DemCollision, RestitutionAndContactTimeAtTheDefaultStep) {
   for (double speed : {0.05, 0.5, 2.0}) {
     const auto sweep = collide_over_phases(mode, speed, wall, prm.dt);
     const auto& c = sweep.mean;
-    // every single collision, whatever its phase within a step, restitutes alike (to < 1e-5;
-    // 1.3e-4 for the textbook wall contact, whose damping force lags by half a step)
+    // every single collision, whatever its phase within a step, restitutes alike
     EXPECT_LT(sweep.e_max - sweep.e_min, 2e-4) << "speed " << speed;
     // the 2D engine reproduces the 1D reference integration (discrete_collision_outcome)
     EXPECT_NEAR(c.restitution, discrete.restitution, 1e-4) << "speed " << speed;
     EXPECT_NEAR(c.duration, discrete.duration / w0, 0.01 * t_exact) << "speed " << speed;
-    if (!(wall && mode == DampingMode::textbook)) {
-      EXPECT_NEAR(sweep.e_min, e_target, 1e-3) << "speed " << speed;
-      EXPECT_NEAR(sweep.e_max, e_target, 1e-3) << "speed " << speed;
-    }
-    if (!wall) {
-      EXPECT_NEAR(c.duration, t_exact, 0.01 * t_exact) << "speed " << speed;
-    }
-  }
-  if (wall) {
-    const auto fine = discrete_collision_outcome(zeta, mode, w0 * prm.dt / 8);
-    EXPECT_NEAR(fine.duration / w0, t_exact, 0.01 * t_exact);
-  }
-  if (wall && mode == DampingMode::textbook) {
-    EXPECT_NEAR(discrete.restitution, 0.096, 1e-3);  // as LAMMPS reports for this deck
+    EXPECT_NEAR(sweep.e_min, e_target, 1e-3) << "speed " << speed;
+    EXPECT_NEAR(sweep.e_max, e_target, 1e-3) << "speed " << speed;
+    EXPECT_NEAR(c.duration, t_exact, 0.01 * t_exact) << "speed " << speed;
   }
 }
 

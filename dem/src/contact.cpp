@@ -75,10 +75,10 @@ double damping_ratio(double e_n, DampingMode mode) {
   return 0.5 * (lo + hi);
 }
 
-ContactStep contact_step(double x, double v, double h, double zeta, DampingMode mode) {
+ContactStep contact_step(double x, double v, double vd, double h, double zeta, DampingMode mode) {
   const bool clipped = mode == DampingMode::clipped;
   const double x0 = x - h * v;
-  const double g1 = x + 2 * zeta * v, g0 = x0 + 2 * zeta * v;
+  const double g1 = x + 2 * zeta * vd, g0 = x0 + 2 * zeta * vd;
   ContactStep c;
   c.c1 = x > 0 && (!clipped || g1 > 0);
   c.c0 = x0 > 0 && (!clipped || g0 > 0);
@@ -105,7 +105,7 @@ ContactStep contact_step(double x, double v, double h, double zeta, DampingMode 
     const double spring = rising
         ? 2 * x * (v * h + x) / (h * (2 * v + h * x + std::sqrt(std::max(h * h * x * x - 4 * (x * x - v * v), 0.0))))
         : x0 * x / (h * (std::sqrt(std::max(v * v + x0 * x, 0.0)) - v));
-    c.kick = spring + 2 * zeta * v * (c.span - 0.5 * (c.c0 ? 1.0 : 0.0) + 0.5 * (c.c1 ? 1.0 : 0.0));
+    c.kick = spring + 2 * zeta * vd * (c.span - 0.5 * (c.c0 ? 1.0 : 0.0) + 0.5 * (c.c1 ? 1.0 : 0.0));
   } else {
     // Exact mean force over the step's contact part, less the half kick given at its start.
     c.kick = c.mean - 0.5 * c.start + 0.5 * f1;
@@ -128,8 +128,9 @@ CollisionOutcome discrete_collision_outcome(double zeta, DampingMode mode, doubl
       v += 0.5 * h * a;
       x += h * v;
       t += h;
-      const double unclipped = x > 0 ? x + 2 * zeta * v : 0.0;
-      a = -contact_step(x, v, h, zeta, mode).kick;
+      const double vd = v + 0.5 * h * a;  // the damping sees the velocity predicted at the step's end
+      const double unclipped = x > 0 ? x + 2 * zeta * vd : 0.0;
+      a = -contact_step(x, v, vd, h, zeta, mode).kick;
       v += 0.5 * h * a;
       if (x > 0) touched = true;
       const double end_ind = mode == DampingMode::clipped ? std::min(x, unclipped) : x;

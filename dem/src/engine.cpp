@@ -32,7 +32,8 @@ EngineParams engine_params(double kn, double en, double mu, double gt, double wa
   // Clipped (granwave's default): zeta such that the collision as this integrator computes it
   // at this dt has restitution e_n, for the mean disk pair (mbar = 1/2) and a wall contact
   // (mbar = 1). Textbook: LAMMPS' formula, whose discrete restitution at the default dt is
-  // 0.8999 for disk pairs and 0.096 for wall contacts.
+  // 0.8998 for disk pairs and 0.0997 for wall contacts here (LAMMPS' own: 0.096 for walls,
+  // its damping seeing the half-step velocity).
   auto zeta = [&](double e, double mbar) {
     return mode == DampingMode::clipped ? discrete_damping_ratio(e, mode, std::sqrt(kn / mbar) * dt)
                                         : damping_ratio(e, mode);
@@ -49,26 +50,28 @@ namespace {
 
 struct PairKernel {
   const double *x, *z, *vx, *vz, *w, *r;
+  const double *vxp, *vzp, *wp;  // velocities predicted at the step's end, for damping and friction
   const std::uint32_t *pi, *pj;
   const double *eta, *etat, *mu, *inv_mbar;
   double *fx, *fz, *ti, *tj, *event;
   double kn, L, fn_floor;
-  double h;  // the step just drifted (0: no previous step, no contact events)
+  double h;       // the step just drifted (0: no previous step, no contact events)
+  double margin;  // bound on |start overlap from predicted - from half-step velocities|
   DampingMode mode;
 };
 
 // Pair forces over [b, e), branch-free so that it vectorises (pairs apart get zero force
 // through selects, not an early exit). Per-pair constants are doubles: a byte-sized contact
 // type would set g++'s vectorisation factor by its size, and the doubles would then spill.
-// Marks (event[p] = 1) the pairs whose contact state differs between the start and the end of
-// the step just drifted, on its straight path (overlap at the start delta + h v_n, v_n the
-// half-step normal velocity the dashpot sees): contact_events then gives them the
-// contact-event kick (contact.hpp, docs/dem.md). Returns the largest overlap.
+// Damping and friction see the velocities predicted at the step's end (kick_drift). Marks
+// (event[p] = 1) the pairs whose contact state may differ between the start and the end of the
+// step just drifted: contact_events then decides on the step's straight path and gives those
+// that do the contact-event kick (contact.hpp, docs/dem.md). Returns the largest overlap.
 GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) {
-  const double L = k.L, kn = k.kn, fn_floor = k.fn_floor, h = k.h;
+  const double L = k.L, kn = k.kn, fn_floor = k.fn_floor, h = k.h, margin = k.margin;
   const bool clipped = k.mode == DampingMode::clipped;
-  const double *__restrict x = k.x, *__restrict z = k.z, *__restrict vx = k.vx, *__restrict vz = k.vz,
-                           *__restrict w = k.w, *__restrict r = k.r, *__restrict eta = k.eta,
+  const double *__restrict x = k.x, *__restrict z = k.z, *__restrict vx = k.vxp, *__restrict vz = k.vzp,
+                           *__restrict w = k.wp, *__restrict r = k.r, *__restrict eta = k.eta,
                            *__restrict etat = k.etat, *__restrict mu = k.mu;
   const std::uint32_t *__restrict pi = k.pi, *__restrict pj = k.pj;
   double *__restrict ofx = k.fx, *__restrict ofz = k.fz, *__restrict oti = k.ti, *__restrict otj = k.tj,
@@ -97,13 +100,16 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) 
     const double visc = etat[p] * std::abs(vt);
     const double mag = std::min(visc, cap);
     const double ft = vt > 0 ? -mag : (vt < 0 ? mag : 0.0);
-    // Contact state at the step's start and end (bitwise & and |: short-circuit operators
-    // are control flow to g++).
+    // Contact state at the step's start and end (bitwise & and |: short-circuit operators are
+    // control flow to g++). The start's overlap from the predicted velocities is within
+    // `margin` of the one on the step's straight path (the half-step velocities, which
+    // event_kick uses): pairs that near the boundary are marked too, and event_kick decides.
     const double dl0 = dl + h * vn;
     const double g0 = kn * dl0 - et * vn;
     const bool c1 = touching & (!clipped | (g1 > 0.0));
     const bool c0 = (dl0 > 0.0) & (!clipped | (g0 > 0.0));
-    oev[p] = c0 != c1 ? 1.0 : 0.0;
+    const bool near = (std::abs(dl0) < margin) | (clipped & (std::abs(g0) < kn * margin));
+    oev[p] = (c0 != c1) | near ? 1.0 : 0.0;
     // Torques: tau = -(R - delta/2) F_t on both disks.
     ofx[p] = touching ? fn * nx - ft * nz : 0.0;
     ofz[p] = touching ? fn * nz + ft * nx : 0.0;
@@ -121,19 +127,23 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) 
 // end: positions and half-step velocities are those of the split kick (the event's share in
 // the second half kick, the plain force in the next step's first); only the full-step velocity
 // of the two disks at this step differs, by O(h K / m).
-void event_kick(const PairKernel& k, std::size_t p) {
+bool event_kick(const PairKernel& k, std::size_t p) {
   const std::size_t i = k.pi[p], j = k.pj[p];
   const double dx = min_image(k.x[i] - k.x[j], k.L), dz = k.z[i] - k.z[j];
   const double rr = std::sqrt(dx * dx + dz * dz);
   const double nx = dx / rr, nz = dz / rr;
   const double ri = k.r[i], rj = k.r[j], dl = ri + rj - rr;
-  const double dvx = k.vx[i] - k.vx[j], dvz = k.vz[i] - k.vz[j];
+  // The step's straight path (half-step velocities), and the predicted velocities the damping
+  // and friction see.
+  const double vn_path = (k.vx[i] - k.vx[j]) * nx + (k.vz[i] - k.vz[j]) * nz;
+  const double dvx = k.vxp[i] - k.vxp[j], dvz = k.vzp[i] - k.vzp[j];
   const double vn = dvx * nx + dvz * nz;
-  const double vt = -dvx * nz + dvz * nx - (ri * k.w[i] + rj * k.w[j]);
-  // Normal coordinate in units k_n = mbar = 1: time omega_0 t, rate -v_n / omega_0.
+  const double vt = -dvx * nz + dvz * nx - (ri * k.wp[i] + rj * k.wp[j]);
+  // Normal coordinate in units k_n = mbar = 1: time omega_0 t, rates -v_n / omega_0.
   const double w0 = std::sqrt(k.kn * k.inv_mbar[p]);
   const double zeta = 0.5 * k.eta[p] * w0 / k.kn;  // eta = 2 zeta k_n / omega_0
-  const ContactStep cs = contact_step(dl, -vn / w0, w0 * k.h, zeta, k.mode);
+  const ContactStep cs = contact_step(dl, -vn_path / w0, -vn / w0, w0 * k.h, zeta, k.mode);
+  if (cs.c0 == cs.c1) return false;  // marked as near, no event: the kernel's force stands
   const double kfn = k.kn * cs.kick, f_mean = k.kn * cs.mean, f0 = k.kn * cs.start;
   const double g1 = k.kn * dl - k.eta[p] * vn;
   const double f1 = cs.c1 ? g1 : 0.0;  // in contact at the end: g1 > 0 when clipped
@@ -147,16 +157,14 @@ void event_kick(const PairKernel& k, std::size_t p) {
   k.fz[p] = kfn * nz + kft * nx;
   k.ti[p] = -(ri - 0.5 * dl) * kft;
   k.tj[p] = -(rj - 0.5 * dl) * kft;
+  return true;
 }
 
 // The kick for the marked pairs of [b, e); returns how many there were.
 std::size_t contact_events(const PairKernel& k, std::size_t b, std::size_t e) {
   std::size_t count = 0;  // (1.5e-4 of the pair-steps of the driven 40,000-disk packing)
   for (std::size_t p = b; p < e; ++p)
-    if (k.event[p] != 0.0) {
-      event_kick(k, p);
-      ++count;
-    }
+    if (k.event[p] != 0.0 && event_kick(k, p)) ++count;
   return count;
 }
 
@@ -261,6 +269,9 @@ Engine::Engine(const Packing& pk, const EngineParams& params, int threads)
       x[i] -= width_ * std::floor(x[i] / width_);
     }
   }
+  vxp_ = vx;  // the first force evaluation, before any step, sees the packing's velocities
+  vzp_ = vz;
+  wp_ = w;
   set_wall_motion(motion_);
   build_neighbours();
   forces_and_kick(false);
@@ -290,10 +301,10 @@ void Engine::place_walls(double t) {
   for (const std::uint32_t i : walls_) {
     if (species[i] == kBottomWall) {
       z[i] = z_bot_ + s * drive_shape_[i];
-      vz[i] = c * drive_shape_[i];
+      vz[i] = vzp_[i] = c * drive_shape_[i];
     } else {
       z[i] = ztop;
-      vz[i] = vtop;
+      vz[i] = vzp_[i] = vtop;
     }
   }
 }
@@ -314,7 +325,8 @@ void Engine::sort_by_cell(const std::vector<int>& cell, int cells) {
   }
   // Permute every per-slot array through one scratch buffer, the arrays split over threads.
   std::vector<std::vector<double>*> dbl{&x, &z, &vx, &vz, &w, &fx, &fz, &tq, &radius, &mass,
-                                        &inv_mass, &inv_inertia, &x0, &z0, &drive_shape_};
+                                        &inv_mass, &inv_inertia, &x0, &z0, &drive_shape_,
+                                        &vxp_, &vzp_, &wp_};
 #pragma omp parallel num_threads(threads_)
   {
     std::vector<double> tmp(n);
@@ -467,12 +479,13 @@ void Engine::build_neighbours() {
 void Engine::forces_and_kick(bool kick) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t np = pi.size();
-  const PairKernel k{x.data(), z.data(), vx.data(), vz.data(), w.data(), radius.data(), pi.data(), pj.data(),
+  const PairKernel k{x.data(), z.data(), vx.data(), vz.data(), w.data(), radius.data(),
+                     vxp_.data(), vzp_.data(), wp_.data(), pi.data(), pj.data(),
                      p_eta_.data(), p_etat_.data(), p_mu_.data(), p_imb_.data(), pfx.data(), pfz.data(), pti.data(), ptj.data(),
                      p_event_.data(),
                      params_.disk.kn, width_,
                      params_.mode == DampingMode::clipped ? 0.0 : -std::numeric_limits<double>::infinity(),
-                     kick ? params_.dt : 0.0, params_.mode};
+                     kick ? params_.dt : 0.0, kick ? 2.0 * params_.dt * max_half_kick_ : 0.0, params_.mode};
   const double h = kick ? 0.5 * params_.dt : 0.0;
   const SumKernel sk{first_start_.data(), second_start_.data(), second_pair_.data(), pfx.data(), pfz.data(),
                      pti.data(), ptj.data(), inv_mass.data(), inv_inertia.data(), kick_scale_.data(), fx.data(),
@@ -536,14 +549,21 @@ void Engine::check_sanity() const {
 
 double Engine::kick_drift() {
   const double h = 0.5 * params_.dt, dt = params_.dt, L = width_;
-  double worst = 0;
-#pragma omp parallel for simd num_threads(threads_) schedule(static) reduction(max : worst)
+  double worst = 0, dv2 = 0;
+#pragma omp parallel for simd num_threads(threads_) schedule(static) reduction(max : worst, dv2)
   for (std::size_t i = 0; i < n; ++i) {
     const double im = inv_mass[i];
     const double mob = im != 0 ? 1.0 : 0.0;
-    vx[i] += h * fx[i] * im;
-    vz[i] += h * fz[i] * im;
-    w[i] += h * tq[i] * inv_inertia[i];
+    // Half kick, and the velocities predicted at the step's end, v_{n+1/2} + h/2 a_n, that
+    // damping and friction see (docs/dem.md).
+    const double ax = h * fx[i] * im, az = h * fz[i] * im, aw = h * tq[i] * inv_inertia[i];
+    vx[i] += ax;
+    vz[i] += az;
+    w[i] += aw;
+    vxp_[i] = vx[i] + ax;
+    vzp_[i] = vz[i] + az;
+    wp_[i] = w[i] + aw;
+    dv2 = std::max(dv2, ax * ax + az * az);
     double xi = x[i] + mob * dt * vx[i];
     xi = xi >= L ? xi - L : (xi < 0 ? xi + L : xi);
     x[i] = xi;
@@ -552,6 +572,9 @@ double Engine::kick_drift() {
     const double dz = z[i] - zb_[i];
     worst = std::max(worst, dx * dx + dz * dz);
   }
+  // The predicted and the half-step velocity of a disk differ by at most this: a pair's start
+  // overlap from the predicted velocities is within dt * 2 of it of the step's path.
+  max_half_kick_ = std::sqrt(dv2);
   return worst;
 }
 

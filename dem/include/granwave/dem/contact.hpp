@@ -30,13 +30,15 @@ struct CollisionOutcome {
 CollisionOutcome collision_outcome(double zeta, DampingMode mode);
 
 // The same collision integrated as the engine does it (velocity Verlet with the contact-event
-// kick of contact_step, damping seeing the half-step velocity) with step h = omega_0 dt,
-// averaged over the phase of the first contact within a step. At the default dt this differs
-// from the exact restitution by 4.7e-3 for the heavily damped textbook wall contact (0.0953).
+// kick of contact_step, damping seeing the velocity predicted at the step's end) with step
+// h = omega_0 dt, averaged over the phase of the first contact within a step. At the default
+// dt this differs from the exact restitution by 2.6e-4 for the heavily damped textbook wall
+// contact (0.0997; with the half-step velocity in the damping it was 0.0953).
 CollisionOutcome discrete_collision_outcome(double zeta, DampingMode mode, double h);
 // One step of a contact in its normal coordinate, in units k_n = mbar = 1 (omega_0 = 1): the
 // overlap x at the end of the step just drifted, its rate v over the step (x grew by h v),
-// step h, damping ratio zeta. Where the contact state (overlap > 0, and clipped force > 0 when
+// the rate vd the damping sees (predicted at the step's end), step h, damping ratio zeta.
+// The damping force 2 zeta vd is taken as constant over the step. Where the contact state (overlap > 0, and clipped force > 0 when
 // clipped) is the same at both ends of the step, the kick force is the plain one (velocity
 // Verlet). Where it differs (the contact-event kick, docs/dem.md), kick is the force to use
 // for both half kicks around the step's end: across a sign change of the overlap its spring
@@ -51,7 +53,7 @@ struct ContactStep {
   double span = 0;   // the part of the step in contact
   bool c0 = false, c1 = false;  // in contact at the start, at the end
 };
-ContactStep contact_step(double x, double v, double h, double zeta, DampingMode mode);
+ContactStep contact_step(double x, double v, double vd, double h, double zeta, DampingMode mode);
 
 // zeta whose discrete collision at step h has restitution e_n.
 double discrete_damping_ratio(double e_n, DampingMode mode, double h);

@@ -5,10 +5,13 @@
 // counting-sorted by cell (ties by particle id), so neighbours sit close in memory; `id[slot]`
 // is a particle's index in the packing it came from and `slot(id)` finds it again. The sort
 // is a pure function of the positions at the rebuild, so a run resumed from a checkpoint
-// re-creates the same order. A step is: half kick + drift + displacement check (one pass),
+// re-creates the same order. A step is: half kick + drift + displacement check + the
+// velocities predicted at the step's end, v_{n+1/2} + (dt/2) a_n, that damping and friction
+// see (one pass),
 // walls to their prescribed place, neighbour rebuild when a disk moved more than skin/2,
 // pair forces (vectorised, constants per pair precomputed at rebuild, into a per-pair
-// buffer), then per-particle sums in a fixed order (vectorised across disks) fused with the
+// buffer; the contact-event kick for the few pairs whose contact starts or ends in the
+// step), then per-particle sums in a fixed order (vectorised across disks) fused with the
 // second half kick. No atomics, and results are bitwise identical for any number of threads. The engine
 // knows nothing of measurement: it exposes its pairs, their last forces and the incidence
 // lists, which dem/measure.hpp turns into fields.
@@ -153,6 +156,8 @@ class Engine {
   std::vector<std::uint32_t> slot_, walls_;
   std::vector<std::uint32_t> cstart_, order_;  // rebuild scratch: cell slot ranges, sort order  // slot of each particle id; slots of wall disks
   std::vector<double> p_eta_, p_etat_, p_mu_, p_imb_;  // per pair: eta = gamma_n mbar, eta_t, mu, 1 / mbar
+  std::vector<double> vxp_, vzp_, wp_;  // end-of-step velocities predicted by kick_drift
+  double max_half_kick_ = 0;             // largest |v_pred - v_{n+1/2}| of the last kick_drift
   std::vector<double> p_event_;  // per pair: 1 where the last force evaluation met a contact event
   std::vector<std::uint32_t> first_start_, second_start_, second_pair_;
   std::vector<double> kick_scale_;            // 0: a disk with more pairs on a side than the vector sum reads
