@@ -256,7 +256,7 @@ TEST(DemConservation, IsolatedElasticCollisionsConserveEnergyToRoundOff) {
 }
 
 TEST(Validation, DemEnergyDriftOfSixGases) {
-  // The requirement over six gases rather than one (about 3 minutes).
+  // The requirement over six gases rather than one (about 30 s).
   for (std::uint64_t seed = 1; seed <= 6; ++seed) EXPECT_LE(energy_drift(kDefaultDt, seed), 1e-4) << "seed " << seed;
 }
 

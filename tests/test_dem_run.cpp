@@ -43,9 +43,9 @@ TEST(DemPrepare, ReachesTheTargetVolumeFractionAndRelaxes) {
 TEST(Validation, DemCompressionSpeedsFourApartGiveTheSamePressure) {
   // Long (about 80 s): 2,000 disks (cases/validation/compression_dem.toml) compressed at
   // 0.5 and 0.125 d/tau, the mean pressure over the packings of four seeds at each speed. One
-  // packing is not enough: the two speeds' pressures of one seed differ by -16 % to +12 %
-  // (seeds 7-10: 53.1 / 59.4, 51.7 / 48.4, 66.9 / 63.2, 64.6 / 54.5 m g/d), so the mean of
-  // four differences still carries about 6 % of noise (docs/validation.md).
+  // packing is not enough: the two speeds' pressures of one seed differ by -10 % to +15 %
+  // (seeds 7-10: 44.8 / 51.6, 62.0 / 62.8, 59.3 / 61.0, 52.2 / 47.1 m g/d), so the mean of
+  // four differences still carries about 5 % of noise (docs/validation.md).
   // (300 disks are too few: their pressures differ by 27 % from packing to packing.)
   auto c = read_case(fs::path(GRANWAVE_SOURCE_DIR) / "cases" / "validation" / "compression_dem.toml");
   double fast = 0, slow = 0;
