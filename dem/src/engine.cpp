@@ -53,7 +53,8 @@ struct PairKernel {
   const double *vxp, *vzp, *wp;  // velocities predicted at the step's end, for damping and friction
   const std::uint32_t *pi, *pj;
   const double *eta, *etat, *mu, *inv_mbar;
-  double *fx, *fz, *ti, *tj, *event;
+  Engine::PairForce* pf;
+  double* event;
   double kn, L, fn_floor;
   double h;       // the step just drifted (0: no previous step, no contact events)
   double margin;  // bound on |start overlap from predicted - from half-step velocities|
@@ -74,8 +75,8 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) 
                            *__restrict w = k.wp, *__restrict r = k.r, *__restrict eta = k.eta,
                            *__restrict etat = k.etat, *__restrict mu = k.mu;
   const std::uint32_t *__restrict pi = k.pi, *__restrict pj = k.pj;
-  double *__restrict ofx = k.fx, *__restrict ofz = k.fz, *__restrict oti = k.ti, *__restrict otj = k.tj,
-                     *__restrict oev = k.event;
+  Engine::PairForce* __restrict opf = k.pf;
+  double* __restrict oev = k.event;
   double worst = 0;
 #pragma omp simd reduction(max : worst)
   for (std::size_t p = b; p < e; ++p) {
@@ -111,10 +112,10 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) 
     const bool near = (std::abs(dl0) < margin) | (clipped & (std::abs(g0) < kn * margin));
     oev[p] = (c0 != c1) | near ? 1.0 : 0.0;
     // Torques: tau = -(R - delta/2) F_t on both disks.
-    ofx[p] = touching ? fn * nx - ft * nz : 0.0;
-    ofz[p] = touching ? fn * nz + ft * nx : 0.0;
-    oti[p] = touching ? -(ri - 0.5 * dl) * ft : 0.0;
-    otj[p] = touching ? -(rj - 0.5 * dl) * ft : 0.0;
+    opf[p].fx = touching ? fn * nx - ft * nz : 0.0;
+    opf[p].fz = touching ? fn * nz + ft * nx : 0.0;
+    opf[p].ti = touching ? -(ri - 0.5 * dl) * ft : 0.0;
+    opf[p].tj = touching ? -(rj - 0.5 * dl) * ft : 0.0;
     worst = std::max(worst, touching ? dl : 0.0);
   }
   return worst;
@@ -153,10 +154,7 @@ bool event_kick(const PairKernel& k, std::size_t p) {
   const double ft1 = cs.c1 ? sgn * std::min(visc, m * std::abs(f1)) : 0.0;
   const double ft_mean = sgn * std::min(visc * cs.span, m * std::abs(f_mean));
   const double kft = ft_mean - 0.5 * ft0 + 0.5 * ft1;
-  k.fx[p] = kfn * nx - kft * nz;
-  k.fz[p] = kfn * nz + kft * nx;
-  k.ti[p] = -(ri - 0.5 * dl) * kft;
-  k.tj[p] = -(rj - 0.5 * dl) * kft;
+  k.pf[p] = {kfn * nx - kft * nz, kfn * nz + kft * nx, -(ri - 0.5 * dl) * kft, -(rj - 0.5 * dl) * kft};
   return true;
 }
 
@@ -168,64 +166,50 @@ std::size_t contact_events(const PairKernel& k, std::size_t b, std::size_t e) {
   return count;
 }
 
-// Per-disk sums of the pair forces and torques, then the half kick, over slots [b, e),
-// vectorised across disks: each disk's first kSide pairs on each side (as first disk, then as
-// second) are read with masks, an absent entry reading the zero pair at index np (adding +0.0
-// leaves a sum unchanged). Disks with more pairs on a side (overflow_list_, kick_scale_ 0) are
-// finished in forces_and_kick, which adds the rest in the same order and then kicks them.
-constexpr std::uint32_t kSide = 4;  // the kernel below is unrolled for it
+// Per-disk sums of the pair forces and torques, then the half kick, over slots [b, e): each
+// disk adds its pair records in a fixed order (as first disk, then as second), one 4-wide
+// vector (fx, fz, ti, tj) per pair (GNU vector extension: AVX for the x86-64-v3 clone, two
+// SSE halves for the baseline; the lanes are independent, so both give the same bits).
+typedef double V4 __attribute__((vector_size(32)));
 
 struct SumKernel {
   const std::uint32_t *first_start, *second_start, *second_pair;
-  const double *fx, *fz, *ti, *tj, *inv_mass, *inv_inertia;
-  const double* kick_scale;  // 0 for a disk with more than kSide pairs on a side, else 1
+  const Engine::PairForce* pf;
+  const double *inv_mass, *inv_inertia;
   double *Fx, *Fz, *T, *vx, *vz, *w;
-  std::uint32_t zero;  // index of the zero pair (np)
+  std::uint32_t zero;  // index of the zero record (np)
   double h;
 };
 
 GW_CLONES void sum_and_kick_range(const SumKernel& k, std::size_t b, std::size_t e) {
   const std::uint32_t *__restrict fs = k.first_start, *__restrict ss = k.second_start, *__restrict sp = k.second_pair;
-  const double *__restrict fx = k.fx, *__restrict fz = k.fz, *__restrict ti = k.ti, *__restrict tj = k.tj,
-                           *__restrict im = k.inv_mass, *__restrict ii = k.inv_inertia;
-  const double* __restrict ks = k.kick_scale;
+  const auto* __restrict pf = reinterpret_cast<const V4*>(k.pf);
+  const double *__restrict im = k.inv_mass, *__restrict ii = k.inv_inertia;
   double *__restrict Fx = k.Fx, *__restrict Fz = k.Fz, *__restrict T = k.T, *__restrict vx = k.vx,
                      *__restrict vz = k.vz, *__restrict w = k.w;
-  const std::uint32_t zero = k.zero;
   const double h = k.h;
-#pragma omp simd
+  const std::uint32_t zero = k.zero;
   for (std::size_t i = b; i < e; ++i) {
+    // The first four records on each side without branches (an absent one reads the zero
+    // record: selects, not loop exits, which mispredict on the varying counts), then the rest.
     const std::uint32_t f0 = fs[i], nf = fs[i + 1] - f0, s0 = ss[i], ns = ss[i + 1] - s0;
-    double sx = 0, sz = 0, st = 0;
-    // Unrolled by hand (kSide = 4): g++ does not vectorise the outer loop over inner ones.
-#define GW_FIRST(u)                                         \
-  {                                                         \
-    const std::uint32_t sel = (u) < nf ? 0u : ~0u;          \
-    const std::uint32_t p = ((f0 + (u)) & ~sel) | (zero & sel); \
-    sx += fx[p];                                            \
-    sz += fz[p];                                            \
-    st += ti[p];                                            \
-  }
-#define GW_SECOND(u)                                        \
-  {                                                         \
-    const std::uint32_t q = sp[s0 + (u)]; /* padded list */ \
-    const std::uint32_t sel = (u) < ns ? 0u : ~0u;          \
-    const std::uint32_t p = (q & ~sel) | (zero & sel);      \
-    sx -= fx[p];                                            \
-    sz -= fz[p];                                            \
-    st += tj[p];                                            \
-  }
-    GW_FIRST(0u) GW_FIRST(1u) GW_FIRST(2u) GW_FIRST(3u)
-    GW_SECOND(0u) GW_SECOND(1u) GW_SECOND(2u) GW_SECOND(3u)
-#undef GW_FIRST
-#undef GW_SECOND
+    const std::uint32_t p0 = nf > 0 ? f0 : zero, p1 = nf > 1 ? f0 + 1 : zero, p2 = nf > 2 ? f0 + 2 : zero,
+                        p3 = nf > 3 ? f0 + 3 : zero;
+    const std::uint32_t q0 = ns > 0 ? sp[s0] : zero, q1 = ns > 1 ? sp[s0 + 1] : zero,
+                        q2 = ns > 2 ? sp[s0 + 2] : zero, q3 = ns > 3 ? sp[s0 + 3] : zero;
+    V4 a = (pf[p0] + pf[p1]) + (pf[p2] + pf[p3]);
+    V4 c = (pf[q0] + pf[q1]) + (pf[q2] + pf[q3]);
+    if (nf > 4) [[unlikely]]
+      for (std::uint32_t p = f0 + 4; p < f0 + nf; ++p) a += pf[p];
+    if (ns > 4) [[unlikely]]
+      for (std::uint32_t q = s0 + 4; q < s0 + ns; ++q) c += pf[sp[q]];
+    const double sx = a[0] - c[0], sz = a[1] - c[1], st = a[2] + c[3];
     Fx[i] = sx;
     Fz[i] = sz;
     T[i] = st;
-    const double hk = ks[i] * h;  // an overflow disk is kicked once it is complete
-    vx[i] += hk * sx * im[i];                 // walls: inv_mass = 0
-    vz[i] += hk * sz * im[i];
-    w[i] += hk * st * ii[i];
+    vx[i] += h * sx * im[i];  // walls: inv_mass = 0
+    vz[i] += h * sz * im[i];
+    w[i] += h * st * ii[i];
   }
 }
 
@@ -437,12 +421,10 @@ void Engine::build_neighbours() {
     p_imb_.insert(p_imb_.end(), c.imb.begin(), c.imb.end());
   }
   const std::size_t np = pi.size();
-  // One zero pair past the end (index np) for the masked reads of the sums; size() stays np.
   p_event_.assign(np, 0.0);
-  for (auto* v : {&pfx, &pfz, &pti, &ptj}) {
-    v->assign(np + 1, 0.0);
-    v->resize(np);
-  }
+  // One zero record past the end (index np) for the sums' absent entries; size() stays np.
+  pf.assign(np + 1, Engine::PairForce{0, 0, 0, 0});
+  pf.resize(np);
   // Pair lists per slot (pairs are ordered by pi): a fixed summation order per particle.
   first_start_.assign(n + 1, 0);
   second_start_.assign(n + 1, 0);
@@ -454,17 +436,9 @@ void Engine::build_neighbours() {
     first_start_[i + 1] += first_start_[i];
     second_start_[i + 1] += second_start_[i];
   }
-  second_pair_.assign(np + kSide, static_cast<std::uint32_t>(np));  // padded: masked reads stay inside
+  second_pair_.assign(np + 4, static_cast<std::uint32_t>(np));  // padded for the sums' unguarded reads
   std::vector<std::uint32_t> fill(second_start_.begin(), second_start_.end() - 1);
   for (std::size_t p = 0; p < np; ++p) second_pair_[fill[pj[p]]++] = static_cast<std::uint32_t>(p);
-  // Disks with more than kSide pairs on a side: their sums are finished after the vector pass.
-  kick_scale_.assign(n, 1.0);
-  overflow_list_.clear();
-  for (std::size_t i = 0; i < n; ++i)
-    if (first_start_[i + 1] - first_start_[i] > kSide || second_start_[i + 1] - second_start_[i] > kSide) {
-      kick_scale_[i] = 0.0;
-      overflow_list_.push_back(static_cast<std::uint32_t>(i));
-    }
   xb_ = x;
   zb_ = z;
   ++profile.rebuilds;
@@ -481,15 +455,15 @@ void Engine::forces_and_kick(bool kick) {
   const std::size_t np = pi.size();
   const PairKernel k{x.data(), z.data(), vx.data(), vz.data(), w.data(), radius.data(),
                      vxp_.data(), vzp_.data(), wp_.data(), pi.data(), pj.data(),
-                     p_eta_.data(), p_etat_.data(), p_mu_.data(), p_imb_.data(), pfx.data(), pfz.data(), pti.data(), ptj.data(),
+                     p_eta_.data(), p_etat_.data(), p_mu_.data(), p_imb_.data(), pf.data(),
                      p_event_.data(),
                      params_.disk.kn, width_,
                      params_.mode == DampingMode::clipped ? 0.0 : -std::numeric_limits<double>::infinity(),
                      kick ? params_.dt : 0.0, kick ? 2.0 * params_.dt * max_half_kick_ : 0.0, params_.mode};
   const double h = kick ? 0.5 * params_.dt : 0.0;
-  const SumKernel sk{first_start_.data(), second_start_.data(), second_pair_.data(), pfx.data(), pfz.data(),
-                     pti.data(), ptj.data(), inv_mass.data(), inv_inertia.data(), kick_scale_.data(), fx.data(),
-                     fz.data(), tq.data(), vx.data(), vz.data(), w.data(), static_cast<std::uint32_t>(np), h};
+  const SumKernel sk{first_start_.data(), second_start_.data(), second_pair_.data(), pf.data(), inv_mass.data(),
+                     inv_inertia.data(), fx.data(), fz.data(), tq.data(), vx.data(), vz.data(), w.data(),
+                     static_cast<std::uint32_t>(np), h};
   double worst = 0;
   std::size_t events = 0;
 #pragma omp parallel num_threads(threads_) reduction(max : worst) reduction(+ : events)
@@ -501,29 +475,6 @@ void Engine::forces_and_kick(bool kick) {
 #pragma omp barrier
     thread_share(n, b, e);
     sum_and_kick_range(sk, b, e);
-#pragma omp barrier
-    thread_share(overflow_list_.size(), b, e);
-    for (std::size_t q = b; q < e; ++q) {
-      const std::size_t i = overflow_list_[q];
-      double sx = fx[i], sz = fz[i], st = tq[i];
-      for (std::uint32_t p = first_start_[i] + kSide; p < first_start_[i + 1]; ++p) {
-        sx += pfx[p];
-        sz += pfz[p];
-        st += pti[p];
-      }
-      for (std::uint32_t r = second_start_[i] + kSide; r < second_start_[i + 1]; ++r) {
-        const std::uint32_t p = second_pair_[r];
-        sx -= pfx[p];
-        sz -= pfz[p];
-        st += ptj[p];
-      }
-      fx[i] = sx;
-      fz[i] = sz;
-      tq[i] = st;
-      vx[i] += h * sx * inv_mass[i];
-      vz[i] += h * sz * inv_mass[i];
-      w[i] += h * st * inv_inertia[i];
-    }
   }
   profile.contact_events += static_cast<std::int64_t>(events);
   if (worst > params_.max_overlap) check_sanity();

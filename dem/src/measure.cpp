@@ -13,7 +13,8 @@ namespace granwave::dem {
 namespace {
 
 struct PairShares {
-  const double *x, *z, *r, *fx, *fz;
+  const double *x, *z, *r;
+  const Engine::PairForce* pf;
   const std::uint32_t *pi, *pj;
   double *qe, *qf, *qxx, *qxz, *qzz;
   double kn, L;
@@ -23,8 +24,8 @@ struct PairShares {
 // stress half-moment r_ij (x) F_ij / 2.
 GW_CLONES void pair_shares(const PairShares& s, std::size_t b, std::size_t e) {
   const double L = s.L, kn = s.kn;
-  const double *__restrict x = s.x, *__restrict z = s.z, *__restrict r = s.r, *__restrict fx = s.fx,
-                           *__restrict fz = s.fz;
+  const double *__restrict x = s.x, *__restrict z = s.z, *__restrict r = s.r;
+  const Engine::PairForce* __restrict pf = s.pf;
   const std::uint32_t *__restrict pi = s.pi, *__restrict pj = s.pj;
   double *__restrict qe = s.qe, *__restrict qf = s.qf, *__restrict qxx = s.qxx, *__restrict qxz = s.qxz,
                      *__restrict qzz = s.qzz;
@@ -36,10 +37,11 @@ GW_CLONES void pair_shares(const PairShares& s, std::size_t b, std::size_t e) {
     const double r2 = rx * rx + rz * rz, rs = r[i] + r[j];
     const double d = r2 < rs * rs ? rs - std::sqrt(r2) : 0.0;
     qe[p] = 0.25 * kn * d * d;  // half of the spring's energy to each disk
-    qf[p] = std::sqrt(fx[p] * fx[p] + fz[p] * fz[p]);  // hypot is a slow call
-    qxx[p] = 0.5 * rx * fx[p];
-    qxz[p] = 0.25 * (rx * fz[p] + rz * fx[p]);
-    qzz[p] = 0.5 * rz * fz[p];
+    const double fx = pf[p].fx, fz = pf[p].fz;
+    qf[p] = std::sqrt(fx * fx + fz * fz);  // hypot is a slow call
+    qxx[p] = 0.5 * rx * fx;
+    qxz[p] = 0.25 * (rx * fz + rz * fx);
+    qzz[p] = 0.5 * rz * fz;
   }
 }
 
@@ -76,7 +78,7 @@ void FieldSampler::sample(const Engine& en) {
   const std::size_t np = en.pi.size();
   for (auto* v : {&q_e_, &q_f_, &q_xx_, &q_xz_, &q_zz_}) v->resize(np);
   {
-    const PairShares ps{en.x.data(), en.z.data(), en.radius.data(), en.pfx.data(), en.pfz.data(), en.pi.data(),
+    const PairShares ps{en.x.data(), en.z.data(), en.radius.data(), en.pf.data(), en.pi.data(),
                         en.pj.data(), q_e_.data(), q_f_.data(), q_xx_.data(), q_xz_.data(), q_zz_.data(), kn, L};
 #pragma omp parallel num_threads(en.threads())
     {

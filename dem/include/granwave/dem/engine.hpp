@@ -115,9 +115,13 @@ class Engine {
   std::vector<std::uint8_t> species;
   std::vector<std::uint32_t> id;  // particle id (packing index) of each slot
   // Pairs (i < j, slots) within R_i + R_j + skin, ordered by i, and the last forces: on i
-  // (pfx, pfz) = F_n n + F_t t (on j the opposite), and the torques on i and j (zero apart).
+  // (fx, fz) = F_n n + F_t t (on j the opposite), and the torques ti, tj on i and j (zero
+  // apart). One 32-byte record per pair, so that a disk's sum reads one vector per pair.
+  struct alignas(32) PairForce {
+    double fx, fz, ti, tj;
+  };
   std::vector<std::uint32_t> pi, pj;
-  std::vector<double> pfx, pfz, pti, ptj;
+  std::vector<PairForce> pf;
   StepProfile profile;
   // Overlap R_i + R_j - |r_ij| of pair p at the current positions (0 when apart).
   [[nodiscard]] double overlap(std::size_t p) const {
@@ -160,8 +164,6 @@ class Engine {
   double max_half_kick_ = 0;             // largest |v_pred - v_{n+1/2}| of the last kick_drift
   std::vector<double> p_event_;  // per pair: 1 where the last force evaluation met a contact event
   std::vector<std::uint32_t> first_start_, second_start_, second_pair_;
-  std::vector<double> kick_scale_;            // 0: a disk with more pairs on a side than the vector sum reads
-  std::vector<std::uint32_t> overflow_list_;  // those disks
 };
 
 // Coefficients from the case's restitution and friction (per contact type).
