@@ -52,6 +52,7 @@ struct PairKernel {
   const double *x, *z, *vx, *vz, *w, *r;
   const double *vxp, *vzp, *wp;  // velocities predicted at the step's end, for damping and friction
   const std::uint32_t *pi, *pj;
+  const std::uint64_t* pij;  // i | j << 32 per pair, for the vector kernel
   const double *eta, *etat, *mu, *inv_mbar;
   Engine::PairForce* pf;
   double* event;
@@ -78,17 +79,33 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) 
   Engine::PairForce* __restrict opf = k.pf;
   double* __restrict oev = k.event;
   double worst = 0;
+  // Two passes per block of pairs: the geometry (with the square root and the division, whose
+  // latency one long loop body exposes, the reorder window holding about one iteration of it),
+  // then the forces from the block's normals kept in L1.
+  constexpr std::size_t kBlock = 128;
+  alignas(64) double bnx[kBlock], bnz[kBlock], brr[kBlock], br2[kBlock];
+  for (std::size_t b0 = b; b0 < e; b0 += kBlock) {
+    const std::size_t nb = std::min(kBlock, e - b0);
+#pragma omp simd
+    for (std::size_t q = 0; q < nb; ++q) {
+      const std::size_t i = pi[b0 + q], j = pj[b0 + q];
+      const double dx = min_image(x[i] - x[j], L);
+      const double dz = z[i] - z[j];
+      const double r2 = dx * dx + dz * dz;
+      const double rr = std::sqrt(r2);
+      const double inv = 1.0 / rr;
+      bnx[q] = dx * inv;
+      bnz[q] = dz * inv;
+      brr[q] = rr;
+      br2[q] = r2;
+    }
 #pragma omp simd reduction(max : worst)
-  for (std::size_t p = b; p < e; ++p) {
+  for (std::size_t q = 0; q < nb; ++q) {
+    const std::size_t p = b0 + q;
     const std::size_t i = pi[p], j = pj[p];
-    const double dx = min_image(x[i] - x[j], L);
-    const double dz = z[i] - z[j];
-    const double r2 = dx * dx + dz * dz;
+    const double nx = bnx[q], nz = bnz[q], rr = brr[q];
     const double ri = r[i], rj = r[j], rs = ri + rj;
-    const bool touching = r2 < rs * rs;
-    const double rr = std::sqrt(r2);
-    const double inv = 1.0 / rr;
-    const double nx = dx * inv, nz = dz * inv;
+    const bool touching = br2[q] < rs * rs;
     const double dl = rs - rr;
     const double dvx = vx[i] - vx[j], dvz = vz[i] - vz[j];
     const double vn = dvx * nx + dvz * nz;
@@ -117,6 +134,7 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) 
     opf[p].ti = touching ? -(ri - 0.5 * dl) * ft : 0.0;
     opf[p].tj = touching ? -(rj - 0.5 * dl) * ft : 0.0;
     worst = std::max(worst, touching ? dl : 0.0);
+  }
   }
   return worst;
 }
@@ -169,40 +187,36 @@ std::size_t contact_events(const PairKernel& k, std::size_t b, std::size_t e) {
 // Per-disk sums of the pair forces and torques, then the half kick, over slots [b, e): each
 // disk adds its pair records in a fixed order (as first disk, then as second), one 4-wide
 // vector (fx, fz, ti, tj) per pair (GNU vector extension: AVX for the x86-64-v3 clone, two
-// SSE halves for the baseline; the lanes are independent, so both give the same bits).
+// SSE halves for the baseline; the lanes are independent, so both give the same bits). The
+// first four pairs on each side come from the rebuild's table (an absent one is the zero
+// record): no loop exits, which mispredict on the varying counts, and no index arithmetic.
 typedef double V4 __attribute__((vector_size(32)));
 
 struct SumKernel {
-  const std::uint32_t *first_start, *second_start, *second_pair;
+  const std::uint32_t *first_start, *second_start, *second_pair, *table;
+  const std::uint8_t* overflow;
   const Engine::PairForce* pf;
   const double *inv_mass, *inv_inertia;
   double *Fx, *Fz, *T, *vx, *vz, *w;
-  std::uint32_t zero;  // index of the zero record (np)
   double h;
 };
 
 GW_CLONES void sum_and_kick_range(const SumKernel& k, std::size_t b, std::size_t e) {
-  const std::uint32_t *__restrict fs = k.first_start, *__restrict ss = k.second_start, *__restrict sp = k.second_pair;
+  const std::uint32_t* __restrict tab = k.table;
+  const std::uint8_t* __restrict ovf = k.overflow;
   const auto* __restrict pf = reinterpret_cast<const V4*>(k.pf);
   const double *__restrict im = k.inv_mass, *__restrict ii = k.inv_inertia;
   double *__restrict Fx = k.Fx, *__restrict Fz = k.Fz, *__restrict T = k.T, *__restrict vx = k.vx,
                      *__restrict vz = k.vz, *__restrict w = k.w;
   const double h = k.h;
-  const std::uint32_t zero = k.zero;
   for (std::size_t i = b; i < e; ++i) {
-    // The first four records on each side without branches (an absent one reads the zero
-    // record: selects, not loop exits, which mispredict on the varying counts), then the rest.
-    const std::uint32_t f0 = fs[i], nf = fs[i + 1] - f0, s0 = ss[i], ns = ss[i + 1] - s0;
-    const std::uint32_t p0 = nf > 0 ? f0 : zero, p1 = nf > 1 ? f0 + 1 : zero, p2 = nf > 2 ? f0 + 2 : zero,
-                        p3 = nf > 3 ? f0 + 3 : zero;
-    const std::uint32_t q0 = ns > 0 ? sp[s0] : zero, q1 = ns > 1 ? sp[s0 + 1] : zero,
-                        q2 = ns > 2 ? sp[s0 + 2] : zero, q3 = ns > 3 ? sp[s0 + 3] : zero;
-    V4 a = (pf[p0] + pf[p1]) + (pf[p2] + pf[p3]);
-    V4 c = (pf[q0] + pf[q1]) + (pf[q2] + pf[q3]);
-    if (nf > 4) [[unlikely]]
-      for (std::uint32_t p = f0 + 4; p < f0 + nf; ++p) a += pf[p];
-    if (ns > 4) [[unlikely]]
-      for (std::uint32_t q = s0 + 4; q < s0 + ns; ++q) c += pf[sp[q]];
+    const std::uint32_t* t = tab + Engine::kTable * i;
+    V4 a = (pf[t[0]] + pf[t[1]]) + (pf[t[2]] + pf[t[3]]);
+    V4 c = (pf[t[4]] + pf[t[5]]) + (pf[t[6]] + pf[t[7]]);
+    if (ovf[i]) [[unlikely]] {  // more than four pairs on a side
+      for (std::uint32_t p = k.first_start[i] + 4; p < k.first_start[i + 1]; ++p) a += pf[p];
+      for (std::uint32_t q = k.second_start[i] + 4; q < k.second_start[i + 1]; ++q) c += pf[k.second_pair[q]];
+    }
     const double sx = a[0] - c[0], sz = a[1] - c[1], st = a[2] + c[3];
     Fx[i] = sx;
     Fz[i] = sz;
@@ -422,9 +436,9 @@ void Engine::build_neighbours() {
   }
   const std::size_t np = pi.size();
   p_event_.assign(np, 0.0);
-  // One zero record past the end (index np) for the sums' absent entries; size() stays np.
-  pf.assign(np + 1, Engine::PairForce{0, 0, 0, 0});
-  pf.resize(np);
+  p_ij_.resize(np);
+  for (std::size_t p = 0; p < np; ++p) p_ij_[p] = pi[p] | (static_cast<std::uint64_t>(pj[p]) << 32);
+  pf.assign(np + 1, Engine::PairForce{0, 0, 0, 0});  // index np: the zero record of absent entries
   // Pair lists per slot (pairs are ordered by pi): a fixed summation order per particle.
   first_start_.assign(n + 1, 0);
   second_start_.assign(n + 1, 0);
@@ -436,9 +450,20 @@ void Engine::build_neighbours() {
     first_start_[i + 1] += first_start_[i];
     second_start_[i + 1] += second_start_[i];
   }
-  second_pair_.assign(np + 4, static_cast<std::uint32_t>(np));  // padded for the sums' unguarded reads
+  second_pair_.assign(np, 0);
   std::vector<std::uint32_t> fill(second_start_.begin(), second_start_.end() - 1);
   for (std::size_t p = 0; p < np; ++p) second_pair_[fill[pj[p]]++] = static_cast<std::uint32_t>(p);
+  // The sums' table: each slot's first four pairs as first disk, then as second (np: absent).
+  sum_table_.assign(kTable * n, static_cast<std::uint32_t>(np));
+  sum_overflow_.assign(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t* t = sum_table_.data() + kTable * i;
+    const std::uint32_t f0 = first_start_[i], nf = first_start_[i + 1] - f0;
+    const std::uint32_t s0 = second_start_[i], ns = second_start_[i + 1] - s0;
+    for (std::uint32_t u = 0; u < std::min(nf, 4u); ++u) t[u] = f0 + u;
+    for (std::uint32_t u = 0; u < std::min(ns, 4u); ++u) t[4 + u] = second_pair_[s0 + u];
+    sum_overflow_[i] = nf > 4 || ns > 4;
+  }
   xb_ = x;
   zb_ = z;
   ++profile.rebuilds;
@@ -454,16 +479,16 @@ void Engine::forces_and_kick(bool kick) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t np = pi.size();
   const PairKernel k{x.data(), z.data(), vx.data(), vz.data(), w.data(), radius.data(),
-                     vxp_.data(), vzp_.data(), wp_.data(), pi.data(), pj.data(),
+                     vxp_.data(), vzp_.data(), wp_.data(), pi.data(), pj.data(), p_ij_.data(),
                      p_eta_.data(), p_etat_.data(), p_mu_.data(), p_imb_.data(), pf.data(),
                      p_event_.data(),
                      params_.disk.kn, width_,
                      params_.mode == DampingMode::clipped ? 0.0 : -std::numeric_limits<double>::infinity(),
                      kick ? params_.dt : 0.0, kick ? 2.0 * params_.dt * max_half_kick_ : 0.0, params_.mode};
   const double h = kick ? 0.5 * params_.dt : 0.0;
-  const SumKernel sk{first_start_.data(), second_start_.data(), second_pair_.data(), pf.data(), inv_mass.data(),
-                     inv_inertia.data(), fx.data(), fz.data(), tq.data(), vx.data(), vz.data(), w.data(),
-                     static_cast<std::uint32_t>(np), h};
+  const SumKernel sk{first_start_.data(), second_start_.data(), second_pair_.data(), sum_table_.data(),
+                     sum_overflow_.data(), pf.data(), inv_mass.data(), inv_inertia.data(), fx.data(),
+                     fz.data(), tq.data(), vx.data(), vz.data(), w.data(), h};
   double worst = 0;
   std::size_t events = 0;
 #pragma omp parallel num_threads(threads_) reduction(max : worst) reduction(+ : events)

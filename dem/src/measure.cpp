@@ -12,11 +12,14 @@ namespace granwave::dem {
 
 namespace {
 
+typedef double V4 __attribute__((vector_size(32)));
+
 struct PairShares {
   const double *x, *z, *r;
   const Engine::PairForce* pf;
   const std::uint32_t *pi, *pj;
-  double *qe, *qf, *qxx, *qxz, *qzz;
+  V4* q;  // (e, f, xx, xz) per pair
+  double* qzz;
   double kn, L;
 };
 
@@ -27,8 +30,7 @@ GW_CLONES void pair_shares(const PairShares& s, std::size_t b, std::size_t e) {
   const double *__restrict x = s.x, *__restrict z = s.z, *__restrict r = s.r;
   const Engine::PairForce* __restrict pf = s.pf;
   const std::uint32_t *__restrict pi = s.pi, *__restrict pj = s.pj;
-  double *__restrict qe = s.qe, *__restrict qf = s.qf, *__restrict qxx = s.qxx, *__restrict qxz = s.qxz,
-                     *__restrict qzz = s.qzz;
+  double *__restrict q = reinterpret_cast<double*>(s.q), *__restrict qzz = s.qzz;
 #pragma omp simd
   for (std::size_t p = b; p < e; ++p) {
     const std::size_t i = pi[p], j = pj[p];
@@ -36,12 +38,48 @@ GW_CLONES void pair_shares(const PairShares& s, std::size_t b, std::size_t e) {
     const double rz = z[i] - z[j];
     const double r2 = rx * rx + rz * rz, rs = r[i] + r[j];
     const double d = r2 < rs * rs ? rs - std::sqrt(r2) : 0.0;
-    qe[p] = 0.25 * kn * d * d;  // half of the spring's energy to each disk
     const double fx = pf[p].fx, fz = pf[p].fz;
-    qf[p] = std::sqrt(fx * fx + fz * fz);  // hypot is a slow call
-    qxx[p] = 0.5 * rx * fx;
-    qxz[p] = 0.25 * (rx * fz + rz * fx);
+    q[4 * p] = 0.25 * kn * d * d;  // half of the spring's energy to each disk
+    q[4 * p + 1] = std::sqrt(fx * fx + fz * fz);  // hypot is a slow call
+    q[4 * p + 2] = 0.5 * rx * fx;
+    q[4 * p + 3] = 0.25 * (rx * fz + rz * fx);
     qzz[p] = 0.5 * rz * fz;
+  }
+}
+
+struct DiskShares {
+  const std::uint32_t *first_start, *second_start, *second_pair, *table;
+  const std::uint8_t* overflow;
+  const V4* q;
+  const double* qzz;
+  double *e, *f, *sxx, *sxz, *szz;
+};
+
+// Per disk over slots [b, e): the sum of its pairs' shares (both disks of a pair get the same),
+// in a fixed order, through the engine's table as its force sums.
+GW_CLONES void disk_shares(const DiskShares& s, std::size_t b, std::size_t e) {
+  const std::uint32_t* __restrict tab = s.table;
+  const V4* __restrict q = s.q;
+  const double* __restrict qzz = s.qzz;
+  for (std::size_t i = b; i < e; ++i) {
+    const std::uint32_t* t = tab + Engine::kTable * i;
+    V4 a = ((q[t[0]] + q[t[1]]) + (q[t[2]] + q[t[3]])) + ((q[t[4]] + q[t[5]]) + (q[t[6]] + q[t[7]]));
+    double zz = ((qzz[t[0]] + qzz[t[1]]) + (qzz[t[2]] + qzz[t[3]])) + ((qzz[t[4]] + qzz[t[5]]) + (qzz[t[6]] + qzz[t[7]]));
+    if (s.overflow[i]) [[unlikely]] {
+      for (std::uint32_t p = s.first_start[i] + 4; p < s.first_start[i + 1]; ++p) {
+        a += q[p];
+        zz += qzz[p];
+      }
+      for (std::uint32_t r = s.second_start[i] + 4; r < s.second_start[i + 1]; ++r) {
+        a += q[s.second_pair[r]];
+        zz += qzz[s.second_pair[r]];
+      }
+    }
+    s.e[i] = a[0];
+    s.f[i] = a[1];
+    s.sxx[i] = a[2];
+    s.sxz[i] = a[3];
+    s.szz[i] = zz;
   }
 }
 
@@ -76,40 +114,30 @@ void FieldSampler::sample(const Engine& en) {
   // Per pair (vectorised; pairs apart give zero): the spring energy, |F| and the stress
   // half-moment r_ij (x) F_ij / 2, which r_ji (x) F_ji equals, so both disks get the same.
   const std::size_t np = en.pi.size();
-  for (auto* v : {&q_e_, &q_f_, &q_xx_, &q_xz_, &q_zz_}) v->resize(np);
-  {
-    const PairShares ps{en.x.data(), en.z.data(), en.radius.data(), en.pf.data(), en.pi.data(),
-                        en.pj.data(), q_e_.data(), q_f_.data(), q_xx_.data(), q_xz_.data(), q_zz_.data(), kn, L};
-#pragma omp parallel num_threads(en.threads())
-    {
-      std::size_t lo = 0, hi = 0;
-      thread_share(np, lo, hi);
-      pair_shares(ps, lo, hi);
-    }
-  }
+  q_.resize(np + 1);  // index np: the zero share
+  q_zz_.resize(np + 1);
+  q_[np] = Share{0, 0, 0, 0};
+  q_zz_[np] = 0.0;
+  static_assert(sizeof(Share) == sizeof(V4));
+  const PairShares ps{en.x.data(), en.z.data(), en.radius.data(), en.pf.data(), en.pi.data(), en.pj.data(),
+                      reinterpret_cast<V4*>(q_.data()), q_zz_.data(), kn, L};
+  const DiskShares ds{en.first_start().data(), en.second_start().data(), en.second_pair().data(),
+                      en.sum_table().data(), en.sum_overflow().data(), reinterpret_cast<const V4*>(q_.data()),
+                      q_zz_.data(), e.data(), f.data(), sxx_.data(), sxz_.data(), szz_.data()};
   cell_.resize(n);
   const double sx = static_cast<double>(nx_) / width_, sz = static_cast<double>(nz_) / (z_hi_ - z_lo_);
-  const auto& first = en.first_start();
-  const auto& second = en.second_start();
-  const auto& second_pair = en.second_pair();
-  // Per disk, over its pairs in a fixed order: independent of the thread count.
+  // Per pair, then per disk over its pairs in a fixed order: independent of the thread count.
+#pragma omp parallel num_threads(en.threads())
+  {
+    std::size_t lo = 0, hi = 0;
+    thread_share(np, lo, hi);
+    pair_shares(ps, lo, hi);
+#pragma omp barrier
+    thread_share(n, lo, hi);
+    disk_shares(ds, lo, hi);
+  }
 #pragma omp parallel for num_threads(en.threads()) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
-    double se = 0, sf = 0, mxx = 0, mxz = 0, mzz = 0;
-    auto add = [&](std::size_t p) {
-      se += q_e_[p];
-      sf += q_f_[p];
-      mxx += q_xx_[p];
-      mxz += q_xz_[p];
-      mzz += q_zz_[p];
-    };
-    for (std::uint32_t p = first[i]; p < first[i + 1]; ++p) add(p);
-    for (std::uint32_t q = second[i]; q < second[i + 1]; ++q) add(second_pair[q]);
-    e[i] = se;
-    f[i] = sf;
-    sxx_[i] = mxx;
-    sxz_[i] = mxz;
-    szz_[i] = mzz;
     k[i] = 0.5 * en.mass[i] * (en.vx[i] * en.vx[i] + en.vz[i] * en.vz[i]) +
            0.25 * en.mass[i] * en.radius[i] * en.radius[i] * en.w[i] * en.w[i];
     auto cx = static_cast<std::int64_t>(en.x[i] * sx);

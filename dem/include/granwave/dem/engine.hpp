@@ -116,7 +116,8 @@ class Engine {
   std::vector<std::uint32_t> id;  // particle id (packing index) of each slot
   // Pairs (i < j, slots) within R_i + R_j + skin, ordered by i, and the last forces: on i
   // (fx, fz) = F_n n + F_t t (on j the opposite), and the torques ti, tj on i and j (zero
-  // apart). One 32-byte record per pair, so that a disk's sum reads one vector per pair.
+  // apart). One 32-byte record per pair, so that a disk's sum reads one vector per pair; pf
+  // holds np + 1 records, the last one zero (the absent entries of sum_table()).
   struct alignas(32) PairForce {
     double fx, fz, ti, tj;
   };
@@ -135,6 +136,12 @@ class Engine {
   [[nodiscard]] const std::vector<std::uint32_t>& first_start() const { return first_start_; }
   [[nodiscard]] const std::vector<std::uint32_t>& second_start() const { return second_start_; }
   [[nodiscard]] const std::vector<std::uint32_t>& second_pair() const { return second_pair_; }
+  // The same, as a table of kTable entries per slot: its first four pairs as first disk, then
+  // its first four as second disk, absent entries the index np (pf[np] is a zero record); and
+  // a flag per slot with more than four pairs on a side (the rest are in the lists above).
+  static constexpr std::size_t kTable = 8;
+  [[nodiscard]] const std::vector<std::uint32_t>& sum_table() const { return sum_table_; }
+  [[nodiscard]] const std::vector<std::uint8_t>& sum_overflow() const { return sum_overflow_; }
 
   // Checkpoints: the dynamic state by particle id, and its restoration (the neighbour list
   // and slot order are rebuilt exactly as they were, from the positions of the last rebuild).
@@ -162,8 +169,10 @@ class Engine {
   std::vector<double> p_eta_, p_etat_, p_mu_, p_imb_;  // per pair: eta = gamma_n mbar, eta_t, mu, 1 / mbar
   std::vector<double> vxp_, vzp_, wp_;  // end-of-step velocities predicted by kick_drift
   double max_half_kick_ = 0;             // largest |v_pred - v_{n+1/2}| of the last kick_drift
+  std::vector<std::uint64_t> p_ij_;  // per pair: pi | pj << 32
   std::vector<double> p_event_;  // per pair: 1 where the last force evaluation met a contact event
-  std::vector<std::uint32_t> first_start_, second_start_, second_pair_;
+  std::vector<std::uint32_t> first_start_, second_start_, second_pair_, sum_table_;
+  std::vector<std::uint8_t> sum_overflow_;
 };
 
 // Coefficients from the case's restitution and friction (per contact type).

@@ -43,7 +43,12 @@ class FieldSampler {
   std::vector<double> sxx_, sxz_, szz_;
   std::vector<double> sums_;     // per-sample cell sums
   std::vector<std::int64_t> cell_;  // cell of each slot in this sample (-1: a wall disk)
-  std::vector<double> q_e_, q_f_, q_xx_, q_xz_, q_zz_;  // per-pair shares
+  // Per-pair shares: spring energy, |F|, stress xx and xz in one record, zz beside it.
+  struct alignas(32) Share {
+    double e, f, xx, xz;
+  };
+  std::vector<Share> q_;
+  std::vector<double> q_zz_;
   std::vector<double> acc_;      // [field][cell]
   std::vector<double> occupied_;  // samples with a disk, per cell
 };
