@@ -52,7 +52,6 @@ struct PairKernel {
   const double *x, *z, *vx, *vz, *w, *r;
   const double *vxp, *vzp, *wp;  // velocities predicted at the step's end, for damping and friction
   const std::uint32_t *pi, *pj;
-  const std::uint64_t* pij;  // i | j << 32 per pair, for the vector kernel
   const double *eta, *etat, *mu, *inv_mbar;
   Engine::PairForce* pf;
   double* event;
@@ -436,8 +435,6 @@ void Engine::build_neighbours() {
   }
   const std::size_t np = pi.size();
   p_event_.assign(np, 0.0);
-  p_ij_.resize(np);
-  for (std::size_t p = 0; p < np; ++p) p_ij_[p] = pi[p] | (static_cast<std::uint64_t>(pj[p]) << 32);
   pf.assign(np + 1, Engine::PairForce{0, 0, 0, 0});  // index np: the zero record of absent entries
   // Pair lists per slot (pairs are ordered by pi): a fixed summation order per particle.
   first_start_.assign(n + 1, 0);
@@ -479,7 +476,7 @@ void Engine::forces_and_kick(bool kick) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t np = pi.size();
   const PairKernel k{x.data(), z.data(), vx.data(), vz.data(), w.data(), radius.data(),
-                     vxp_.data(), vzp_.data(), wp_.data(), pi.data(), pj.data(), p_ij_.data(),
+                     vxp_.data(), vzp_.data(), wp_.data(), pi.data(), pj.data(),
                      p_eta_.data(), p_etat_.data(), p_mu_.data(), p_imb_.data(), pf.data(),
                      p_event_.data(),
                      params_.disk.kn, width_,

@@ -169,7 +169,6 @@ class Engine {
   std::vector<double> p_eta_, p_etat_, p_mu_, p_imb_;  // per pair: eta = gamma_n mbar, eta_t, mu, 1 / mbar
   std::vector<double> vxp_, vzp_, wp_;  // end-of-step velocities predicted by kick_drift
   double max_half_kick_ = 0;             // largest |v_pred - v_{n+1/2}| of the last kick_drift
-  std::vector<std::uint64_t> p_ij_;  // per pair: pi | pj << 32
   std::vector<double> p_event_;  // per pair: 1 where the last force evaluation met a contact event
   std::vector<std::uint32_t> first_start_, second_start_, second_pair_, sum_table_;
   std::vector<std::uint8_t> sum_overflow_;
