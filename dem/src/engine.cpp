@@ -68,7 +68,9 @@ struct PairKernel {
 // (event[p] = 1) the pairs whose contact state may differ between the start and the end of the
 // step just drifted: contact_events then decides on the step's straight path and gives those
 // that do the contact-event kick (contact.hpp, docs/dem.md). Returns the largest overlap.
-GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) {
+std::size_t contact_events(const PairKernel& k, std::size_t b, std::size_t e);
+
+GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e, std::size_t& events) {
   const double L = k.L, kn = k.kn, fn_floor = k.fn_floor, h = k.h, margin = k.margin;
   const bool clipped = k.mode == DampingMode::clipped;
   const double *__restrict x = k.x, *__restrict z = k.z, *__restrict vx = k.vxp, *__restrict vz = k.vzp,
@@ -98,7 +100,8 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) 
       brr[q] = rr;
       br2[q] = r2;
     }
-#pragma omp simd reduction(max : worst)
+    double marked = 0;
+#pragma omp simd reduction(max : worst, marked)
   for (std::size_t q = 0; q < nb; ++q) {
     const std::size_t p = b0 + q;
     const std::size_t i = pi[p], j = pj[p];
@@ -126,7 +129,9 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) 
     const bool c1 = touching & (!clipped | (g1 > 0.0));
     const bool c0 = (dl0 > 0.0) & (!clipped | (g0 > 0.0));
     const bool near = (std::abs(dl0) < margin) | (clipped & (std::abs(g0) < kn * margin));
-    oev[p] = (c0 != c1) | near ? 1.0 : 0.0;
+    const double ev = (c0 != c1) | near ? 1.0 : 0.0;
+    oev[p] = ev;
+    marked = std::max(marked, ev);
     // Torques: tau = -(R - delta/2) F_t on both disks.
     opf[p].fx = touching ? fn * nx - ft * nz : 0.0;
     opf[p].fz = touching ? fn * nz + ft * nx : 0.0;
@@ -134,6 +139,8 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e) 
     opf[p].tj = touching ? -(rj - 0.5 * dl) * ft : 0.0;
     worst = std::max(worst, touching ? dl : 0.0);
   }
+    // The few blocks with a marked pair (a scan of every pair's mark cost 4 % of a step).
+    if (marked != 0) events += contact_events(k, b0, b0 + nb);
   }
   return worst;
 }
@@ -492,8 +499,7 @@ void Engine::forces_and_kick(bool kick) {
   {
     std::size_t b = 0, e = 0;
     thread_share(np, b, e);
-    worst = std::max(worst, pair_forces(k, b, e));
-    events += contact_events(k, b, e);
+    worst = std::max(worst, pair_forces(k, b, e, events));
 #pragma omp barrier
     thread_share(n, b, e);
     sum_and_kick_range(sk, b, e);
