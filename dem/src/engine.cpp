@@ -203,18 +203,25 @@ struct SumKernel {
   const std::uint8_t* overflow;
   const Engine::PairForce* pf;
   const double *inv_mass, *inv_inertia;
-  double *Fx, *Fz, *T, *vx, *vz, *w;
-  double h;
+  double *Fx, *Fz, *T, *vx, *vz, *w;  // full-step velocities
+  double *vxh, *vzh, *wh;             // half-step velocities (in: v_{n-1/2}; out: v_{n+1/2})
+  double *vxp, *vzp, *wp;             // out: v_{n+1/2} + (dt/2) a_n, for damping and friction
+  double h_end;   // dt/2, or 0 for the first evaluation (the full-step velocities are given)
+  double h;       // dt/2
 };
 
-GW_CLONES void sum_and_kick_range(const SumKernel& k, std::size_t b, std::size_t e) {
+// Also the next step's first half kick and the velocities predicted at its end (written here,
+// beside the full-step ones, so kick_drift only drifts); returns the largest |h a|^2.
+GW_CLONES double sum_and_kick_range(const SumKernel& k, std::size_t b, std::size_t e) {
   const std::uint32_t* __restrict tab = k.table;
   const std::uint8_t* __restrict ovf = k.overflow;
   const auto* __restrict pf = reinterpret_cast<const V4*>(k.pf);
   const double *__restrict im = k.inv_mass, *__restrict ii = k.inv_inertia;
   double *__restrict Fx = k.Fx, *__restrict Fz = k.Fz, *__restrict T = k.T, *__restrict vx = k.vx,
-                     *__restrict vz = k.vz, *__restrict w = k.w;
-  const double h = k.h;
+                     *__restrict vz = k.vz, *__restrict w = k.w, *__restrict vxh = k.vxh, *__restrict vzh = k.vzh,
+                     *__restrict wh = k.wh, *__restrict vxp = k.vxp, *__restrict vzp = k.vzp, *__restrict wp = k.wp;
+  const double h_end = k.h_end, h = k.h;
+  double dv2 = 0;
   for (std::size_t i = b; i < e; ++i) {
     const std::uint32_t* t = tab + Engine::kTable * i;
     V4 a = (pf[t[0]] + pf[t[1]]) + (pf[t[2]] + pf[t[3]]);
@@ -227,10 +234,26 @@ GW_CLONES void sum_and_kick_range(const SumKernel& k, std::size_t b, std::size_t
     Fx[i] = sx;
     Fz[i] = sz;
     T[i] = st;
-    vx[i] += h * sx * im[i];  // walls: inv_mass = 0
-    vz[i] += h * sz * im[i];
-    w[i] += h * st * ii[i];
+    // v_n = v_{n-1/2} + (h_end F) / m (walls: inv_mass = 0, their velocities set by place_walls);
+    // then v_{n+1/2} = v_n + a and the prediction v_{n+1/2} + a, a = (h F) / m: the same
+    // operations, in the same order, as two separate kicks.
+    const double fvx = vxh[i] + h_end * sx * im[i];
+    const double fvz = vzh[i] + h_end * sz * im[i];
+    const double fw = wh[i] + h_end * st * ii[i];
+    vx[i] = fvx;
+    vz[i] = fvz;
+    w[i] = fw;
+    const double ax = h * sx * im[i], az = h * sz * im[i], aw = h * st * ii[i];
+    const double hx = fvx + ax, hz = fvz + az, hw = fw + aw;
+    vxh[i] = hx;
+    vzh[i] = hz;
+    wh[i] = hw;
+    vxp[i] = hx + ax;
+    vzp[i] = hz + az;
+    wp[i] = hw + aw;
+    dv2 = std::max(dv2, ax * ax + az * az);
   }
+  return dv2;
 }
 
 }  // namespace
@@ -273,9 +296,9 @@ Engine::Engine(const Packing& pk, const EngineParams& params, int threads)
       x[i] -= width_ * std::floor(x[i] / width_);
     }
   }
-  vxp_ = vx;  // the first force evaluation, before any step, sees the packing's velocities
-  vzp_ = vz;
-  wp_ = w;
+  vxp_ = vxh_ = vx;  // the first force evaluation, before any step, sees the packing's velocities
+  vzp_ = vzh_ = vz;
+  wp_ = wh_ = w;
   set_wall_motion(motion_);
   build_neighbours();
   forces_and_kick(false);
@@ -305,10 +328,10 @@ void Engine::place_walls(double t) {
   for (const std::uint32_t i : walls_) {
     if (species[i] == kBottomWall) {
       z[i] = z_bot_ + s * drive_shape_[i];
-      vz[i] = vzp_[i] = c * drive_shape_[i];
+      vz[i] = vzh_[i] = vzp_[i] = c * drive_shape_[i];
     } else {
       z[i] = ztop;
-      vz[i] = vzp_[i] = vtop;
+      vz[i] = vzh_[i] = vzp_[i] = vtop;
     }
   }
 }
@@ -330,7 +353,7 @@ void Engine::sort_by_cell(const std::vector<int>& cell, int cells) {
   // Permute every per-slot array through one scratch buffer, the arrays split over threads.
   std::vector<std::vector<double>*> dbl{&x, &z, &vx, &vz, &w, &fx, &fz, &tq, &radius, &mass,
                                         &inv_mass, &inv_inertia, &x0, &z0, &drive_shape_,
-                                        &vxp_, &vzp_, &wp_};
+                                        &vxp_, &vzp_, &wp_, &vxh_, &vzh_, &wh_};
 #pragma omp parallel num_threads(threads_)
   {
     std::vector<double> tmp(n);
@@ -482,7 +505,7 @@ void Engine::build_neighbours() {
 void Engine::forces_and_kick(bool kick) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t np = pi.size();
-  const PairKernel k{x.data(), z.data(), vx.data(), vz.data(), w.data(), radius.data(),
+  const PairKernel k{x.data(), z.data(), vxh_.data(), vzh_.data(), wh_.data(), radius.data(),
                      vxp_.data(), vzp_.data(), wp_.data(), pi.data(), pj.data(),
                      p_eta_.data(), p_etat_.data(), p_mu_.data(), p_imb_.data(), pf.data(),
                      p_event_.data(),
@@ -492,18 +515,22 @@ void Engine::forces_and_kick(bool kick) {
   const double h = kick ? 0.5 * params_.dt : 0.0;
   const SumKernel sk{first_start_.data(), second_start_.data(), second_pair_.data(), sum_table_.data(),
                      sum_overflow_.data(), pf.data(), inv_mass.data(), inv_inertia.data(), fx.data(),
-                     fz.data(), tq.data(), vx.data(), vz.data(), w.data(), h};
-  double worst = 0;
+                     fz.data(), tq.data(), vx.data(), vz.data(), w.data(), vxh_.data(), vzh_.data(),
+                     wh_.data(), vxp_.data(), vzp_.data(), wp_.data(), h, 0.5 * params_.dt};
+  double worst = 0, dv2 = 0;
   std::size_t events = 0;
-#pragma omp parallel num_threads(threads_) reduction(max : worst) reduction(+ : events)
+#pragma omp parallel num_threads(threads_) reduction(max : worst, dv2) reduction(+ : events)
   {
     std::size_t b = 0, e = 0;
     thread_share(np, b, e);
     worst = std::max(worst, pair_forces(k, b, e, events));
 #pragma omp barrier
     thread_share(n, b, e);
-    sum_and_kick_range(sk, b, e);
+    dv2 = std::max(dv2, sum_and_kick_range(sk, b, e));
   }
+  // The predicted and the half-step velocity of a disk differ by at most this: a pair's start
+  // overlap from the predicted velocities is within dt * 2 of it of the step's path.
+  max_half_kick_ = std::sqrt(dv2);
   profile.contact_events += static_cast<std::int64_t>(events);
   if (worst > params_.max_overlap) check_sanity();
   profile.force_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -527,33 +554,20 @@ void Engine::check_sanity() const {
 }
 
 double Engine::kick_drift() {
-  const double h = 0.5 * params_.dt, dt = params_.dt, L = width_;
-  double worst = 0, dv2 = 0;
-#pragma omp parallel for simd num_threads(threads_) schedule(static) reduction(max : worst, dv2)
+  const double dt = params_.dt, L = width_;
+  double worst = 0;
+  // The first half kick and the prediction were made with the last force sums: drift only.
+#pragma omp parallel for simd num_threads(threads_) schedule(static) reduction(max : worst)
   for (std::size_t i = 0; i < n; ++i) {
-    const double im = inv_mass[i];
-    const double mob = im != 0 ? 1.0 : 0.0;
-    // Half kick, and the velocities predicted at the step's end, v_{n+1/2} + h/2 a_n, that
-    // damping and friction see (docs/dem.md).
-    const double ax = h * fx[i] * im, az = h * fz[i] * im, aw = h * tq[i] * inv_inertia[i];
-    vx[i] += ax;
-    vz[i] += az;
-    w[i] += aw;
-    vxp_[i] = vx[i] + ax;
-    vzp_[i] = vz[i] + az;
-    wp_[i] = w[i] + aw;
-    dv2 = std::max(dv2, ax * ax + az * az);
-    double xi = x[i] + mob * dt * vx[i];
+    const double mob = inv_mass[i] != 0 ? 1.0 : 0.0;
+    double xi = x[i] + mob * dt * vxh_[i];
     xi = xi >= L ? xi - L : (xi < 0 ? xi + L : xi);
     x[i] = xi;
-    z[i] += mob * dt * vz[i];
+    z[i] += mob * dt * vzh_[i];
     const double dx = min_image(xi - xb_[i], L);
     const double dz = z[i] - zb_[i];
     worst = std::max(worst, dx * dx + dz * dz);
   }
-  // The predicted and the half-step velocity of a disk differ by at most this: a pair's start
-  // overlap from the predicted velocities is within dt * 2 of it of the step's path.
-  max_half_kick_ = std::sqrt(dv2);
   return worst;
 }
 
@@ -619,6 +633,20 @@ void Engine::restore(double time, std::int64_t steps, const DynamicState& s) {
   build_neighbours();
   from_id(x, s.x);
   from_id(z, s.z);
+  // The next half kick and prediction, as the last force sums made them (same operations).
+  const double h = 0.5 * params_.dt;
+  double dv2 = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double ax = h * fx[i] * inv_mass[i], az = h * fz[i] * inv_mass[i], aw = h * tq[i] * inv_inertia[i];
+    vxh_[i] = vx[i] + ax;
+    vzh_[i] = vz[i] + az;
+    wh_[i] = w[i] + aw;
+    vxp_[i] = vxh_[i] + ax;
+    vzp_[i] = vzh_[i] + az;
+    wp_[i] = wh_[i] + aw;
+    dv2 = std::max(dv2, ax * ax + az * az);
+  }
+  max_half_kick_ = std::sqrt(dv2);
   place_walls(time_);
 }
 

@@ -150,7 +150,7 @@ class Engine {
 
  private:
   void place_walls(double t);
-  double kick_drift();  // half kick and drift; returns the largest squared displacement since the rebuild
+  double kick_drift();  // drift (the half kick was made with the last sums); returns the largest squared displacement since the rebuild
   void build_neighbours();
   void sort_by_cell(const std::vector<int>& cell, int cells);
   void forces_and_kick(bool kick);  // pair forces, per-particle sums, then (if kick) a half kick
@@ -167,8 +167,9 @@ class Engine {
   std::vector<std::uint32_t> slot_, walls_;
   std::vector<std::uint32_t> cstart_, order_;  // rebuild scratch: cell slot ranges, sort order  // slot of each particle id; slots of wall disks
   std::vector<double> p_eta_, p_etat_, p_mu_, p_imb_;  // per pair: eta = gamma_n mbar, eta_t, mu, 1 / mbar
-  std::vector<double> vxp_, vzp_, wp_;  // end-of-step velocities predicted by kick_drift
-  double max_half_kick_ = 0;             // largest |v_pred - v_{n+1/2}| of the last kick_drift
+  std::vector<double> vxh_, vzh_, wh_;  // half-step velocities v_{n+1/2}, from the last force sums
+  std::vector<double> vxp_, vzp_, wp_;  // v_{n+1/2} + (dt/2) a_n, the velocities damping sees
+  double max_half_kick_ = 0;             // largest |v_pred - v_{n+1/2}| of the last force sums
   std::vector<double> p_event_;  // per pair: 1 where the last force evaluation met a contact event
   std::vector<std::uint32_t> first_start_, second_start_, second_pair_, sum_table_;
   std::vector<std::uint8_t> sum_overflow_;
