@@ -201,7 +201,7 @@ TEST(DemContact, SlidingDiskSpinsUpAndRolls) {
   bool spun_right_way = true;
   for (int s = 0; s < 4000; ++s) {
     e.step();
-    e.vz[e.slot(disk)] -= 10.0 * prm.dt;  // a steady push onto the floor (10 m g), as gravity would
+    e.add_velocity(e.slot(disk), 0.0, -10.0 * prm.dt);  // a steady push onto the floor (10 m g), as gravity would
     spun_right_way = spun_right_way && e.w[e.slot(disk)] <= 0.0;
   }
   const std::size_t d = e.slot(disk);

@@ -592,6 +592,18 @@ void Engine::step() {
   ++steps_;
 }
 
+void Engine::add_velocity(std::size_t i, double dvx, double dvz, double dw) {
+  vx[i] += dvx;
+  vz[i] += dvz;
+  w[i] += dw;
+  vxh_[i] += dvx;
+  vzh_[i] += dvz;
+  wh_[i] += dw;
+  vxp_[i] += dvx;
+  vzp_[i] += dvz;
+  wp_[i] += dw;
+}
+
 DynamicState Engine::state() const {
   DynamicState s;
   auto by_id = [&](const std::vector<double>& v) {

@@ -108,6 +108,11 @@ class Engine {
   [[nodiscard]] double top_wall_force() const;
   [[nodiscard]] double mean_contacts() const;  // contacts per mobile disk (walls count)
 
+  // An impulse between steps: changes a disk's velocity by (dvx, dvz, dw) at the current step
+  // (the full-step velocity and the half-step one the next drift uses). The arrays below are
+  // read-only: writing a velocity there would not reach the next step.
+  void add_velocity(std::size_t slot, double dvx, double dvz, double dw = 0);
+
   // Read access for measurement, in slot order.
   std::size_t n = 0, n_mobile = 0;
   std::vector<double> x, z, vx, vz, w, fx, fz, tq;
