@@ -41,20 +41,23 @@ TEST(DemPrepare, ReachesTheTargetVolumeFractionAndRelaxes) {
 }
 
 TEST(Validation, DemCompressionSpeedsFourApartGiveTheSamePressure) {
-  // Long (about 80 s): 2,000 disks (cases/validation/compression_dem.toml) compressed at
-  // 0.5 and 0.125 d/tau, the mean pressure over the packings of four seeds at each speed. One
-  // packing is not enough: the two speeds' pressures of one seed differ by -10 % to +15 %
-  // (seeds 7-10: 44.8 / 51.6, 62.0 / 62.8, 59.3 / 61.0, 52.2 / 47.1 m g/d), so the mean of
-  // four differences still carries about 5 % of noise (docs/validation.md).
+  // Long (about 4 minutes): 2,000 disks (cases/validation/compression_dem.toml) compressed at
+  // 0.5 and 0.125 d/tau, the mean pressure over the packings of twelve seeds (7-18) at each
+  // speed. The pressure of one packing at nu = 0.9 scatters by 9-17 % (sd) from seed to seed,
+  // and a round-off change of the engine re-draws every packing: with four seeds the test
+  // passed at 1.9 % with one build and failed at 9.5 % with the next, whose trajectories agree
+  // with the former's to 1e-13 over 300 steps. Twelve seeds: means 57.1 and 59.2 m g/d, 3.7 %
+  // apart, with a standard error of that difference of about 6 % (docs/validation.md): the
+  // 5 % limit is the issue's, the statistics behind it are only this good.
   // (300 disks are too few: their pressures differ by 27 % from packing to packing.)
   auto c = read_case(fs::path(GRANWAVE_SOURCE_DIR) / "cases" / "validation" / "compression_dem.toml");
   double fast = 0, slow = 0;
-  for (const std::int64_t seed : {7, 8, 9, 10}) {
+  for (std::int64_t seed = 7; seed <= 18; ++seed) {
     c.system.seed = seed;
     c.preparation.compression_speed_d = 0.5;
-    fast += prepare_packing(c, 2).pressure / 4;
+    fast += prepare_packing(c, 2).pressure / 12;
     c.preparation.compression_speed_d = 0.125;
-    slow += prepare_packing(c, 2).pressure / 4;
+    slow += prepare_packing(c, 2).pressure / 12;
   }
   EXPECT_NEAR(slow / fast, 1.0, 0.05) << "mean pressures " << slow << " and " << fast;
 }
