@@ -8,7 +8,6 @@
 
 #include "granwave/dem/contact.hpp"
 #include "granwave/dem/engine.hpp"
-#include "granwave/dem/measure.hpp"
 
 using namespace granwave::dem;
 
@@ -272,45 +271,6 @@ TEST(DemConservation, MomentumOfAnIsolatedGas) {
   const double P0 = e.momentum_x();
   e.run(20000);
   EXPECT_NEAR(e.momentum_x(), P0, 1e-12 * (1 + std::abs(P0)) * 48);
-}
-
-TEST(DemMeasure, FieldSharesMadeByTheStepEqualTheSamplersOwn) {
-  // The force kernel writes the pairs' field shares on sampling steps (Engine::step(true));
-  // the sampler computes them itself otherwise. Both must give the same fields, bit for bit,
-  // and asking for the shares must not change the dynamics. Driven, two threads, with rebuilds.
-  const Packing p = walled_gas(20, 12.0, 9, 17, 1.15, 1.3, 5);
-  WallMotion m;
-  m.amplitude = 0.3;
-  m.omega = 4.0;
-  m.k = 2 * M_PI / 20;
-  Engine a(p, params(DampingMode::clipped), 2), b(p, params(DampingMode::clipped), 2);
-  a.set_wall_motion(m);
-  b.set_wall_motion(m);
-  FieldSampler sa(4, 4, 20, p.z_bot + 0.5, p.z_top - 0.5), sb(4, 4, 20, p.z_bot + 0.5, p.z_top - 0.5);
-  std::vector<std::vector<double>> fa, fb;
-  double sum = 0;
-  for (int s = 1; s <= 3000; ++s) {
-    const bool sample = s % 4 == 0;
-    a.step(sample);
-    b.step(false);
-    if (sample) {
-      sa.sample(a);
-      sb.sample(b);
-    }
-    if (s % 500 == 0) {
-      sa.finish_window(fa);
-      sb.finish_window(fb);
-      ASSERT_EQ(fa, fb) << "window ending at step " << s;
-      for (const auto& f : fa) for (const double v : f) sum += std::abs(v);
-    }
-  }
-  EXPECT_GT(a.profile.rebuilds, 1);
-  EXPECT_GT(sum, 0.0);  // the fields are not all zero
-  const Packing pa = a.packing(), pb = b.packing();
-  for (std::size_t i = 0; i < a.n; ++i) {
-    ASSERT_EQ(pa.x[i], pb.x[i]);
-    ASSERT_EQ(pa.vx[i], pb.vx[i]);
-  }
 }
 
 TEST(DemDeterminism, OneAndTwoThreadsGiveBitwiseIdenticalStates) {

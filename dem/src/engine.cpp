@@ -55,7 +55,6 @@ struct PairKernel {
   const double *eta, *etat, *mu, *inv_mbar;
   Engine::PairForce* pf;
   double* event;
-  double *share, *share_zz;  // when not null: the pairs' field shares (Engine::PairShare), this step
   double kn, L, fn_floor;
   double h;       // the step just drifted (0: no previous step, no contact events)
   double margin;  // bound on |start overlap from predicted - from half-step velocities|
@@ -85,25 +84,19 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e, 
   // latency one long loop body exposes, the reorder window holding about one iteration of it),
   // then the forces from the block's normals kept in L1.
   constexpr std::size_t kBlock = 128;
-  alignas(64) double bdx[kBlock], bdz[kBlock], binv[kBlock], brr[kBlock], br2[kBlock], bdl[kBlock];
-  double *__restrict osh = k.share, *__restrict oshz = k.share_zz;
-  // The second pass reads the indices as 64-bit words: 32-bit ones would set g++'s
-  // vectorisation factor to 8 (two AVX registers per double) and its long body would spill.
-  alignas(64) std::uint64_t bi[kBlock], bj[kBlock];
+  alignas(64) double bnx[kBlock], bnz[kBlock], brr[kBlock], br2[kBlock];
   for (std::size_t b0 = b; b0 < e; b0 += kBlock) {
     const std::size_t nb = std::min(kBlock, e - b0);
 #pragma omp simd
     for (std::size_t q = 0; q < nb; ++q) {
-      const std::uint32_t i = pi[b0 + q], j = pj[b0 + q];
-      bi[q] = i;
-      bj[q] = j;
+      const std::size_t i = pi[b0 + q], j = pj[b0 + q];
       const double dx = min_image(x[i] - x[j], L);
       const double dz = z[i] - z[j];
       const double r2 = dx * dx + dz * dz;
       const double rr = std::sqrt(r2);
-      bdx[q] = dx;
-      bdz[q] = dz;
-      binv[q] = 1.0 / rr;
+      const double inv = 1.0 / rr;
+      bnx[q] = dx * inv;
+      bnz[q] = dz * inv;
       brr[q] = rr;
       br2[q] = r2;
     }
@@ -111,8 +104,8 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e, 
 #pragma omp simd reduction(max : worst, marked)
   for (std::size_t q = 0; q < nb; ++q) {
     const std::size_t p = b0 + q;
-    const std::uint64_t i = bi[q], j = bj[q];
-    const double nx = bdx[q] * binv[q], nz = bdz[q] * binv[q], rr = brr[q];
+    const std::size_t i = pi[p], j = pj[p];
+    const double nx = bnx[q], nz = bnz[q], rr = brr[q];
     const double ri = r[i], rj = r[j], rs = ri + rj;
     const bool touching = br2[q] < rs * rs;
     const double dl = rs - rr;
@@ -144,24 +137,10 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e, 
     opf[p].fz = touching ? fn * nz + ft * nx : 0.0;
     opf[p].ti = touching ? -(ri - 0.5 * dl) * ft : 0.0;
     opf[p].tj = touching ? -(rj - 0.5 * dl) * ft : 0.0;
-    bdl[q] = touching ? dl : 0.0;
     worst = std::max(worst, touching ? dl : 0.0);
   }
     // The few blocks with a marked pair (a scan of every pair's mark cost 4 % of a step).
     if (marked != 0) events += contact_events(k, b0, b0 + nb);
-    if (osh == nullptr) continue;
-    // On a sampling step, the pairs' field shares from the block's geometry and final forces
-    // (measure.hpp): half the spring energy to each disk, |F|, the stress half-moment.
-#pragma omp simd
-    for (std::size_t q = 0; q < nb; ++q) {
-      const std::size_t p = b0 + q;
-      const double fx = opf[p].fx, fz = opf[p].fz, d = bdl[q], rx = bdx[q], rz = bdz[q];
-      osh[4 * p] = 0.25 * kn * d * d;
-      osh[4 * p + 1] = std::sqrt(fx * fx + fz * fz);
-      osh[4 * p + 2] = 0.5 * rx * fx;
-      osh[4 * p + 3] = 0.25 * (rx * fz + rz * fx);
-      oshz[p] = 0.5 * rz * fz;
-    }
   }
   return worst;
 }
@@ -514,7 +493,6 @@ void Engine::build_neighbours() {
   }
   xb_ = x;
   zb_ = z;
-  shares_step_ = -1;  // a new pair list
   ++profile.rebuilds;
   profile.pairs = np;
   profile.neighbour_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -524,21 +502,13 @@ void Engine::build_neighbours() {
 // half kick (each thread a range of disks). Each disk sums its pairs in one fixed order and is
 // kicked only when every force on it is known, so the result does not depend on the thread
 // count.
-void Engine::forces_and_kick(bool kick, bool with_shares) {
+void Engine::forces_and_kick(bool kick) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t np = pi.size();
-  if (with_shares) {
-    shares.resize(np + 1);  // index np: the zero share of absent entries
-    shares_zz.resize(np + 1);
-    shares[np] = PairShare{0, 0, 0, 0};
-    shares_zz[np] = 0.0;
-  }
   const PairKernel k{x.data(), z.data(), vxh_.data(), vzh_.data(), wh_.data(), radius.data(),
                      vxp_.data(), vzp_.data(), wp_.data(), pi.data(), pj.data(),
                      p_eta_.data(), p_etat_.data(), p_mu_.data(), p_imb_.data(), pf.data(),
                      p_event_.data(),
-                     with_shares ? reinterpret_cast<double*>(shares.data()) : nullptr,
-                     with_shares ? shares_zz.data() : nullptr,
                      params_.disk.kn, width_,
                      params_.mode == DampingMode::clipped ? 0.0 : -std::numeric_limits<double>::infinity(),
                      kick ? params_.dt : 0.0, kick ? 2.0 * params_.dt * max_half_kick_ : 0.0, params_.mode};
@@ -562,7 +532,6 @@ void Engine::forces_and_kick(bool kick, bool with_shares) {
   // overlap from the predicted velocities is within dt * 2 of it of the step's path.
   max_half_kick_ = std::sqrt(dv2);
   profile.contact_events += static_cast<std::int64_t>(events);
-  shares_step_ = with_shares ? steps_ + (kick ? 1 : 0) : -1;
   if (worst > params_.max_overlap) check_sanity();
   profile.force_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -602,7 +571,7 @@ double Engine::kick_drift() {
   return worst;
 }
 
-void Engine::step(bool with_shares) {
+void Engine::step() {
   const auto t0 = std::chrono::steady_clock::now();
   const double dt = params_.dt;
   double moved = kick_drift();
@@ -619,7 +588,7 @@ void Engine::step(bool with_shares) {
     check_sanity();
     build_neighbours();
   }
-  forces_and_kick(true, with_shares);
+  forces_and_kick(true);
   ++steps_;
 }
 

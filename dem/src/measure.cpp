@@ -114,32 +114,25 @@ void FieldSampler::sample(const Engine& en) {
   // Per pair (vectorised; pairs apart give zero): the spring energy, |F| and the stress
   // half-moment r_ij (x) F_ij / 2, which r_ji (x) F_ji equals, so both disks get the same.
   const std::size_t np = en.pi.size();
-  const bool own = en.shares_step() != en.steps();
-  if (own) {
-    q_.resize(np + 1);  // index np: the zero share
-    q_zz_.resize(np + 1);
-    q_[np] = Engine::PairShare{0, 0, 0, 0};
-    q_zz_[np] = 0.0;
-  }
-  static_assert(sizeof(Engine::PairShare) == sizeof(V4));
-  const auto* sh = own ? q_.data() : en.shares.data();
-  const double* shz = own ? q_zz_.data() : en.shares_zz.data();
+  q_.resize(np + 1);  // index np: the zero share
+  q_zz_.resize(np + 1);
+  q_[np] = Share{0, 0, 0, 0};
+  q_zz_[np] = 0.0;
+  static_assert(sizeof(Share) == sizeof(V4));
   const PairShares ps{en.x.data(), en.z.data(), en.radius.data(), en.pf.data(), en.pi.data(), en.pj.data(),
                       reinterpret_cast<V4*>(q_.data()), q_zz_.data(), kn, L};
   const DiskShares ds{en.first_start().data(), en.second_start().data(), en.second_pair().data(),
-                      en.sum_table().data(), en.sum_overflow().data(), reinterpret_cast<const V4*>(sh), shz,
-                      e.data(), f.data(), sxx_.data(), sxz_.data(), szz_.data()};
+                      en.sum_table().data(), en.sum_overflow().data(), reinterpret_cast<const V4*>(q_.data()),
+                      q_zz_.data(), e.data(), f.data(), sxx_.data(), sxz_.data(), szz_.data()};
   cell_.resize(n);
   const double sx = static_cast<double>(nx_) / width_, sz = static_cast<double>(nz_) / (z_hi_ - z_lo_);
   // Per pair, then per disk over its pairs in a fixed order: independent of the thread count.
 #pragma omp parallel num_threads(en.threads())
   {
     std::size_t lo = 0, hi = 0;
-    if (own) {
-      thread_share(np, lo, hi);
-      pair_shares(ps, lo, hi);
+    thread_share(np, lo, hi);
+    pair_shares(ps, lo, hi);
 #pragma omp barrier
-    }
     thread_share(n, lo, hi);
     disk_shares(ds, lo, hi);
   }

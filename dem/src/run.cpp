@@ -209,9 +209,8 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
   const auto t0 = clock::now();
   std::vector<std::vector<double>> frames;
   for (std::int64_t s = start_step + 1; s <= total_steps; ++s) {
-    const bool sample = s % c.dem.sample_interval == 0;
-    e.step(sample);  // the step also makes the pairs' field shares the sampler sums
-    if (sample) sampler.sample(e);
+    e.step();
+    if (s % c.dem.sample_interval == 0) sampler.sample(e);
     const bool snapshot = (snap_step >= 0 && s == std::max<std::int64_t>(1, snap_step)) ||
                           (snap_every > 0 && snap_step >= 0 && s > snap_step && (s - snap_step) % snap_every == 0);
     if (snapshot) {

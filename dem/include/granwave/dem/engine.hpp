@@ -83,8 +83,7 @@ class Engine {
   Engine(const Packing& packing, const EngineParams& params, int threads = 1);
 
   void set_wall_motion(const WallMotion& m);
-  // One step; with_shares: also the pairs' field shares at its end (see `shares`).
-  void step(bool with_shares = false);
+  void step();
   void run(std::int64_t steps) {
     for (std::int64_t s = 0; s < steps; ++s) step();
   }
@@ -129,15 +128,6 @@ class Engine {
   };
   std::vector<std::uint32_t> pi, pj;
   std::vector<PairForce> pf;
-  // Per pair, written by a step asked for them (shares_step() == steps() when current): half
-  // the spring energy k_n delta^2 / 4, |F|, and the stress half-moment r_ij (x) F_ij / 2 (xx,
-  // xz in the record, zz beside it); np + 1 entries, the last zero. FieldSampler sums them.
-  struct alignas(32) PairShare {
-    double e, f, xx, xz;
-  };
-  std::vector<PairShare> shares;
-  std::vector<double> shares_zz;
-  [[nodiscard]] std::int64_t shares_step() const { return shares_step_; }
   StepProfile profile;
   // Overlap R_i + R_j - |r_ij| of pair p at the current positions (0 when apart).
   [[nodiscard]] double overlap(std::size_t p) const {
@@ -168,7 +158,7 @@ class Engine {
   double kick_drift();  // drift (the half kick was made with the last sums); returns the largest squared displacement since the rebuild
   void build_neighbours();
   void sort_by_cell(const std::vector<int>& cell, int cells);
-  void forces_and_kick(bool kick, bool with_shares = false);  // pair forces, per-particle sums, then (if kick) a half kick
+  void forces_and_kick(bool kick);  // pair forces, per-particle sums, then (if kick) a half kick
   void check_sanity() const;
 
   EngineParams params_;
@@ -177,7 +167,6 @@ class Engine {
   double width_, z_bot_, z_top0_, z_top_now_;
   double time_ = 0;
   std::int64_t steps_ = 0;
-  std::int64_t shares_step_ = -1;
   std::vector<double> xb_, zb_;  // positions at the last neighbour build
   std::vector<double> drive_shape_;  // sin(k x0) of bottom-wall slots (1 when k = 0), else 0
   std::vector<std::uint32_t> slot_, walls_;

@@ -28,8 +28,6 @@ class FieldSampler {
   static const std::vector<FieldSpec>& specs();  // E, T, K, F, sxx, sxz, szz
 
   FieldSampler(std::size_t nx, std::size_t nz, double width, double z_lo, double z_hi);
-  // Uses the pairs' shares of the engine's last step when it made them (Engine::step(true)),
-  // else computes them.
   void sample(const Engine& e);
   // Window means, one nz*nx frame per field (specs() order); resets the accumulators.
   void finish_window(std::vector<std::vector<double>>& frames);
@@ -45,8 +43,11 @@ class FieldSampler {
   std::vector<double> sxx_, sxz_, szz_;
   std::vector<double> sums_;     // per-sample cell sums
   std::vector<std::int64_t> cell_;  // cell of each slot in this sample (-1: a wall disk)
-  // Per-pair shares, when the engine's step did not make them (Engine::shares).
-  std::vector<Engine::PairShare> q_;
+  // Per-pair shares: spring energy, |F|, stress xx and xz in one record, zz beside it.
+  struct alignas(32) Share {
+    double e, f, xx, xz;
+  };
+  std::vector<Share> q_;
   std::vector<double> q_zz_;
   std::vector<double> acc_;      // [field][cell]
   std::vector<double> occupied_;  // samples with a disk, per cell
