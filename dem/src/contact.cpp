@@ -158,6 +158,5 @@ double discrete_damping_ratio(double e_n, DampingMode mode, double h) {
   return 0.5 * (lo + hi);
 }
 
-double ContactType::eta(double mbar) const { return 2.0 * zeta * std::sqrt(kn * mbar); }
 
 }  // namespace granwave::dem

@@ -354,9 +354,11 @@ void Engine::sort_by_cell(const std::vector<int>& cell, int cells) {
   std::vector<std::vector<double>*> dbl{&x, &z, &vx, &vz, &w, &fx, &fz, &tq, &radius, &mass,
                                         &inv_mass, &inv_inertia, &x0, &z0, &drive_shape_,
                                         &vxp_, &vzp_, &wp_, &vxh_, &vzh_, &wh_};
+  scratch_.resize(static_cast<std::size_t>(threads_));
 #pragma omp parallel num_threads(threads_)
   {
-    std::vector<double> tmp(n);
+    std::vector<double>& tmp = scratch_[static_cast<std::size_t>(omp_get_thread_num())];
+    tmp.resize(n);
     std::size_t b = 0, e = 0;
     thread_share(dbl.size() + 2, b, e);
     for (std::size_t a = b; a < e; ++a) {
@@ -393,7 +395,8 @@ void Engine::build_neighbours() {
   const int ncz = std::max(1, static_cast<int>(std::floor((zmax - zmin) / reach)) + 1);
   const double ch = std::max(reach, (zmax - zmin) / ncz + 1e-12);
   const int cells = ncx * ncz;
-  std::vector<int> cell(n);
+  std::vector<int>& cell = cell_;
+  cell.resize(n);
 #pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t k = 0; k < n; ++k) {
     int cx = static_cast<int>(std::floor(x[k] / cw));
@@ -407,16 +410,15 @@ void Engine::build_neighbours() {
   // Pairs i < j within R_i + R_j + skin, generated per slot in slot order; each thread takes
   // a contiguous range of cells and the ranges are concatenated in order, so the list is the
   // same for any thread count.
-  struct Chunk {
-    std::vector<std::uint32_t> pi, pj;
-    std::vector<double> eta, etat, mu, imb;
-  };
-  std::vector<Chunk> chunks(static_cast<std::size_t>(threads_));
+  // Per-thread chunks kept between rebuilds (no allocation, no page faults once grown).
+  chunks_.resize(static_cast<std::size_t>(threads_));
 #pragma omp parallel num_threads(threads_)
   {
     std::size_t cb = 0, ce = 0;
     thread_share(static_cast<std::size_t>(cells), cb, ce);
-    Chunk& ch_out = chunks[static_cast<std::size_t>(omp_get_thread_num())];
+    Chunk& ch_out = chunks_[static_cast<std::size_t>(omp_get_thread_num())];
+    for (auto* v : {&ch_out.pi, &ch_out.pj}) v->clear();
+    for (auto* v : {&ch_out.eta, &ch_out.etat, &ch_out.mu, &ch_out.imb}) v->clear();
     for (std::size_t c = cb; c < ce; ++c) {
       const int cx = static_cast<int>(c) % ncx, cz = static_cast<int>(c) / ncx;
       for (std::uint32_t i = cstart[c]; i < cstart[c + 1]; ++i) {
@@ -449,23 +451,33 @@ void Engine::build_neighbours() {
       }
     }
   }
-  pi.clear();
-  pj.clear();
-  p_eta_.clear();
-  p_etat_.clear();
-  p_mu_.clear();
-  p_imb_.clear();
-  for (const auto& c : chunks) {
-    pi.insert(pi.end(), c.pi.begin(), c.pi.end());
-    pj.insert(pj.end(), c.pj.begin(), c.pj.end());
-    p_eta_.insert(p_eta_.end(), c.eta.begin(), c.eta.end());
-    p_etat_.insert(p_etat_.end(), c.etat.begin(), c.etat.end());
-    p_mu_.insert(p_mu_.end(), c.mu.begin(), c.mu.end());
-    p_imb_.insert(p_imb_.end(), c.imb.begin(), c.imb.end());
+  // Concatenated in thread order (the same list for any thread count), each thread copying
+  // its own chunk.
+  std::vector<std::size_t> offset(chunks_.size() + 1, 0);
+  for (std::size_t t = 0; t < chunks_.size(); ++t) offset[t + 1] = offset[t] + chunks_[t].pi.size();
+  const std::size_t total = offset.back();
+  pi.resize(total);
+  pj.resize(total);
+  p_eta_.resize(total);
+  p_etat_.resize(total);
+  p_mu_.resize(total);
+  p_imb_.resize(total);
+#pragma omp parallel num_threads(threads_)
+  {
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    const Chunk& c = chunks_[t];
+    const auto o = static_cast<std::ptrdiff_t>(offset[t]);
+    std::copy(c.pi.begin(), c.pi.end(), pi.begin() + o);
+    std::copy(c.pj.begin(), c.pj.end(), pj.begin() + o);
+    std::copy(c.eta.begin(), c.eta.end(), p_eta_.begin() + o);
+    std::copy(c.etat.begin(), c.etat.end(), p_etat_.begin() + o);
+    std::copy(c.mu.begin(), c.mu.end(), p_mu_.begin() + o);
+    std::copy(c.imb.begin(), c.imb.end(), p_imb_.begin() + o);
   }
   const std::size_t np = pi.size();
-  p_event_.assign(np, 0.0);
-  pf.assign(np + 1, Engine::PairForce{0, 0, 0, 0});  // index np: the zero record of absent entries
+  p_event_.resize(np);  // both written in full by every force evaluation
+  pf.resize(np + 1);
+  pf[np] = Engine::PairForce{0, 0, 0, 0};  // the zero record of absent entries
   // Pair lists per slot (pairs are ordered by pi): a fixed summation order per particle.
   first_start_.assign(n + 1, 0);
   second_start_.assign(n + 1, 0);
@@ -483,6 +495,7 @@ void Engine::build_neighbours() {
   // The sums' table: each slot's first four pairs as first disk, then as second (np: absent).
   sum_table_.assign(kTable * n, static_cast<std::uint32_t>(np));
   sum_overflow_.assign(n, 0);
+#pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     std::uint32_t* t = sum_table_.data() + kTable * i;
     const std::uint32_t f0 = first_start_[i], nf = first_start_[i + 1] - f0;
@@ -532,12 +545,12 @@ void Engine::forces_and_kick(bool kick) {
   // overlap from the predicted velocities is within dt * 2 of it of the step's path.
   max_half_kick_ = std::sqrt(dv2);
   profile.contact_events += static_cast<std::int64_t>(events);
-  if (worst > params_.max_overlap) check_sanity();
+  if (worst > params_.max_overlap) check_sanity(true);
   profile.force_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-void Engine::check_sanity() const {
-  for (std::size_t p = 0; p < pi.size(); ++p)
+void Engine::check_sanity(bool pairs) const {
+  for (std::size_t p = 0; pairs && p < pi.size(); ++p)
     if (overlap(p) > params_.max_overlap)
       throw RunError("overlap " + std::to_string(overlap(p)) + " d between particles " +
                      std::to_string(id[pi[p]]) + " and " + std::to_string(id[pj[p]]) + " exceeds dem.max_overlap_d = " +
@@ -585,7 +598,7 @@ void Engine::step() {
   }
   profile.integrate_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (moved > 0.25 * params_.skin * params_.skin) {  // someone moved more than skin/2
-    check_sanity();
+    check_sanity(false);  // overlaps are checked by every force evaluation
     build_neighbours();
   }
   forces_and_kick(true);

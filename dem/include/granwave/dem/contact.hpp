@@ -14,6 +14,8 @@
 // Units: DEM (d, m, tau); k_n in m g / d.
 #pragma once
 
+#include <cmath>
+
 namespace granwave::dem {
 
 enum class DampingMode { clipped, textbook };
@@ -65,7 +67,7 @@ struct ContactType {
   double gt_ratio = 0.5; // gamma_t / gamma_n
   double mu = 0.1;
   // eta = 2 zeta sqrt(kn mbar) for a pair of reduced mass mbar.
-  [[nodiscard]] double eta(double mbar) const;
+  [[nodiscard]] double eta(double mbar) const { return 2.0 * zeta * std::sqrt(kn * mbar); }
 };
 
 }  // namespace granwave::dem

@@ -159,7 +159,7 @@ class Engine {
   void build_neighbours();
   void sort_by_cell(const std::vector<int>& cell, int cells);
   void forces_and_kick(bool kick);  // pair forces, per-particle sums, then (if kick) a half kick
-  void check_sanity() const;
+  void check_sanity(bool pairs) const;  // pairs: also every pair's overlap
 
   EngineParams params_;
   WallMotion motion_;
@@ -170,7 +170,14 @@ class Engine {
   std::vector<double> xb_, zb_;  // positions at the last neighbour build
   std::vector<double> drive_shape_;  // sin(k x0) of bottom-wall slots (1 when k = 0), else 0
   std::vector<std::uint32_t> slot_, walls_;
-  std::vector<std::uint32_t> cstart_, order_;  // rebuild scratch: cell slot ranges, sort order  // slot of each particle id; slots of wall disks
+  std::vector<std::uint32_t> cstart_, order_;
+  std::vector<int> cell_;                     // rebuild scratch: cell of each slot
+  std::vector<std::vector<double>> scratch_;  // rebuild scratch: one permutation buffer per thread
+  struct Chunk {                              // rebuild scratch: one thread's pairs
+    std::vector<std::uint32_t> pi, pj;
+    std::vector<double> eta, etat, mu, imb;
+  };
+  std::vector<Chunk> chunks_;  // rebuild scratch: cell slot ranges, sort order  // slot of each particle id; slots of wall disks
   std::vector<double> p_eta_, p_etat_, p_mu_, p_imb_;  // per pair: eta = gamma_n mbar, eta_t, mu, 1 / mbar
   std::vector<double> vxh_, vzh_, wh_;  // half-step velocities v_{n+1/2}, from the last force sums
   std::vector<double> vxp_, vzp_, wp_;  // v_{n+1/2} + (dt/2) a_n, the velocities damping sees
