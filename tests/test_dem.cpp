@@ -3,6 +3,7 @@
 // frictionless gas, and bitwise determinism across thread counts.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -271,6 +272,38 @@ TEST(DemConservation, MomentumOfAnIsolatedGas) {
   const double P0 = e.momentum_x();
   e.run(20000);
   EXPECT_NEAR(e.momentum_x(), P0, 1e-12 * (1 + std::abs(P0)) * 48);
+}
+
+TEST(DemNeighbours, TheListHoldsEveryTouchingPairAtEveryStep) {
+  // Brute force at every step of a strongly driven gas (the wall moves 0.5 d, disks fly at
+  // ~1 d/tau, the list is rebuilt when a disk moved more than skin/2): every touching pair is
+  // in the pair list.
+  const Packing p = walled_gas(20, 12.0, 9, 17, 1.15, 1.3, 5);
+  WallMotion m;
+  m.amplitude = 0.5;
+  m.omega = 4.0;
+  m.k = 2 * M_PI / 20;
+  Engine e(p, params(DampingMode::clipped), 2);
+  e.set_wall_motion(m);
+  std::size_t touching = 0;
+  for (int s = 0; s < 3000; ++s) {
+    e.step();
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> listed;
+    for (std::size_t q = 0; q < e.pi.size(); ++q) listed.emplace_back(e.pi[q], e.pj[q]);
+    std::sort(listed.begin(), listed.end());
+    for (std::uint32_t i = 0; i < e.n; ++i)
+      for (std::uint32_t j = i + 1; j < e.n; ++j) {
+        if (e.species[i] != kMobile && e.species[j] != kMobile) continue;
+        const double dx = min_image(e.x[i] - e.x[j], e.width()), dz = e.z[i] - e.z[j];
+        const double rs = e.radius[i] + e.radius[j];
+        if (dx * dx + dz * dz >= rs * rs) continue;
+        ++touching;
+        ASSERT_TRUE(std::binary_search(listed.begin(), listed.end(), std::pair{i, j}))
+            << "touching pair of slots " << i << ", " << j << " missing at step " << s + 1;
+      }
+  }
+  EXPECT_GT(touching, 3000u);
+  EXPECT_GT(e.profile.rebuilds, 5);
 }
 
 TEST(DemDeterminism, OneAndTwoThreadsGiveBitwiseIdenticalStates) {

@@ -52,9 +52,10 @@ struct PairKernel {
   const double *x, *z, *vx, *vz, *w, *r;
   const double *vxp, *vzp, *wp;  // velocities predicted at the step's end, for damping and friction
   const std::uint32_t *pi, *pj;
-  const double *eta, *etat, *mu, *inv_mbar;
+  const double *eta, *inv_mbar;
+  const float* wall;  // per pair: 1 for a wall contact, 0 between disks (a float, so the kernel stays 8-wide)
+  double mu_disk, mu_wall, gt_disk, gt_wall;  // friction coefficient and gamma_t / gamma_n per type
   Engine::PairForce* pf;
-  double* event;
   double kn, L, fn_floor;
   double h;       // the step just drifted (0: no previous step, no contact events)
   double margin;  // bound on |start overlap from predicted - from half-step velocities|
@@ -64,27 +65,28 @@ struct PairKernel {
 // Pair forces over [b, e), branch-free so that it vectorises (pairs apart get zero force
 // through selects, not an early exit). Per-pair constants are doubles: a byte-sized contact
 // type would set g++'s vectorisation factor by its size, and the doubles would then spill.
-// Damping and friction see the velocities predicted at the step's end (kick_drift). Marks
-// (event[p] = 1) the pairs whose contact state may differ between the start and the end of the
+// Damping and friction see the velocities predicted at the step's end (the last sums). Marks
+// (in the block's bev) the pairs whose contact state may differ between the start and the end of the
 // step just drifted: contact_events then decides on the step's straight path and gives those
 // that do the contact-event kick (contact.hpp, docs/dem.md). Returns the largest overlap.
-std::size_t contact_events(const PairKernel& k, std::size_t b, std::size_t e);
+std::size_t contact_events(const PairKernel& k, std::size_t b0, std::size_t nb, const double* marks);
 
 GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e, std::size_t& events) {
   const double L = k.L, kn = k.kn, fn_floor = k.fn_floor, h = k.h, margin = k.margin;
   const bool clipped = k.mode == DampingMode::clipped;
   const double *__restrict x = k.x, *__restrict z = k.z, *__restrict vx = k.vxp, *__restrict vz = k.vzp,
-                           *__restrict w = k.wp, *__restrict r = k.r, *__restrict eta = k.eta,
-                           *__restrict etat = k.etat, *__restrict mu = k.mu;
+                           *__restrict w = k.wp, *__restrict r = k.r, *__restrict eta = k.eta;
+  const float* __restrict wall = k.wall;
+  const double mu_d = k.mu_disk, mu_w = k.mu_wall, gt_d = k.gt_disk, gt_w = k.gt_wall;
   const std::uint32_t *__restrict pi = k.pi, *__restrict pj = k.pj;
   Engine::PairForce* __restrict opf = k.pf;
-  double* __restrict oev = k.event;
   double worst = 0;
   // Two passes per block of pairs: the geometry (with the square root and the division, whose
   // latency one long loop body exposes, the reorder window holding about one iteration of it),
   // then the forces from the block's normals kept in L1.
   constexpr std::size_t kBlock = 128;
   alignas(64) double bnx[kBlock], bnz[kBlock], brr[kBlock], br2[kBlock];
+  alignas(64) double bev[kBlock];  // the block's contact-event marks
   for (std::size_t b0 = b; b0 < e; b0 += kBlock) {
     const std::size_t nb = std::min(kBlock, e - b0);
 #pragma omp simd
@@ -116,8 +118,9 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e, 
     const double et = eta[p];
     const double g1 = kn * dl - et * vn;
     const double fn = std::max(g1, fn_floor);  // clipping: a floor of 0
-    const double cap = mu[p] * std::abs(fn);
-    const double visc = etat[p] * std::abs(vt);
+    const bool wc = wall[p] != 0.0f;
+    const double cap = (wc ? mu_w : mu_d) * std::abs(fn);
+    const double visc = ((wc ? gt_w : gt_d) * et) * std::abs(vt);
     const double mag = std::min(visc, cap);
     const double ft = vt > 0 ? -mag : (vt < 0 ? mag : 0.0);
     // Contact state at the step's start and end (bitwise & and |: short-circuit operators are
@@ -130,7 +133,7 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e, 
     const bool c0 = (dl0 > 0.0) & (!clipped | (g0 > 0.0));
     const bool near = (std::abs(dl0) < margin) | (clipped & (std::abs(g0) < kn * margin));
     const double ev = (c0 != c1) | near ? 1.0 : 0.0;
-    oev[p] = ev;
+    bev[q] = ev;
     marked = std::max(marked, ev);
     // Torques: tau = -(R - delta/2) F_t on both disks.
     opf[p].fx = touching ? fn * nx - ft * nz : 0.0;
@@ -140,7 +143,7 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e, 
     worst = std::max(worst, touching ? dl : 0.0);
   }
     // The few blocks with a marked pair (a scan of every pair's mark cost 4 % of a step).
-    if (marked != 0) events += contact_events(k, b0, b0 + nb);
+    if (marked != 0) events += contact_events(k, b0, nb, bev);
   }
   return worst;
 }
@@ -172,7 +175,8 @@ bool event_kick(const PairKernel& k, std::size_t p) {
   const double kfn = k.kn * cs.kick, f_mean = k.kn * cs.mean, f0 = k.kn * cs.start;
   const double g1 = k.kn * dl - k.eta[p] * vn;
   const double f1 = cs.c1 ? g1 : 0.0;  // in contact at the end: g1 > 0 when clipped
-  const double visc = k.etat[p] * std::abs(vt), m = k.mu[p];
+  const bool wc = k.wall[p] != 0.0f;
+  const double visc = ((wc ? k.gt_wall : k.gt_disk) * k.eta[p]) * std::abs(vt), m = wc ? k.mu_wall : k.mu_disk;
   const double sgn = vt > 0 ? -1.0 : (vt < 0 ? 1.0 : 0.0);
   const double ft0 = cs.c0 ? sgn * std::min(visc, m * std::abs(f0)) : 0.0;
   const double ft1 = cs.c1 ? sgn * std::min(visc, m * std::abs(f1)) : 0.0;
@@ -182,11 +186,12 @@ bool event_kick(const PairKernel& k, std::size_t p) {
   return true;
 }
 
-// The kick for the marked pairs of [b, e); returns how many there were.
-std::size_t contact_events(const PairKernel& k, std::size_t b, std::size_t e) {
+// The kick for the marked pairs of the block [b0, b0 + nb) (marks[q] for pair b0 + q);
+// returns how many there were.
+std::size_t contact_events(const PairKernel& k, std::size_t b0, std::size_t nb, const double* marks) {
   std::size_t count = 0;  // (1.5e-4 of the pair-steps of the driven 40,000-disk packing)
-  for (std::size_t p = b; p < e; ++p)
-    if (k.event[p] != 0.0 && event_kick(k, p)) ++count;
+  for (std::size_t q = 0; q < nb; ++q)
+    if (marks[q] != 0.0 && event_kick(k, b0 + q)) ++count;
   return count;
 }
 
@@ -418,7 +423,8 @@ void Engine::build_neighbours() {
     thread_share(static_cast<std::size_t>(cells), cb, ce);
     Chunk& ch_out = chunks_[static_cast<std::size_t>(omp_get_thread_num())];
     for (auto* v : {&ch_out.pi, &ch_out.pj}) v->clear();
-    for (auto* v : {&ch_out.eta, &ch_out.etat, &ch_out.mu, &ch_out.imb}) v->clear();
+    for (auto* v : {&ch_out.eta, &ch_out.imb}) v->clear();
+    ch_out.wall.clear();
     for (std::size_t c = cb; c < ce; ++c) {
       const int cx = static_cast<int>(c) % ncx, cz = static_cast<int>(c) / ncx;
       for (std::uint32_t i = cstart[c]; i < cstart[c + 1]; ++i) {
@@ -442,8 +448,7 @@ void Engine::build_neighbours() {
               ch_out.pj.push_back(j);
               const double eta = ct.eta(mbar);
               ch_out.eta.push_back(eta);
-              ch_out.etat.push_back(ct.gt_ratio * eta);
-              ch_out.mu.push_back(ct.mu);
+              ch_out.wall.push_back(wall ? 1.0f : 0.0f);
               ch_out.imb.push_back(1.0 / mbar);
             }
           }
@@ -459,8 +464,7 @@ void Engine::build_neighbours() {
   pi.resize(total);
   pj.resize(total);
   p_eta_.resize(total);
-  p_etat_.resize(total);
-  p_mu_.resize(total);
+  p_wall_.resize(total);
   p_imb_.resize(total);
 #pragma omp parallel num_threads(threads_)
   {
@@ -470,13 +474,11 @@ void Engine::build_neighbours() {
     std::copy(c.pi.begin(), c.pi.end(), pi.begin() + o);
     std::copy(c.pj.begin(), c.pj.end(), pj.begin() + o);
     std::copy(c.eta.begin(), c.eta.end(), p_eta_.begin() + o);
-    std::copy(c.etat.begin(), c.etat.end(), p_etat_.begin() + o);
-    std::copy(c.mu.begin(), c.mu.end(), p_mu_.begin() + o);
+    std::copy(c.wall.begin(), c.wall.end(), p_wall_.begin() + o);
     std::copy(c.imb.begin(), c.imb.end(), p_imb_.begin() + o);
   }
   const std::size_t np = pi.size();
-  p_event_.resize(np);  // both written in full by every force evaluation
-  pf.resize(np + 1);
+  pf.resize(np + 1);  // written in full by every force evaluation
   pf[np] = Engine::PairForce{0, 0, 0, 0};  // the zero record of absent entries
   // Pair lists per slot (pairs are ordered by pi): a fixed summation order per particle.
   first_start_.assign(n + 1, 0);
@@ -520,8 +522,8 @@ void Engine::forces_and_kick(bool kick) {
   const std::size_t np = pi.size();
   const PairKernel k{x.data(), z.data(), vxh_.data(), vzh_.data(), wh_.data(), radius.data(),
                      vxp_.data(), vzp_.data(), wp_.data(), pi.data(), pj.data(),
-                     p_eta_.data(), p_etat_.data(), p_mu_.data(), p_imb_.data(), pf.data(),
-                     p_event_.data(),
+                     p_eta_.data(), p_imb_.data(), p_wall_.data(), params_.disk.mu, params_.wall.mu,
+                     params_.disk.gt_ratio, params_.wall.gt_ratio, pf.data(),
                      params_.disk.kn, width_,
                      params_.mode == DampingMode::clipped ? 0.0 : -std::numeric_limits<double>::infinity(),
                      kick ? params_.dt : 0.0, kick ? 2.0 * params_.dt * max_half_kick_ : 0.0, params_.mode};
@@ -597,12 +599,15 @@ void Engine::step() {
     moved = std::max(moved, dx * dx + dz * dz);
   }
   profile.integrate_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (moved > 0.25 * params_.skin * params_.skin) {  // someone moved more than skin/2
+  // Someone moved more than skin/2 (!(a <= b): a non-finite displacement goes to the rebuild,
+  // whose check names it).
+  if (!(moved <= 0.25 * params_.skin * params_.skin)) {
     check_sanity(false);  // overlaps are checked by every force evaluation
     build_neighbours();
   }
   forces_and_kick(true);
   ++steps_;
+  if (steps_ % 1024 == 0) check_sanity(false);  // rebuilds, which check too, can be rare
 }
 
 void Engine::add_velocity(std::size_t i, double dvx, double dvz, double dw) {

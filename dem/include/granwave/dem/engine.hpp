@@ -175,14 +175,15 @@ class Engine {
   std::vector<std::vector<double>> scratch_;  // rebuild scratch: one permutation buffer per thread
   struct Chunk {                              // rebuild scratch: one thread's pairs
     std::vector<std::uint32_t> pi, pj;
-    std::vector<double> eta, etat, mu, imb;
+    std::vector<double> eta, imb;
+    std::vector<float> wall;
   };
   std::vector<Chunk> chunks_;  // rebuild scratch: cell slot ranges, sort order  // slot of each particle id; slots of wall disks
-  std::vector<double> p_eta_, p_etat_, p_mu_, p_imb_;  // per pair: eta = gamma_n mbar, eta_t, mu, 1 / mbar
+  std::vector<double> p_eta_, p_imb_;  // per pair: eta = gamma_n mbar, 1 / mbar
+  std::vector<float> p_wall_;           // per pair: 1 for a wall contact (mu, gamma_t / gamma_n by type)
   std::vector<double> vxh_, vzh_, wh_;  // half-step velocities v_{n+1/2}, from the last force sums
   std::vector<double> vxp_, vzp_, wp_;  // v_{n+1/2} + (dt/2) a_n, the velocities damping sees
   double max_half_kick_ = 0;             // largest |v_pred - v_{n+1/2}| of the last force sums
-  std::vector<double> p_event_;  // per pair: 1 where the last force evaluation met a contact event
   std::vector<std::uint32_t> first_start_, second_start_, second_pair_, sum_table_;
   std::vector<std::uint8_t> sum_overflow_;
 };
