@@ -32,14 +32,15 @@ find_package(nlohmann_json REQUIRED)
 find_package(fmt REQUIRED)
 find_package(netCDF REQUIRED)
 
-# --- version: release number plus the git revision at configure time ---
-execute_process(COMMAND git describe --always --dirty --abbrev=12
-  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} OUTPUT_VARIABLE GRANWAVE_GIT_REVISION
-  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT GRANWAVE_GIT_REVISION)
-  set(GRANWAVE_GIT_REVISION "unknown")
-endif()
-configure_file(core/src/version.cpp.in ${CMAKE_BINARY_DIR}/generated/version.cpp @ONLY)
+# --- version: release number plus the git revision of the tree at build time ---
+set(GRANWAVE_VERSION_CPP ${CMAKE_BINARY_DIR}/generated/version.cpp)
+execute_process(COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUTPUT=${GRANWAVE_VERSION_CPP}
+  -DPROJECT_VERSION=${PROJECT_VERSION} -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake)
+add_custom_target(granwave_version ALL
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUTPUT=${GRANWAVE_VERSION_CPP}
+    -DPROJECT_VERSION=${PROJECT_VERSION} -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake
+  BYPRODUCTS ${GRANWAVE_VERSION_CPP}
+  COMMENT "git revision -> version.cpp")
 
 add_subdirectory(core)
 add_subdirectory(continuum)

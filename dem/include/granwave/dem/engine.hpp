@@ -5,16 +5,17 @@
 // counting-sorted by cell (ties by particle id), so neighbours sit close in memory; `id[slot]`
 // is a particle's index in the packing it came from and `slot(id)` finds it again. The sort
 // is a pure function of the positions at the rebuild, so a run resumed from a checkpoint
-// re-creates the same order. A step is: half kick + drift + displacement check + the
-// velocities predicted at the step's end, v_{n+1/2} + (dt/2) a_n, that damping and friction
-// see (one pass),
-// walls to their prescribed place, neighbour rebuild when a disk moved more than skin/2,
-// pair forces (vectorised, constants per pair precomputed at rebuild, into a per-pair
-// buffer; the contact-event kick for the few pairs whose contact starts or ends in the
-// step), then per-particle sums in a fixed order (vectorised across disks) fused with the
-// second half kick. No atomics, and results are bitwise identical for any number of threads. The engine
-// knows nothing of measurement: it exposes its pairs, their last forces and the incidence
-// lists, which dem/measure.hpp turns into fields.
+// re-creates the same order. A step is: drift + displacement check (the first half kick was
+// made by the last force sums), walls to their prescribed place, neighbour rebuild when a
+// disk moved more than skin/2, pair forces (vectorised, in two passes per block of pairs,
+// constants per pair precomputed at rebuild, into one 32-byte record per pair; the
+// contact-event kick for the few pairs whose contact starts or ends in the step), then
+// per-particle sums in a fixed order through a table made at the rebuild, with the second
+// half kick, the next step's first half kick and the velocities predicted at its end,
+// v_{n+1/2} + (dt/2) a_n, that damping and friction see. No atomics, and results are bitwise
+// identical for any number of threads. The engine knows nothing of measurement: it exposes
+// its pairs, their last forces and the incidence lists, which dem/measure.hpp turns into
+// fields.
 #pragma once
 
 #include <cmath>
