@@ -63,8 +63,9 @@ struct PairKernel {
 };
 
 // Pair forces over [b, e), branch-free so that it vectorises (pairs apart get zero force
-// through selects, not an early exit). Per-pair constants are doubles: a byte-sized contact
-// type would set g++'s vectorisation factor by its size, and the doubles would then spill.
+// through selects, not an early exit). Per-pair constants: eta (a double) and the wall flag (a
+// float): a byte-sized flag would set g++'s vectorisation factor by its size and the doubles
+// would spill; 32-bit types keep the factor the 32-bit indices set (8).
 // Damping and friction see the velocities predicted at the step's end (the last sums). Marks
 // (in the block's bev) the pairs whose contact state may differ between the start and the end of the
 // step just drifted: contact_events then decides on the step's straight path and gives those
@@ -104,44 +105,44 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e, 
     }
     double marked = 0;
 #pragma omp simd reduction(max : worst, marked)
-  for (std::size_t q = 0; q < nb; ++q) {
-    const std::size_t p = b0 + q;
-    const std::size_t i = pi[p], j = pj[p];
-    const double nx = bnx[q], nz = bnz[q], rr = brr[q];
-    const double ri = r[i], rj = r[j], rs = ri + rj;
-    const bool touching = br2[q] < rs * rs;
-    const double dl = rs - rr;
-    const double dvx = vx[i] - vx[j], dvz = vz[i] - vz[j];
-    const double vn = dvx * nx + dvz * nz;
-    // t = (-n_z, n_x); v_t includes the surface speeds of both disks.
-    const double vt = -dvx * nz + dvz * nx - (ri * w[i] + rj * w[j]);
-    const double et = eta[p];
-    const double g1 = kn * dl - et * vn;
-    const double fn = std::max(g1, fn_floor);  // clipping: a floor of 0
-    const bool wc = wall[p] != 0.0f;
-    const double cap = (wc ? mu_w : mu_d) * std::abs(fn);
-    const double visc = ((wc ? gt_w : gt_d) * et) * std::abs(vt);
-    const double mag = std::min(visc, cap);
-    const double ft = vt > 0 ? -mag : (vt < 0 ? mag : 0.0);
-    // Contact state at the step's start and end (bitwise & and |: short-circuit operators are
-    // control flow to g++). The start's overlap from the predicted velocities is within
-    // `margin` of the one on the step's straight path (the half-step velocities, which
-    // event_kick uses): pairs that near the boundary are marked too, and event_kick decides.
-    const double dl0 = dl + h * vn;
-    const double g0 = kn * dl0 - et * vn;
-    const bool c1 = touching & (!clipped | (g1 > 0.0));
-    const bool c0 = (dl0 > 0.0) & (!clipped | (g0 > 0.0));
-    const bool near = (std::abs(dl0) < margin) | (clipped & (std::abs(g0) < kn * margin));
-    const double ev = (c0 != c1) | near ? 1.0 : 0.0;
-    bev[q] = ev;
-    marked = std::max(marked, ev);
-    // Torques: tau = -(R - delta/2) F_t on both disks.
-    opf[p].fx = touching ? fn * nx - ft * nz : 0.0;
-    opf[p].fz = touching ? fn * nz + ft * nx : 0.0;
-    opf[p].ti = touching ? -(ri - 0.5 * dl) * ft : 0.0;
-    opf[p].tj = touching ? -(rj - 0.5 * dl) * ft : 0.0;
-    worst = std::max(worst, touching ? dl : 0.0);
-  }
+    for (std::size_t q = 0; q < nb; ++q) {
+      const std::size_t p = b0 + q;
+      const std::size_t i = pi[p], j = pj[p];
+      const double nx = bnx[q], nz = bnz[q], rr = brr[q];
+      const double ri = r[i], rj = r[j], rs = ri + rj;
+      const bool touching = br2[q] < rs * rs;
+      const double dl = rs - rr;
+      const double dvx = vx[i] - vx[j], dvz = vz[i] - vz[j];
+      const double vn = dvx * nx + dvz * nz;
+      // t = (-n_z, n_x); v_t includes the surface speeds of both disks.
+      const double vt = -dvx * nz + dvz * nx - (ri * w[i] + rj * w[j]);
+      const double et = eta[p];
+      const double g1 = kn * dl - et * vn;
+      const double fn = std::max(g1, fn_floor);  // clipping: a floor of 0
+      const bool wc = wall[p] != 0.0f;
+      const double cap = (wc ? mu_w : mu_d) * std::abs(fn);
+      const double visc = ((wc ? gt_w : gt_d) * et) * std::abs(vt);
+      const double mag = std::min(visc, cap);
+      const double ft = vt > 0 ? -mag : (vt < 0 ? mag : 0.0);
+      // Contact state at the step's start and end (bitwise & and |: short-circuit operators are
+      // control flow to g++). The start's overlap from the predicted velocities is within
+      // `margin` of the one on the step's straight path (the half-step velocities, which
+      // event_kick uses): pairs that near the boundary are marked too, and event_kick decides.
+      const double dl0 = dl + h * vn;
+      const double g0 = kn * dl0 - et * vn;
+      const bool c1 = touching & (!clipped | (g1 > 0.0));
+      const bool c0 = (dl0 > 0.0) & (!clipped | (g0 > 0.0));
+      const bool near = (std::abs(dl0) < margin) | (clipped & (std::abs(g0) < kn * margin));
+      const double ev = (c0 != c1) | near ? 1.0 : 0.0;
+      bev[q] = ev;
+      marked = std::max(marked, ev);
+      // Torques: tau = -(R - delta/2) F_t on both disks.
+      opf[p].fx = touching ? fn * nx - ft * nz : 0.0;
+      opf[p].fz = touching ? fn * nz + ft * nx : 0.0;
+      opf[p].ti = touching ? -(ri - 0.5 * dl) * ft : 0.0;
+      opf[p].tj = touching ? -(rj - 0.5 * dl) * ft : 0.0;
+      worst = std::max(worst, touching ? dl : 0.0);
+    }
     // The few blocks with a marked pair (a scan of every pair's mark cost 4 % of a step).
     if (marked != 0) events += contact_events(k, b0, nb, bev);
   }
