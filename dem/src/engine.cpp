@@ -426,32 +426,41 @@ void Engine::build_neighbours() {
     for (auto* v : {&ch_out.pi, &ch_out.pj}) v->clear();
     for (auto* v : {&ch_out.eta, &ch_out.imb}) v->clear();
     ch_out.wall.clear();
+    const double skin = params_.skin, L = width_;
     for (std::size_t c = cb; c < ce; ++c) {
       const int cx = static_cast<int>(c) % ncx, cz = static_cast<int>(c) / ncx;
+      // The cell's half stencil, once per cell (in the order the pairs are generated: that
+      // order is each disk's summation order).
+      std::size_t nbr[9];
+      int m = 0;
+      for (int dz = -1; dz <= 1; ++dz) {
+        const int zz = cz + dz;
+        if (zz < 0 || zz >= ncz) continue;
+        for (int dx = -1; dx <= 1; ++dx) {
+          const auto nc = static_cast<std::size_t>(zz * ncx + ((cx + dx) % ncx + ncx) % ncx);
+          if (nc >= c) nbr[m++] = nc;  // a cell below holds slots below i: those pairs are its
+        }
+      }
       for (std::uint32_t i = cstart[c]; i < cstart[c + 1]; ++i) {
-        for (int dz = -1; dz <= 1; ++dz) {
-          const int zz = cz + dz;
-          if (zz < 0 || zz >= ncz) continue;
-          for (int dx = -1; dx <= 1; ++dx) {
-            const auto nc = static_cast<std::size_t>(zz * ncx + ((cx + dx) % ncx + ncx) % ncx);
-            if (nc < c) continue;  // its slots are all below i: those pairs belong to them
-            for (std::uint32_t j = std::max(cstart[nc], i + 1); j < cstart[nc + 1]; ++j) {
-              if (species[i] != kMobile && species[j] != kMobile) continue;  // rigid rows
-              const double ddx = min_image(x[i] - x[j], width_);
-              const double ddz = z[i] - z[j];
-              const double cut = radius[i] + radius[j] + params_.skin;
-              if (ddx * ddx + ddz * ddz >= cut * cut) continue;
-              const bool wall = species[i] != kMobile || species[j] != kMobile;
-              const double mbar = wall ? (species[i] == kMobile ? mass[i] : mass[j])
-                                       : mass[i] * mass[j] / (mass[i] + mass[j]);
-              const ContactType& ct = wall ? params_.wall : params_.disk;
-              ch_out.pi.push_back(i);
-              ch_out.pj.push_back(j);
-              const double eta = ct.eta(mbar);
-              ch_out.eta.push_back(eta);
-              ch_out.wall.push_back(wall ? 1.0f : 0.0f);
-              ch_out.imb.push_back(1.0 / mbar);
-            }
+        const bool mi = species[i] == kMobile;
+        const double xi = x[i], zi = z[i], ri = radius[i];
+        for (int u = 0; u < m; ++u) {
+          const std::size_t nc = nbr[u];
+          for (std::uint32_t j = std::max(cstart[nc], i + 1); j < cstart[nc + 1]; ++j) {
+            const bool mj = species[j] == kMobile;
+            if (!mi && !mj) continue;  // rigid rows
+            const double ddx = min_image(xi - x[j], L);
+            const double ddz = zi - z[j];
+            const double cut = ri + radius[j] + skin;
+            if (ddx * ddx + ddz * ddz >= cut * cut) continue;
+            const bool wall = !mi || !mj;
+            const double mbar = wall ? (mi ? mass[i] : mass[j]) : mass[i] * mass[j] / (mass[i] + mass[j]);
+            const ContactType& ct = wall ? params_.wall : params_.disk;
+            ch_out.pi.push_back(i);
+            ch_out.pj.push_back(j);
+            ch_out.eta.push_back(ct.eta(mbar));
+            ch_out.wall.push_back(wall ? 1.0f : 0.0f);
+            ch_out.imb.push_back(1.0 / mbar);
           }
         }
       }

@@ -174,7 +174,8 @@ class Engine {
   std::vector<std::uint32_t> cstart_, order_;
   std::vector<int> cell_;                     // rebuild scratch: cell of each slot
   std::vector<std::vector<double>> scratch_;  // rebuild scratch: one permutation buffer per thread
-  struct Chunk {                              // rebuild scratch: one thread's pairs
+  struct alignas(64) Chunk {                  // rebuild scratch: one thread's pairs (a cache line
+                                              // apart: their push_backs would false-share)
     std::vector<std::uint32_t> pi, pj;
     std::vector<double> eta, imb;
     std::vector<float> wall;
