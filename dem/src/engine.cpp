@@ -202,7 +202,7 @@ std::size_t contact_events(const PairKernel& k, std::size_t b0, std::size_t nb, 
 // SSE halves for the baseline; the lanes are independent, so both give the same bits). The
 // first four pairs on each side come from the rebuild's table (an absent one is the zero
 // record): no loop exits, which mispredict on the varying counts, and no index arithmetic.
-typedef double V4 __attribute__((vector_size(32)));
+typedef double V4 __attribute__((vector_size(32), __may_alias__));  // read over the records
 
 struct SumKernel {
   const std::uint32_t *first_start, *second_start, *second_pair, *table;

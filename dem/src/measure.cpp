@@ -12,7 +12,7 @@ namespace granwave::dem {
 
 namespace {
 
-typedef double V4 __attribute__((vector_size(32)));
+typedef double V4 __attribute__((vector_size(32), __may_alias__));  // read over the records
 
 struct PairShares {
   const double *x, *z, *r;
