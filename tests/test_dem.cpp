@@ -56,6 +56,15 @@ Packing walled_gas(int width, double height, int rows, int cols, double spacing,
   return p;
 }
 
+// The standing-wave drive of walled_gas(20, ...): one wavelength across the strip, omega 4.
+WallMotion gas_drive(double amplitude) {
+  WallMotion m;
+  m.amplitude = amplitude;
+  m.omega = 4.0;
+  m.k = 2 * M_PI / 20;
+  return m;
+}
+
 struct Collision {
   double restitution, duration;
 };
@@ -279,10 +288,7 @@ TEST(DemNeighbours, TheListHoldsEveryTouchingPairAtEveryStep) {
   // ~1 d/tau, the list is rebuilt when a disk moved more than skin/2): every touching pair is
   // in the pair list.
   const Packing p = walled_gas(20, 12.0, 9, 17, 1.15, 1.3, 5);
-  WallMotion m;
-  m.amplitude = 0.5;
-  m.omega = 4.0;
-  m.k = 2 * M_PI / 20;
+  const WallMotion m = gas_drive(0.5);
   Engine e(p, params(DampingMode::clipped), 2);
   e.set_wall_motion(m);
   std::size_t touching = 0;
@@ -308,10 +314,7 @@ TEST(DemNeighbours, TheListHoldsEveryTouchingPairAtEveryStep) {
 
 TEST(DemDeterminism, OneAndTwoThreadsGiveBitwiseIdenticalStates) {
   const Packing p = walled_gas(20, 12.0, 9, 17, 1.15, 1.3, 5);
-  WallMotion m;
-  m.amplitude = 0.3;
-  m.omega = 4.0;
-  m.k = 2 * M_PI / 20;
+  const WallMotion m = gas_drive(0.3);
   Engine a(p, params(DampingMode::clipped), 1), b(p, params(DampingMode::clipped), 2);
   a.set_wall_motion(m);
   b.set_wall_motion(m);

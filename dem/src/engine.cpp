@@ -198,11 +198,20 @@ std::size_t contact_events(const PairKernel& k, std::size_t b0, std::size_t nb, 
 
 // Per-disk sums of the pair forces and torques, then the half kick, over slots [b, e): each
 // disk adds its pair records in a fixed order (as first disk, then as second), one 4-wide
-// vector (fx, fz, ti, tj) per pair (GNU vector extension: AVX for the x86-64-v3 clone, two
-// SSE halves for the baseline; the lanes are independent, so both give the same bits). The
-// first four pairs on each side come from the rebuild's table (an absent one is the zero
-// record): no loop exits, which mispredict on the varying counts, and no index arithmetic.
-typedef double V4 __attribute__((vector_size(32), __may_alias__));  // read over the records
+// vector (fx, fz, ti, tj) per pair (V4, kernels.hpp). The first four pairs on each side come
+// from the rebuild's table (an absent one is the zero record): no loop exits, which
+// mispredict on the varying counts, and no index arithmetic.
+
+// From a disk's full-step velocity component v and its force component F (inverse mass or
+// inertia im): the next half-step velocity and the one predicted at that step's end. The
+// force sums and a restored checkpoint use it alike, so a resumed run stays bit for bit.
+// Returns the half kick h F im.
+inline double next_half_kick(double v, double F, double im, double h, double& vh, double& vp) {
+  const double a = h * F * im;
+  vh = v + a;
+  vp = vh + a;
+  return a;
+}
 
 struct SumKernel {
   const std::uint32_t *first_start, *second_start, *second_pair, *table;
@@ -233,8 +242,9 @@ GW_CLONES double sum_and_kick_range(const SumKernel& k, std::size_t b, std::size
     V4 a = (pf[t[0]] + pf[t[1]]) + (pf[t[2]] + pf[t[3]]);
     V4 c = (pf[t[4]] + pf[t[5]]) + (pf[t[6]] + pf[t[7]]);
     if (ovf[i]) [[unlikely]] {  // more than four pairs on a side
-      for (std::uint32_t p = k.first_start[i] + 4; p < k.first_start[i + 1]; ++p) a += pf[p];
-      for (std::uint32_t q = k.second_start[i] + 4; q < k.second_start[i + 1]; ++q) c += pf[k.second_pair[q]];
+      for (std::uint32_t p = k.first_start[i] + Engine::kTableSide; p < k.first_start[i + 1]; ++p) a += pf[p];
+      for (std::uint32_t q = k.second_start[i] + Engine::kTableSide; q < k.second_start[i + 1]; ++q)
+        c += pf[k.second_pair[q]];
     }
     const double sx = a[0] - c[0], sz = a[1] - c[1], st = a[2] + c[3];
     Fx[i] = sx;
@@ -249,14 +259,9 @@ GW_CLONES double sum_and_kick_range(const SumKernel& k, std::size_t b, std::size
     vx[i] = fvx;
     vz[i] = fvz;
     w[i] = fw;
-    const double ax = h * sx * im[i], az = h * sz * im[i], aw = h * st * ii[i];
-    const double hx = fvx + ax, hz = fvz + az, hw = fw + aw;
-    vxh[i] = hx;
-    vzh[i] = hz;
-    wh[i] = hw;
-    vxp[i] = hx + ax;
-    vzp[i] = hz + az;
-    wp[i] = hw + aw;
+    const double ax = next_half_kick(fvx, sx, im[i], h, vxh[i], vxp[i]);
+    const double az = next_half_kick(fvz, sz, im[i], h, vzh[i], vzp[i]);
+    next_half_kick(fw, st, ii[i], h, wh[i], wp[i]);
     dv2 = std::max(dv2, ax * ax + az * az);
   }
   return dv2;
@@ -423,9 +428,7 @@ void Engine::build_neighbours() {
     std::size_t cb = 0, ce = 0;
     thread_share(static_cast<std::size_t>(cells), cb, ce);
     Chunk& ch_out = chunks_[static_cast<std::size_t>(omp_get_thread_num())];
-    for (auto* v : {&ch_out.pi, &ch_out.pj}) v->clear();
-    for (auto* v : {&ch_out.eta, &ch_out.imb}) v->clear();
-    ch_out.wall.clear();
+    ch_out.clear();
     const double skin = params_.skin, L = width_;
     for (std::size_t c = cb; c < ce; ++c) {
       const int cx = static_cast<int>(c) % ncx, cz = static_cast<int>(c) / ncx;
@@ -512,9 +515,9 @@ void Engine::build_neighbours() {
     std::uint32_t* t = sum_table_.data() + kTable * i;
     const std::uint32_t f0 = first_start_[i], nf = first_start_[i + 1] - f0;
     const std::uint32_t s0 = second_start_[i], ns = second_start_[i + 1] - s0;
-    for (std::uint32_t u = 0; u < std::min(nf, 4u); ++u) t[u] = f0 + u;
-    for (std::uint32_t u = 0; u < std::min(ns, 4u); ++u) t[4 + u] = second_pair_[s0 + u];
-    sum_overflow_[i] = nf > 4 || ns > 4;
+    for (std::uint32_t u = 0; u < std::min(nf, kTableSide); ++u) t[u] = f0 + u;
+    for (std::uint32_t u = 0; u < std::min(ns, kTableSide); ++u) t[kTableSide + u] = second_pair_[s0 + u];
+    sum_overflow_[i] = nf > kTableSide || ns > kTableSide;
   }
   xb_ = x;
   zb_ = z;
@@ -617,7 +620,9 @@ void Engine::step() {
   }
   forces_and_kick(true);
   ++steps_;
-  if (steps_ % 1024 == 0) check_sanity(false);  // rebuilds, which check too, can be rare
+  // A non-finite state can slip past the displacement test (max drops a NaN), and rebuilds,
+  // which check, come only with displacement: check the state every 1,024 steps as well.
+  if (steps_ % 1024 == 0) check_sanity(false);
 }
 
 void Engine::add_velocity(std::size_t i, double dvx, double dvz, double dw) {
@@ -677,13 +682,9 @@ void Engine::restore(double time, std::int64_t steps, const DynamicState& s) {
   const double h = 0.5 * params_.dt;
   double dv2 = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const double ax = h * fx[i] * inv_mass[i], az = h * fz[i] * inv_mass[i], aw = h * tq[i] * inv_inertia[i];
-    vxh_[i] = vx[i] + ax;
-    vzh_[i] = vz[i] + az;
-    wh_[i] = w[i] + aw;
-    vxp_[i] = vxh_[i] + ax;
-    vzp_[i] = vzh_[i] + az;
-    wp_[i] = wh_[i] + aw;
+    const double ax = next_half_kick(vx[i], fx[i], inv_mass[i], h, vxh_[i], vxp_[i]);
+    const double az = next_half_kick(vz[i], fz[i], inv_mass[i], h, vzh_[i], vzp_[i]);
+    next_half_kick(w[i], tq[i], inv_inertia[i], h, wh_[i], wp_[i]);
     dv2 = std::max(dv2, ax * ax + az * az);
   }
   max_half_kick_ = std::sqrt(dv2);

@@ -17,6 +17,11 @@
 
 namespace granwave::dem {
 
+// Four doubles as one vector (GNU vector extension: AVX for the x86-64-v3 clone, two SSE
+// halves for the baseline; the lanes are independent, so both give the same bits). It is read
+// over records of four doubles (Engine::PairForce, the sampler's shares), hence may_alias.
+typedef double V4 __attribute__((vector_size(32), __may_alias__));
+
 // The calling thread's share [b, e) of n items in a static split.
 inline void thread_share(std::size_t n, std::size_t& b, std::size_t& e) {
   const auto t = static_cast<std::size_t>(omp_get_thread_num());

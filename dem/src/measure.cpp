@@ -12,7 +12,6 @@ namespace granwave::dem {
 
 namespace {
 
-typedef double V4 __attribute__((vector_size(32), __may_alias__));  // read over the records
 
 struct PairShares {
   const double *x, *z, *r;
@@ -66,11 +65,11 @@ GW_CLONES void disk_shares(const DiskShares& s, std::size_t b, std::size_t e) {
     V4 a = ((q[t[0]] + q[t[1]]) + (q[t[2]] + q[t[3]])) + ((q[t[4]] + q[t[5]]) + (q[t[6]] + q[t[7]]));
     double zz = ((qzz[t[0]] + qzz[t[1]]) + (qzz[t[2]] + qzz[t[3]])) + ((qzz[t[4]] + qzz[t[5]]) + (qzz[t[6]] + qzz[t[7]]));
     if (s.overflow[i]) [[unlikely]] {
-      for (std::uint32_t p = s.first_start[i] + 4; p < s.first_start[i + 1]; ++p) {
+      for (std::uint32_t p = s.first_start[i] + Engine::kTableSide; p < s.first_start[i + 1]; ++p) {
         a += q[p];
         zz += qzz[p];
       }
-      for (std::uint32_t r = s.second_start[i] + 4; r < s.second_start[i + 1]; ++r) {
+      for (std::uint32_t r = s.second_start[i] + Engine::kTableSide; r < s.second_start[i + 1]; ++r) {
         a += q[s.second_pair[r]];
         zz += qzz[s.second_pair[r]];
       }

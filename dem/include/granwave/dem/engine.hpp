@@ -145,7 +145,8 @@ class Engine {
   // The same, as a table of kTable entries per slot: its first four pairs as first disk, then
   // its first four as second disk, absent entries the index np (pf[np] is a zero record); and
   // a flag per slot with more than four pairs on a side (the rest are in the lists above).
-  static constexpr std::size_t kTable = 8;
+  static constexpr std::uint32_t kTableSide = 4;          // pairs per side in the table
+  static constexpr std::size_t kTable = 2 * kTableSide;
   [[nodiscard]] const std::vector<std::uint32_t>& sum_table() const { return sum_table_; }
   [[nodiscard]] const std::vector<std::uint8_t>& sum_overflow() const { return sum_overflow_; }
 
@@ -179,6 +180,13 @@ class Engine {
     std::vector<std::uint32_t> pi, pj;
     std::vector<double> eta, imb;
     std::vector<float> wall;
+    void clear() {
+      pi.clear();
+      pj.clear();
+      eta.clear();
+      imb.clear();
+      wall.clear();
+    }
   };
   std::vector<Chunk> chunks_;  // rebuild scratch: cell slot ranges, sort order  // slot of each particle id; slots of wall disks
   std::vector<double> p_eta_, p_imb_;  // per pair: eta = gamma_n mbar, 1 / mbar
