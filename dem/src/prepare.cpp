@@ -1,6 +1,7 @@
 // Preparation (PHYSICS.md §4): disks on a jittered square lattice with random vacancies at low
 // density, the top wall moving down at a constant slow speed until the target volume fraction,
 // then relaxation with both walls fixed until the kinetic energy per disk is below a threshold.
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -107,14 +108,21 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
   // Relaxation, walls fixed at the target, until the translational kinetic energy per disk is
   // below the threshold: a rattler spinning in its cage touches nothing and keeps its spin
   // forever (no rolling resistance in this model), so rotation is left out of the criterion.
+  // Progress: the larger of the time used and the kinetic energy's way down to the threshold on
+  // a log scale (the time fraction alone stood near 5 % of max_relax_time until the end), never
+  // going back when the kinetic energy rises again.
   std::int64_t relaxed = 0;
   double ke = e.translational_kinetic_energy() / static_cast<double>(N);
-  while (ke > c.preparation.relax_ke && relaxed < relax_max) {
+  const double ke_start = ke, thr = c.preparation.relax_ke;
+  double shown = 0;
+  while (ke > thr && relaxed < relax_max) {
     e.run(chunk);
     relaxed += chunk;
     ke = e.translational_kinetic_energy() / static_cast<double>(N);
-    if (progress && !progress(0.5 + 0.5 * std::min(1.0, static_cast<double>(relaxed) / static_cast<double>(relax_max))))
-      throw RunError("preparation interrupted during relaxation");
+    const double by_time = static_cast<double>(relaxed) / static_cast<double>(relax_max);
+    const double by_ke = ke_start > thr && ke > 0 ? std::log(ke_start / ke) / std::log(ke_start / thr) : 0.0;
+    shown = std::max(shown, std::clamp(std::max(by_time, by_ke), 0.0, 0.999));
+    if (progress && !progress(0.5 + 0.5 * shown)) throw RunError("preparation interrupted during relaxation");
   }
   if (ke > c.preparation.relax_ke)
     throw RunError("relaxation did not reach preparation.relax_ke = " + std::to_string(c.preparation.relax_ke) +
