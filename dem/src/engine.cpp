@@ -58,9 +58,18 @@ struct PairKernel {
   Engine::PairForce* pf;
   double kn, L, fn_floor;
   double h;       // the step just drifted (0: no previous step, no contact events)
-  double margin;  // bound on |start overlap from predicted - from half-step velocities|
+  double margin;  // bound on |start overlap from predicted - from half-step velocities|, all pairs
+  // Or null: per group of kKickGroup slots the largest |h a|^2 of the last sums, from which
+  // each block of pairs takes its own (smaller) margin over the slots its pairs touch.
+  const double* group_max2;
   DampingMode mode;
 };
+
+// Slots per group of the sums' largest half kick (the contact-event margin's resolution).
+constexpr std::size_t kKickGroup = 64;
+// Added to every margin: the kernel's start overlap and contact_step's differ in rounding even
+// where the two velocities agree (no force), so a pair at the boundary to within it is marked.
+constexpr double kMarginFloor = 1e-12;
 
 // Pair forces over [b, e), branch-free so that it vectorises (pairs apart get zero force
 // through selects, not an early exit). Per-pair constants: eta (a double) and the wall flag (a
@@ -73,7 +82,7 @@ struct PairKernel {
 std::size_t contact_events(const PairKernel& k, std::size_t b0, std::size_t nb, const double* marks);
 
 GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e, std::size_t& events) {
-  const double L = k.L, kn = k.kn, fn_floor = k.fn_floor, h = k.h, margin = k.margin;
+  const double L = k.L, kn = k.kn, fn_floor = k.fn_floor, h = k.h;
   const bool clipped = k.mode == DampingMode::clipped;
   const double *__restrict x = k.x, *__restrict z = k.z, *__restrict vx = k.vxp, *__restrict vz = k.vzp,
                            *__restrict w = k.wp, *__restrict r = k.r, *__restrict eta = k.eta;
@@ -102,6 +111,17 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e, 
       bnz[q] = dz * inv;
       brr[q] = rr;
       br2[q] = r2;
+    }
+    // The block's margin: the predicted and the half-step velocity of a disk differ by its
+    // half kick |h a|, so a pair's start overlap from the one is within h (|h a_i| + |h a_j|)
+    // of the other's; the block's pairs touch slots pi[b0] .. jmax only (pairs ordered by i).
+    double margin = k.margin;
+    if (k.group_max2 != nullptr) {
+      std::uint32_t jmax = 0;
+      for (std::size_t q = 0; q < nb; ++q) jmax = std::max(jmax, pj[b0 + q]);
+      double gm = 0;
+      for (std::size_t g = pi[b0] / kKickGroup; g <= jmax / kKickGroup; ++g) gm = std::max(gm, k.group_max2[g]);
+      margin = 2.0 * h * std::sqrt(gm) + kMarginFloor;
     }
     double marked = 0;
 #pragma omp simd reduction(max : worst, marked)
@@ -191,8 +211,15 @@ bool event_kick(const PairKernel& k, std::size_t p) {
 // returns how many there were.
 std::size_t contact_events(const PairKernel& k, std::size_t b0, std::size_t nb, const double* marks) {
   std::size_t count = 0;  // (1.5e-4 of the pair-steps of the driven 40,000-disk packing)
-  for (std::size_t q = 0; q < nb; ++q)
-    if (marks[q] != 0.0 && event_kick(k, b0 + q)) ++count;
+  constexpr std::size_t kScan = 8;  // a marked block holds a mark or two: skip eight at a time
+  for (std::size_t q0 = 0; q0 < nb; q0 += kScan) {
+    const std::size_t q1 = std::min(nb, q0 + kScan);
+    double any = 0;
+    for (std::size_t q = q0; q < q1; ++q) any += marks[q];
+    if (any == 0.0) continue;
+    for (std::size_t q = q0; q < q1; ++q)
+      if (marks[q] != 0.0 && event_kick(k, b0 + q)) ++count;
+  }
   return count;
 }
 
@@ -221,12 +248,14 @@ struct SumKernel {
   double *Fx, *Fz, *T, *vx, *vz, *w;  // full-step velocities
   double *vxh, *vzh, *wh;             // half-step velocities (in: v_{n-1/2}; out: v_{n+1/2})
   double *vxp, *vzp, *wp;             // out: v_{n+1/2} + (dt/2) a_n, for damping and friction
+  double* group_max2;  // out: per kKickGroup slots the largest |h a|^2 (the event margins)
   double h_end;   // dt/2, or 0 for the first evaluation (the full-step velocities are given)
   double h;       // dt/2
 };
 
 // Also the next step's first half kick and the velocities predicted at its end (written here,
-// beside the full-step ones, so kick_drift only drifts); returns the largest |h a|^2.
+// beside the full-step ones, so kick_drift only drifts); returns the largest |h a|^2, and
+// writes each group's into group_max2 (b is a multiple of kKickGroup).
 GW_CLONES double sum_and_kick_range(const SumKernel& k, std::size_t b, std::size_t e) {
   const std::uint32_t* __restrict tab = k.table;
   const std::uint8_t* __restrict ovf = k.overflow;
@@ -237,32 +266,37 @@ GW_CLONES double sum_and_kick_range(const SumKernel& k, std::size_t b, std::size
                      *__restrict wh = k.wh, *__restrict vxp = k.vxp, *__restrict vzp = k.vzp, *__restrict wp = k.wp;
   const double h_end = k.h_end, h = k.h;
   double dv2 = 0;
-  for (std::size_t i = b; i < e; ++i) {
-    const std::uint32_t* t = tab + Engine::kTable * i;
-    V4 a = (pf[t[0]] + pf[t[1]]) + (pf[t[2]] + pf[t[3]]);
-    V4 c = (pf[t[4]] + pf[t[5]]) + (pf[t[6]] + pf[t[7]]);
-    if (ovf[i]) [[unlikely]] {  // more than four pairs on a side
-      for (std::uint32_t p = k.first_start[i] + Engine::kTableSide; p < k.first_start[i + 1]; ++p) a += pf[p];
-      for (std::uint32_t q = k.second_start[i] + Engine::kTableSide; q < k.second_start[i + 1]; ++q)
-        c += pf[k.second_pair[q]];
+  for (std::size_t g0 = b; g0 < e; g0 += kKickGroup) {
+    double gm = 0;
+    for (std::size_t i = g0; i < std::min(e, g0 + kKickGroup); ++i) {
+      const std::uint32_t* t = tab + Engine::kTable * i;
+      V4 a = (pf[t[0]] + pf[t[1]]) + (pf[t[2]] + pf[t[3]]);
+      V4 c = (pf[t[4]] + pf[t[5]]) + (pf[t[6]] + pf[t[7]]);
+      if (ovf[i]) [[unlikely]] {  // more than four pairs on a side
+        for (std::uint32_t p = k.first_start[i] + Engine::kTableSide; p < k.first_start[i + 1]; ++p) a += pf[p];
+        for (std::uint32_t q = k.second_start[i] + Engine::kTableSide; q < k.second_start[i + 1]; ++q)
+          c += pf[k.second_pair[q]];
+      }
+      const double sx = a[0] - c[0], sz = a[1] - c[1], st = a[2] + c[3];
+      Fx[i] = sx;
+      Fz[i] = sz;
+      T[i] = st;
+      // v_n = v_{n-1/2} + (h_end F) / m (walls: inv_mass = 0, their velocities set by place_walls);
+      // then v_{n+1/2} = v_n + a and the prediction v_{n+1/2} + a, a = (h F) / m: the same
+      // operations, in the same order, as two separate kicks.
+      const double fvx = vxh[i] + h_end * sx * im[i];
+      const double fvz = vzh[i] + h_end * sz * im[i];
+      const double fw = wh[i] + h_end * st * ii[i];
+      vx[i] = fvx;
+      vz[i] = fvz;
+      w[i] = fw;
+      const double ax = next_half_kick(fvx, sx, im[i], h, vxh[i], vxp[i]);
+      const double az = next_half_kick(fvz, sz, im[i], h, vzh[i], vzp[i]);
+      next_half_kick(fw, st, ii[i], h, wh[i], wp[i]);
+      gm = std::max(gm, ax * ax + az * az);
     }
-    const double sx = a[0] - c[0], sz = a[1] - c[1], st = a[2] + c[3];
-    Fx[i] = sx;
-    Fz[i] = sz;
-    T[i] = st;
-    // v_n = v_{n-1/2} + (h_end F) / m (walls: inv_mass = 0, their velocities set by place_walls);
-    // then v_{n+1/2} = v_n + a and the prediction v_{n+1/2} + a, a = (h F) / m: the same
-    // operations, in the same order, as two separate kicks.
-    const double fvx = vxh[i] + h_end * sx * im[i];
-    const double fvz = vzh[i] + h_end * sz * im[i];
-    const double fw = wh[i] + h_end * st * ii[i];
-    vx[i] = fvx;
-    vz[i] = fvz;
-    w[i] = fw;
-    const double ax = next_half_kick(fvx, sx, im[i], h, vxh[i], vxp[i]);
-    const double az = next_half_kick(fvz, sz, im[i], h, vzh[i], vzp[i]);
-    next_half_kick(fw, st, ii[i], h, wh[i], wp[i]);
-    dv2 = std::max(dv2, ax * ax + az * az);
+    k.group_max2[g0 / kKickGroup] = gm;
+    dv2 = std::max(dv2, gm);
   }
   return dv2;
 }
@@ -519,6 +553,8 @@ void Engine::build_neighbours() {
     for (std::uint32_t u = 0; u < std::min(ns, kTableSide); ++u) t[kTableSide + u] = second_pair_[s0 + u];
     sum_overflow_[i] = nf > kTableSide || ns > kTableSide;
   }
+  kick_max2_.assign((n + kKickGroup - 1) / kKickGroup, 0.0);
+  kick_groups_valid_ = false;  // slots permuted: the next force evaluation takes the global margin
   xb_ = x;
   zb_ = z;
   ++profile.rebuilds;
@@ -539,12 +575,13 @@ void Engine::forces_and_kick(bool kick) {
                      params_.disk.gt_ratio, params_.wall.gt_ratio, pf.data(),
                      params_.disk.kn, width_,
                      params_.mode == DampingMode::clipped ? 0.0 : -std::numeric_limits<double>::infinity(),
-                     kick ? params_.dt : 0.0, kick ? 2.0 * params_.dt * max_half_kick_ : 0.0, params_.mode};
+                     kick ? params_.dt : 0.0, kick ? 2.0 * params_.dt * max_half_kick_ + kMarginFloor : 0.0,
+                     kick && kick_groups_valid_ ? kick_max2_.data() : nullptr, params_.mode};
   const double h = kick ? 0.5 * params_.dt : 0.0;
   const SumKernel sk{first_start_.data(), second_start_.data(), second_pair_.data(), sum_table_.data(),
                      sum_overflow_.data(), pf.data(), inv_mass.data(), inv_inertia.data(), fx.data(),
                      fz.data(), tq.data(), vx.data(), vz.data(), w.data(), vxh_.data(), vzh_.data(),
-                     wh_.data(), vxp_.data(), vzp_.data(), wp_.data(), h, 0.5 * params_.dt};
+                     wh_.data(), vxp_.data(), vzp_.data(), wp_.data(), kick_max2_.data(), h, 0.5 * params_.dt};
   double worst = 0, dv2 = 0;
   std::size_t events = 0;
 #pragma omp parallel num_threads(threads_) reduction(max : worst, dv2) reduction(+ : events)
@@ -553,9 +590,10 @@ void Engine::forces_and_kick(bool kick) {
     thread_share(np, b, e);
     worst = std::max(worst, pair_forces(k, b, e, events));
 #pragma omp barrier
-    thread_share(n, b, e);
+    thread_share_aligned(n, kKickGroup, b, e);
     dv2 = std::max(dv2, sum_and_kick_range(sk, b, e));
   }
+  kick_groups_valid_ = true;  // until a rebuild permutes the slots
   // The predicted and the half-step velocity of a disk differ by at most this: a pair's start
   // overlap from the predicted velocities is within dt * 2 of it of the step's path.
   max_half_kick_ = std::sqrt(dv2);

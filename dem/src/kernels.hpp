@@ -3,6 +3,7 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <cstddef>
 
 // The hot loops are compiled twice, for AVX2 + FMA (x86-64-v3) and for the baseline, and the
@@ -28,6 +29,15 @@ inline void thread_share(std::size_t n, std::size_t& b, std::size_t& e) {
   const auto T = static_cast<std::size_t>(omp_get_num_threads());
   b = n * t / T;
   e = n * (t + 1) / T;
+}
+
+// The same split with every boundary but the last at a multiple of `align` items.
+inline void thread_share_aligned(std::size_t n, std::size_t align, std::size_t& b, std::size_t& e) {
+  const auto t = static_cast<std::size_t>(omp_get_thread_num());
+  const auto T = static_cast<std::size_t>(omp_get_num_threads());
+  const std::size_t groups = (n + align - 1) / align;
+  b = std::min(n, groups * t / T * align);
+  e = t + 1 == T ? n : std::min(n, groups * (t + 1) / T * align);
 }
 
 }  // namespace granwave::dem

@@ -194,6 +194,8 @@ class Engine {
   std::vector<double> vxh_, vzh_, wh_;  // half-step velocities v_{n+1/2}, from the last force sums
   std::vector<double> vxp_, vzp_, wp_;  // v_{n+1/2} + (dt/2) a_n, the velocities damping sees
   double max_half_kick_ = 0;             // largest |v_pred - v_{n+1/2}| of the last force sums
+  std::vector<double> kick_max2_;        // the same squared, per group of 64 slots (event margins)
+  bool kick_groups_valid_ = false;       // kick_max2_ is of the current slot order
   std::vector<std::uint32_t> first_start_, second_start_, second_pair_, sum_table_;
   std::vector<std::uint8_t> sum_overflow_;
 };
