@@ -619,20 +619,39 @@ void Engine::check_sanity(bool pairs) const {
   }
 }
 
-double Engine::kick_drift() {
-  const double dt = params_.dt, L = width_;
+namespace {
+// The drift over slots [b, e) (the first half kick and the prediction were made with the last
+// force sums); returns the largest squared displacement since the last rebuild. A function of
+// its own so that it gets the AVX2 clone (an OpenMP region's body does not) and vectorises.
+GW_CLONES double drift_range(double* __restrict x, double* __restrict z, const double* __restrict vxh,
+                             const double* __restrict vzh, const double* __restrict inv_mass,
+                             const double* __restrict xb, const double* __restrict zb, double dt, double L,
+                             std::size_t b, std::size_t e) {
   double worst = 0;
-  // The first half kick and the prediction were made with the last force sums: drift only.
-#pragma omp parallel for simd num_threads(threads_) schedule(static) reduction(max : worst)
-  for (std::size_t i = 0; i < n; ++i) {
+#pragma omp simd reduction(max : worst)
+  for (std::size_t i = b; i < e; ++i) {
     const double mob = inv_mass[i] != 0 ? 1.0 : 0.0;
-    double xi = x[i] + mob * dt * vxh_[i];
+    double xi = x[i] + mob * dt * vxh[i];
     xi = xi >= L ? xi - L : (xi < 0 ? xi + L : xi);
     x[i] = xi;
-    z[i] += mob * dt * vzh_[i];
-    const double dx = min_image(xi - xb_[i], L);
-    const double dz = z[i] - zb_[i];
+    const double zi = z[i] + mob * dt * vzh[i];
+    z[i] = zi;
+    const double dx = min_image(xi - xb[i], L);
+    const double dz = zi - zb[i];
     worst = std::max(worst, dx * dx + dz * dz);
+  }
+  return worst;
+}
+}  // namespace
+
+double Engine::kick_drift() {
+  double worst = 0;
+#pragma omp parallel num_threads(threads_) reduction(max : worst)
+  {
+    std::size_t b = 0, e = 0;
+    thread_share(n, b, e);
+    worst = drift_range(x.data(), z.data(), vxh_.data(), vzh_.data(), inv_mass.data(), xb_.data(), zb_.data(),
+                        params_.dt, width_, b, e);
   }
   return worst;
 }
