@@ -82,6 +82,33 @@ GW_CLONES void disk_shares(const DiskShares& s, std::size_t b, std::size_t e) {
   }
 }
 
+struct DiskCells {
+  const double *mass, *radius, *vx, *vz, *w, *x, *z, *inv_mass;
+  double* k;
+  std::int32_t* cell;
+  double sx, sz, z_lo, cx_max, cz_max;
+  std::int32_t nx;
+};
+
+// Per disk over slots [b, e): its kinetic energy and its sampling cell (-1: a wall disk). The
+// cell's coordinates are clamped as doubles and converted to 32-bit integers, which vectorises.
+GW_CLONES void disk_cells(const DiskCells& s, std::size_t b, std::size_t e) {
+  const double *__restrict m = s.mass, *__restrict r = s.radius, *__restrict vx = s.vx, *__restrict vz = s.vz,
+                           *__restrict w = s.w, *__restrict x = s.x, *__restrict z = s.z, *__restrict im = s.inv_mass;
+  double* __restrict k = s.k;
+  std::int32_t* __restrict cell = s.cell;
+  const double sx = s.sx, sz = s.sz, z_lo = s.z_lo, cx_max = s.cx_max, cz_max = s.cz_max;
+  const std::int32_t nx = s.nx;
+#pragma omp simd
+  for (std::size_t i = b; i < e; ++i) {
+    k[i] = 0.5 * m[i] * (vx[i] * vx[i] + vz[i] * vz[i]) + 0.25 * m[i] * r[i] * r[i] * w[i] * w[i];
+    const double fx = std::clamp(std::floor(x[i] * sx), 0.0, cx_max);
+    const double fz = std::clamp(std::floor((z[i] - z_lo) * sz), 0.0, cz_max);
+    const auto c = static_cast<std::int32_t>(fz) * nx + static_cast<std::int32_t>(fx);
+    cell[i] = im[i] != 0 ? c : -1;  // walls have inv_mass 0
+  }
+}
+
 }  // namespace
 
 const std::vector<FieldSpec>& FieldSampler::specs() {
@@ -135,15 +162,14 @@ void FieldSampler::sample(const Engine& en) {
     thread_share(n, lo, hi);
     disk_shares(ds, lo, hi);
   }
-#pragma omp parallel for num_threads(en.threads()) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    k[i] = 0.5 * en.mass[i] * (en.vx[i] * en.vx[i] + en.vz[i] * en.vz[i]) +
-           0.25 * en.mass[i] * en.radius[i] * en.radius[i] * en.w[i] * en.w[i];
-    auto cx = static_cast<std::int64_t>(en.x[i] * sx);
-    auto cz = static_cast<std::int64_t>(std::floor((en.z[i] - z_lo_) * sz));
-    cx = std::clamp<std::int64_t>(cx, 0, static_cast<std::int64_t>(nx_) - 1);
-    cz = std::clamp<std::int64_t>(cz, 0, static_cast<std::int64_t>(nz_) - 1);
-    cell_[i] = en.species[i] != kMobile ? -1 : cz * static_cast<std::int64_t>(nx_) + cx;
+  const DiskCells dc{en.mass.data(), en.radius.data(), en.vx.data(), en.vz.data(), en.w.data(), en.x.data(),
+                     en.z.data(), en.inv_mass.data(), k.data(), cell_.data(), sx, sz, z_lo_,
+                     static_cast<double>(nx_ - 1), static_cast<double>(nz_ - 1), static_cast<std::int32_t>(nx_)};
+#pragma omp parallel num_threads(en.threads())
+  {
+    std::size_t lo = 0, hi = 0;
+    thread_share(n, lo, hi);
+    disk_cells(dc, lo, hi);
   }
   const std::size_t cells = nx_ * nz_;
   sums_.resize(8 * cells);  // count, e, e^2, k, f, sxx, sxz, szz per cell

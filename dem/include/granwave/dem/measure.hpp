@@ -42,7 +42,7 @@ class FieldSampler {
   std::size_t samples_ = 0;
   std::vector<double> sxx_, sxz_, szz_;
   std::vector<double> sums_;     // per-sample cell sums
-  std::vector<std::int64_t> cell_;  // cell of each slot in this sample (-1: a wall disk)
+  std::vector<std::int32_t> cell_;  // cell of each slot in this sample (-1: a wall disk)
   // Per-pair shares: spring energy, |F|, stress xx and xz in one record, zz beside it.
   struct alignas(32) Share {
     double e, f, xx, xz;
