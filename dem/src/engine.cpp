@@ -223,6 +223,38 @@ std::size_t contact_events(const PairKernel& k, std::size_t b0, std::size_t nb, 
   return count;
 }
 
+// Per-pair constants over pairs [b, e), after the rebuild's search (vectorised: the square root
+// and divisions of a pair's reduced mass had been a scalar part of the search): for a pair of
+// disks mbar = m_i m_j / (m_i + m_j), for a disk and a wall disk (inv_mass 0) the disk's mass;
+// eta = 2 zeta sqrt(k_n mbar) (ContactType::eta, the same operations) of the pair's type.
+struct PairConstants {
+  const double *inv_mass, *mass;
+  const std::uint32_t *pi, *pj;
+  double *eta, *imb;
+  float* wall;
+  double kn_disk, zeta_disk, kn_wall, zeta_wall;
+};
+
+GW_CLONES void pair_constants(const PairConstants& c, std::size_t b, std::size_t e) {
+  const double *__restrict im = c.inv_mass, *__restrict m = c.mass;
+  const std::uint32_t *__restrict pi = c.pi, *__restrict pj = c.pj;
+  double *__restrict eta = c.eta, *__restrict imb = c.imb;
+  float* __restrict wall = c.wall;
+  const double kn_d = c.kn_disk, kn_w = c.kn_wall, zeta_d = c.zeta_disk, zeta_w = c.zeta_wall;
+#pragma omp simd
+  for (std::size_t p = b; p < e; ++p) {
+    const std::size_t i = pi[p], j = pj[p];
+    const double massi = m[i], massj = m[j];
+    const bool mi = im[i] != 0, mj = im[j] != 0;
+    const bool wc = !mi | !mj;
+    const double mbar = wc ? (mi ? massi : massj) : massi * massj / (massi + massj);
+    const double kn = wc ? kn_w : kn_d, zeta = wc ? zeta_w : zeta_d;
+    eta[p] = 2.0 * zeta * std::sqrt(kn * mbar);
+    imb[p] = 1.0 / mbar;
+    wall[p] = wc ? 1.0f : 0.0f;
+  }
+}
+
 // Per-disk sums of the pair forces and torques, then the half kick, over slots [b, e): each
 // disk adds its pair records in a fixed order (as first disk, then as second), one 4-wide
 // vector (fx, fz, ti, tj) per pair (V4, kernels.hpp). The first four pairs on each side come
@@ -490,14 +522,8 @@ void Engine::build_neighbours() {
             const double ddz = zi - z[j];
             const double cut = ri + radius[j] + skin;
             if (ddx * ddx + ddz * ddz >= cut * cut) continue;
-            const bool wall = !mi || !mj;
-            const double mbar = wall ? (mi ? mass[i] : mass[j]) : mass[i] * mass[j] / (mass[i] + mass[j]);
-            const ContactType& ct = wall ? params_.wall : params_.disk;
             ch_out.pi.push_back(i);
             ch_out.pj.push_back(j);
-            ch_out.eta.push_back(ct.eta(mbar));
-            ch_out.wall.push_back(wall ? 1.0f : 0.0f);
-            ch_out.imb.push_back(1.0 / mbar);
           }
         }
       }
@@ -513,6 +539,8 @@ void Engine::build_neighbours() {
   p_eta_.resize(total);
   p_wall_.resize(total);
   p_imb_.resize(total);
+  const PairConstants pc{inv_mass.data(), mass.data(), pi.data(), pj.data(), p_eta_.data(), p_imb_.data(),
+                         p_wall_.data(), params_.disk.kn, params_.disk.zeta, params_.wall.kn, params_.wall.zeta};
 #pragma omp parallel num_threads(threads_)
   {
     const auto t = static_cast<std::size_t>(omp_get_thread_num());
@@ -520,9 +548,7 @@ void Engine::build_neighbours() {
     const auto o = static_cast<std::ptrdiff_t>(offset[t]);
     std::copy(c.pi.begin(), c.pi.end(), pi.begin() + o);
     std::copy(c.pj.begin(), c.pj.end(), pj.begin() + o);
-    std::copy(c.eta.begin(), c.eta.end(), p_eta_.begin() + o);
-    std::copy(c.wall.begin(), c.wall.end(), p_wall_.begin() + o);
-    std::copy(c.imb.begin(), c.imb.end(), p_imb_.begin() + o);
+    pair_constants(pc, offset[t], offset[t + 1]);
   }
   const std::size_t np = pi.size();
   pf.resize(np + 1);  // written in full by every force evaluation

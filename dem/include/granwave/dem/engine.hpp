@@ -178,14 +178,9 @@ class Engine {
   struct alignas(64) Chunk {                  // rebuild scratch: one thread's pairs (a cache line
                                               // apart: their push_backs would false-share)
     std::vector<std::uint32_t> pi, pj;
-    std::vector<double> eta, imb;
-    std::vector<float> wall;
     void clear() {
       pi.clear();
       pj.clear();
-      eta.clear();
-      imb.clear();
-      wall.clear();
     }
   };
   std::vector<Chunk> chunks_;  // rebuild scratch: cell slot ranges, sort order  // slot of each particle id; slots of wall disks
