@@ -500,22 +500,31 @@ void Engine::build_neighbours() {
       const int cx = static_cast<int>(c) % ncx, cz = static_cast<int>(c) / ncx;
       // The cell's half stencil, once per cell (in the order the pairs are generated: that
       // order is each disk's summation order).
-      std::size_t nbr[9];
+      // Cells next to each other in that order hold consecutive slots: they are merged into one
+      // slot range (the same pairs in the same order, fewer loops over one or two disks each).
+      std::uint32_t rb[9], re[9];
       int m = 0;
+      std::size_t last = 0;
       for (int dz = -1; dz <= 1; ++dz) {
         const int zz = cz + dz;
         if (zz < 0 || zz >= ncz) continue;
         for (int dx = -1; dx <= 1; ++dx) {
           const auto nc = static_cast<std::size_t>(zz * ncx + ((cx + dx) % ncx + ncx) % ncx);
-          if (nc >= c) nbr[m++] = nc;  // a cell below holds slots below i: those pairs are its
+          if (nc < c) continue;  // a cell below holds slots below i: those pairs are its
+          if (m > 0 && nc == last + 1) {
+            re[m - 1] = cstart[nc + 1];
+          } else {
+            rb[m] = cstart[nc];
+            re[m++] = cstart[nc + 1];
+          }
+          last = nc;
         }
       }
       for (std::uint32_t i = cstart[c]; i < cstart[c + 1]; ++i) {
         const bool mi = species[i] == kMobile;
         const double xi = x[i], zi = z[i], ri = radius[i];
         for (int u = 0; u < m; ++u) {
-          const std::size_t nc = nbr[u];
-          for (std::uint32_t j = std::max(cstart[nc], i + 1); j < cstart[nc + 1]; ++j) {
+          for (std::uint32_t j = std::max(rb[u], i + 1); j < re[u]; ++j) {
             const bool mj = species[j] == kMobile;
             if (!mi && !mj) continue;  // rigid rows
             const double ddx = min_image(xi - x[j], L);
