@@ -12,6 +12,7 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cp "$deck"/run_driven.in "$deck"/params.in "$work"/ && mkdir -p "$work/data" && cp "$deck"/data/packed_N*.data "$work/data/"
 out=bench/results/dem-vs-lammps-$(date +%Y%m%d).csv
+[ -e "$out" ] && out=bench/results/dem-vs-lammps-$(date +%Y%m%d-%H%M).csv  # a second run that day
 mkdir -p bench/results
 {
   echo "# command: bench/dem_vs_lammps.sh (REPS=$reps); revision $(git describe --always --dirty)"
