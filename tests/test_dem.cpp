@@ -312,6 +312,33 @@ TEST(DemNeighbours, TheListHoldsEveryTouchingPairAtEveryStep) {
   EXPECT_GT(e.profile.rebuilds, 5);
 }
 
+// The force evaluation splits pairs and disks over threads by shares that follow the threads'
+// measured speeds: forced to lopsided and changing splits (one thread with nothing, too), two
+// threads still give the one-thread state bit for bit.
+TEST(DemDeterminism, AnySplitOfTheForceWorkGivesTheSameState) {
+  const Packing p = walled_gas(40, 24.0, 18, 34, 1.15, 1.3, 11);
+  const WallMotion m = gas_drive(0.3);
+  Engine a(p, params(DampingMode::clipped), 1), b(p, params(DampingMode::clipped), 2);
+  a.set_wall_motion(m);
+  b.set_wall_motion(m);
+  const std::vector<std::vector<double>> splits{{0.9, 0.1}, {0.1, 0.9}, {1.0, 0.0}, {0.37, 0.63}};
+  for (std::size_t k = 0; k < 8; ++k) {
+    b.set_thread_shares(splits[k % splits.size()], splits[(k + 1) % splits.size()]);
+    a.run(400);
+    b.run(400);
+  }
+  EXPECT_GT(b.profile.contact_events, 0);
+  EXPECT_GT(b.profile.rebuilds, 3);
+  const Packing pa = a.packing(), pb = b.packing();
+  for (std::size_t i = 0; i < a.n; ++i) {
+    ASSERT_EQ(pa.x[i], pb.x[i]) << i;
+    ASSERT_EQ(pa.z[i], pb.z[i]) << i;
+    ASSERT_EQ(pa.vx[i], pb.vx[i]) << i;
+    ASSERT_EQ(pa.vz[i], pb.vz[i]) << i;
+    ASSERT_EQ(pa.w[i], pb.w[i]) << i;
+  }
+}
+
 TEST(DemDeterminism, OneAndTwoThreadsGiveBitwiseIdenticalStates) {
   const Packing p = walled_gas(20, 12.0, 9, 17, 1.15, 1.3, 5);
   const WallMotion m = gas_drive(0.3);

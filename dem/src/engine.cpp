@@ -619,15 +619,29 @@ void Engine::forces_and_kick(bool kick) {
                      wh_.data(), vxp_.data(), vzp_.data(), wp_.data(), kick_max2_.data(), h, 0.5 * params_.dt};
   double worst = 0, dv2 = 0;
   std::size_t events = 0;
+  // Each thread's pairs and disks: the shares balance.cut gives (disk cuts on whole groups).
+  const auto T = static_cast<std::size_t>(threads_);
+  std::vector<std::size_t>& pcut = pair_balance_.cut;
+  std::vector<std::size_t>& dcut = disk_balance_.cut;
+  pair_balance_.cuts(np, 1, T);
+  disk_balance_.cuts(n, kKickGroup, T);
+  std::vector<double>& pt = pair_balance_.seconds;
+  std::vector<double>& dt_sum = disk_balance_.seconds;
 #pragma omp parallel num_threads(threads_) reduction(max : worst, dv2) reduction(+ : events)
   {
-    std::size_t b = 0, e = 0;
-    thread_share(np, b, e);
-    worst = std::max(worst, pair_forces(k, b, e, events));
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    const auto c0 = std::chrono::steady_clock::now();
+    worst = std::max(worst, pair_forces(k, pcut[t], pcut[t + 1], events));
+    const auto c1 = std::chrono::steady_clock::now();
 #pragma omp barrier
-    thread_share_aligned(n, kKickGroup, b, e);
-    dv2 = std::max(dv2, sum_and_kick_range(sk, b, e));
+    const auto c2 = std::chrono::steady_clock::now();
+    dv2 = std::max(dv2, sum_and_kick_range(sk, dcut[t], dcut[t + 1]));
+    const auto c3 = std::chrono::steady_clock::now();
+    pt[t] = std::chrono::duration<double>(c1 - c0).count();
+    dt_sum[t] = std::chrono::duration<double>(c3 - c2).count();
   }
+  pair_balance_.update();
+  disk_balance_.update();
   kick_groups_valid_ = true;  // until a rebuild permutes the slots
   // The predicted and the half-step velocity of a disk differ by at most this: a pair's start
   // overlap from the predicted velocities is within dt * 2 of it of the step's path.
@@ -635,6 +649,54 @@ void Engine::forces_and_kick(bool kick) {
   profile.contact_events += static_cast<std::int64_t>(events);
   if (worst > params_.max_overlap) check_sanity(true);
   profile.force_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void Engine::set_thread_shares(const std::vector<double>& pairs, const std::vector<double>& disks) {
+  const auto T = static_cast<std::size_t>(threads_);
+  if (pairs.size() != T || disks.size() != T) throw InputError("set_thread_shares: one share per thread");
+  pair_balance_.share = pairs;
+  disk_balance_.share = disks;
+}
+
+// The split of n items over T threads by shares (equal at first), cut on multiples of `align`.
+void Engine::Balance::cuts(std::size_t items, std::size_t align, std::size_t T) {
+  if (share.size() != T) share.assign(T, 1.0 / static_cast<double>(T));
+  seconds.assign(T, 0.0);
+  cut.assign(T + 1, 0);
+  const std::size_t groups = (items + align - 1) / align;
+  double acc = 0;
+  for (std::size_t t = 1; t < T; ++t) {
+    acc += share[t - 1];
+    cut[t] = std::min(items, std::max(cut[t - 1], static_cast<std::size_t>(std::llround(acc * static_cast<double>(groups))) * align));
+  }
+  cut[T] = items;
+}
+
+// After a parallel section: each thread's speed (items per second) this time, and the shares
+// moved a tenth of the way to the ones that would have made every thread finish together. The
+// shares only decide who computes what: each item's result does not depend on them.
+void Engine::Balance::update() {
+  const std::size_t T = share.size();
+  if (T < 2) return;
+  std::vector<double> speed(T);
+  double total = 0;
+  for (std::size_t t = 0; t < T; ++t) {
+    const auto items = static_cast<double>(cut[t + 1] - cut[t]);
+    if (items <= 0) {  // a thread with nothing (set so, or too few items): back towards equal
+      for (double& v : share) v = 0.9 * v + 0.1 / static_cast<double>(T);
+      return;
+    }
+    if (!(seconds[t] > 0)) return;  // a coarse clock: keep
+    speed[t] = items / seconds[t];
+    total += speed[t];
+  }
+  double norm = 0;
+  for (std::size_t t = 0; t < T; ++t) {
+    // at least a twentieth of an equal share each, so that every thread keeps measuring
+    share[t] = std::max(0.05 / static_cast<double>(T), 0.9 * share[t] + 0.1 * speed[t] / total);
+    norm += share[t];
+  }
+  for (double& v : share) v /= norm;
 }
 
 void Engine::check_sanity(bool pairs) const {

@@ -277,6 +277,7 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
                    {"neighbour_rebuilds", e.profile.rebuilds}, {"pairs_per_particle", static_cast<double>(e.profile.pairs) / static_cast<double>(e.n)}, {"force_seconds", e.profile.force_s},
                    {"contact_events_per_pair_step", e.profile.pairs ? static_cast<double>(e.profile.contact_events) / (static_cast<double>(e.profile.pairs) * static_cast<double>(std::max<std::int64_t>(sum.steps, 1))) : 0.0},
                    {"integrate_seconds", e.profile.integrate_s}, {"neighbour_seconds", e.profile.neighbour_s},
+                   {"thread_pair_shares", e.thread_shares(false)}, {"thread_disk_shares", e.thread_shares(true)},
                    {"version", version_string()}};
   write_file_atomic(out / "dem.json", j.dump(2) + "\n");
   return sum;

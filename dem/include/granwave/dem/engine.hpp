@@ -108,6 +108,15 @@ class Engine {
   // Force of the mobile disks on the top wall, along -z (compression positive) [m g].
   [[nodiscard]] double top_wall_force() const;
   [[nodiscard]] double mean_contacts() const;  // contacts per mobile disk (walls count)
+  // Each thread's share of the pairs (or of the disks) in the force evaluation, as balanced
+  // to the threads' measured speeds (equal shares before the first step).
+  [[nodiscard]] std::vector<double> thread_shares(bool disks) const {
+    const auto& s = (disks ? disk_balance_ : pair_balance_).share;
+    return s.empty() ? std::vector<double>(static_cast<std::size_t>(threads_), 1.0 / threads_) : s;
+  }
+  // Sets those shares (one per thread, summing to 1; they go on adapting from there): for
+  // tests that the results do not depend on the split, and for experiments.
+  void set_thread_shares(const std::vector<double>& pairs, const std::vector<double>& disks);
 
   // An impulse between steps: changes a disk's velocity by (dvx, dvz, dw) at the current step
   // (the full-step velocity and the half-step one the next drift uses). The arrays below are
@@ -190,6 +199,16 @@ class Engine {
   std::vector<double> vxp_, vzp_, wp_;  // v_{n+1/2} + (dt/2) a_n, the velocities damping sees
   double max_half_kick_ = 0;             // largest |v_pred - v_{n+1/2}| of the last force sums
   std::vector<double> kick_max2_;        // the same squared, per group of 64 slots (event margins)
+  // The force evaluation's split of pairs and of disks over the threads, by shares that follow
+  // each thread's measured speed (the two cores of a shared machine can differ by 30 %); the
+  // results do not depend on the split.
+  struct Balance {
+    std::vector<double> share, seconds;
+    std::vector<std::size_t> cut;
+    void cuts(std::size_t items, std::size_t align, std::size_t T);
+    void update();
+  };
+  Balance pair_balance_, disk_balance_;
   bool kick_groups_valid_ = false;       // kick_max2_ is of the current slot order
   std::vector<std::uint32_t> first_start_, second_start_, second_pair_, sum_table_;
   std::vector<std::uint8_t> sum_overflow_;
