@@ -658,6 +658,15 @@ void Engine::set_thread_shares(const std::vector<double>& pairs, const std::vect
   disk_balance_.share = disks;
 }
 
+void Engine::thread_range(bool disks, std::size_t items, std::size_t t, std::size_t& b, std::size_t& e) const {
+  const std::vector<double> s = thread_shares(disks);
+  double before = 0;
+  for (std::size_t u = 0; u < t; ++u) before += s[u];
+  const auto at = [&](double f) { return std::min(items, static_cast<std::size_t>(std::llround(f * static_cast<double>(items)))); };
+  b = t == 0 ? 0 : at(before);
+  e = t + 1 >= s.size() ? items : std::max(b, at(before + s[t]));
+}
+
 // The split of n items over T threads by shares (equal at first), cut on multiples of `align`.
 void Engine::Balance::cuts(std::size_t items, std::size_t align, std::size_t T) {
   if (share.size() != T) share.assign(T, 1.0 / static_cast<double>(T));
@@ -746,7 +755,7 @@ double Engine::kick_drift() {
 #pragma omp parallel num_threads(threads_) reduction(max : worst)
   {
     std::size_t b = 0, e = 0;
-    thread_share(n, b, e);
+    thread_range(true, n, static_cast<std::size_t>(omp_get_thread_num()), b, e);
     worst = drift_range(x.data(), z.data(), vxh_.data(), vzh_.data(), inv_mass.data(), xb_.data(), zb_.data(),
                         params_.dt, width_, b, e);
   }

@@ -155,11 +155,13 @@ void FieldSampler::sample(const Engine& en) {
   // Per pair, then per disk over its pairs in a fixed order: independent of the thread count.
 #pragma omp parallel num_threads(en.threads())
   {
+    // Split as the engine's force evaluation is, by its threads' measured speeds.
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
     std::size_t lo = 0, hi = 0;
-    thread_share(np, lo, hi);
+    en.thread_range(false, np, t, lo, hi);
     pair_shares(ps, lo, hi);
 #pragma omp barrier
-    thread_share(n, lo, hi);
+    en.thread_range(true, n, t, lo, hi);
     disk_shares(ds, lo, hi);
   }
   const DiskCells dc{en.mass.data(), en.radius.data(), en.vx.data(), en.vz.data(), en.w.data(), en.x.data(),
@@ -168,7 +170,7 @@ void FieldSampler::sample(const Engine& en) {
 #pragma omp parallel num_threads(en.threads())
   {
     std::size_t lo = 0, hi = 0;
-    thread_share(n, lo, hi);
+    en.thread_range(true, n, static_cast<std::size_t>(omp_get_thread_num()), lo, hi);
     disk_cells(dc, lo, hi);
   }
   const std::size_t cells = nx_ * nz_;
