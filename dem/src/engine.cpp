@@ -491,8 +491,16 @@ void Engine::build_neighbours() {
   chunks_.resize(static_cast<std::size_t>(threads_));
 #pragma omp parallel num_threads(threads_)
   {
-    std::size_t cb = 0, ce = 0;
-    thread_share(static_cast<std::size_t>(cells), cb, ce);
+    // The cells whose slots start in the thread's share of the disks (balanced by the threads'
+    // measured speeds, as the force evaluation): any contiguous split gives the same list.
+    std::size_t sb = 0, se = 0;
+    const auto tid = static_cast<std::size_t>(omp_get_thread_num());
+    thread_range(true, n, tid, sb, se);
+    const auto first_cell = [&](std::size_t slot) {
+      return static_cast<std::size_t>(std::lower_bound(cstart.begin(), cstart.begin() + cells, slot) - cstart.begin());
+    };
+    const std::size_t cb = tid == 0 ? 0 : first_cell(sb);
+    const std::size_t ce = tid + 1 == chunks_.size() ? static_cast<std::size_t>(cells) : first_cell(se);
     Chunk& ch_out = chunks_[static_cast<std::size_t>(omp_get_thread_num())];
     ch_out.clear();
     const double skin = params_.skin, L = width_;
