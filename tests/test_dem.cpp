@@ -2,6 +2,7 @@
 // sliding on a wall spinning up into rolling, energy and momentum conservation of an elastic,
 // frictionless gas, and bitwise determinism across thread counts.
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <algorithm>
 #include <cmath>
@@ -329,6 +330,33 @@ TEST(DemDeterminism, AnySplitOfTheForceWorkGivesTheSameState) {
   }
   EXPECT_GT(b.profile.contact_events, 0);
   EXPECT_GT(b.profile.rebuilds, 3);
+  const Packing pa = a.packing(), pb = b.packing();
+  for (std::size_t i = 0; i < a.n; ++i) {
+    ASSERT_EQ(pa.x[i], pb.x[i]) << i;
+    ASSERT_EQ(pa.z[i], pb.z[i]) << i;
+    ASSERT_EQ(pa.vx[i], pb.vx[i]) << i;
+    ASSERT_EQ(pa.vz[i], pb.vz[i]) << i;
+    ASSERT_EQ(pa.w[i], pb.w[i]) << i;
+  }
+}
+
+// An engine asked for two threads that gets a team of one (here: called from inside a parallel
+// region with nesting off; OMP_THREAD_LIMIT does the same) still covers every pair and disk.
+TEST(DemDeterminism, ASmallerTeamThanAskedGivesTheSameState) {
+  const Packing p = walled_gas(40, 24.0, 18, 34, 1.15, 1.3, 13);
+  const WallMotion m = gas_drive(0.3);
+  Engine a(p, params(DampingMode::clipped), 1), b(p, params(DampingMode::clipped), 2);
+  a.set_wall_motion(m);
+  b.set_wall_motion(m);
+  a.run(1500);
+  b.run(500);  // two threads, shares balanced to them
+  const int levels = omp_get_max_active_levels();
+  omp_set_max_active_levels(1);
+#pragma omp parallel num_threads(2)
+#pragma omp single
+  b.run(1000);  // its regions get one thread each
+  omp_set_max_active_levels(levels);
+  EXPECT_GT(b.profile.rebuilds, 2);
   const Packing pa = a.packing(), pb = b.packing();
   for (std::size_t i = 0; i < a.n; ++i) {
     ASSERT_EQ(pa.x[i], pb.x[i]) << i;

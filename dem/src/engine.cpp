@@ -489,6 +489,7 @@ void Engine::build_neighbours() {
   // same for any thread count.
   // Per-thread chunks kept between rebuilds (no allocation, no page faults once grown).
   chunks_.resize(static_cast<std::size_t>(threads_));
+  for (Chunk& c : chunks_) c.clear();  // all of them: a smaller team than asked leaves some unused
 #pragma omp parallel num_threads(threads_)
   {
     // The cells whose slots start in the thread's share of the disks (balanced by the threads'
@@ -500,9 +501,8 @@ void Engine::build_neighbours() {
       return static_cast<std::size_t>(std::lower_bound(cstart.begin(), cstart.begin() + cells, slot) - cstart.begin());
     };
     const std::size_t cb = tid == 0 ? 0 : first_cell(sb);
-    const std::size_t ce = tid + 1 == chunks_.size() ? static_cast<std::size_t>(cells) : first_cell(se);
-    Chunk& ch_out = chunks_[static_cast<std::size_t>(omp_get_thread_num())];
-    ch_out.clear();
+    const std::size_t ce = tid + 1 == static_cast<std::size_t>(omp_get_num_threads()) ? static_cast<std::size_t>(cells) : first_cell(se);
+    Chunk& ch_out = chunks_[tid];
     const double skin = params_.skin, L = width_;
     for (std::size_t c = cb; c < ce; ++c) {
       const int cx = static_cast<int>(c) % ncx, cz = static_cast<int>(c) / ncx;
@@ -638,12 +638,17 @@ void Engine::forces_and_kick(bool kick) {
 #pragma omp parallel num_threads(threads_) reduction(max : worst, dv2) reduction(+ : events)
   {
     const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    std::size_t pb = pcut[t], pe = pcut[t + 1], db = dcut[t], de = dcut[t + 1];
+    if (static_cast<std::size_t>(omp_get_num_threads()) != T) {  // a smaller team than asked
+      thread_share(np, pb, pe);                                   // (OMP_THREAD_LIMIT, nesting):
+      thread_share_aligned(n, kKickGroup, db, de);                // equal shares of it
+    }
     const auto c0 = std::chrono::steady_clock::now();
-    worst = std::max(worst, pair_forces(k, pcut[t], pcut[t + 1], events));
+    worst = std::max(worst, pair_forces(k, pb, pe, events));
     const auto c1 = std::chrono::steady_clock::now();
 #pragma omp barrier
     const auto c2 = std::chrono::steady_clock::now();
-    dv2 = std::max(dv2, sum_and_kick_range(sk, dcut[t], dcut[t + 1]));
+    dv2 = std::max(dv2, sum_and_kick_range(sk, db, de));
     const auto c3 = std::chrono::steady_clock::now();
     pt[t] = std::chrono::duration<double>(c1 - c0).count();
     dt_sum[t] = std::chrono::duration<double>(c3 - c2).count();
@@ -668,6 +673,10 @@ void Engine::set_thread_shares(const std::vector<double>& pairs, const std::vect
 
 void Engine::thread_range(bool disks, std::size_t items, std::size_t t, std::size_t& b, std::size_t& e) const {
   const std::vector<double> s = thread_shares(disks);
+  if (static_cast<std::size_t>(omp_get_num_threads()) != s.size()) {  // a smaller team than asked
+    thread_share(items, b, e);
+    return;
+  }
   double before = 0;
   for (std::size_t u = 0; u < t; ++u) before += s[u];
   const auto at = [&](double f) { return std::min(items, static_cast<std::size_t>(std::llround(f * static_cast<double>(items)))); };
