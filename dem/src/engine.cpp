@@ -672,9 +672,9 @@ void Engine::set_thread_shares(const std::vector<double>& pairs, const std::vect
 }
 
 void Engine::thread_range(bool disks, std::size_t items, std::size_t t, std::size_t& b, std::size_t& e) const {
-  const std::vector<double> s = thread_shares(disks);
-  if (static_cast<std::size_t>(omp_get_num_threads()) != s.size()) {  // a smaller team than asked
-    thread_share(items, b, e);
+  const std::vector<double>& s = (disks ? disk_balance_ : pair_balance_).share;
+  if (static_cast<std::size_t>(omp_get_num_threads()) != s.size()) {  // a smaller team than asked,
+    thread_share(items, b, e);                                         // or before the first step
     return;
   }
   double before = 0;
