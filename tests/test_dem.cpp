@@ -313,6 +313,15 @@ TEST(DemNeighbours, TheListHoldsEveryTouchingPairAtEveryStep) {
   EXPECT_GT(e.profile.rebuilds, 5);
 }
 
+// Two engines' states (positions, velocities, spins, in particle order) equal bit for bit.
+static ::testing::AssertionResult same_state(const Engine& a, const Engine& b) {
+  const Packing pa = a.packing(), pb = b.packing();
+  for (std::size_t i = 0; i < pa.size(); ++i)
+    if (pa.x[i] != pb.x[i] || pa.z[i] != pb.z[i] || pa.vx[i] != pb.vx[i] || pa.vz[i] != pb.vz[i] || pa.w[i] != pb.w[i])
+      return ::testing::AssertionFailure() << "particle " << i << " differs";
+  return ::testing::AssertionSuccess();
+}
+
 // The force evaluation splits pairs and disks over threads by shares that follow the threads'
 // measured speeds: forced to lopsided and changing splits (one thread with nothing, too), two
 // threads still give the one-thread state bit for bit.
@@ -330,14 +339,7 @@ TEST(DemDeterminism, AnySplitOfTheForceWorkGivesTheSameState) {
   }
   EXPECT_GT(b.profile.contact_events, 0);
   EXPECT_GT(b.profile.rebuilds, 3);
-  const Packing pa = a.packing(), pb = b.packing();
-  for (std::size_t i = 0; i < a.n; ++i) {
-    ASSERT_EQ(pa.x[i], pb.x[i]) << i;
-    ASSERT_EQ(pa.z[i], pb.z[i]) << i;
-    ASSERT_EQ(pa.vx[i], pb.vx[i]) << i;
-    ASSERT_EQ(pa.vz[i], pb.vz[i]) << i;
-    ASSERT_EQ(pa.w[i], pb.w[i]) << i;
-  }
+  ASSERT_TRUE(same_state(a, b));
 }
 
 // An engine asked for two threads that gets a team of one (here: called from inside a parallel
@@ -357,14 +359,7 @@ TEST(DemDeterminism, ASmallerTeamThanAskedGivesTheSameState) {
   b.run(1000);  // its regions get one thread each
   omp_set_max_active_levels(levels);
   EXPECT_GT(b.profile.rebuilds, 2);
-  const Packing pa = a.packing(), pb = b.packing();
-  for (std::size_t i = 0; i < a.n; ++i) {
-    ASSERT_EQ(pa.x[i], pb.x[i]) << i;
-    ASSERT_EQ(pa.z[i], pb.z[i]) << i;
-    ASSERT_EQ(pa.vx[i], pb.vx[i]) << i;
-    ASSERT_EQ(pa.vz[i], pb.vz[i]) << i;
-    ASSERT_EQ(pa.w[i], pb.w[i]) << i;
-  }
+  ASSERT_TRUE(same_state(a, b));
 }
 
 TEST(DemDeterminism, OneAndTwoThreadsGiveBitwiseIdenticalStates) {
@@ -375,11 +370,5 @@ TEST(DemDeterminism, OneAndTwoThreadsGiveBitwiseIdenticalStates) {
   b.set_wall_motion(m);
   a.run(5000);
   b.run(5000);
-  const Packing pa = a.packing(), pb = b.packing();
-  for (std::size_t i = 0; i < a.n; ++i) {
-    ASSERT_EQ(pa.x[i], pb.x[i]);
-    ASSERT_EQ(pa.z[i], pb.z[i]);
-    ASSERT_EQ(pa.vx[i], pb.vx[i]);
-    ASSERT_EQ(pa.w[i], pb.w[i]);
-  }
+  ASSERT_TRUE(same_state(a, b));
 }

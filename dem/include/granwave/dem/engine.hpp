@@ -209,6 +209,7 @@ class Engine {
     std::vector<double> share, seconds;
     std::vector<std::size_t> cut;
     void cuts(std::size_t items, std::size_t align, std::size_t T);
+    static std::size_t share_cut(const std::vector<double>& share, std::size_t t, std::size_t items, std::size_t align);
     void update();
   };
   Balance pair_balance_, disk_balance_;
