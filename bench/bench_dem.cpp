@@ -48,7 +48,7 @@ void BM_DrivenStep(benchmark::State& state) {
   const std::int64_t steps = 400;
   for (auto _ : state) {
     for (std::int64_t k = 1; k <= steps; ++k) {
-      e.step();
+      e.step(k % 4 == 0);  // full where the sampler reads, as granwave dem runs it
       if (k % 4 == 0) s.sample(e);
     }
   }

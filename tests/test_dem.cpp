@@ -7,9 +7,11 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <stdexcept>
 
 #include "granwave/dem/contact.hpp"
 #include "granwave/dem/engine.hpp"
+#include "granwave/dem/measure.hpp"
 
 using namespace granwave::dem;
 
@@ -360,6 +362,41 @@ TEST(DemDeterminism, ASmallerTeamThanAskedGivesTheSameState) {
   omp_set_max_active_levels(levels);
   EXPECT_GT(b.profile.rebuilds, 2);
   ASSERT_TRUE(same_state(a, b));
+}
+
+// Steps that leave out the full-step velocities and forces (step(false); run() does all but
+// its last so) change nothing else: after a full step the whole checkpoint state (forces and
+// rebuild positions too) equals that of an engine that wrote them at every step, across
+// rebuilds made while they were stale. In between, reading them is refused.
+TEST(DemDeterminism, StepsWithoutTheFullStepStateChangeNothing) {
+  const Packing p = walled_gas(40, 24.0, 18, 34, 1.15, 1.3, 17);
+  const WallMotion m = gas_drive(0.3);
+  Engine a(p, params(DampingMode::clipped), 1), b(p, params(DampingMode::clipped), 2);
+  a.set_wall_motion(m);
+  b.set_wall_motion(m);
+  for (int s = 0; s < 3000; ++s) a.step();
+  b.run(1000);
+  for (int s = 0; s < 1999; ++s) b.step(s % 7 == 3 && s < 1990);
+  EXPECT_FALSE(b.full_state());
+  EXPECT_THROW((void)b.state(), std::logic_error);
+  EXPECT_THROW((void)b.kinetic_energy(), std::logic_error);
+  EXPECT_THROW(b.add_velocity(0, 1.0, 0.0), std::logic_error);
+  FieldSampler sampler(4, 4, b.width(), b.z_bot(), b.z_top());
+  EXPECT_THROW(sampler.sample(b), std::logic_error);
+  b.step();
+  ASSERT_TRUE(b.full_state());
+  EXPECT_GT(b.profile.rebuilds, 5);
+  const DynamicState sa = a.state(), sb = b.state();
+  EXPECT_EQ(sa.x, sb.x);
+  EXPECT_EQ(sa.z, sb.z);
+  EXPECT_EQ(sa.vx, sb.vx);
+  EXPECT_EQ(sa.vz, sb.vz);
+  EXPECT_EQ(sa.w, sb.w);
+  EXPECT_EQ(sa.fx, sb.fx);
+  EXPECT_EQ(sa.fz, sb.fz);
+  EXPECT_EQ(sa.tq, sb.tq);
+  EXPECT_EQ(sa.xb, sb.xb);
+  EXPECT_EQ(sa.zb, sb.zb);
 }
 
 TEST(DemDeterminism, OneAndTwoThreadsGiveBitwiseIdenticalStates) {

@@ -7,6 +7,8 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 #include "granwave/core/errors.hpp"
 #include "kernels.hpp"
@@ -287,8 +289,10 @@ struct SumKernel {
 
 // Also the next step's first half kick and the velocities predicted at its end (written here,
 // beside the full-step ones, so kick_drift only drifts); returns the largest |h a|^2, and
-// writes each group's into group_max2 (b is a multiple of kKickGroup).
-GW_CLONES double sum_and_kick_range(const SumKernel& k, std::size_t b, std::size_t e) {
+// writes each group's into group_max2 (b is a multiple of kKickGroup). kFull: also write the
+// full-step velocities and the forces (the same arithmetic either way).
+template <bool kFull>
+[[gnu::always_inline]] inline double sum_and_kick_body(const SumKernel& k, std::size_t b, std::size_t e) {
   const std::uint32_t* __restrict tab = k.table;
   const std::uint8_t* __restrict ovf = k.overflow;
   const auto* __restrict pf = reinterpret_cast<const V4*>(k.pf);
@@ -310,18 +314,22 @@ GW_CLONES double sum_and_kick_range(const SumKernel& k, std::size_t b, std::size
           c += pf[k.second_pair[q]];
       }
       const double sx = a[0] - c[0], sz = a[1] - c[1], st = a[2] + c[3];
-      Fx[i] = sx;
-      Fz[i] = sz;
-      T[i] = st;
+      if constexpr (kFull) {
+        Fx[i] = sx;
+        Fz[i] = sz;
+        T[i] = st;
+      }
       // v_n = v_{n-1/2} + (h_end F) / m (walls: inv_mass = 0, their velocities set by place_walls);
       // then v_{n+1/2} = v_n + a and the prediction v_{n+1/2} + a, a = (h F) / m: the same
       // operations, in the same order, as two separate kicks.
       const double fvx = vxh[i] + h_end * sx * im[i];
       const double fvz = vzh[i] + h_end * sz * im[i];
       const double fw = wh[i] + h_end * st * ii[i];
-      vx[i] = fvx;
-      vz[i] = fvz;
-      w[i] = fw;
+      if constexpr (kFull) {
+        vx[i] = fvx;
+        vz[i] = fvz;
+        w[i] = fw;
+      }
       const double ax = next_half_kick(fvx, sx, im[i], h, vxh[i], vxp[i]);
       const double az = next_half_kick(fvz, sz, im[i], h, vzh[i], vzp[i]);
       next_half_kick(fw, st, ii[i], h, wh[i], wp[i]);
@@ -331,6 +339,14 @@ GW_CLONES double sum_and_kick_range(const SumKernel& k, std::size_t b, std::size
     dv2 = std::max(dv2, gm);
   }
   return dv2;
+}
+
+// The two variants, each with the AVX2 clone (an always-inline body takes its caller's target).
+GW_CLONES double sum_and_kick_full(const SumKernel& k, std::size_t b, std::size_t e) {
+  return sum_and_kick_body<true>(k, b, e);
+}
+GW_CLONES double sum_and_kick_half(const SumKernel& k, std::size_t b, std::size_t e) {
+  return sum_and_kick_body<false>(k, b, e);
 }
 
 }  // namespace
@@ -428,9 +444,11 @@ void Engine::sort_by_cell(const std::vector<int>& cell, int cells) {
     }
   }
   // Permute every per-slot array through one scratch buffer, the arrays split over threads.
-  std::vector<std::vector<double>*> dbl{&x, &z, &vx, &vz, &w, &fx, &fz, &tq, &radius, &mass,
-                                        &inv_mass, &inv_inertia, &x0, &z0, &drive_shape_,
-                                        &vxp_, &vzp_, &wp_, &vxh_, &vzh_, &wh_};
+  // (The full-step velocities and forces only when they are current: a step that is not full
+  // leaves them stale, and the next full one writes them all.)
+  std::vector<std::vector<double>*> dbl{&x, &z, &radius, &mass, &inv_mass, &inv_inertia, &x0, &z0,
+                                        &drive_shape_, &vxp_, &vzp_, &wp_, &vxh_, &vzh_, &wh_};
+  if (full_state_) dbl.insert(dbl.end(), {&vx, &vz, &w, &fx, &fz, &tq});
   scratch_.resize(static_cast<std::size_t>(threads_));
 #pragma omp parallel num_threads(threads_)
   {
@@ -609,7 +627,7 @@ void Engine::build_neighbours() {
 // half kick (each thread a range of disks). Each disk sums its pairs in one fixed order and is
 // kicked only when every force on it is known, so the result does not depend on the thread
 // count.
-void Engine::forces_and_kick(bool kick) {
+void Engine::forces_and_kick(bool kick, bool full) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t np = pi.size();
   const PairKernel k{x.data(), z.data(), vxh_.data(), vzh_.data(), wh_.data(), radius.data(),
@@ -648,7 +666,7 @@ void Engine::forces_and_kick(bool kick) {
     const auto c1 = std::chrono::steady_clock::now();
 #pragma omp barrier
     const auto c2 = std::chrono::steady_clock::now();
-    dv2 = std::max(dv2, sum_and_kick_range(sk, db, de));
+    dv2 = std::max(dv2, full ? sum_and_kick_full(sk, db, de) : sum_and_kick_half(sk, db, de));
     const auto c3 = std::chrono::steady_clock::now();
     pt[t] = std::chrono::duration<double>(c1 - c0).count();
     dt_sum[t] = std::chrono::duration<double>(c3 - c2).count();
@@ -656,12 +674,18 @@ void Engine::forces_and_kick(bool kick) {
   pair_balance_.update();
   disk_balance_.update();
   kick_groups_valid_ = true;  // until a rebuild permutes the slots
+  full_state_ = full;
   // The predicted and the half-step velocity of a disk differ by at most this: a pair's start
   // overlap from the predicted velocities is within dt * 2 of it of the step's path.
   max_half_kick_ = std::sqrt(dv2);
   profile.contact_events += static_cast<std::int64_t>(events);
   if (worst > params_.max_overlap) check_sanity(true);
   profile.force_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void Engine::require_full_state(const char* what) const {
+  if (!full_state_)
+    throw std::logic_error(std::string(what) + ": the last step was not full (step(true) writes the full-step velocities and forces)");
 }
 
 void Engine::set_thread_shares(const std::vector<double>& pairs, const std::vector<double>& disks) {
@@ -780,7 +804,7 @@ double Engine::kick_drift() {
   return worst;
 }
 
-void Engine::step() {
+void Engine::step(bool full) {
   const auto t0 = std::chrono::steady_clock::now();
   const double dt = params_.dt;
   double moved = kick_drift();
@@ -799,7 +823,7 @@ void Engine::step() {
     check_sanity(false);  // overlaps are checked by every force evaluation
     build_neighbours();
   }
-  forces_and_kick(true);
+  forces_and_kick(true, full);
   ++steps_;
   // A non-finite state can slip past the displacement test (max drops a NaN), and rebuilds,
   // which check, come only with displacement: check the state every 1,024 steps as well.
@@ -807,6 +831,7 @@ void Engine::step() {
 }
 
 void Engine::add_velocity(std::size_t i, double dvx, double dvz, double dw) {
+  require_full_state("Engine::add_velocity");
   vx[i] += dvx;
   vz[i] += dvz;
   w[i] += dw;
@@ -819,6 +844,7 @@ void Engine::add_velocity(std::size_t i, double dvx, double dvz, double dw) {
 }
 
 DynamicState Engine::state() const {
+  require_full_state("Engine::state");
   DynamicState s;
   auto by_id = [&](const std::vector<double>& v) {
     std::vector<double> o(n);
@@ -843,6 +869,7 @@ void Engine::restore(double time, std::int64_t steps, const DynamicState& s) {
     if (v->size() != n) throw InputError("checkpoint holds " + std::to_string(v->size()) + " particles, the packing " + std::to_string(n));
   time_ = time;
   steps_ = steps;
+  full_state_ = true;  // the checkpoint's full-step velocities and forces, set below
   auto from_id = [&](std::vector<double>& v, const std::vector<double>& src) {
     for (std::size_t k = 0; k < n; ++k) v[k] = src[id[k]];
   };
@@ -873,6 +900,7 @@ void Engine::restore(double time, std::int64_t steps, const DynamicState& s) {
 }
 
 Packing Engine::packing() const {
+  require_full_state("Engine::packing");
   Packing p;
   p.width = width_;
   p.z_bot = z_bot_;
@@ -898,6 +926,7 @@ Packing Engine::packing() const {
 }
 
 double Engine::kinetic_energy() const {
+  require_full_state("Engine::kinetic_energy");
   double e = 0;
   for (std::size_t i = 0; i < n; ++i)
     if (species[i] == kMobile)
@@ -907,6 +936,7 @@ double Engine::kinetic_energy() const {
 }
 
 double Engine::translational_kinetic_energy() const {
+  require_full_state("Engine::translational_kinetic_energy");
   double e = 0;
   for (std::size_t i = 0; i < n; ++i)
     if (species[i] == kMobile) e += 0.5 * mass[i] * (vx[i] * vx[i] + vz[i] * vz[i]);
@@ -923,6 +953,7 @@ double Engine::elastic_energy() const {
 }
 
 double Engine::momentum_x() const {
+  require_full_state("Engine::momentum_x");
   double m = 0;
   for (std::size_t i = 0; i < n; ++i)
     if (species[i] == kMobile) m += mass[i] * vx[i];
@@ -930,6 +961,7 @@ double Engine::momentum_x() const {
 }
 
 double Engine::top_wall_force() const {
+  require_full_state("Engine::top_wall_force");
   double f = 0;
   for (std::size_t i = 0; i < n; ++i)
     if (species[i] == kTopWall) f += fz[i];  // pushed up by the packing: compression > 0

@@ -129,6 +129,7 @@ FieldSampler::FieldSampler(std::size_t nx, std::size_t nz, double width, double 
       acc_(specs().size() * nx * nz, 0.0), occupied_(nx * nz, 0.0) {}
 
 void FieldSampler::sample(const Engine& en) {
+  en.require_full_state("FieldSampler::sample");
   const std::size_t n = en.n;
   e.resize(n);
   k.resize(n);
@@ -221,6 +222,7 @@ void FieldSampler::finish_window(std::vector<std::vector<double>>& frames) {
 }
 
 void write_snapshot_vtk(const std::string& file, const Engine& en, const FieldSampler& s) {
+  en.require_full_state("write_snapshot_vtk");
   std::ostringstream os;
   os.precision(9);
   std::size_t m = 0;

@@ -209,15 +209,18 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
   const auto t0 = clock::now();
   std::vector<std::vector<double>> frames;
   for (std::int64_t s = start_step + 1; s <= total_steps; ++s) {
-    e.step();
-    if (s % c.dem.sample_interval == 0) sampler.sample(e);
+    const bool sample = s % c.dem.sample_interval == 0;
     const bool snapshot = (snap_step >= 0 && s == std::max<std::int64_t>(1, snap_step)) ||
                           (snap_every > 0 && snap_step >= 0 && s > snap_step && (s - snap_step) % snap_every == 0);
+    const bool window_end = s % settings.steps_per_window == 0;  // a checkpoint may follow
+    // The full-step velocities and forces only where something reads them.
+    e.step(sample || snapshot || window_end || s == total_steps);
+    if (sample) sampler.sample(e);
     if (snapshot) {
       if (s % c.dem.sample_interval != 0) sampler.sample(e);
       write_snapshot_vtk((out / ("snapshot_" + std::to_string(s) + ".vtk")).string(), e, sampler);
     }
-    if (s % settings.steps_per_window == 0) {
+    if (window_end) {
       sampler.finish_window(frames);
       const double w0 = static_cast<double>(written) * settings.period / static_cast<double>(W);
       const double bounds[2] = {w0 * tm, (w0 + settings.period / static_cast<double>(W)) * tm};

@@ -84,10 +84,20 @@ class Engine {
   Engine(const Packing& packing, const EngineParams& params, int threads = 1);
 
   void set_wall_motion(const WallMotion& m);
-  void step();
+  // One step. `full`: also write the full-step velocities (vx, vz, w) and forces (fx, fz, tq)
+  // at its end; without it they keep their last values (3 + 3 of the force sums' 12 written
+  // streams saved) and state(), packing(), the energies, the forces and the field sampler
+  // refuse to read them until a full step. The dynamics does not depend on it: it runs on the
+  // half-step and predicted velocities.
+  void step(bool full = true);
+  // `steps` steps, the last one full.
   void run(std::int64_t steps) {
-    for (std::int64_t s = 0; s < steps; ++s) step();
+    for (std::int64_t s = 0; s < steps; ++s) step(s + 1 == steps);
   }
+  // Whether vx, vz, w, fx, fz, tq are the current step's (the last step was full).
+  [[nodiscard]] bool full_state() const { return full_state_; }
+  // Throws std::logic_error naming `what` unless full_state().
+  void require_full_state(const char* what) const;
 
   // Current state as a packing (walls included), in the packing's particle order.
   [[nodiscard]] Packing packing() const;
@@ -172,7 +182,9 @@ class Engine {
   double kick_drift();  // drift (the half kick was made with the last sums); returns the largest squared displacement since the rebuild
   void build_neighbours();
   void sort_by_cell(const std::vector<int>& cell, int cells);
-  void forces_and_kick(bool kick);  // pair forces, per-particle sums, then (if kick) a half kick
+  // Pair forces, per-particle sums, then (if kick) a half kick; the full-step velocities and
+  // forces written if full.
+  void forces_and_kick(bool kick, bool full = true);
   void check_sanity(bool pairs) const;  // pairs: also every pair's overlap
 
   EngineParams params_;
@@ -214,6 +226,7 @@ class Engine {
   };
   Balance pair_balance_, disk_balance_;
   bool kick_groups_valid_ = false;       // kick_max2_ is of the current slot order
+  bool full_state_ = true;               // vx, vz, w, fx, fz, tq are of the current step
   std::vector<std::uint32_t> first_start_, second_start_, second_pair_, sum_table_;
   std::vector<std::uint8_t> sum_overflow_;
 };
