@@ -48,7 +48,8 @@ void BM_DrivenStep(benchmark::State& state) {
   const std::int64_t steps = 400;
   for (auto _ : state) {
     for (std::int64_t k = 1; k <= steps; ++k) {
-      e.step(k % 4 == 0);  // full where the sampler reads, as granwave dem runs it
+      // As granwave dem runs it: the state and contact sums where the sampler reads them.
+      e.step(k % 4 == 0 ? dem::Engine::Output::contacts : dem::Engine::Output::dynamics);
       if (k % 4 == 0) s.sample(e);
     }
   }

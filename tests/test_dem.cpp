@@ -376,7 +376,7 @@ TEST(DemDeterminism, StepsWithoutTheFullStepStateChangeNothing) {
   b.set_wall_motion(m);
   for (int s = 0; s < 3000; ++s) a.step();
   b.run(1000);
-  for (int s = 0; s < 1999; ++s) b.step(s % 7 == 3 && s < 1990);
+  for (int s = 0; s < 1999; ++s) b.step(s % 7 == 3 && s < 1990 ? Engine::Output::state : Engine::Output::dynamics);
   EXPECT_FALSE(b.full_state());
   EXPECT_THROW((void)b.state(), std::logic_error);
   EXPECT_THROW((void)b.kinetic_energy(), std::logic_error);
@@ -397,6 +397,50 @@ TEST(DemDeterminism, StepsWithoutTheFullStepStateChangeNothing) {
   EXPECT_EQ(sa.tq, sb.tq);
   EXPECT_EQ(sa.xb, sb.xb);
   EXPECT_EQ(sa.zb, sb.zb);
+}
+
+// The contact sums made within the force evaluation (Output::contacts: shares from the
+// kernel's block geometry, recomputed for pairs given the contact-event kick, summed by the
+// force sums) equal those computed afterwards from the stored forces, bit for bit, at every
+// step of a driven gas with contact events; one and two threads alike.
+TEST(DemContactSums, MadeInTheForceEvaluationOrAfterwardsTheyAreTheSame) {
+  const Packing p = walled_gas(40, 24.0, 18, 34, 1.15, 1.3, 19);
+  const WallMotion m = gas_drive(0.3);
+  Engine a(p, params(DampingMode::clipped), 2), b(p, params(DampingMode::clipped), 1);
+  a.set_wall_motion(m);
+  b.set_wall_motion(m);
+  a.run(500);
+  b.run(500);
+  const std::int64_t events0 = a.profile.contact_events;
+  std::size_t touching = 0;
+  for (int s = 0; s < 600; ++s) {
+    a.step(Engine::Output::contacts);
+    b.step(Engine::Output::state);
+    const Engine::ContactSums &ca = a.contact_sums(), &cb = b.contact_sums();
+    ASSERT_EQ(ca.e, cb.e) << "step " << s;
+    ASSERT_EQ(ca.f, cb.f) << "step " << s;
+    ASSERT_EQ(ca.sxx, cb.sxx) << "step " << s;
+    ASSERT_EQ(ca.sxz, cb.sxz) << "step " << s;
+    ASSERT_EQ(ca.szz, cb.szz) << "step " << s;
+    for (const double e : ca.e) touching += e > 0;
+  }
+  EXPECT_GT(a.profile.contact_events - events0, 20);
+  EXPECT_GT(touching, 600u * 100u);
+  // And they are what their definition gives, pair by pair, at the last step.
+  const Engine::ContactSums& cs = a.contact_sums();
+  std::vector<double> e(a.n, 0.0), f(a.n, 0.0);
+  for (std::size_t q = 0; q < a.pi.size(); ++q) {
+    const double d = a.overlap(q);
+    const double fm = std::hypot(a.pf[q].fx, a.pf[q].fz);
+    for (const std::uint32_t i : {a.pi[q], a.pj[q]}) {
+      e[i] += 0.25 * a.params().disk.kn * d * d;
+      f[i] += fm;
+    }
+  }
+  for (std::size_t i = 0; i < a.n; ++i) {
+    EXPECT_NEAR(cs.e[i], e[i], 1e-12 * (1 + e[i]));
+    EXPECT_NEAR(cs.f[i], f[i], 1e-12 * (1 + f[i]));
+  }
 }
 
 TEST(DemDeterminism, OneAndTwoThreadsGiveBitwiseIdenticalStates) {

@@ -65,7 +65,20 @@ struct PairKernel {
   // each block of pairs takes its own (smaller) margin over the slots its pairs touch.
   const double* group_max2;
   DampingMode mode;
+  // Or null: per pair the shares of the contact sums (pair_share), from the final forces.
+  double *q, *qzz;
 };
+
+// One pair's shares of the contact sums (Engine::contact_sums) from its overlap d (0 apart),
+// branch vector (rx, rz) = r_i - r_j and force (fx, fz) on i, into q[0..3] (e, |F|, xx, xz)
+// and qzz; both disks of the pair get the same (r_ji (x) F_ji = r_ij (x) F_ij).
+inline void pair_share(double d, double rx, double rz, double fx, double fz, double kn, double* q, double& qzz) {
+  q[0] = 0.25 * kn * d * d;  // half of the spring's energy to each disk
+  q[1] = std::sqrt(fx * fx + fz * fz);  // hypot is a slow call
+  q[2] = 0.5 * rx * fx;
+  q[3] = 0.25 * (rx * fz + rz * fx);
+  qzz = 0.5 * rz * fz;
+}
 
 // Slots per group of the sums' largest half kick (the contact-event margin's resolution).
 constexpr std::size_t kKickGroup = 64;
@@ -83,7 +96,10 @@ constexpr double kMarginFloor = 1e-12;
 // that do the contact-event kick (contact.hpp, docs/dem.md). Returns the largest overlap.
 std::size_t contact_events(const PairKernel& k, std::size_t b0, std::size_t nb, const double* marks);
 
-GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e, std::size_t& events) {
+// kShares: also each pair's shares of the contact sums (k.q, k.qzz), from the block's
+// geometry in L1 (no gathers of their own).
+template <bool kShares>
+[[gnu::always_inline]] inline double pair_forces_body(const PairKernel& k, std::size_t b, std::size_t e, std::size_t& events) {
   const double L = k.L, kn = k.kn, fn_floor = k.fn_floor, h = k.h;
   const bool clipped = k.mode == DampingMode::clipped;
   const double *__restrict x = k.x, *__restrict z = k.z, *__restrict vx = k.vxp, *__restrict vz = k.vzp,
@@ -99,6 +115,8 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e, 
   constexpr std::size_t kBlock = 128;
   alignas(64) double bnx[kBlock], bnz[kBlock], brr[kBlock], br2[kBlock];
   alignas(64) double bev[kBlock];  // the block's contact-event marks
+  alignas(64) double bdx[kShares ? kBlock : 1], bdz[kShares ? kBlock : 1];  // branch vectors
+  double *__restrict oq = k.q, *__restrict oqzz = k.qzz;
   for (std::size_t b0 = b; b0 < e; b0 += kBlock) {
     const std::size_t nb = std::min(kBlock, e - b0);
 #pragma omp simd
@@ -113,6 +131,10 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e, 
       bnz[q] = dz * inv;
       brr[q] = rr;
       br2[q] = r2;
+      if constexpr (kShares) {
+        bdx[q] = dx;
+        bdz[q] = dz;
+      }
     }
     // The block's margin: the predicted and the half-step velocity of a disk differ by its
     // half kick |h a|, so a pair's start overlap from the one is within h (|h a_i| + |h a_j|)
@@ -159,16 +181,26 @@ GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e, 
       bev[q] = ev;
       marked = std::max(marked, ev);
       // Torques: tau = -(R - delta/2) F_t on both disks.
-      opf[p].fx = touching ? fn * nx - ft * nz : 0.0;
-      opf[p].fz = touching ? fn * nz + ft * nx : 0.0;
+      const double fx = touching ? fn * nx - ft * nz : 0.0;
+      const double fz = touching ? fn * nz + ft * nx : 0.0;
+      opf[p].fx = fx;
+      opf[p].fz = fz;
       opf[p].ti = touching ? -(ri - 0.5 * dl) * ft : 0.0;
       opf[p].tj = touching ? -(rj - 0.5 * dl) * ft : 0.0;
       worst = std::max(worst, touching ? dl : 0.0);
+      if constexpr (kShares) pair_share(touching ? dl : 0.0, bdx[q], bdz[q], fx, fz, kn, oq + 4 * p, oqzz[p]);
     }
     // The few blocks with a marked pair (a scan of every pair's mark cost 4 % of a step).
     if (marked != 0) events += contact_events(k, b0, nb, bev);
   }
   return worst;
+}
+
+GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e, std::size_t& events) {
+  return pair_forces_body<false>(k, b, e, events);
+}
+GW_CLONES double pair_forces_shares(const PairKernel& k, std::size_t b, std::size_t e, std::size_t& events) {
+  return pair_forces_body<true>(k, b, e, events);
 }
 
 // The contact-event kick (contact_step, in the pair's normal coordinate) for a pair that
@@ -206,6 +238,11 @@ bool event_kick(const PairKernel& k, std::size_t p) {
   const double ft_mean = sgn * std::min(visc * cs.span, m * std::abs(f_mean));
   const double kft = ft_mean - 0.5 * ft0 + 0.5 * ft1;
   k.pf[p] = {kfn * nx - kft * nz, kfn * nz + kft * nx, -(ri - 0.5 * dl) * kft, -(rj - 0.5 * dl) * kft};
+  // The shares from the kick force (the kernel's came from the plain one); the overlap as the
+  // kernel's (touching: r^2 < (R_i + R_j)^2).
+  if (k.q != nullptr)
+    pair_share(dx * dx + dz * dz < (ri + rj) * (ri + rj) ? dl : 0.0, dx, dz, k.pf[p].fx, k.pf[p].fz, k.kn,
+               k.q + 4 * p, k.qzz[p]);
   return true;
 }
 
@@ -285,7 +322,59 @@ struct SumKernel {
   double* group_max2;  // out: per kKickGroup slots the largest |h a|^2 (the event margins)
   double h_end;   // dt/2, or 0 for the first evaluation (the full-step velocities are given)
   double h;       // dt/2
+  // The contact sums: per-pair shares in (np + 1 entries, the last zero), per-disk sums out.
+  const V4* q;
+  const double* qzz;
+  double *ce, *cf, *csxx, *csxz, *cszz;
 };
+
+// Disk i's contact sums (Engine::contact_sums) from its pairs' shares, through the table t of
+// its first four pairs per side, then its other pairs (first side, then second) in pair order.
+[[gnu::always_inline]] inline void contact_sum(const SumKernel& k, const std::uint32_t* __restrict t, std::size_t i) {
+  const V4* __restrict q = k.q;
+  const double* __restrict qzz = k.qzz;
+  V4 a = ((q[t[0]] + q[t[1]]) + (q[t[2]] + q[t[3]])) + ((q[t[4]] + q[t[5]]) + (q[t[6]] + q[t[7]]));
+  double zz = ((qzz[t[0]] + qzz[t[1]]) + (qzz[t[2]] + qzz[t[3]])) + ((qzz[t[4]] + qzz[t[5]]) + (qzz[t[6]] + qzz[t[7]]));
+  if (k.overflow[i]) [[unlikely]] {
+    for (std::uint32_t p = k.first_start[i] + Engine::kTableSide; p < k.first_start[i + 1]; ++p) {
+      a += q[p];
+      zz += qzz[p];
+    }
+    for (std::uint32_t r = k.second_start[i] + Engine::kTableSide; r < k.second_start[i + 1]; ++r) {
+      a += q[k.second_pair[r]];
+      zz += qzz[k.second_pair[r]];
+    }
+  }
+  k.ce[i] = a[0];
+  k.cf[i] = a[1];
+  k.csxx[i] = a[2];
+  k.csxz[i] = a[3];
+  k.cszz[i] = zz;
+}
+
+// The contact sums alone over slots [b, e) (Engine::contact_sums on demand).
+GW_CLONES void contact_sum_range(const SumKernel& k, std::size_t b, std::size_t e) {
+  for (std::size_t i = b; i < e; ++i) contact_sum(k, k.table + Engine::kTable * i, i);
+}
+
+// The shares alone over pairs [b, e), from the current positions and stored forces (vectorised;
+// the overlap as the kernel's).
+GW_CLONES void pair_share_range(const PairKernel& k, std::size_t b, std::size_t e) {
+  const double L = k.L, kn = k.kn;
+  const double *__restrict x = k.x, *__restrict z = k.z, *__restrict r = k.r;
+  const Engine::PairForce* __restrict pf = k.pf;
+  const std::uint32_t *__restrict pi = k.pi, *__restrict pj = k.pj;
+  double *__restrict q = k.q, *__restrict qzz = k.qzz;
+#pragma omp simd
+  for (std::size_t p = b; p < e; ++p) {
+    const std::size_t i = pi[p], j = pj[p];
+    const double dx = min_image(x[i] - x[j], L);
+    const double dz = z[i] - z[j];
+    const double r2 = dx * dx + dz * dz, rs = r[i] + r[j];
+    const double d = r2 < rs * rs ? rs - std::sqrt(r2) : 0.0;
+    pair_share(d, dx, dz, pf[p].fx, pf[p].fz, kn, q + 4 * p, qzz[p]);
+  }
+}
 
 // Also the next step's first half kick and the velocities predicted at its end (written here,
 // beside the full-step ones, so kick_drift only drifts); returns the largest |h a|^2, and
@@ -627,9 +716,11 @@ void Engine::build_neighbours() {
 // half kick (each thread a range of disks). Each disk sums its pairs in one fixed order and is
 // kicked only when every force on it is known, so the result does not depend on the thread
 // count.
-void Engine::forces_and_kick(bool kick, bool full) {
+void Engine::forces_and_kick(bool kick, Output out) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t np = pi.size();
+  const bool full = out != Output::dynamics, contacts = out == Output::contacts;
+  if (contacts) prepare_contact_sums();
   const PairKernel k{x.data(), z.data(), vxh_.data(), vzh_.data(), wh_.data(), radius.data(),
                      vxp_.data(), vzp_.data(), wp_.data(), pi.data(), pj.data(),
                      p_eta_.data(), p_imb_.data(), p_wall_.data(), params_.disk.mu, params_.wall.mu,
@@ -637,12 +728,16 @@ void Engine::forces_and_kick(bool kick, bool full) {
                      params_.disk.kn, width_,
                      params_.mode == DampingMode::clipped ? 0.0 : -std::numeric_limits<double>::infinity(),
                      kick ? params_.dt : 0.0, kick ? 2.0 * params_.dt * max_half_kick_ + kMarginFloor : 0.0,
-                     kick && kick_groups_valid_ ? kick_max2_.data() : nullptr, params_.mode};
+                     kick && kick_groups_valid_ ? kick_max2_.data() : nullptr, params_.mode,
+                     contacts ? reinterpret_cast<double*>(share_.data()) : nullptr,
+                     contacts ? share_zz_.data() : nullptr};
   const double h = kick ? 0.5 * params_.dt : 0.0;
   const SumKernel sk{first_start_.data(), second_start_.data(), second_pair_.data(), sum_table_.data(),
                      sum_overflow_.data(), pf.data(), inv_mass.data(), inv_inertia.data(), fx.data(),
                      fz.data(), tq.data(), vx.data(), vz.data(), w.data(), vxh_.data(), vzh_.data(),
-                     wh_.data(), vxp_.data(), vzp_.data(), wp_.data(), kick_max2_.data(), h, 0.5 * params_.dt};
+                     wh_.data(), vxp_.data(), vzp_.data(), wp_.data(), kick_max2_.data(), h, 0.5 * params_.dt,
+                     reinterpret_cast<const V4*>(share_.data()), share_zz_.data(), csum_.e.data(), csum_.f.data(),
+                     csum_.sxx.data(), csum_.sxz.data(), csum_.szz.data()};
   double worst = 0, dv2 = 0;
   std::size_t events = 0;
   // Each thread's pairs and disks: the shares balance.cut gives (disk cuts on whole groups).
@@ -662,11 +757,14 @@ void Engine::forces_and_kick(bool kick, bool full) {
       thread_share_aligned(n, kKickGroup, db, de);                // equal shares of it
     }
     const auto c0 = std::chrono::steady_clock::now();
-    worst = std::max(worst, pair_forces(k, pb, pe, events));
+    worst = std::max(worst, contacts ? pair_forces_shares(k, pb, pe, events) : pair_forces(k, pb, pe, events));
     const auto c1 = std::chrono::steady_clock::now();
 #pragma omp barrier
     const auto c2 = std::chrono::steady_clock::now();
     dv2 = std::max(dv2, full ? sum_and_kick_full(sk, db, de) : sum_and_kick_half(sk, db, de));
+    // The contact sums in a pass of their own over the same disks: within the kick loop they
+    // were slower than apart (17 written streams in one loop; bench/NOTES step 35).
+    if (contacts) contact_sum_range(sk, db, de);
     const auto c3 = std::chrono::steady_clock::now();
     pt[t] = std::chrono::duration<double>(c1 - c0).count();
     dt_sum[t] = std::chrono::duration<double>(c3 - c2).count();
@@ -685,7 +783,61 @@ void Engine::forces_and_kick(bool kick, bool full) {
 
 void Engine::require_full_state(const char* what) const {
   if (!full_state_)
-    throw std::logic_error(std::string(what) + ": the last step was not full (step(true) writes the full-step velocities and forces)");
+    throw std::logic_error(std::string(what) + ": the last step did not write the full-step velocities and forces "
+                           "(step(Output::state) does)");
+}
+
+void Engine::prepare_contact_sums() const {
+  const std::size_t np = pi.size();
+  share_.resize(np + 1);
+  share_zz_.resize(np + 1);
+  share_[np] = Share{0, 0, 0, 0};  // the zero share of absent table entries
+  share_zz_[np] = 0.0;
+  for (auto* v : {&csum_.e, &csum_.f, &csum_.sxx, &csum_.sxz, &csum_.szz}) v->resize(n);
+}
+
+const Engine::ContactSums& Engine::contact_sums() const {
+  if (csum_step_ == steps_) return csum_;  // made by this step's force evaluation
+  // The same shares and sums from the stored forces: per pair, then per disk over its pairs in
+  // a fixed order (independent of the thread count), split as the force evaluation is.
+  prepare_contact_sums();
+  PairKernel k{};
+  k.x = x.data();
+  k.z = z.data();
+  k.r = radius.data();
+  k.pi = pi.data();
+  k.pj = pj.data();
+  k.pf = const_cast<PairForce*>(pf.data());  // read only here
+  k.kn = params_.disk.kn;
+  k.L = width_;
+  k.q = reinterpret_cast<double*>(share_.data());
+  k.qzz = share_zz_.data();
+  SumKernel sk{};
+  sk.first_start = first_start_.data();
+  sk.second_start = second_start_.data();
+  sk.second_pair = second_pair_.data();
+  sk.table = sum_table_.data();
+  sk.overflow = sum_overflow_.data();
+  sk.q = reinterpret_cast<const V4*>(share_.data());
+  sk.qzz = share_zz_.data();
+  sk.ce = csum_.e.data();
+  sk.cf = csum_.f.data();
+  sk.csxx = csum_.sxx.data();
+  sk.csxz = csum_.sxz.data();
+  sk.cszz = csum_.szz.data();
+  const std::size_t np = pi.size();
+#pragma omp parallel num_threads(threads_)
+  {
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    std::size_t lo = 0, hi = 0;
+    thread_range(false, np, t, lo, hi);
+    pair_share_range(k, lo, hi);
+#pragma omp barrier
+    thread_range(true, n, t, lo, hi);
+    contact_sum_range(sk, lo, hi);
+  }
+  csum_step_ = steps_;
+  return csum_;
 }
 
 void Engine::set_thread_shares(const std::vector<double>& pairs, const std::vector<double>& disks) {
@@ -804,7 +956,7 @@ double Engine::kick_drift() {
   return worst;
 }
 
-void Engine::step(bool full) {
+void Engine::step(Output out) {
   const auto t0 = std::chrono::steady_clock::now();
   const double dt = params_.dt;
   double moved = kick_drift();
@@ -823,8 +975,9 @@ void Engine::step(bool full) {
     check_sanity(false);  // overlaps are checked by every force evaluation
     build_neighbours();
   }
-  forces_and_kick(true, full);
+  forces_and_kick(true, out);
   ++steps_;
+  csum_step_ = out == Output::contacts ? steps_ : -1;
   // A non-finite state can slip past the displacement test (max drops a NaN), and rebuilds,
   // which check, come only with displacement: check the state every 1,024 steps as well.
   if (steps_ % 1024 == 0) check_sanity(false);
@@ -870,6 +1023,7 @@ void Engine::restore(double time, std::int64_t steps, const DynamicState& s) {
   time_ = time;
   steps_ = steps;
   full_state_ = true;  // the checkpoint's full-step velocities and forces, set below
+  csum_step_ = -1;
   auto from_id = [&](std::vector<double>& v, const std::vector<double>& src) {
     for (std::size_t k = 0; k < n; ++k) v[k] = src[id[k]];
   };

@@ -13,75 +13,6 @@ namespace granwave::dem {
 namespace {
 
 
-struct PairShares {
-  const double *x, *z, *r;
-  const Engine::PairForce* pf;
-  const std::uint32_t *pi, *pj;
-  V4* q;  // (e, f, xx, xz) per pair
-  double* qzz;
-  double kn, L;
-};
-
-// Per pair over [b, e) (vectorised; pairs apart give zero): the spring energy, |F| and the
-// stress half-moment r_ij (x) F_ij / 2.
-GW_CLONES void pair_shares(const PairShares& s, std::size_t b, std::size_t e) {
-  const double L = s.L, kn = s.kn;
-  const double *__restrict x = s.x, *__restrict z = s.z, *__restrict r = s.r;
-  const Engine::PairForce* __restrict pf = s.pf;
-  const std::uint32_t *__restrict pi = s.pi, *__restrict pj = s.pj;
-  double *__restrict q = reinterpret_cast<double*>(s.q), *__restrict qzz = s.qzz;
-#pragma omp simd
-  for (std::size_t p = b; p < e; ++p) {
-    const std::size_t i = pi[p], j = pj[p];
-    const double rx = min_image(x[i] - x[j], L);
-    const double rz = z[i] - z[j];
-    const double r2 = rx * rx + rz * rz, rs = r[i] + r[j];
-    const double d = r2 < rs * rs ? rs - std::sqrt(r2) : 0.0;
-    const double fx = pf[p].fx, fz = pf[p].fz;
-    q[4 * p] = 0.25 * kn * d * d;  // half of the spring's energy to each disk
-    q[4 * p + 1] = std::sqrt(fx * fx + fz * fz);  // hypot is a slow call
-    q[4 * p + 2] = 0.5 * rx * fx;
-    q[4 * p + 3] = 0.25 * (rx * fz + rz * fx);
-    qzz[p] = 0.5 * rz * fz;
-  }
-}
-
-struct DiskShares {
-  const std::uint32_t *first_start, *second_start, *second_pair, *table;
-  const std::uint8_t* overflow;
-  const V4* q;
-  const double* qzz;
-  double *e, *f, *sxx, *sxz, *szz;
-};
-
-// Per disk over slots [b, e): the sum of its pairs' shares (both disks of a pair get the same),
-// in a fixed order, through the engine's table as its force sums.
-GW_CLONES void disk_shares(const DiskShares& s, std::size_t b, std::size_t e) {
-  const std::uint32_t* __restrict tab = s.table;
-  const V4* __restrict q = s.q;
-  const double* __restrict qzz = s.qzz;
-  for (std::size_t i = b; i < e; ++i) {
-    const std::uint32_t* t = tab + Engine::kTable * i;
-    V4 a = ((q[t[0]] + q[t[1]]) + (q[t[2]] + q[t[3]])) + ((q[t[4]] + q[t[5]]) + (q[t[6]] + q[t[7]]));
-    double zz = ((qzz[t[0]] + qzz[t[1]]) + (qzz[t[2]] + qzz[t[3]])) + ((qzz[t[4]] + qzz[t[5]]) + (qzz[t[6]] + qzz[t[7]]));
-    if (s.overflow[i]) [[unlikely]] {
-      for (std::uint32_t p = s.first_start[i] + Engine::kTableSide; p < s.first_start[i + 1]; ++p) {
-        a += q[p];
-        zz += qzz[p];
-      }
-      for (std::uint32_t r = s.second_start[i] + Engine::kTableSide; r < s.second_start[i + 1]; ++r) {
-        a += q[s.second_pair[r]];
-        zz += qzz[s.second_pair[r]];
-      }
-    }
-    s.e[i] = a[0];
-    s.f[i] = a[1];
-    s.sxx[i] = a[2];
-    s.sxz[i] = a[3];
-    s.szz[i] = zz;
-  }
-}
-
 struct DiskCells {
   const double *mass, *radius, *vx, *vz, *w, *x, *z, *inv_mass;
   double* k;
@@ -131,40 +62,13 @@ FieldSampler::FieldSampler(std::size_t nx, std::size_t nz, double width, double 
 void FieldSampler::sample(const Engine& en) {
   en.require_full_state("FieldSampler::sample");
   const std::size_t n = en.n;
-  e.resize(n);
   k.resize(n);
-  f.resize(n);
-  sxx_.resize(n);
-  sxz_.resize(n);
-  szz_.resize(n);
-  const double kn = en.params().disk.kn, L = width_;
-  // Per pair (vectorised; pairs apart give zero): the spring energy, |F| and the stress
-  // half-moment r_ij (x) F_ij / 2, which r_ji (x) F_ji equals, so both disks get the same.
-  const std::size_t np = en.pi.size();
-  q_.resize(np + 1);  // index np: the zero share
-  q_zz_.resize(np + 1);
-  q_[np] = Share{0, 0, 0, 0};
-  q_zz_[np] = 0.0;
-  static_assert(sizeof(Share) == sizeof(V4));
-  const PairShares ps{en.x.data(), en.z.data(), en.radius.data(), en.pf.data(), en.pi.data(), en.pj.data(),
-                      reinterpret_cast<V4*>(q_.data()), q_zz_.data(), kn, L};
-  const DiskShares ds{en.first_start().data(), en.second_start().data(), en.second_pair().data(),
-                      en.sum_table().data(), en.sum_overflow().data(), reinterpret_cast<const V4*>(q_.data()),
-                      q_zz_.data(), e.data(), f.data(), sxx_.data(), sxz_.data(), szz_.data()};
+  // Per disk: the contact sums (the engine's force evaluation makes them on a step that asks,
+  // else contact_sums() does from the stored pair forces), its kinetic energy and cell.
+  const Engine::ContactSums& cs = en.contact_sums();
+  const std::vector<double>&e = cs.e, &f = cs.f, &sxx = cs.sxx, &sxz = cs.sxz, &szz = cs.szz;
   cell_.resize(n);
   const double sx = static_cast<double>(nx_) / width_, sz = static_cast<double>(nz_) / (z_hi_ - z_lo_);
-  // Per pair, then per disk over its pairs in a fixed order: independent of the thread count.
-#pragma omp parallel num_threads(en.threads())
-  {
-    // Split as the engine's force evaluation is, by its threads' measured speeds.
-    const auto t = static_cast<std::size_t>(omp_get_thread_num());
-    std::size_t lo = 0, hi = 0;
-    en.thread_range(false, np, t, lo, hi);
-    pair_shares(ps, lo, hi);
-#pragma omp barrier
-    en.thread_range(true, n, t, lo, hi);
-    disk_shares(ds, lo, hi);
-  }
   const DiskCells dc{en.mass.data(), en.radius.data(), en.vx.data(), en.vz.data(), en.w.data(), en.x.data(),
                      en.z.data(), en.inv_mass.data(), k.data(), cell_.data(), sx, sz, z_lo_,
                      static_cast<double>(nx_ - 1), static_cast<double>(nz_ - 1), static_cast<std::int32_t>(nx_)};
@@ -193,9 +97,9 @@ void FieldSampler::sample(const Engine& en) {
       c[2] += e[i] * e[i];
       c[3] += k[i];
       c[4] += f[i];
-      c[5] += sxx_[i];
-      c[6] += sxz_[i];
-      c[7] += szz_[i];
+      c[5] += sxx[i];
+      c[6] += sxz[i];
+      c[7] += szz[i];
     }
     for (auto c = static_cast<std::size_t>(c0); c < static_cast<std::size_t>(c1); ++c) {
       const double* sc = sums_.data() + 8 * c;
@@ -225,12 +129,13 @@ void write_snapshot_vtk(const std::string& file, const Engine& en, const FieldSa
   en.require_full_state("write_snapshot_vtk");
   std::ostringstream os;
   os.precision(9);
+  const Engine::ContactSums& cs = en.contact_sums();
   std::size_t m = 0;
   double fmean = 0;
   for (std::size_t i = 0; i < en.n; ++i)
     if (en.species[i] == kMobile) {
       ++m;
-      fmean += s.f.empty() ? 0.0 : s.f[i];
+      fmean += cs.f[i];
     }
   fmean = m ? fmean / static_cast<double>(m) : 1.0;
   os << "# vtk DataFile Version 3.0\ngranwave DEM snapshot t = " << en.time() << " tau\nASCII\nDATASET POLYDATA\n";
@@ -244,10 +149,10 @@ void write_snapshot_vtk(const std::string& file, const Engine& en, const FieldSa
   scalar("id", [&](std::size_t i) { return static_cast<double>(en.id[i]); });
   scalar("radius", [&](std::size_t i) { return en.radius[i]; });
   scalar("species", [&](std::size_t i) { return static_cast<double>(en.species[i]); });
-  scalar("force", [&](std::size_t i) { return s.f.empty() ? 0.0 : s.f[i]; });
-  scalar("force_over_mean", [&](std::size_t i) { return s.f.empty() || fmean == 0 ? 0.0 : s.f[i] / fmean; });
-  scalar("elastic_energy", [&](std::size_t i) { return s.e.empty() ? 0.0 : s.e[i]; });
-  scalar("kinetic_energy", [&](std::size_t i) { return s.k.empty() ? 0.0 : s.k[i]; });
+  scalar("force", [&](std::size_t i) { return cs.f[i]; });
+  scalar("force_over_mean", [&](std::size_t i) { return fmean == 0 ? 0.0 : cs.f[i] / fmean; });
+  scalar("elastic_energy", [&](std::size_t i) { return cs.e[i]; });
+  scalar("kinetic_energy", [&](std::size_t i) { return s.k.size() == en.n ? s.k[i] : 0.0; });
   scalar("spin", [&](std::size_t i) { return en.w[i]; });
   os << "VECTORS velocity double\n";
   for (std::size_t i = 0; i < en.n; ++i) os << en.vx[i] << " " << en.vz[i] << " 0\n";

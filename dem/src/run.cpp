@@ -213,8 +213,10 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
     const bool snapshot = (snap_step >= 0 && s == std::max<std::int64_t>(1, snap_step)) ||
                           (snap_every > 0 && snap_step >= 0 && s > snap_step && (s - snap_step) % snap_every == 0);
     const bool window_end = s % settings.steps_per_window == 0;  // a checkpoint may follow
-    // The full-step velocities and forces only where something reads them.
-    e.step(sample || snapshot || window_end || s == total_steps);
+    // The full-step velocities and forces only where something reads them; on sampling steps
+    // the contact sums too, within the force evaluation.
+    e.step(sample ? Engine::Output::contacts
+                  : (snapshot || window_end || s == total_steps ? Engine::Output::state : Engine::Output::dynamics));
     if (sample) sampler.sample(e);
     if (snapshot) {
       if (s % c.dem.sample_interval != 0) sampler.sample(e);

@@ -84,20 +84,35 @@ class Engine {
   Engine(const Packing& packing, const EngineParams& params, int threads = 1);
 
   void set_wall_motion(const WallMotion& m);
-  // One step. `full`: also write the full-step velocities (vx, vz, w) and forces (fx, fz, tq)
-  // at its end; without it they keep their last values (3 + 3 of the force sums' 12 written
-  // streams saved) and state(), packing(), the energies, the forces and the field sampler
-  // refuse to read them until a full step. The dynamics does not depend on it: it runs on the
-  // half-step and predicted velocities.
-  void step(bool full = true);
-  // `steps` steps, the last one full.
+  // What a step writes besides the dynamics, which needs none of it (it runs on the half-step
+  // and predicted velocities):
+  //   dynamics: nothing more; the full-step velocities (vx, vz, w) and forces (fx, fz, tq) keep
+  //             their last values (6 of the force sums' 12 written streams saved), and state(),
+  //             packing(), the energies, top_wall_force() and the field sampler refuse to read
+  //             them until a step writes them;
+  //   state:    those full-step velocities and forces;
+  //   contacts: those, and the per-disk contact sums (contact_sums()) made within the force
+  //             evaluation instead of by a pass of their own afterwards.
+  enum class Output { dynamics, state, contacts };
+  void step(Output out = Output::state);
+  // `steps` steps, the last one writing the state.
   void run(std::int64_t steps) {
-    for (std::int64_t s = 0; s < steps; ++s) step(s + 1 == steps);
+    for (std::int64_t s = 0; s < steps; ++s) step(s + 1 == steps ? Output::state : Output::dynamics);
   }
-  // Whether vx, vz, w, fx, fz, tq are the current step's (the last step was full).
+  // Whether vx, vz, w, fx, fz, tq are the current step's (the last step wrote them).
   [[nodiscard]] bool full_state() const { return full_state_; }
   // Throws std::logic_error naming `what` unless full_state().
   void require_full_state(const char* what) const;
+
+  // Per-disk contact sums at the current step, in slot order, over each disk's pairs j:
+  // e = sum (1/2)(1/2) k_n delta_ij^2 (half of each spring), f = sum |F_ij|, and the stress
+  // half-moment sum (1/2) r_ij (x) F_ij (xx, xz, zz; r_ij = r_i - r_j, F_ij the force on i).
+  // From the step's force evaluation if it was asked for them (Output::contacts), else
+  // computed here from the stored pair forces: the same operations, so the same bits.
+  struct ContactSums {
+    std::vector<double> e, f, sxx, sxz, szz;
+  };
+  [[nodiscard]] const ContactSums& contact_sums() const;
 
   // Current state as a packing (walls included), in the packing's particle order.
   [[nodiscard]] Packing packing() const;
@@ -183,9 +198,10 @@ class Engine {
   void build_neighbours();
   void sort_by_cell(const std::vector<int>& cell, int cells);
   // Pair forces, per-particle sums, then (if kick) a half kick; the full-step velocities and
-  // forces written if full.
-  void forces_and_kick(bool kick, bool full = true);
+  // forces written unless out is dynamics, the contact sums too if it is contacts.
+  void forces_and_kick(bool kick, Output out = Output::state);
   void check_sanity(bool pairs) const;  // pairs: also every pair's overlap
+  void prepare_contact_sums() const;    // sizes the contact sums' arrays to the list
 
   EngineParams params_;
   WallMotion motion_;
@@ -227,6 +243,16 @@ class Engine {
   Balance pair_balance_, disk_balance_;
   bool kick_groups_valid_ = false;       // kick_max2_ is of the current slot order
   bool full_state_ = true;               // vx, vz, w, fx, fz, tq are of the current step
+  // Contact sums and the per-pair shares they sum ((e, |F|, xx, xz) per pair, zz beside; np + 1
+  // entries, the last zero), and the step they are of (-1: none). Mutable: contact_sums()
+  // computes them on demand.
+  struct alignas(32) Share {
+    double e, f, xx, xz;
+  };
+  mutable ContactSums csum_;
+  mutable std::vector<Share> share_;
+  mutable std::vector<double> share_zz_;
+  mutable std::int64_t csum_step_ = -1;
   std::vector<std::uint32_t> first_start_, second_start_, second_pair_, sum_table_;
   std::vector<std::uint8_t> sum_overflow_;
 };

@@ -1,5 +1,6 @@
 // Measurement: per-particle quantities -> cells -> time windows (PHYSICS.md §5). Reads the
-// engine's state and pair forces; the engine knows nothing of it.
+// engine's state and its per-disk contact sums (Engine::contact_sums); the engine knows
+// nothing of it.
 //
 // Per mobile disk i (sums over its contacts j):
 //   elastic energy  e_i = sum_j (1/2)(1/2) k_n delta_ij^2   (half of each spring; a wall contact's
@@ -33,22 +34,16 @@ class FieldSampler {
   void finish_window(std::vector<std::vector<double>>& frames);
   [[nodiscard]] std::size_t samples() const { return samples_; }
 
-  // Per-particle quantities of the last sample (for snapshots).
-  std::vector<double> e, k, f;
+  // Kinetic energy per particle at the last sample (for snapshots; the contact quantities are
+  // the engine's contact_sums()).
+  std::vector<double> k;
 
  private:
   std::size_t nx_, nz_;
   double width_, z_lo_, z_hi_, area_;
   std::size_t samples_ = 0;
-  std::vector<double> sxx_, sxz_, szz_;
   std::vector<double> sums_;     // per-sample cell sums
   std::vector<std::int32_t> cell_;  // cell of each slot in this sample (-1: a wall disk)
-  // Per-pair shares: spring energy, |F|, stress xx and xz in one record, zz beside it.
-  struct alignas(32) Share {
-    double e, f, xx, xz;
-  };
-  std::vector<Share> q_;
-  std::vector<double> q_zz_;
   std::vector<double> acc_;      // [field][cell]
   std::vector<double> occupied_;  // samples with a disk, per cell
 };
