@@ -6,12 +6,15 @@
 #include <algorithm>
 #include <cstddef>
 
-// The hot loops are compiled twice, for AVX2 + FMA (x86-64-v3) and for the baseline, and the
-// loader picks one for the machine (GNU ifunc). Every thread runs the same clone, so results
-// stay bitwise identical across thread counts on one machine. Loops that use it are called
-// from inside an OpenMP region: the region's outlined body would not inherit the clones.
+// The hot loops are compiled three times, for AVX-512 (x86-64-v4: 512-bit vectors, 32 vector
+// and 8 mask registers), for AVX2 + FMA (x86-64-v3) and for the baseline, and the loader picks
+// one for the machine (GNU ifunc). The lanes are independent and nothing is contracted
+// (-ffp-contract=off), so every clone gives the same bits (the v4 and v3 clones' final states
+// compared bitwise, bench/NOTES step 37); every thread runs the same clone in any case. Loops
+// that use it are called from inside an OpenMP region: the region's outlined body would not
+// inherit the clones.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define GW_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
+#define GW_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #else
 #define GW_CLONES
 #endif
