@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include "granwave/core/case.hpp"
 #include "granwave/core/errors.hpp"
@@ -153,5 +154,26 @@ TEST(DemRun, ExcessiveOverlapStopsTheRunNamingTheParticles) {
     FAIL() << "expected a RunError";
   } catch (const RunError& err) {
     EXPECT_NE(std::string(err.what()).find("exceeds dem.max_overlap_d"), std::string::npos) << err.what();
+  }
+}
+
+// A non-finite velocity stops the run by the next periodic state check (every 1,024 steps:
+// the displacement test's max drops a NaN), naming the particle, also when the steps do not
+// write the full-step velocities (the check reads the half-step ones).
+TEST(DemRun, ANonFiniteVelocityStopsTheRunNamingTheParticle) {
+  const auto p = small_packing();
+  std::size_t i = 0;
+  while (p.species[i] != kMobile) ++i;
+  Engine e(p, dem_settings(small_case(), p).params);
+  e.run(5);
+  const std::size_t s = e.slot(i);
+  e.add_velocity(s, std::numeric_limits<double>::quiet_NaN(), 0.0);
+  try {
+    for (int k = 0; k < 2000; ++k) e.step(Engine::Output::dynamics);
+    FAIL() << "expected a RunError";
+  } catch (const RunError& err) {
+    const std::string what = err.what();
+    EXPECT_NE(what.find("non-finite state of particle " + std::to_string(i)), std::string::npos) << what;
+    EXPECT_EQ(e.steps(), 1024);  // the check after step 1,024
   }
 }

@@ -910,7 +910,8 @@ void Engine::check_sanity(bool pairs) const {
                      std::to_string(params_.max_overlap) + " at step " + std::to_string(steps_) +
                      ", t = " + std::to_string(time_) + " tau (time step too large or walls too fast?)");
   for (std::size_t i = 0; i < n; ++i) {
-    if (!std::isfinite(x[i]) || !std::isfinite(z[i]) || !std::isfinite(vx[i]) || !std::isfinite(vz[i]))
+    // The half-step velocities: the full-step ones may be a few steps old (Output::dynamics).
+    if (!std::isfinite(x[i]) || !std::isfinite(z[i]) || !std::isfinite(vxh_[i]) || !std::isfinite(vzh_[i]))
       throw RunError("non-finite state of particle " + std::to_string(id[i]) + " at step " +
                      std::to_string(steps_) + ", t = " + std::to_string(time_) + " tau");
     if (species[i] == kMobile && (z[i] < z_bot_ - 2.0 || z[i] > z_top_now_ + 2.0))
