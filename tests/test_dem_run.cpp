@@ -157,9 +157,11 @@ TEST(DemRun, ExcessiveOverlapStopsTheRunNamingTheParticles) {
   }
 }
 
-// A non-finite velocity stops the run by the next periodic state check (every 1,024 steps:
-// the displacement test's max drops a NaN), naming the particle, also when the steps do not
-// write the full-step velocities (the check reads the half-step ones).
+// A non-finite velocity stops the run in the next step, when the drift makes the position
+// non-finite (the displacement test counts it as infinite), naming the particle, also when the
+// steps do not write the full-step velocities (the check reads the half-step ones). (The
+// displacement's largest value had been a max, which drops a NaN: the run went on, spreading
+// NaN to the neighbours, until the periodic check 1,019 steps later.)
 TEST(DemRun, ANonFiniteVelocityStopsTheRunNamingTheParticle) {
   const auto p = small_packing();
   std::size_t i = 0;
@@ -174,6 +176,6 @@ TEST(DemRun, ANonFiniteVelocityStopsTheRunNamingTheParticle) {
   } catch (const RunError& err) {
     const std::string what = err.what();
     EXPECT_NE(what.find("non-finite state of particle " + std::to_string(i)), std::string::npos) << what;
-    EXPECT_EQ(e.steps(), 1024);  // the check after step 1,024
+    EXPECT_EQ(e.steps(), 5);  // stopped within the next step
   }
 }

@@ -939,7 +939,10 @@ GW_CLONES double drift_range(double* __restrict x, double* __restrict z, const d
     z[i] = zi;
     const double dx = min_image(xi - xb[i], L);
     const double dz = zi - zb[i];
-    worst = std::max(worst, dx * dx + dz * dz);
+    const double d2 = dx * dx + dz * dz;
+    // A NaN counts as infinitely far (max would drop it): the step's test then sends the
+    // state to check_sanity, which names the particle, in the step the NaN reaches a position.
+    worst = std::max(worst, d2 == d2 ? d2 : std::numeric_limits<double>::infinity());
   }
   return worst;
 }
@@ -970,8 +973,8 @@ void Engine::step(Output out) {
     moved = std::max(moved, dx * dx + dz * dz);
   }
   profile.integrate_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  // Someone moved more than skin/2 (!(a <= b): a non-finite displacement goes to the rebuild,
-  // whose check names it).
+  // Someone moved more than skin/2 (a non-finite displacement counts as infinite, so it goes
+  // to the rebuild's check, which names the particle).
   if (!(moved <= 0.25 * params_.skin * params_.skin)) {
     check_sanity(false);  // overlaps are checked by every force evaluation
     build_neighbours();
@@ -979,8 +982,8 @@ void Engine::step(Output out) {
   forces_and_kick(true, out);
   ++steps_;
   csum_step_ = out == Output::contacts ? steps_ : -1;
-  // A non-finite state can slip past the displacement test (max drops a NaN), and rebuilds,
-  // which check, come only with displacement: check the state every 1,024 steps as well.
+  // A non-finite velocity reaches the displacement test only with the next drift, and the
+  // walls' placement is not in it: check the whole state every 1,024 steps as well.
   if (steps_ % 1024 == 0) check_sanity(false);
 }
 
