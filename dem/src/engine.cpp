@@ -52,7 +52,7 @@ namespace {
 
 struct PairKernel {
   const double *x, *z, *vx, *vz, *w, *r;
-  const double *vxp, *vzp, *wp;  // velocities predicted at the step's end, for damping and friction
+  const Engine::Kin* kin;  // velocities predicted at the step's end (damping, friction), radius
   const std::uint32_t *pi, *pj;
   const double *eta, *inv_mbar;
   const float* wall;  // per pair: 1 for a wall contact, 0 between disks (a float, so the kernel stays 8-wide)
@@ -102,8 +102,8 @@ template <bool kShares>
 [[gnu::always_inline]] inline double pair_forces_body(const PairKernel& k, std::size_t b, std::size_t e, std::size_t& events) {
   const double L = k.L, kn = k.kn, fn_floor = k.fn_floor, h = k.h;
   const bool clipped = k.mode == DampingMode::clipped;
-  const double *__restrict x = k.x, *__restrict z = k.z, *__restrict vx = k.vxp, *__restrict vz = k.vzp,
-                           *__restrict w = k.wp, *__restrict r = k.r, *__restrict eta = k.eta;
+  const double *__restrict x = k.x, *__restrict z = k.z, *__restrict eta = k.eta;
+  const double* __restrict kin = reinterpret_cast<const double*>(k.kin);  // 4 per disk
   const float* __restrict wall = k.wall;
   const double mu_d = k.mu_disk, mu_w = k.mu_wall, gt_d = k.gt_disk, gt_w = k.gt_wall;
   const std::uint32_t *__restrict pi = k.pi, *__restrict pj = k.pj;
@@ -115,6 +115,7 @@ template <bool kShares>
   constexpr std::size_t kBlock = 128;
   alignas(64) double bnx[kBlock], bnz[kBlock], brr[kBlock], br2[kBlock];
   alignas(64) double bev[kBlock];  // the block's contact-event marks
+  alignas(64) double bdvx[kBlock], bdvz[kBlock], bri[kBlock], brj[kBlock], bsw[kBlock];
   alignas(64) double bdx[kShares ? kBlock : 1], bdz[kShares ? kBlock : 1];  // branch vectors
   double *__restrict oq = k.q, *__restrict oqzz = k.qzz;
   for (std::size_t b0 = b; b0 < e; b0 += kBlock) {
@@ -136,6 +137,19 @@ template <bool kShares>
         bdz[q] = dz;
       }
     }
+    // The block's kinematics from the disks' 32-byte records, one vector load per disk (g++
+    // would gather each of the four fields apart): v_x and v_z differences, radii and the
+    // surface speeds' sum, into L1 for the force pass.
+    for (std::size_t q = 0; q < nb; ++q) {
+      const V4 a = *reinterpret_cast<const V4*>(kin + 4 * static_cast<std::size_t>(pi[b0 + q]));
+      const V4 c = *reinterpret_cast<const V4*>(kin + 4 * static_cast<std::size_t>(pj[b0 + q]));
+      const V4 d = a - c;
+      bdvx[q] = d[0];
+      bdvz[q] = d[1];
+      bri[q] = a[3];
+      brj[q] = c[3];
+      bsw[q] = a[3] * a[2] + c[3] * c[2];  // R_i w_i + R_j w_j
+    }
     // The block's margin: the predicted and the half-step velocity of a disk differ by its
     // half kick |h a|, so a pair's start overlap from the one is within h (|h a_i| + |h a_j|)
     // of the other's; the block's pairs touch slots pi[b0] .. jmax only (pairs ordered by i).
@@ -151,15 +165,14 @@ template <bool kShares>
 #pragma omp simd reduction(max : worst, marked)
     for (std::size_t q = 0; q < nb; ++q) {
       const std::size_t p = b0 + q;
-      const std::size_t i = pi[p], j = pj[p];
       const double nx = bnx[q], nz = bnz[q], rr = brr[q];
-      const double ri = r[i], rj = r[j], rs = ri + rj;
+      const double ri = bri[q], rj = brj[q], rs = ri + rj;
       const bool touching = br2[q] < rs * rs;
       const double dl = rs - rr;
-      const double dvx = vx[i] - vx[j], dvz = vz[i] - vz[j];
+      const double dvx = bdvx[q], dvz = bdvz[q];
       const double vn = dvx * nx + dvz * nz;
       // t = (-n_z, n_x); v_t includes the surface speeds of both disks.
-      const double vt = -dvx * nz + dvz * nx - (ri * w[i] + rj * w[j]);
+      const double vt = -dvx * nz + dvz * nx - bsw[q];
       const double et = eta[p];
       const double g1 = kn * dl - et * vn;
       const double fn = std::max(g1, fn_floor);  // clipping: a floor of 0
@@ -219,9 +232,9 @@ bool event_kick(const PairKernel& k, std::size_t p) {
   // The step's straight path (half-step velocities), and the predicted velocities the damping
   // and friction see.
   const double vn_path = (k.vx[i] - k.vx[j]) * nx + (k.vz[i] - k.vz[j]) * nz;
-  const double dvx = k.vxp[i] - k.vxp[j], dvz = k.vzp[i] - k.vzp[j];
+  const double dvx = k.kin[i].vx - k.kin[j].vx, dvz = k.kin[i].vz - k.kin[j].vz;
   const double vn = dvx * nx + dvz * nz;
-  const double vt = -dvx * nz + dvz * nx - (ri * k.wp[i] + rj * k.wp[j]);
+  const double vt = -dvx * nz + dvz * nx - (ri * k.kin[i].w + rj * k.kin[j].w);
   // Normal coordinate in units k_n = mbar = 1: time omega_0 t, rates -v_n / omega_0.
   const double w0 = std::sqrt(k.kn * k.inv_mbar[p]);
   const double zeta = 0.5 * k.eta[p] * w0 / k.kn;  // eta = 2 zeta k_n / omega_0
@@ -318,7 +331,7 @@ struct SumKernel {
   const double *inv_mass, *inv_inertia;
   double *Fx, *Fz, *T, *vx, *vz, *w;  // full-step velocities
   double *vxh, *vzh, *wh;             // half-step velocities (in: v_{n-1/2}; out: v_{n+1/2})
-  double *vxp, *vzp, *wp;             // out: v_{n+1/2} + (dt/2) a_n, for damping and friction
+  Engine::Kin* kin;                   // out: v_{n+1/2} + (dt/2) a_n, for damping and friction
   double* group_max2;  // out: per kKickGroup slots the largest |h a|^2 (the event margins)
   double h_end;   // dt/2, or 0 for the first evaluation (the full-step velocities are given)
   double h;       // dt/2
@@ -388,7 +401,8 @@ template <bool kFull>
   const double *__restrict im = k.inv_mass, *__restrict ii = k.inv_inertia;
   double *__restrict Fx = k.Fx, *__restrict Fz = k.Fz, *__restrict T = k.T, *__restrict vx = k.vx,
                      *__restrict vz = k.vz, *__restrict w = k.w, *__restrict vxh = k.vxh, *__restrict vzh = k.vzh,
-                     *__restrict wh = k.wh, *__restrict vxp = k.vxp, *__restrict vzp = k.vzp, *__restrict wp = k.wp;
+                     *__restrict wh = k.wh;
+  Engine::Kin* __restrict kin = k.kin;
   const double h_end = k.h_end, h = k.h;
   double dv2 = 0;
   for (std::size_t g0 = b; g0 < e; g0 += kKickGroup) {
@@ -419,9 +433,9 @@ template <bool kFull>
         vz[i] = fvz;
         w[i] = fw;
       }
-      const double ax = next_half_kick(fvx, sx, im[i], h, vxh[i], vxp[i]);
-      const double az = next_half_kick(fvz, sz, im[i], h, vzh[i], vzp[i]);
-      next_half_kick(fw, st, ii[i], h, wh[i], wp[i]);
+      const double ax = next_half_kick(fvx, sx, im[i], h, vxh[i], kin[i].vx);
+      const double az = next_half_kick(fvz, sz, im[i], h, vzh[i], kin[i].vz);
+      next_half_kick(fw, st, ii[i], h, wh[i], kin[i].w);
       gm = std::max(gm, ax * ax + az * az);
     }
     k.group_max2[g0 / kKickGroup] = gm;
@@ -478,9 +492,11 @@ Engine::Engine(const Packing& pk, const EngineParams& params, int threads)
       x[i] -= width_ * std::floor(x[i] / width_);
     }
   }
-  vxp_ = vxh_ = vx;  // the first force evaluation, before any step, sees the packing's velocities
-  vzp_ = vzh_ = vz;
-  wp_ = wh_ = w;
+  vxh_ = vx;  // the first force evaluation, before any step, sees the packing's velocities
+  vzh_ = vz;
+  wh_ = w;
+  kin_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) kin_[i] = Kin{vx[i], vz[i], w[i], radius[i]};
   set_wall_motion(motion_);
   build_neighbours();
   forces_and_kick(false);
@@ -510,10 +526,10 @@ void Engine::place_walls(double t) {
   for (const std::uint32_t i : walls_) {
     if (species[i] == kBottomWall) {
       z[i] = z_bot_ + s * drive_shape_[i];
-      vz[i] = vzh_[i] = vzp_[i] = c * drive_shape_[i];
+      vz[i] = vzh_[i] = kin_[i].vz = c * drive_shape_[i];
     } else {
       z[i] = ztop;
-      vz[i] = vzh_[i] = vzp_[i] = vtop;
+      vz[i] = vzh_[i] = kin_[i].vz = vtop;
     }
   }
 }
@@ -536,7 +552,7 @@ void Engine::sort_by_cell(const std::vector<int>& cell, int cells) {
   // (The full-step velocities and forces only when they are current: a step that is not full
   // leaves them stale, and the next full one writes them all.)
   std::vector<std::vector<double>*> dbl{&x, &z, &radius, &mass, &inv_mass, &inv_inertia, &x0, &z0,
-                                        &drive_shape_, &vxp_, &vzp_, &wp_, &vxh_, &vzh_, &wh_};
+                                        &drive_shape_, &vxh_, &vzh_, &wh_};
   if (full_state_) dbl.insert(dbl.end(), {&vx, &vz, &w, &fx, &fz, &tq});
   scratch_.resize(static_cast<std::size_t>(threads_));
 #pragma omp parallel num_threads(threads_)
@@ -544,16 +560,20 @@ void Engine::sort_by_cell(const std::vector<int>& cell, int cells) {
     std::vector<double>& tmp = scratch_[static_cast<std::size_t>(omp_get_thread_num())];
     tmp.resize(n);
     std::size_t b = 0, e = 0;
-    thread_share(dbl.size() + 2, b, e);
+    thread_share(dbl.size() + 3, b, e);
     for (std::size_t a = b; a < e; ++a) {
       if (a < dbl.size()) {
         auto& v = *dbl[a];
         for (std::size_t k = 0; k < n; ++k) tmp[k] = v[order_[k]];
         v.swap(tmp);
+      } else if (a == dbl.size() + 2) {  // the disks' kinematic records (radius included)
+        kin_tmp_.resize(n);
+        for (std::size_t k = 0; k < n; ++k) kin_tmp_[k] = kin_[order_[k]];
+        kin_.swap(kin_tmp_);
       } else if (a == dbl.size()) {
         const auto old = species;
         for (std::size_t k = 0; k < n; ++k) species[k] = old[order_[k]];
-      } else {
+      } else if (a == dbl.size() + 1) {
         const auto old = id;
         for (std::size_t k = 0; k < n; ++k) id[k] = old[order_[k]];
       }
@@ -722,7 +742,7 @@ void Engine::forces_and_kick(bool kick, Output out) {
   const bool full = out != Output::dynamics, contacts = out == Output::contacts;
   if (contacts) prepare_contact_sums();
   const PairKernel k{x.data(), z.data(), vxh_.data(), vzh_.data(), wh_.data(), radius.data(),
-                     vxp_.data(), vzp_.data(), wp_.data(), pi.data(), pj.data(),
+                     kin_.data(), pi.data(), pj.data(),
                      p_eta_.data(), p_imb_.data(), p_wall_.data(), params_.disk.mu, params_.wall.mu,
                      params_.disk.gt_ratio, params_.wall.gt_ratio, pf.data(),
                      params_.disk.kn, width_,
@@ -735,7 +755,7 @@ void Engine::forces_and_kick(bool kick, Output out) {
   const SumKernel sk{first_start_.data(), second_start_.data(), second_pair_.data(), sum_table_.data(),
                      sum_overflow_.data(), pf.data(), inv_mass.data(), inv_inertia.data(), fx.data(),
                      fz.data(), tq.data(), vx.data(), vz.data(), w.data(), vxh_.data(), vzh_.data(),
-                     wh_.data(), vxp_.data(), vzp_.data(), wp_.data(), kick_max2_.data(), h, 0.5 * params_.dt,
+                     wh_.data(), kin_.data(), kick_max2_.data(), h, 0.5 * params_.dt,
                      reinterpret_cast<const V4*>(share_.data()), share_zz_.data(), csum_.e.data(), csum_.f.data(),
                      csum_.sxx.data(), csum_.sxz.data(), csum_.szz.data()};
   double worst = 0, dv2 = 0;
@@ -995,9 +1015,9 @@ void Engine::add_velocity(std::size_t i, double dvx, double dvz, double dw) {
   vxh_[i] += dvx;
   vzh_[i] += dvz;
   wh_[i] += dw;
-  vxp_[i] += dvx;
-  vzp_[i] += dvz;
-  wp_[i] += dw;
+  kin_[i].vx += dvx;
+  kin_[i].vz += dvz;
+  kin_[i].w += dw;
 }
 
 DynamicState Engine::state() const {
@@ -1048,9 +1068,9 @@ void Engine::restore(double time, std::int64_t steps, const DynamicState& s) {
   const double h = 0.5 * params_.dt;
   double dv2 = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const double ax = next_half_kick(vx[i], fx[i], inv_mass[i], h, vxh_[i], vxp_[i]);
-    const double az = next_half_kick(vz[i], fz[i], inv_mass[i], h, vzh_[i], vzp_[i]);
-    next_half_kick(w[i], tq[i], inv_inertia[i], h, wh_[i], wp_[i]);
+    const double ax = next_half_kick(vx[i], fx[i], inv_mass[i], h, vxh_[i], kin_[i].vx);
+    const double az = next_half_kick(vz[i], fz[i], inv_mass[i], h, vzh_[i], kin_[i].vz);
+    next_half_kick(w[i], tq[i], inv_inertia[i], h, wh_[i], kin_[i].w);
     dv2 = std::max(dv2, ax * ax + az * az);
   }
   max_half_kick_ = std::sqrt(dv2);

@@ -166,6 +166,11 @@ class Engine {
   };
   std::vector<std::uint32_t> pi, pj;
   std::vector<PairForce> pf;
+  // Per disk, one 32-byte record: v_{n+1/2} + (dt/2) a_n (the velocities damping and friction
+  // see) and the radius, which the pair kernel loads as one vector per disk (internal).
+  struct alignas(32) Kin {
+    double vx, vz, w, r;
+  };
   StepProfile profile;
   // Overlap R_i + R_j - |r_ij| of pair p at the current positions (0 when apart).
   [[nodiscard]] double overlap(std::size_t p) const {
@@ -227,7 +232,7 @@ class Engine {
   std::vector<double> p_eta_, p_imb_;  // per pair: eta = gamma_n mbar, 1 / mbar
   std::vector<float> p_wall_;           // per pair: 1 for a wall contact (mu, gamma_t / gamma_n by type)
   std::vector<double> vxh_, vzh_, wh_;  // half-step velocities v_{n+1/2}, from the last force sums
-  std::vector<double> vxp_, vzp_, wp_;  // v_{n+1/2} + (dt/2) a_n, the velocities damping sees
+  std::vector<Kin> kin_, kin_tmp_;  // (kin_tmp_: rebuild scratch for its permutation)
   double max_half_kick_ = 0;             // largest |v_pred - v_{n+1/2}| of the last force sums
   std::vector<double> kick_max2_;        // the same squared, per group of 64 slots (event margins)
   // The force evaluation's split of pairs and of disks over the threads, by shares that follow
