@@ -504,6 +504,7 @@ Engine::Engine(const Packing& pk, const EngineParams& params, int threads)
 
 void Engine::set_wall_motion(const WallMotion& m) {
   motion_ = m;
+  csum_step_ = -1;  // the walls move below: contact sums made at this step no longer hold
   for (std::size_t i = 0; i < n; ++i)
     drive_shape_[i] = species[i] != kBottomWall ? 0.0 : (m.k == 0 ? 1.0 : std::sin(m.k * x0[i]));
   place_walls(time_);
