@@ -315,6 +315,14 @@ TEST(DemNeighbours, TheListHoldsEveryTouchingPairAtEveryStep) {
   EXPECT_GT(e.profile.rebuilds, 5);
 }
 
+// The 40-disk walled gas of the determinism tests (seed `seed`), driven at 0.3 d, clipped
+// damping, on `threads` threads.
+static Engine driven_gas(std::uint64_t seed, int threads) {
+  Engine e(walled_gas(40, 24.0, 18, 34, 1.15, 1.3, seed), params(DampingMode::clipped), threads);
+  e.set_wall_motion(gas_drive(0.3));
+  return e;
+}
+
 // Two engines' states (positions, velocities, spins, in particle order) equal bit for bit.
 static ::testing::AssertionResult same_state(const Engine& a, const Engine& b) {
   const Packing pa = a.packing(), pb = b.packing();
@@ -328,11 +336,7 @@ static ::testing::AssertionResult same_state(const Engine& a, const Engine& b) {
 // measured speeds: forced to lopsided and changing splits (one thread with nothing, too), two
 // threads still give the one-thread state bit for bit.
 TEST(DemDeterminism, AnySplitOfTheForceWorkGivesTheSameState) {
-  const Packing p = walled_gas(40, 24.0, 18, 34, 1.15, 1.3, 11);
-  const WallMotion m = gas_drive(0.3);
-  Engine a(p, params(DampingMode::clipped), 1), b(p, params(DampingMode::clipped), 2);
-  a.set_wall_motion(m);
-  b.set_wall_motion(m);
+  Engine a = driven_gas(11, 1), b = driven_gas(11, 2);
   const std::vector<std::vector<double>> splits{{0.9, 0.1}, {0.1, 0.9}, {1.0, 0.0}, {0.37, 0.63}};
   for (std::size_t k = 0; k < 8; ++k) {
     b.set_thread_shares(splits[k % splits.size()], splits[(k + 1) % splits.size()]);
@@ -347,11 +351,7 @@ TEST(DemDeterminism, AnySplitOfTheForceWorkGivesTheSameState) {
 // An engine asked for two threads that gets a team of one (here: called from inside a parallel
 // region with nesting off; OMP_THREAD_LIMIT does the same) still covers every pair and disk.
 TEST(DemDeterminism, ASmallerTeamThanAskedGivesTheSameState) {
-  const Packing p = walled_gas(40, 24.0, 18, 34, 1.15, 1.3, 13);
-  const WallMotion m = gas_drive(0.3);
-  Engine a(p, params(DampingMode::clipped), 1), b(p, params(DampingMode::clipped), 2);
-  a.set_wall_motion(m);
-  b.set_wall_motion(m);
+  Engine a = driven_gas(13, 1), b = driven_gas(13, 2);
   a.run(1500);
   b.run(500);  // two threads, shares balanced to them
   const int levels = omp_get_max_active_levels();
@@ -364,16 +364,12 @@ TEST(DemDeterminism, ASmallerTeamThanAskedGivesTheSameState) {
   ASSERT_TRUE(same_state(a, b));
 }
 
-// Steps that leave out the full-step velocities and forces (step(false); run() does all but
-// its last so) change nothing else: after a full step the whole checkpoint state (forces and
+// Steps that leave out the full-step velocities and forces (Output::dynamics; run() does all
+// but its last so) change nothing else: after a full step the whole checkpoint state (forces and
 // rebuild positions too) equals that of an engine that wrote them at every step, across
 // rebuilds made while they were stale. In between, reading them is refused.
 TEST(DemDeterminism, StepsWithoutTheFullStepStateChangeNothing) {
-  const Packing p = walled_gas(40, 24.0, 18, 34, 1.15, 1.3, 17);
-  const WallMotion m = gas_drive(0.3);
-  Engine a(p, params(DampingMode::clipped), 1), b(p, params(DampingMode::clipped), 2);
-  a.set_wall_motion(m);
-  b.set_wall_motion(m);
+  Engine a = driven_gas(17, 1), b = driven_gas(17, 2);
   for (int s = 0; s < 3000; ++s) a.step();
   b.run(1000);
   for (int s = 0; s < 1999; ++s) b.step(s % 7 == 3 && s < 1990 ? Engine::Output::state : Engine::Output::dynamics);
@@ -404,11 +400,7 @@ TEST(DemDeterminism, StepsWithoutTheFullStepStateChangeNothing) {
 // force sums) equal those computed afterwards from the stored forces, bit for bit, at every
 // step of a driven gas with contact events; one and two threads alike.
 TEST(DemContactSums, MadeInTheForceEvaluationOrAfterwardsTheyAreTheSame) {
-  const Packing p = walled_gas(40, 24.0, 18, 34, 1.15, 1.3, 19);
-  const WallMotion m = gas_drive(0.3);
-  Engine a(p, params(DampingMode::clipped), 2), b(p, params(DampingMode::clipped), 1);
-  a.set_wall_motion(m);
-  b.set_wall_motion(m);
+  Engine a = driven_gas(19, 2), b = driven_gas(19, 1);
   a.run(500);
   b.run(500);
   const std::int64_t events0 = a.profile.contact_events;
