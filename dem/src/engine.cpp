@@ -140,7 +140,24 @@ template <bool kShares>
     // The block's kinematics from the disks' 32-byte records, one vector load per disk (g++
     // would gather each of the four fields apart): v_x and v_z differences, radii and the
     // surface speeds' sum, into L1 for the force pass.
-    for (std::size_t q = 0; q < nb; ++q) {
+    // Four pairs at a time: their records transposed into (v_x, v_z, w, R) rows of four pairs
+    // (eight shuffles per side), then the rows' arithmetic, as the scalar loop below does it.
+    std::size_t q4 = 0;
+    for (; q4 + 4 <= nb; q4 += 4) {
+      const std::uint32_t *qi = pi + b0 + q4, *qj = pj + b0 + q4;
+      const auto* kv = reinterpret_cast<const V4*>(kin);
+      V4 ai[4], ac[4];
+      transpose4(kv[qi[0]], kv[qi[1]], kv[qi[2]], kv[qi[3]], ai);
+      transpose4(kv[qj[0]], kv[qj[1]], kv[qj[2]], kv[qj[3]], ac);
+      const V4 dvx = ai[0] - ac[0], dvz = ai[1] - ac[1];
+      const V4 sw = ai[3] * ai[2] + ac[3] * ac[2];  // R_i w_i + R_j w_j
+      __builtin_memcpy(bdvx + q4, &dvx, sizeof(V4));
+      __builtin_memcpy(bdvz + q4, &dvz, sizeof(V4));
+      __builtin_memcpy(bri + q4, &ai[3], sizeof(V4));
+      __builtin_memcpy(brj + q4, &ac[3], sizeof(V4));
+      __builtin_memcpy(bsw + q4, &sw, sizeof(V4));
+    }
+    for (std::size_t q = q4; q < nb; ++q) {
       const V4 a = *reinterpret_cast<const V4*>(kin + 4 * static_cast<std::size_t>(pi[b0 + q]));
       const V4 c = *reinterpret_cast<const V4*>(kin + 4 * static_cast<std::size_t>(pj[b0 + q]));
       const V4 d = a - c;

@@ -25,6 +25,17 @@ namespace granwave::dem {
 // halves for the baseline; the lanes are independent, so both give the same bits). It is read
 // over records of four doubles (Engine::PairForce, the sampler's shares), hence may_alias.
 typedef double V4 __attribute__((vector_size(32), __may_alias__));
+typedef long long V4i __attribute__((vector_size(32)));
+
+// The 4 x 4 transpose of rows r0..r3 into out[0..3] (out[k][u] = r_u[k]), in shuffles.
+[[gnu::always_inline]] inline void transpose4(V4 r0, V4 r1, V4 r2, V4 r3, V4* out) {
+  const V4 t0 = __builtin_shuffle(r0, r1, V4i{0, 4, 2, 6}), t1 = __builtin_shuffle(r0, r1, V4i{1, 5, 3, 7});
+  const V4 t2 = __builtin_shuffle(r2, r3, V4i{0, 4, 2, 6}), t3 = __builtin_shuffle(r2, r3, V4i{1, 5, 3, 7});
+  out[0] = __builtin_shuffle(t0, t2, V4i{0, 1, 4, 5});
+  out[1] = __builtin_shuffle(t1, t3, V4i{0, 1, 4, 5});
+  out[2] = __builtin_shuffle(t0, t2, V4i{2, 3, 6, 7});
+  out[3] = __builtin_shuffle(t1, t3, V4i{2, 3, 6, 7});
+}
 
 // The calling thread's share [b, e) of n items in a static split.
 inline void thread_share(std::size_t n, std::size_t& b, std::size_t& e) {
