@@ -435,6 +435,52 @@ TEST(DemContactSums, MadeInTheForceEvaluationOrAfterwardsTheyAreTheSame) {
   }
 }
 
+TEST(DemSums, EveryDiskSumsAllItsPairsPastTheTable) {
+  // A disk of radius 2.5 pressed by a ring of sixteen small ones: its sixteen pairs exceed the
+  // sums' table (Engine::kTableSide per side), so the rest come from the pair lists. Each disk's force and
+  // contact sums are those of all its pairs.
+  Packing p = empty_box(20);
+  add(p, 10, 0, 0, 0, 2.5);
+  for (int k = 0; k < 16; ++k) {
+    const double a = 2 * M_PI * k / 16;
+    add(p, 10 + 2.98 * std::cos(a), 2.98 * std::sin(a), 0.1 * std::sin(a), 0, 0.5);
+  }
+  Engine e(p, params(DampingMode::clipped), 1);
+  std::size_t overflowing = 0;
+  for (const std::uint8_t o : e.sum_overflow()) overflowing += o;
+  ASSERT_GE(overflowing, 1u);
+  for (int s = 0; s < 20; ++s) {
+    e.step(Engine::Output::contacts);
+    std::vector<double> fx(e.n, 0.0), fz(e.n, 0.0), tq(e.n, 0.0), en(e.n, 0.0);
+    for (std::size_t q = 0; q < e.pi.size(); ++q) {
+      const std::uint32_t i = e.pi[q], j = e.pj[q];
+      fx[i] += e.pf[q].fx;
+      fz[i] += e.pf[q].fz;
+      tq[i] += e.pf[q].ti;
+      fx[j] -= e.pf[q].fx;
+      fz[j] -= e.pf[q].fz;
+      tq[j] += e.pf[q].tj;
+      const double d = e.overlap(q);
+      en[i] += 0.25 * e.params().disk.kn * d * d;
+      en[j] += 0.25 * e.params().disk.kn * d * d;
+    }
+    const Engine::ContactSums& cs = e.contact_sums();
+    for (std::size_t i = 0; i < e.n; ++i) {
+      const double scale = 1e-12 * (1 + std::abs(fx[i]) + std::abs(fz[i]));
+      ASSERT_NEAR(e.fx[i], fx[i], scale) << "slot " << i << ", step " << s;
+      ASSERT_NEAR(e.fz[i], fz[i], scale) << "slot " << i << ", step " << s;
+      ASSERT_NEAR(e.tq[i], tq[i], 1e-12 * (1 + std::abs(tq[i]))) << "slot " << i << ", step " << s;
+      ASSERT_NEAR(cs.e[i], en[i], 1e-12 * (1 + en[i])) << "slot " << i << ", step " << s;
+    }
+  }
+  // Still all sixteen in contact with the big disk at the end (the sums above were not of
+  // zero records).
+  std::size_t pressing = 0;
+  for (std::size_t q = 0; q < e.pi.size(); ++q)
+    pressing += (e.radius[e.pi[q]] > 1 || e.radius[e.pj[q]] > 1) && e.overlap(q) > 0;
+  EXPECT_EQ(pressing, 16u);
+}
+
 TEST(DemDeterminism, OneAndTwoThreadsGiveBitwiseIdenticalStates) {
   const Packing p = walled_gas(20, 12.0, 9, 17, 1.15, 1.3, 5);
   const WallMotion m = gas_drive(0.3);
