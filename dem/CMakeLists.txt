@@ -9,4 +9,5 @@ target_link_libraries(granwave_dem PUBLIC granwave::core OpenMP::OpenMP_CXX PRIV
 # -ffp-contract=off: g++ fused multiply-adds differently in a vectorised loop body and its
 # scalar remainder, so a pair's contact-event test could differ with the thread split (which
 # moves pairs between the two); without contraction both round alike (docs/dem.md).
-target_compile_options(granwave_dem PRIVATE -fno-math-errno -fno-trapping-math -ffp-contract=off)
+# -funroll-loops: +2-4 % in alternating runs (bench/NOTES step 47), the same bits.
+target_compile_options(granwave_dem PRIVATE -fno-math-errno -fno-trapping-math -ffp-contract=off -funroll-loops)
