@@ -49,6 +49,15 @@ for n in (10000, 40000):
     for w in (1, 2):
         g, l = best.get(("granwave", n, w)), best.get(("lammps", n, w))
         if g and l: print(f"  N={n:6d} workers={w}: granwave {g:.3g}, LAMMPS {l:.3g}, ratio {g/l:.2f}")
+        # Each granwave run against the LAMMPS run just before it (the two saw the same
+        # machine): the median of those ratios is steadier than best against best when the
+        # machine's speed drifts between repeats.
+        pair = {(c, int(r)): float(ps) for c, nn, ww, r, s_, t_, ps in rows if int(nn) == n and int(ww) == w}
+        ratios = sorted(pair[("granwave", r)] / pair[("lammps", r)] for (c, r) in pair if c == "lammps" and ("granwave", r) in pair)
+        if ratios:
+            m = len(ratios)
+            med = ratios[m // 2] if m % 2 else 0.5 * (ratios[m // 2 - 1] + ratios[m // 2])
+            print(f"  N={n:6d} workers={w}: run-by-run ratios {', '.join(f'{x:.2f}' for x in ratios)}; median {med:.2f}")
     g1, g2 = best.get(("granwave", n, 1)), best.get(("granwave", n, 2))
     if g1 and g2: print(f"  N={n:6d}: granwave 2 threads / 1 thread = {g2/g1:.2f}")
 PY
