@@ -2,7 +2,8 @@
 # Alternating A/B of two granwave binaries on one driven packing (bench/NOTES.md's method on
 # this noisy machine: the two see the same noise). Prints, per run, particle-steps/s and the
 # force / integrate / neighbour seconds from dem.json, then the medians; and whether the two
-# final states are bitwise identical (the engine's speed work is meant to keep them so).
+# final states and the two runs' fields are bitwise identical (the engine's speed work is
+# meant to keep them so).
 #   bench/ab.sh OLD_BINARY NEW_BINARY [CASE] [PACKING] [THREADS] [STEPS] [REPS]
 # Defaults: the shared 40,000-disk LAMMPS packing with bench/lammps_N40000.toml, 1 thread,
 # 2,000 steps, 3 repeats.
@@ -38,4 +39,15 @@ if cmp -s <(tail -n +3 "$work/old/final.gwp") <(tail -n +3 "$work/new/final.gwp"
   echo "final states: bitwise identical"
 else
   echo "final states: differ"
+fi
+# Fields: the contact sums and the sampler do not feed back into the dynamics, so identical
+# final states say nothing about them; compare every field's values (ncdump's data section,
+# 17 significant digits: the bits of a double) too.
+fields() { ncdump -p 17,17 -v E,T,K,F,sxx,sxz,szz "$1" | sed -n '/^data:/,$p'; }
+if ! command -v ncdump > /dev/null; then
+  echo "fields: not compared (no ncdump)"
+elif cmp -s <(fields "$work/old/fields.nc") <(fields "$work/new/fields.nc"); then
+  echo "fields: bitwise identical"
+else
+  echo "fields: differ"
 fi
