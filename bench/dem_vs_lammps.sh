@@ -7,6 +7,12 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 deck=${DECK:-../shared/anchors/lammps}
 reps=${REPS:-2}
+# One-worker runs of both codes on the same CPU (PIN_CPU, default 0; PIN_CPU= for none): this
+# VM's two vCPUs differ in speed by up to 30-50 % at times, and unpinned single-thread runs
+# landed on either.
+pin_cpu=${PIN_CPU-0}
+pin1=""
+[ -n "$pin_cpu" ] && command -v taskset > /dev/null && pin1="taskset -c $pin_cpu"
 cmake --preset release > /dev/null && cmake --build --preset release --target granwave > /dev/null
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
@@ -15,7 +21,7 @@ out=bench/results/dem-vs-lammps-$(date +%Y%m%d).csv
 [ -e "$out" ] && out=bench/results/dem-vs-lammps-$(date +%Y%m%d-%H%M).csv  # a second run that day
 mkdir -p bench/results
 {
-  echo "# command: bench/dem_vs_lammps.sh (REPS=$reps); revision $(git describe --always --dirty)"
+  echo "# command: bench/dem_vs_lammps.sh (REPS=$reps, one-worker runs pinned: ${pin1:-no}); revision $(git describe --always --dirty)"
   echo "# machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(free -g | awk '/Mem/{print $2}') GiB; LAMMPS $(dpkg-query -W -f='${Version}' lammps 2>/dev/null)"
   echo "code,particles,workers,repeat,steps,wall_seconds,particle_steps_per_second"
 } > "$out"
@@ -25,13 +31,14 @@ for cfg in "10000 125 5000" "40000 250 2000"; do
   for w in 1 2; do
     for r in $(seq "$reps"); do
       if [ "$w" -eq 1 ]; then
-        (cd "$work" && OMP_NUM_THREADS=1 lmp -in run_driven.in -var N $N -var L $L -var nsteps $S -log log.$N.$w.$r -screen none)
+        (cd "$work" && OMP_NUM_THREADS=1 $pin1 lmp -in run_driven.in -var N $N -var L $L -var nsteps $S -log log.$N.$w.$r -screen none)
       else
         (cd "$work" && OMP_NUM_THREADS=1 mpirun --allow-run-as-root --oversubscribe -np 2 lmp -in run_driven.in -var N $N -var L $L -var nsteps $S -log log.$N.$w.$r -screen none)
       fi
       loop=$(grep -m1 "^Loop time" "$work/log.$N.$w.$r" | awk '{print $4}')
       echo "lammps,$N,$w,$r,$S,$loop,$(awk -v n=$N -v s=$S -v t=$loop 'BEGIN{printf "%.4g", n*s/t}')" >> "$out"
-      j=$(./build/release/granwave dem bench/lammps_N$N.toml --out "$work/gw" --packing "$work/data/packed_N$N.data" --steps $S --threads $w --json 2>/dev/null)
+      pin=""; [ "$w" -eq 1 ] && pin=$pin1
+      j=$($pin ./build/release/granwave dem bench/lammps_N$N.toml --out "$work/gw" --packing "$work/data/packed_N$N.data" --steps $S --threads $w --json 2>/dev/null)
       t=$(echo "$j" | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['wall_seconds'])")
       echo "granwave,$N,$w,$r,$S,$t,$(awk -v n=$N -v s=$S -v t=$t 'BEGIN{printf "%.4g", n*s/t}')" >> "$out"
     done
