@@ -437,8 +437,8 @@ TEST(DemContactSums, MadeInTheForceEvaluationOrAfterwardsTheyAreTheSame) {
 
 TEST(DemSums, EveryDiskSumsAllItsPairsPastTheTable) {
   // A disk of radius 2.5 pressed by a ring of sixteen small ones: its sixteen pairs exceed the
-  // sums' table (Engine::kTableSide per side), so the rest come from the pair lists. Each disk's force and
-  // contact sums are those of all its pairs.
+  // sums' table (Engine::kTableSide per side), so the rest come from the pair lists. Each
+  // disk's force and contact sums are those of all its pairs.
   Packing p = empty_box(20);
   add(p, 10, 0, 0, 0, 2.5);
   for (int k = 0; k < 16; ++k) {
