@@ -445,7 +445,13 @@ TEST(DemSums, EveryDiskSumsAllItsPairsPastTheTable) {
     const double a = 2 * M_PI * k / 16;
     add(p, 10 + 2.98 * std::cos(a), 2.98 * std::sin(a), 0.1 * std::sin(a), 0, 0.5);
   }
-  Engine e(p, params(DampingMode::clipped), 1);
+  // Both ways of making the contact sums on one thread: a pass of their own, and within the
+  // force kernel from the ring of shares (EngineParams::contact_ring_bytes 0: always).
+  for (const double ring_bytes : {1e300, 0.0}) {
+  EngineParams ep = params(DampingMode::clipped);
+  ep.contact_ring_bytes = ring_bytes;
+  Engine e(p, ep, 1);
+  ASSERT_EQ(e.contact_ring() > 0, ring_bytes == 0.0);
   std::size_t overflowing = 0;
   for (const std::uint8_t o : e.sum_overflow()) overflowing += o;
   ASSERT_GE(overflowing, 1u);
@@ -479,6 +485,41 @@ TEST(DemSums, EveryDiskSumsAllItsPairsPastTheTable) {
   for (std::size_t q = 0; q < e.pi.size(); ++q)
     pressing += (e.radius[e.pi[q]] > 1 || e.radius[e.pj[q]] > 1) && e.overlap(q) > 0;
   EXPECT_EQ(pressing, 16u);
+  }
+}
+
+// On one thread with a long list the sampling steps' contact sums are made within the force
+// kernel, from a ring of the last pairs' shares (Engine::contact_ring): forced here on the
+// driven gas, with a ring shorter than the list (so it wraps) and contact events (whose kicks
+// rewrite shares in it), they are bit for bit those of the separate pass.
+TEST(DemContactSums, MadeWithinTheKernelThroughARingTheyAreTheSame) {
+  EngineParams ring = params(DampingMode::clipped);
+  ring.contact_ring_bytes = 0;
+  Engine a(walled_gas(40, 48.0, 36, 34, 1.15, 1.3, 23), ring, 1);
+  Engine b(walled_gas(40, 48.0, 36, 34, 1.15, 1.3, 23), params(DampingMode::clipped), 1);
+  for (Engine* e : {&a, &b}) {
+    e->set_wall_motion(gas_drive(0.3));
+    e->run(500);
+  }
+  ASSERT_EQ(b.contact_ring(), 0u);
+  const std::int64_t events0 = a.profile.contact_events, rebuilds0 = a.profile.rebuilds;
+  std::size_t wrapped = 0;
+  for (int s = 0; s < 600; ++s) {
+    a.step(Engine::Output::contacts);
+    b.step(Engine::Output::contacts);
+    ASSERT_GT(a.contact_ring(), 0u);
+    wrapped += a.contact_ring() < a.pi.size();
+    const Engine::ContactSums &ca = a.contact_sums(), &cb = b.contact_sums();
+    ASSERT_EQ(ca.e, cb.e) << "step " << s;
+    ASSERT_EQ(ca.f, cb.f) << "step " << s;
+    ASSERT_EQ(ca.sxx, cb.sxx) << "step " << s;
+    ASSERT_EQ(ca.sxz, cb.sxz) << "step " << s;
+    ASSERT_EQ(ca.szz, cb.szz) << "step " << s;
+  }
+  EXPECT_EQ(wrapped, 600u) << "ring " << a.contact_ring() << ", pairs " << a.pi.size();
+  EXPECT_GT(a.profile.contact_events - events0, 20);
+  EXPECT_GT(a.profile.rebuilds - rebuilds0, 2);
+  EXPECT_TRUE(same_state(a, b));
 }
 
 TEST(DemDeterminism, OneAndTwoThreadsGiveBitwiseIdenticalStates) {

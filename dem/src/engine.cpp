@@ -65,8 +65,13 @@ struct PairKernel {
   // each block of pairs takes its own (smaller) margin over the slots its pairs touch.
   const double* group_max2;
   DampingMode mode;
-  // Or null: per pair the shares of the contact sums (pair_share), from the final forces.
+  // Or null: per pair the shares of the contact sums (pair_share), from the final forces;
+  // pair p's at q + 4 ((p - q_base) & q_mask), qzz + ((p - q_base) & q_mask) (a ring of
+  // q_mask + 1 pairs, or the whole list: q_base 0, q_mask all ones).
   double *q, *qzz;
+  std::size_t q_base, q_mask;
+  // Or null: the contact sums of the disks whose pairs are all done, after each block.
+  struct RingSums* rs;
 };
 
 // One pair's shares of the contact sums (Engine::contact_sums) from its overlap d (0 apart),
@@ -80,6 +85,8 @@ inline void pair_share(double d, double rx, double rz, double fx, double fz, dou
   qzz = 0.5 * rz * fz;
 }
 
+// Pairs per block of the pair kernel.
+constexpr std::size_t kPairBlock = 128;
 // Slots per group of the sums' largest half kick (the contact-event margin's resolution).
 constexpr std::size_t kKickGroup = 64;
 // Added to every margin: the kernel's start overlap and contact_step's differ in rounding even
@@ -95,6 +102,64 @@ constexpr double kMarginFloor = 1e-12;
 // step just drifted: contact_events then decides on the step's straight path and gives those
 // that do the contact-event kick (contact.hpp, docs/dem.md). Returns the largest overlap.
 std::size_t contact_events(const PairKernel& k, std::size_t b0, std::size_t nb, const double* marks);
+
+// The contact sums made within the force kernel (its sampling variant): after each block of
+// pairs, the sums of the disks whose pairs are all done (pairs are ordered by their first disk
+// and pi < pj, so disk i's are done once the kernel has passed first_start[i + 1]), read from
+// a ring of the last shares small enough for L2 (the whole list's shares had been written by
+// the kernel, then read back from L3 by a pass of their own, pushing the plain steps' data out
+// of the cache; bench/NOTES step 58). The same shares in the same order: the same bits.
+struct RingSums {
+  const std::uint32_t *first_start, *second_start, *second_pair, *table;
+  const std::uint8_t* overflow;
+  const V4* q;  // the ring: q_mask + 1 shares and, at q_mask + 1, the zero share
+  const double* qzz;
+  std::size_t q_base, q_mask, np;
+  double *ce, *cf, *csxx, *csxz, *cszz;
+  std::size_t next, end;  // the next disk to sum, and the end of this thread's disks
+};
+
+
+GW_CLONES void ring_sums(RingSums& rs, std::size_t done) {
+  typedef std::uint32_t U8 __attribute__((vector_size(32)));
+  const V4* __restrict q = rs.q;
+  const double* __restrict qzz = rs.qzz;
+  const std::uint32_t *__restrict fs = rs.first_start, *__restrict tab = rs.table;
+  const std::uint8_t* __restrict ovf = rs.overflow;
+  double *__restrict ce = rs.ce, *__restrict cf = rs.cf, *__restrict cxx = rs.csxx, *__restrict cxz = rs.csxz,
+                     *__restrict czz = rs.cszz;
+  const auto np = static_cast<std::uint32_t>(rs.np), base = static_cast<std::uint32_t>(rs.q_base),
+             mask = static_cast<std::uint32_t>(rs.q_mask), zero = mask + 1;
+  auto at = [&](std::uint32_t p) { return p == np ? zero : ((p - base) & mask); };
+  std::size_t i = rs.next;
+  const std::size_t end = rs.end;
+  for (; i < end && fs[i + 1] <= done; ++i) {
+    // The eight entries' ring slots at once (an absent entry: the zero share).
+    U8 tv;
+    __builtin_memcpy(&tv, tab + Engine::kTable * i, sizeof tv);
+    const U8 uv = tv == np ? U8{} + zero : (tv - base) & mask;
+    std::uint32_t u[Engine::kTable];
+    __builtin_memcpy(u, &uv, sizeof u);
+    V4 a = ((q[u[0]] + q[u[1]]) + (q[u[2]] + q[u[3]])) + ((q[u[4]] + q[u[5]]) + (q[u[6]] + q[u[7]]));
+    double zz = ((qzz[u[0]] + qzz[u[1]]) + (qzz[u[2]] + qzz[u[3]])) + ((qzz[u[4]] + qzz[u[5]]) + (qzz[u[6]] + qzz[u[7]]));
+    if (ovf[i]) [[unlikely]] {
+      for (std::uint32_t p = fs[i] + Engine::kTableSide; p < fs[i + 1]; ++p) {
+        a += q[at(p)];
+        zz += qzz[at(p)];
+      }
+      for (std::uint32_t r = rs.second_start[i] + Engine::kTableSide; r < rs.second_start[i + 1]; ++r) {
+        a += q[at(rs.second_pair[r])];
+        zz += qzz[at(rs.second_pair[r])];
+      }
+    }
+    ce[i] = a[0];
+    cf[i] = a[1];
+    cxx[i] = a[2];
+    cxz[i] = a[3];
+    czz[i] = zz;
+  }
+  rs.next = i;
+}
 
 // kShares: also each pair's shares of the contact sums (k.q, k.qzz), from the block's
 // geometry in L1 (no gathers of their own).
@@ -112,14 +177,16 @@ template <bool kShares>
   // Two passes per block of pairs: the geometry (with the square root and the division, whose
   // latency one long loop body exposes, the reorder window holding about one iteration of it),
   // then the forces from the block's normals kept in L1.
-  constexpr std::size_t kBlock = 128;
+  constexpr std::size_t kBlock = kPairBlock;
   alignas(64) double bnx[kBlock], bnz[kBlock], brr[kBlock], br2[kBlock];
   alignas(64) double bev[kBlock];  // the block's contact-event marks
   alignas(64) double bdvx[kBlock], bdvz[kBlock], bri[kBlock], brj[kBlock], bsw[kBlock];
   alignas(64) double bdx[kShares ? kBlock : 1], bdz[kShares ? kBlock : 1];  // branch vectors
-  double *__restrict oq = k.q, *__restrict oqzz = k.qzz;
   for (std::size_t b0 = b; b0 < e; b0 += kBlock) {
     const std::size_t nb = std::min(kBlock, e - b0);
+    // The block's shares, contiguous in the ring (its size a multiple of kBlock).
+    const std::size_t qoff = kShares ? ((b0 - k.q_base) & k.q_mask) - b0 : 0;
+    double *__restrict oq = kShares ? k.q + 4 * qoff : nullptr, *__restrict oqzz = kShares ? k.qzz + qoff : nullptr;
 #pragma omp simd
     for (std::size_t q = 0; q < nb; ++q) {
       const std::size_t i = pi[b0 + q], j = pj[b0 + q];
@@ -222,7 +289,13 @@ template <bool kShares>
     }
     // The few blocks with a marked pair (a scan of every pair's mark cost 4 % of a step).
     if (marked != 0) events += contact_events(k, b0, nb, bev);
+    // The disks the blocks before this one completed (or this one's too: either is right, the
+    // ring has room for a block more).
+    if constexpr (kShares)
+      if (k.rs != nullptr) ring_sums(*k.rs, b0);
   }
+  if constexpr (kShares)
+    if (k.rs != nullptr) ring_sums(*k.rs, e);
   return worst;
 }
 
@@ -272,7 +345,7 @@ bool event_kick(const PairKernel& k, std::size_t p) {
   // kernel's (touching: r^2 < (R_i + R_j)^2).
   if (k.q != nullptr)
     pair_share(dx * dx + dz * dz < (ri + rj) * (ri + rj) ? dl : 0.0, dx, dz, k.pf[p].fx, k.pf[p].fz, k.kn,
-               k.q + 4 * p, k.qzz[p]);
+               k.q + 4 * ((p - k.q_base) & k.q_mask), k.qzz[(p - k.q_base) & k.q_mask]);
   return true;
 }
 
@@ -741,6 +814,21 @@ void Engine::build_neighbours() {
     for (std::uint32_t u = 0; u < std::min(ns, kTableSide); ++u) t[kTableSide + u] = second_pair_[s0 + u];
     sum_overflow_[i] = nf > kTableSide || ns > kTableSide;
   }
+  // The contact sums' ring (forces_and_kick), on one thread only and only if the list's shares
+  // would be large: on two threads the ring lost to the separate pass, and so it did on one with
+  // a list whose shares fit the cache (bench/NOTES step 58). Disk i is summed at the first
+  // block start at or past first_start[i + 1], so within a block of it; its oldest pair is
+  // `lag` before that at most, and the ring must reach it from the end of the block just done.
+  ring_size_ = 0;
+  if (threads_ == 1 && static_cast<double>(np) * (sizeof(Share) + sizeof(double)) >= params_.contact_ring_bytes) {
+    std::size_t lag = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::size_t oldest = second_start_[i] < second_start_[i + 1] ? second_pair_[second_start_[i]] : first_start_[i];
+      lag = std::max<std::size_t>(lag, first_start_[i + 1] - oldest);
+    }
+    ring_size_ = 2 * kPairBlock;  // a power of two, a whole number of kernel blocks
+    while (ring_size_ < lag + 4 * kPairBlock) ring_size_ *= 2;
+  }
   kick_max2_.assign((n + kKickGroup - 1) / kKickGroup, 0.0);
   kick_groups_valid_ = false;  // slots permuted: the next force evaluation takes the global margin
   xb_ = x;
@@ -758,7 +846,10 @@ void Engine::forces_and_kick(bool kick, Output out) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t np = pi.size();
   const bool full = out != Output::dynamics, contacts = out == Output::contacts;
-  if (contacts) prepare_contact_sums();
+  // One thread and a long list: the contact sums within the kernel, the shares in a ring
+  // (ring_sums; build_neighbours decides), not in the list-long share_ arrays.
+  const bool ring = contacts && ring_size_ > 0;
+  if (contacts) prepare_contact_sums(!ring);
   const PairKernel k{x.data(), z.data(), vxh_.data(), vzh_.data(), wh_.data(), radius.data(),
                      kin_.data(), pi.data(), pj.data(),
                      p_eta_.data(), p_imb_.data(), p_wall_.data(), params_.disk.mu, params_.wall.mu,
@@ -768,7 +859,13 @@ void Engine::forces_and_kick(bool kick, Output out) {
                      kick ? params_.dt : 0.0, kick ? 2.0 * params_.dt * max_half_kick_ + kMarginFloor : 0.0,
                      kick && kick_groups_valid_ ? kick_max2_.data() : nullptr, params_.mode,
                      contacts ? reinterpret_cast<double*>(share_.data()) : nullptr,
-                     contacts ? share_zz_.data() : nullptr};
+                     contacts ? share_zz_.data() : nullptr, 0, ~std::size_t{0}, nullptr};
+  if (ring) {
+    ring_q_.resize(ring_size_ + 1);
+    ring_zz_.resize(ring_size_ + 1);
+    ring_q_[ring_size_] = Share{0, 0, 0, 0};  // the zero share of absent entries
+    ring_zz_[ring_size_] = 0.0;
+  }
   const double h = kick ? 0.5 * params_.dt : 0.0;
   const SumKernel sk{first_start_.data(), second_start_.data(), second_pair_.data(), sum_table_.data(),
                      sum_overflow_.data(), pf.data(), inv_mass.data(), inv_inertia.data(), fx.data(),
@@ -794,15 +891,29 @@ void Engine::forces_and_kick(bool kick, Output out) {
       thread_share(np, pb, pe);                                   // (OMP_THREAD_LIMIT, nesting):
       thread_share_aligned(n, kKickGroup, db, de);                // equal shares of it
     }
+    RingSums rs{};
+    PairKernel kr = k;
+    if (ring) {  // (one thread: its pairs and disks are all)
+      kr.q = reinterpret_cast<double*>(ring_q_.data());
+      kr.qzz = ring_zz_.data();
+      kr.q_base = pb;
+      kr.q_mask = ring_size_ - 1;
+      kr.rs = &rs;
+      rs = RingSums{first_start_.data(), second_start_.data(), second_pair_.data(), sum_table_.data(),
+                    sum_overflow_.data(), reinterpret_cast<const V4*>(ring_q_.data()), ring_zz_.data(), pb,
+                    ring_size_ - 1, np, csum_.e.data(), csum_.f.data(), csum_.sxx.data(), csum_.sxz.data(),
+                    csum_.szz.data(), db, de};
+    }
     const auto c0 = std::chrono::steady_clock::now();
-    worst = std::max(worst, contacts ? pair_forces_shares(k, pb, pe, events) : pair_forces(k, pb, pe, events));
+    worst = std::max(worst, ring ? pair_forces_shares(kr, pb, pe, events)
+                                 : (contacts ? pair_forces_shares(k, pb, pe, events) : pair_forces(k, pb, pe, events)));
     const auto c1 = std::chrono::steady_clock::now();
 #pragma omp barrier
     const auto c2 = std::chrono::steady_clock::now();
     dv2 = std::max(dv2, full ? sum_and_kick_full(sk, db, de) : sum_and_kick_half(sk, db, de));
     // The contact sums in a pass of their own over the same disks: within the kick loop they
     // were slower than apart (17 written streams in one loop; bench/NOTES step 35).
-    if (contacts) contact_sum_range(sk, db, de);
+    if (contacts && !ring) contact_sum_range(sk, db, de);
     const auto c3 = std::chrono::steady_clock::now();
     pt[t] = std::chrono::duration<double>(c1 - c0).count();
     dt_sum[t] = std::chrono::duration<double>(c3 - c2).count();
@@ -825,20 +936,21 @@ void Engine::require_full_state(const char* what) const {
                            "(step(Output::state) does)");
 }
 
-void Engine::prepare_contact_sums() const {
+void Engine::prepare_contact_sums(bool shares) const {
+  for (auto* v : {&csum_.e, &csum_.f, &csum_.sxx, &csum_.sxz, &csum_.szz}) v->resize(n);
+  if (!shares) return;
   const std::size_t np = pi.size();
   share_.resize(np + 1);
   share_zz_.resize(np + 1);
   share_[np] = Share{0, 0, 0, 0};  // the zero share of absent table entries
   share_zz_[np] = 0.0;
-  for (auto* v : {&csum_.e, &csum_.f, &csum_.sxx, &csum_.sxz, &csum_.szz}) v->resize(n);
 }
 
 const Engine::ContactSums& Engine::contact_sums() const {
   if (csum_step_ == steps_) return csum_;  // made by this step's force evaluation
   // The same shares and sums from the stored forces: per pair, then per disk over its pairs in
   // a fixed order (independent of the thread count), split as the force evaluation is.
-  prepare_contact_sums();
+  prepare_contact_sums(true);
   PairKernel k{};
   k.x = x.data();
   k.z = z.data();

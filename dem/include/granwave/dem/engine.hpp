@@ -58,6 +58,13 @@ struct EngineParams {
   double dt = 7e-4;             // [tau]
   double skin = 0.25;           // [d]
   double max_overlap = 0.2;     // [d]
+  // On one thread, from this size of the pair list's contact-sum shares (40 bytes per pair)
+  // on, the sampling steps' contact sums are made within the force kernel from a ring of the
+  // last pairs' shares, not in a pass of their own over the whole list's: the same bits, and
+  // the whole list's shares no longer push the plain steps' data out of the cache
+  // (bench/NOTES step 58). On the development machine the ring was 6-8 % faster at 40,000
+  // disks (4.7 MB of shares), 2-4 % slower at 10,000 (1.2 MB) and slower on two threads.
+  double contact_ring_bytes = 2.5e6;
 };
 
 // Prescribed wall motion: bottom z = z_bot + A sin(omega t) sin(k x) (t from drive_start),
@@ -191,6 +198,9 @@ class Engine {
   static constexpr std::size_t kTable = 2 * kTableSide;
   [[nodiscard]] const std::vector<std::uint32_t>& sum_table() const { return sum_table_; }
   [[nodiscard]] const std::vector<std::uint8_t>& sum_overflow() const { return sum_overflow_; }
+  // Pairs in the ring of shares from which the force kernel makes the contact sums on one
+  // thread (EngineParams::contact_ring_bytes); 0: they are made in a pass of their own.
+  [[nodiscard]] std::size_t contact_ring() const { return ring_size_; }
 
   // Checkpoints: the dynamic state by particle id, and its restoration (the neighbour list
   // and slot order are rebuilt exactly as they were, from the positions of the last rebuild).
@@ -206,7 +216,7 @@ class Engine {
   // forces written unless out is dynamics, the contact sums too if it is contacts.
   void forces_and_kick(bool kick, Output out = Output::state);
   void check_sanity(bool pairs) const;  // pairs: also every pair's overlap
-  void prepare_contact_sums() const;    // sizes the contact sums' arrays to the list
+  void prepare_contact_sums(bool shares) const;  // sizes the contact sums' arrays (shares: and the list's shares)
 
   EngineParams params_;
   WallMotion motion_;
@@ -257,6 +267,9 @@ class Engine {
   mutable ContactSums csum_;
   mutable std::vector<Share> share_;
   mutable std::vector<double> share_zz_;
+  std::vector<Share> ring_q_;
+  std::vector<double> ring_zz_;
+  std::size_t ring_size_ = 0;
   mutable std::int64_t csum_step_ = -1;
   std::vector<std::uint32_t> first_start_, second_start_, second_pair_, sum_table_;
   std::vector<std::uint8_t> sum_overflow_;
