@@ -108,7 +108,7 @@ std::size_t contact_events(const PairKernel& k, std::size_t b0, std::size_t nb, 
 // and pi < pj, so disk i's are done once the kernel has passed first_start[i + 1]), read from
 // a ring of the last shares small enough for L2 (the whole list's shares had been written by
 // the kernel, then read back from L3 by a pass of their own, pushing the plain steps' data out
-// of the cache; bench/NOTES step 58). The same shares in the same order: the same bits.
+// of the cache; bench/NOTES step 59). The same shares in the same order: the same bits.
 struct RingSums {
   const std::uint32_t *first_start, *second_start, *second_pair, *table;
   const std::uint8_t* overflow;
@@ -816,7 +816,7 @@ void Engine::build_neighbours() {
   }
   // The contact sums' ring (forces_and_kick), on one thread only and only if the list's shares
   // would be large: on two threads the ring lost to the separate pass, and so it did on one with
-  // a list whose shares fit the cache (bench/NOTES step 58). Disk i is summed at the first
+  // a list whose shares fit the cache (bench/NOTES step 59). Disk i is summed at the first
   // block start at or past first_start[i + 1], so within a block of it; its oldest pair is
   // `lag` before that at most, and the ring must reach it from the end of the block just done.
   ring_size_ = 0;
