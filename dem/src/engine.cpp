@@ -873,8 +873,6 @@ void Engine::forces_and_kick(bool kick, Output out) {
                      wh_.data(), kin_.data(), kick_max2_.data(), h, 0.5 * params_.dt,
                      reinterpret_cast<const V4*>(share_.data()), share_zz_.data(), csum_.e.data(), csum_.f.data(),
                      csum_.sxx.data(), csum_.sxz.data(), csum_.szz.data()};
-  double worst = 0, dv2 = 0;
-  std::size_t events = 0;
   // Each thread's pairs and disks: the shares balance.cut gives (disk cuts on whole groups).
   const auto T = static_cast<std::size_t>(threads_);
   std::vector<std::size_t>& pcut = pair_balance_.cut;
@@ -883,9 +881,12 @@ void Engine::forces_and_kick(bool kick, Output out) {
   disk_balance_.cuts(n, kKickGroup, T);
   std::vector<double>& pt = pair_balance_.seconds;
   std::vector<double>& dt_sum = disk_balance_.seconds;
-#pragma omp parallel num_threads(threads_) reduction(max : worst, dv2) reduction(+ : events)
-  {
+  std::vector<ThreadResult>& res = thread_results_;
+  res.assign(T, ThreadResult{});
+  team(threads_, [&] {
     const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    double worst = 0, dv2 = 0;  // this thread's
+    std::size_t events = 0;
     std::size_t pb = pcut[t], pe = pcut[t + 1], db = dcut[t], de = dcut[t + 1];
     if (static_cast<std::size_t>(omp_get_num_threads()) != T) {  // a smaller team than asked
       thread_share(np, pb, pe);                                   // (OMP_THREAD_LIMIT, nesting):
@@ -917,6 +918,14 @@ void Engine::forces_and_kick(bool kick, Output out) {
     const auto c3 = std::chrono::steady_clock::now();
     pt[t] = std::chrono::duration<double>(c1 - c0).count();
     dt_sum[t] = std::chrono::duration<double>(c3 - c2).count();
+    res[t] = ThreadResult{worst, dv2, events};
+  });
+  double worst = 0, dv2 = 0;
+  std::size_t events = 0;
+  for (const ThreadResult& r : res) {
+    worst = std::max(worst, r.worst);
+    dv2 = std::max(dv2, r.dv2);
+    events += r.events;
   }
   pair_balance_.update();
   disk_balance_.update();
@@ -1099,14 +1108,17 @@ GW_CLONES double drift_range(double* __restrict x, double* __restrict z, const d
 }  // namespace
 
 double Engine::kick_drift() {
-  double worst = 0;
-#pragma omp parallel num_threads(threads_) reduction(max : worst)
-  {
+  std::vector<ThreadResult>& res = thread_results_;
+  res.assign(static_cast<std::size_t>(threads_), ThreadResult{});
+  team(threads_, [&] {
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
     std::size_t b = 0, e = 0;
-    thread_range(true, n, static_cast<std::size_t>(omp_get_thread_num()), b, e);
-    worst = drift_range(x.data(), z.data(), vxh_.data(), vzh_.data(), inv_mass.data(), xb_.data(), zb_.data(),
-                        params_.dt, width_, b, e);
-  }
+    thread_range(true, n, t, b, e);
+    res[t].worst = drift_range(x.data(), z.data(), vxh_.data(), vzh_.data(), inv_mass.data(), xb_.data(),
+                               zb_.data(), params_.dt, width_, b, e);
+  });
+  double worst = 0;
+  for (const ThreadResult& r : res) worst = std::max(worst, r.worst);
   return worst;
 }
 

@@ -37,6 +37,21 @@ typedef long long V4i __attribute__((vector_size(32)));
   out[3] = __builtin_shuffle(t1, t3, V4i{2, 3, 6, 7});
 }
 
+// Runs body() on a team of `threads` OpenMP threads, or, for one thread, directly on the
+// calling one: libgomp makes a futex system call at the end of every parallel region and at
+// every barrier even for a team of one, about 1 us each on the development VM (~1.5 % of a
+// one-thread step at 10,000 disks). Outside a region omp_get_thread_num() is 0,
+// omp_get_num_threads() 1, and a barrier does nothing.
+template <class F>
+inline void team(int threads, F&& body) {
+  if (threads <= 1) {
+    body();
+    return;
+  }
+#pragma omp parallel num_threads(threads)
+  body();
+}
+
 // The calling thread's share [b, e) of n items in a static split.
 inline void thread_share(std::size_t n, std::size_t& b, std::size_t& e) {
   const auto t = static_cast<std::size_t>(omp_get_thread_num());

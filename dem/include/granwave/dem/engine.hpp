@@ -256,6 +256,11 @@ class Engine {
     void update();
   };
   Balance pair_balance_, disk_balance_;
+  struct alignas(64) ThreadResult {  // one thread's part of a parallel section's result
+    double worst = 0, dv2 = 0;
+    std::size_t events = 0;
+  };
+  std::vector<ThreadResult> thread_results_;
   bool kick_groups_valid_ = false;       // kick_max2_ is of the current slot order
   bool full_state_ = true;               // vx, vz, w, fx, fz, tq are of the current step
   // Contact sums and the per-pair shares they sum ((e, |F|, xx, xz) per pair, zz beside; np + 1
