@@ -838,11 +838,39 @@ void Engine::build_neighbours() {
   profile.neighbour_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+namespace {
+// The drift over slots [b, e) (the first half kick and the prediction were made with the last
+// force sums); returns the largest squared displacement since the last rebuild. A function of
+// its own so that it gets the AVX2 clone (an OpenMP region's body does not) and vectorises.
+GW_CLONES double drift_range(double* __restrict x, double* __restrict z, const double* __restrict vxh,
+                             const double* __restrict vzh, const double* __restrict inv_mass,
+                             const double* __restrict xb, const double* __restrict zb, double dt, double L,
+                             std::size_t b, std::size_t e) {
+  double worst = 0;
+#pragma omp simd reduction(max : worst)
+  for (std::size_t i = b; i < e; ++i) {
+    const double mob = inv_mass[i] != 0 ? 1.0 : 0.0;
+    double xi = x[i] + mob * dt * vxh[i];
+    xi = xi >= L ? xi - L : (xi < 0 ? xi + L : xi);
+    x[i] = xi;
+    const double zi = z[i] + mob * dt * vzh[i];
+    z[i] = zi;
+    const double dx = min_image(xi - xb[i], L);
+    const double dz = zi - zb[i];
+    const double d2 = dx * dx + dz * dz;
+    // A NaN counts as infinitely far (max would drop it): the step's test then sends the
+    // state to check_sanity, which names the particle, in the step the NaN reaches a position.
+    worst = std::max(worst, d2 == d2 ? d2 : std::numeric_limits<double>::infinity());
+  }
+  return worst;
+}
+}  // namespace
+
 // Pair forces (each thread a range of pairs), a barrier, then per-disk sums and the second
 // half kick (each thread a range of disks). Each disk sums its pairs in one fixed order and is
 // kicked only when every force on it is known, so the result does not depend on the thread
 // count.
-void Engine::forces_and_kick(bool kick, Output out) {
+bool Engine::forces_and_kick(bool kick, Output out, bool drift) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t np = pi.size();
   const bool full = out != Output::dynamics, contacts = out == Output::contacts;
@@ -883,8 +911,36 @@ void Engine::forces_and_kick(bool kick, Output out) {
   std::vector<double>& dt_sum = disk_balance_.seconds;
   std::vector<ThreadResult>& res = thread_results_;
   res.assign(T, ThreadResult{});
+  SpinBarrier barrier;
+  const double skin2 = 0.25 * params_.skin * params_.skin;
+  auto moved = [&] {
+    double m = 0;
+    for (const ThreadResult& r : res) m = std::max(m, r.moved);
+    return m;
+  };
   team(threads_, [&] {
     const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    const auto team_size = static_cast<unsigned>(omp_get_num_threads());
+    if (drift) {  // the step's drift (its half kick was made by the last sums), then the walls
+      const auto d0 = std::chrono::steady_clock::now();
+      std::size_t b = 0, e = 0;
+      thread_range(true, n, t, b, e);
+      res[t].moved = drift_range(x.data(), z.data(), vxh_.data(), vzh_.data(), inv_mass.data(), xb_.data(),
+                                 zb_.data(), params_.dt, width_, b, e);
+      barrier.wait(team_size);
+      if (t == 0) {
+        place_walls(time_);
+        // Wall disks are moved by place_walls, after the drift: check them here.
+        for (const std::uint32_t i : walls_) {
+          const double dx = min_image(x[i] - xb_[i], width_);
+          const double dz = z[i] - zb_[i];
+          res[0].moved = std::max(res[0].moved, dx * dx + dz * dz);
+        }
+        profile.integrate_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - d0).count();
+      }
+      barrier.wait(team_size);
+      if (!(moved() <= skin2)) return;  // every thread alike: a rebuild first
+    }
     double worst = 0, dv2 = 0;  // this thread's
     std::size_t events = 0;
     std::size_t pb = pcut[t], pe = pcut[t + 1], db = dcut[t], de = dcut[t + 1];
@@ -909,7 +965,7 @@ void Engine::forces_and_kick(bool kick, Output out) {
     worst = std::max(worst, ring ? pair_forces_shares(kr, pb, pe, events)
                                  : (contacts ? pair_forces_shares(k, pb, pe, events) : pair_forces(k, pb, pe, events)));
     const auto c1 = std::chrono::steady_clock::now();
-#pragma omp barrier
+    barrier.wait(team_size);
     const auto c2 = std::chrono::steady_clock::now();
     dv2 = std::max(dv2, full ? sum_and_kick_full(sk, db, de) : sum_and_kick_half(sk, db, de));
     // The contact sums in a pass of their own over the same disks: within the kick loop they
@@ -918,8 +974,11 @@ void Engine::forces_and_kick(bool kick, Output out) {
     const auto c3 = std::chrono::steady_clock::now();
     pt[t] = std::chrono::duration<double>(c1 - c0).count();
     dt_sum[t] = std::chrono::duration<double>(c3 - c2).count();
-    res[t] = ThreadResult{worst, dv2, events};
+    res[t].worst = worst;
+    res[t].dv2 = dv2;
+    res[t].events = events;
   });
+  if (drift && !(moved() <= skin2)) return false;
   double worst = 0, dv2 = 0;
   std::size_t events = 0;
   for (const ThreadResult& r : res) {
@@ -937,6 +996,7 @@ void Engine::forces_and_kick(bool kick, Output out) {
   profile.contact_events += static_cast<std::int64_t>(events);
   if (worst > params_.max_overlap) check_sanity(true);
   profile.force_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return true;
 }
 
 void Engine::require_full_state(const char* what) const {
@@ -1079,69 +1139,19 @@ void Engine::check_sanity(bool pairs) const {
   }
 }
 
-namespace {
-// The drift over slots [b, e) (the first half kick and the prediction were made with the last
-// force sums); returns the largest squared displacement since the last rebuild. A function of
-// its own so that it gets the AVX2 clone (an OpenMP region's body does not) and vectorises.
-GW_CLONES double drift_range(double* __restrict x, double* __restrict z, const double* __restrict vxh,
-                             const double* __restrict vzh, const double* __restrict inv_mass,
-                             const double* __restrict xb, const double* __restrict zb, double dt, double L,
-                             std::size_t b, std::size_t e) {
-  double worst = 0;
-#pragma omp simd reduction(max : worst)
-  for (std::size_t i = b; i < e; ++i) {
-    const double mob = inv_mass[i] != 0 ? 1.0 : 0.0;
-    double xi = x[i] + mob * dt * vxh[i];
-    xi = xi >= L ? xi - L : (xi < 0 ? xi + L : xi);
-    x[i] = xi;
-    const double zi = z[i] + mob * dt * vzh[i];
-    z[i] = zi;
-    const double dx = min_image(xi - xb[i], L);
-    const double dz = zi - zb[i];
-    const double d2 = dx * dx + dz * dz;
-    // A NaN counts as infinitely far (max would drop it): the step's test then sends the
-    // state to check_sanity, which names the particle, in the step the NaN reaches a position.
-    worst = std::max(worst, d2 == d2 ? d2 : std::numeric_limits<double>::infinity());
-  }
-  return worst;
-}
-}  // namespace
 
-double Engine::kick_drift() {
-  std::vector<ThreadResult>& res = thread_results_;
-  res.assign(static_cast<std::size_t>(threads_), ThreadResult{});
-  team(threads_, [&] {
-    const auto t = static_cast<std::size_t>(omp_get_thread_num());
-    std::size_t b = 0, e = 0;
-    thread_range(true, n, t, b, e);
-    res[t].worst = drift_range(x.data(), z.data(), vxh_.data(), vzh_.data(), inv_mass.data(), xb_.data(),
-                               zb_.data(), params_.dt, width_, b, e);
-  });
-  double worst = 0;
-  for (const ThreadResult& r : res) worst = std::max(worst, r.worst);
-  return worst;
-}
 
 void Engine::step(Output out) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const double dt = params_.dt;
-  double moved = kick_drift();
-  time_ = static_cast<double>(steps_ + 1) * dt;  // no drift from summing dt
-  place_walls(time_);
-  // Wall disks are moved by place_walls, after the drift: check them here.
-  for (const std::uint32_t i : walls_) {
-    const double dx = min_image(x[i] - xb_[i], width_);
-    const double dz = z[i] - zb_[i];
-    moved = std::max(moved, dx * dx + dz * dz);
-  }
-  profile.integrate_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  // Someone moved more than skin/2 (a non-finite displacement counts as infinite, so it goes
-  // to the rebuild's check, which names the particle).
-  if (!(moved <= 0.25 * params_.skin * params_.skin)) {
+  time_ = static_cast<double>(steps_ + 1) * params_.dt;  // no drift from summing dt
+  // The drift, the walls' placement and the rebuild test run in the force evaluation's
+  // parallel region (one region per step: each costs system calls on this machine), which
+  // stops before the forces when someone moved more than skin/2 (a non-finite displacement
+  // counts as infinite, so it goes to the rebuild's check, which names the particle).
+  if (!forces_and_kick(true, out, true)) {
     check_sanity(false);  // overlaps are checked by every force evaluation
     build_neighbours();
+    forces_and_kick(true, out);
   }
-  forces_and_kick(true, out);
   ++steps_;
   csum_step_ = out == Output::contacts ? steps_ : -1;
   // A non-finite velocity reaches the displacement test only with the next drift, and the

@@ -4,6 +4,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstddef>
 
 // The hot loops are compiled three times, for AVX-512 (x86-64-v4: 512-bit vectors, 32 vector
@@ -51,6 +52,33 @@ inline void team(int threads, F&& body) {
 #pragma omp parallel num_threads(threads)
   body();
 }
+
+// A barrier for the threads of one parallel region that only spins: libgomp's barrier makes a
+// futex system call each time (a wake, even when no thread sleeps), about 1 us on the
+// development VM and dearer in what it does to the caches and TLB there (bench/NOTES step 61).
+// wait(T) returns once T threads have called it; everything written before it is visible
+// after it.
+class alignas(64) SpinBarrier {
+ public:
+  void wait(unsigned threads) {
+    if (threads <= 1) return;
+    const unsigned g = generation_.load(std::memory_order_relaxed);
+    if (count_.fetch_add(1, std::memory_order_acq_rel) + 1 == threads) {
+      count_.store(0, std::memory_order_relaxed);
+      generation_.store(g + 1, std::memory_order_release);
+    } else {
+      while (generation_.load(std::memory_order_acquire) == g) {
+#if defined(__x86_64__) || defined(__i386__)
+        __builtin_ia32_pause();
+#endif
+      }
+    }
+  }
+
+ private:
+  std::atomic<unsigned> count_{0};
+  alignas(64) std::atomic<unsigned> generation_{0};
+};
 
 // The calling thread's share [b, e) of n items in a static split.
 inline void thread_share(std::size_t n, std::size_t& b, std::size_t& e) {

@@ -72,16 +72,16 @@ void FieldSampler::sample(const Engine& en) {
   const DiskCells dc{en.mass.data(), en.radius.data(), en.vx.data(), en.vz.data(), en.w.data(), en.x.data(),
                      en.z.data(), en.inv_mass.data(), k.data(), cell_.data(), sx, sz, z_lo_,
                      static_cast<double>(nx_ - 1), static_cast<double>(nz_ - 1), static_cast<std::int32_t>(nx_)};
+  const std::size_t cells = nx_ * nz_;
+  sums_.resize(8 * cells);  // count, e, e^2, k, f, sxx, sxz, szz per cell
+  SpinBarrier barrier;  // (one region with a barrier of its own: libgomp's make system calls)
   team(en.threads(), [&] {
     std::size_t lo = 0, hi = 0;
     en.thread_range(true, n, static_cast<std::size_t>(omp_get_thread_num()), lo, hi);
     disk_cells(dc, lo, hi);
-  });
-  const std::size_t cells = nx_ * nz_;
-  sums_.resize(8 * cells);  // count, e, e^2, k, f, sxx, sxz, szz per cell
-  // Cells by rows to threads: each thread adds, in slot order, the disks whose cell it owns,
-  // so every cell's sums run in one order whatever the thread count.
-  team(en.threads(), [&] {
+    barrier.wait(static_cast<unsigned>(omp_get_num_threads()));
+    // Cells by rows to threads: each thread adds, in slot order, the disks whose cell it owns,
+    // so every cell's sums run in one order whatever the thread count.
     std::size_t r0 = 0, r1 = 0;
     thread_share(nz_, r0, r1);
     const auto c0 = static_cast<std::int64_t>(r0 * nx_), c1 = static_cast<std::int64_t>(r1 * nx_);

@@ -209,12 +209,13 @@ class Engine {
 
  private:
   void place_walls(double t);
-  double kick_drift();  // drift (the half kick was made with the last sums); returns the largest squared displacement since the rebuild
   void build_neighbours();
   void sort_by_cell(const std::vector<int>& cell, int cells);
   // Pair forces, per-particle sums, then (if kick) a half kick; the full-step velocities and
-  // forces written unless out is dynamics, the contact sums too if it is contacts.
-  void forces_and_kick(bool kick, Output out = Output::state);
+  // forces written unless out is dynamics, the contact sums too if it is contacts. drift: first
+  // the step's drift and the walls' placement, and false (no forces) if that calls for a
+  // rebuild.
+  bool forces_and_kick(bool kick, Output out = Output::state, bool drift = false);
   void check_sanity(bool pairs) const;  // pairs: also every pair's overlap
   void prepare_contact_sums(bool shares) const;  // sizes the contact sums' arrays (shares: and the list's shares)
 
@@ -257,7 +258,7 @@ class Engine {
   };
   Balance pair_balance_, disk_balance_;
   struct alignas(64) ThreadResult {  // one thread's part of a parallel section's result
-    double worst = 0, dv2 = 0;
+    double moved = 0, worst = 0, dv2 = 0;
     std::size_t events = 0;
   };
   std::vector<ThreadResult> thread_results_;
