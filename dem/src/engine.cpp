@@ -480,7 +480,7 @@ GW_CLONES void pair_share_range(const PairKernel& k, std::size_t b, std::size_t 
 }
 
 // Also the next step's first half kick and the velocities predicted at its end (written here,
-// beside the full-step ones, so kick_drift only drifts); returns the largest |h a|^2, and
+// beside the full-step ones, so the step's first pass only drifts); returns the largest |h a|^2, and
 // writes each group's into group_max2 (b is a multiple of kKickGroup). kFull: also write the
 // full-step velocities and the forces (the same arithmetic either way).
 template <bool kFull>

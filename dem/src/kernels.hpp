@@ -40,9 +40,9 @@ typedef long long V4i __attribute__((vector_size(32)));
 
 // Runs body() on a team of `threads` OpenMP threads, or, for one thread, directly on the
 // calling one: libgomp makes a futex system call at the end of every parallel region and at
-// every barrier even for a team of one, about 1 us each on the development VM (~1.5 % of a
-// one-thread step at 10,000 disks). Outside a region omp_get_thread_num() is 0,
-// omp_get_num_threads() 1, and a barrier does nothing.
+// every barrier even for a team of one, about 1 us each on the development VM; one-thread
+// runs at 10,000 disks were 9-12 % faster without them (bench/NOTES step 60). Outside a
+// region omp_get_thread_num() is 0, omp_get_num_threads() 1, and a barrier does nothing.
 template <class F>
 inline void team(int threads, F&& body) {
   if (threads <= 1) {
@@ -54,8 +54,8 @@ inline void team(int threads, F&& body) {
 }
 
 // A barrier for the threads of one parallel region that only spins: libgomp's barrier makes a
-// futex system call each time (a wake, even when no thread sleeps), about 1 us on the
-// development VM and dearer in what it does to the caches and TLB there (bench/NOTES step 61).
+// futex system call each time (a wake, even when no thread sleeps): 1.4 us per barrier on the
+// development VM, where a system call is a paravirtualised kernel entry (bench/NOTES step 61).
 // wait(T) returns once T threads have called it; everything written before it is visible
 // after it.
 class alignas(64) SpinBarrier {
