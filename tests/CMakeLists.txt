@@ -10,7 +10,7 @@ target_link_libraries(granwave_tests PRIVATE granwave::core granwave::continuum 
 target_compile_definitions(granwave_tests PRIVATE GRANWAVE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # Tests labelled "validation" are long; the default preset leaves them out.
 gtest_discover_tests(granwave_tests DISCOVERY_TIMEOUT 60
-  TEST_FILTER "-*Validation*" PROPERTIES LABELS "unit")
+  TEST_FILTER "-*Validation*" PROPERTIES LABELS "unit" TIMEOUT 300)  # a deadlock fails, not hangs
 gtest_discover_tests(granwave_tests DISCOVERY_TIMEOUT 60 TEST_PREFIX "validation."
   TEST_FILTER "*Validation*" PROPERTIES LABELS "validation")
 

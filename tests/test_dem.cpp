@@ -395,6 +395,40 @@ TEST(DemDeterminism, StepsWithoutTheFullStepStateChangeNothing) {
   EXPECT_EQ(sa.zb, sb.zb);
 }
 
+// One-thread engines run side by side from an outer OpenMP region (a study of several cases
+// at once), each with its field sampler: each gives the state and fields it gives alone. (A
+// one-thread engine runs its parallel sections directly on the calling thread, whose number
+// in the outer team is not its own.)
+TEST(DemDeterminism, OneThreadEnginesSideBySideInAnOuterRegionGiveTheirOwnResults) {
+  auto run = [](Engine& e, std::vector<std::vector<double>>& frames) {
+    FieldSampler sampler(8, 6, e.width(), e.z_bot(), e.z_top());
+    for (int s = 1; s <= 1200; ++s) {
+      e.step(s % 4 == 0 ? Engine::Output::contacts : (s == 1200 ? Engine::Output::state : Engine::Output::dynamics));
+      if (s % 4 == 0) sampler.sample(e);
+    }
+    sampler.finish_window(frames);
+  };
+  Engine ref = driven_gas(31, 1);
+  std::vector<std::vector<double>> ref_frames;
+  run(ref, ref_frames);
+  ASSERT_GT(ref.profile.rebuilds, 2);
+  std::vector<Packing> packings(2);
+  std::vector<std::vector<std::vector<double>>> frames(2);
+#pragma omp parallel num_threads(2)
+  {
+    Engine e = driven_gas(31, 1);
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    run(e, frames[t]);
+    packings[t] = e.packing();
+  }
+  const Packing pr = ref.packing();
+  for (std::size_t t = 0; t < 2; ++t) {
+    EXPECT_EQ(packings[t].x, pr.x) << "engine of outer thread " << t;
+    EXPECT_EQ(packings[t].vz, pr.vz) << "engine of outer thread " << t;
+    EXPECT_EQ(frames[t], ref_frames) << "engine of outer thread " << t;
+  }
+}
+
 // The contact sums made within the force evaluation (Output::contacts: shares from the
 // kernel's block geometry, recomputed for pairs given the contact-event kick, summed by the
 // force sums) equal those computed afterwards from the stored forces, bit for bit, at every

@@ -714,7 +714,7 @@ void Engine::build_neighbours() {
     // measured speeds, as the force evaluation): any contiguous split gives the same list.
     std::size_t sb = 0, se = 0;
     const auto tid = static_cast<std::size_t>(omp_get_thread_num());
-    thread_range(true, n, tid, sb, se);
+    thread_range(true, n, tid, static_cast<std::size_t>(omp_get_num_threads()), sb, se);
     const auto first_cell = [&](std::size_t slot) {
       return static_cast<std::size_t>(std::lower_bound(cstart.begin(), cstart.begin() + cells, slot) - cstart.begin());
     };
@@ -918,13 +918,13 @@ bool Engine::forces_and_kick(bool kick, Output out, bool drift) {
     for (const ThreadResult& r : res) m = std::max(m, r.moved);
     return m;
   };
-  team(threads_, [&] {
-    const auto t = static_cast<std::size_t>(omp_get_thread_num());
-    const auto team_size = static_cast<unsigned>(omp_get_num_threads());
+  team(threads_, [&](const Member m) {
+    const std::size_t t = m.t;
+    const auto team_size = static_cast<unsigned>(m.T);
     if (drift) {  // the step's drift (its half kick was made by the last sums), then the walls
       const auto d0 = std::chrono::steady_clock::now();
       std::size_t b = 0, e = 0;
-      thread_range(true, n, t, b, e);
+      thread_range(true, n, t, m.T, b, e);
       res[t].moved = drift_range(x.data(), z.data(), vxh_.data(), vzh_.data(), inv_mass.data(), xb_.data(),
                                  zb_.data(), params_.dt, width_, b, e);
       barrier.wait(team_size);
@@ -944,9 +944,9 @@ bool Engine::forces_and_kick(bool kick, Output out, bool drift) {
     double worst = 0, dv2 = 0;  // this thread's
     std::size_t events = 0;
     std::size_t pb = pcut[t], pe = pcut[t + 1], db = dcut[t], de = dcut[t + 1];
-    if (static_cast<std::size_t>(omp_get_num_threads()) != T) {  // a smaller team than asked
-      thread_share(np, pb, pe);                                   // (OMP_THREAD_LIMIT, nesting):
-      thread_share_aligned(n, kKickGroup, db, de);                // equal shares of it
+    if (m.T != T) {                                   // a smaller team than asked
+      thread_share(t, m.T, np, pb, pe);               // (OMP_THREAD_LIMIT, nesting):
+      thread_share_aligned(t, m.T, n, kKickGroup, db, de);  // equal shares of it
     }
     RingSums rs{};
     PairKernel kr = k;
@@ -1049,10 +1049,10 @@ const Engine::ContactSums& Engine::contact_sums() const {
   {
     const auto t = static_cast<std::size_t>(omp_get_thread_num());
     std::size_t lo = 0, hi = 0;
-    thread_range(false, np, t, lo, hi);
+    thread_range(false, np, t, static_cast<std::size_t>(omp_get_num_threads()), lo, hi);
     pair_share_range(k, lo, hi);
 #pragma omp barrier
-    thread_range(true, n, t, lo, hi);
+    thread_range(true, n, t, static_cast<std::size_t>(omp_get_num_threads()), lo, hi);
     contact_sum_range(sk, lo, hi);
   }
   csum_step_ = steps_;
@@ -1066,10 +1066,11 @@ void Engine::set_thread_shares(const std::vector<double>& pairs, const std::vect
   disk_balance_.share = disks;
 }
 
-void Engine::thread_range(bool disks, std::size_t items, std::size_t t, std::size_t& b, std::size_t& e) const {
+void Engine::thread_range(bool disks, std::size_t items, std::size_t t, std::size_t team, std::size_t& b,
+                          std::size_t& e) const {
   const std::vector<double>& s = (disks ? disk_balance_ : pair_balance_).share;
-  if (static_cast<std::size_t>(omp_get_num_threads()) != s.size()) {  // a smaller team than asked,
-    thread_share(items, b, e);                                         // or before the first step
+  if (team != s.size()) {  // a smaller team than asked, or before the first step
+    thread_share(t, team, items, b, e);
     return;
   }
   b = Balance::share_cut(s, t, items, 1);

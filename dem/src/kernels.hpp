@@ -38,19 +38,26 @@ typedef long long V4i __attribute__((vector_size(32)));
   out[3] = __builtin_shuffle(t1, t3, V4i{2, 3, 6, 7});
 }
 
-// Runs body() on a team of `threads` OpenMP threads, or, for one thread, directly on the
-// calling one: libgomp makes a futex system call at the end of every parallel region and at
-// every barrier even for a team of one, about 1 us each on the development VM; one-thread
-// runs at 10,000 disks were 9-12 % faster without them (bench/NOTES step 60). Outside a
-// region omp_get_thread_num() is 0, omp_get_num_threads() 1, and a barrier does nothing.
+// A thread of a team: its number t and the team's size T.
+struct Member {
+  std::size_t t, T;
+};
+
+// Runs body(Member) on a team of `threads` OpenMP threads (fewer if the runtime gives fewer:
+// OMP_THREAD_LIMIT, nesting), or, for one thread, directly on the calling one: libgomp makes a
+// futex system call at the end of every parallel region and at every barrier even for a team
+// of one, about 1 us each on the development VM; one-thread runs at 10,000 disks were 9-12 %
+// faster without them (bench/NOTES step 60). The body must take its thread number and team
+// size from the Member, not from omp_get_thread_num(): called directly from inside someone
+// else's parallel region (engines run side by side), those are that region's.
 template <class F>
 inline void team(int threads, F&& body) {
   if (threads <= 1) {
-    body();
+    body(Member{0, 1});
     return;
   }
 #pragma omp parallel num_threads(threads)
-  body();
+  body(Member{static_cast<std::size_t>(omp_get_thread_num()), static_cast<std::size_t>(omp_get_num_threads())});
 }
 
 // A barrier for the threads of one parallel region that only spins: libgomp's barrier makes a
@@ -80,18 +87,19 @@ class alignas(64) SpinBarrier {
   alignas(64) std::atomic<unsigned> generation_{0};
 };
 
-// The calling thread's share [b, e) of n items in a static split.
-inline void thread_share(std::size_t n, std::size_t& b, std::size_t& e) {
-  const auto t = static_cast<std::size_t>(omp_get_thread_num());
-  const auto T = static_cast<std::size_t>(omp_get_num_threads());
+// Thread t's share [b, e) of n items in a static split over T threads.
+inline void thread_share(std::size_t t, std::size_t T, std::size_t n, std::size_t& b, std::size_t& e) {
   b = n * t / T;
   e = n * (t + 1) / T;
 }
+// The calling OpenMP thread's.
+inline void thread_share(std::size_t n, std::size_t& b, std::size_t& e) {
+  thread_share(static_cast<std::size_t>(omp_get_thread_num()), static_cast<std::size_t>(omp_get_num_threads()), n, b, e);
+}
 
 // The same split with every boundary but the last at a multiple of `align` items.
-inline void thread_share_aligned(std::size_t n, std::size_t align, std::size_t& b, std::size_t& e) {
-  const auto t = static_cast<std::size_t>(omp_get_thread_num());
-  const auto T = static_cast<std::size_t>(omp_get_num_threads());
+inline void thread_share_aligned(std::size_t t, std::size_t T, std::size_t n, std::size_t align, std::size_t& b,
+                                 std::size_t& e) {
   const std::size_t groups = (n + align - 1) / align;
   b = std::min(n, groups * t / T * align);
   e = t + 1 == T ? n : std::min(n, groups * (t + 1) / T * align);

@@ -75,15 +75,15 @@ void FieldSampler::sample(const Engine& en) {
   const std::size_t cells = nx_ * nz_;
   sums_.resize(8 * cells);  // count, e, e^2, k, f, sxx, sxz, szz per cell
   SpinBarrier barrier;  // (one region with a barrier of its own: libgomp's make system calls)
-  team(en.threads(), [&] {
+  team(en.threads(), [&](const Member m) {
     std::size_t lo = 0, hi = 0;
-    en.thread_range(true, n, static_cast<std::size_t>(omp_get_thread_num()), lo, hi);
+    en.thread_range(true, n, m.t, m.T, lo, hi);
     disk_cells(dc, lo, hi);
-    barrier.wait(static_cast<unsigned>(omp_get_num_threads()));
+    barrier.wait(static_cast<unsigned>(m.T));
     // Cells by rows to threads: each thread adds, in slot order, the disks whose cell it owns,
     // so every cell's sums run in one order whatever the thread count.
     std::size_t r0 = 0, r1 = 0;
-    thread_share(nz_, r0, r1);
+    thread_share(m.t, m.T, nz_, r0, r1);
     const auto c0 = static_cast<std::int64_t>(r0 * nx_), c1 = static_cast<std::int64_t>(r1 * nx_);
     std::fill(sums_.begin() + static_cast<std::ptrdiff_t>(8 * c0), sums_.begin() + static_cast<std::ptrdiff_t>(8 * c1), 0.0);
     for (std::size_t i = 0; i < n; ++i) {

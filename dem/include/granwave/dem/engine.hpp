@@ -146,9 +146,11 @@ class Engine {
     const auto& s = (disks ? disk_balance_ : pair_balance_).share;
     return s.empty() ? std::vector<double>(static_cast<std::size_t>(threads_), 1.0 / threads_) : s;
   }
-  // Thread t's range [b, e) of `items` by those shares (pairs' or disks'): for other passes
-  // over the pairs or disks, so that they balance as the force evaluation does.
-  void thread_range(bool disks, std::size_t items, std::size_t t, std::size_t& b, std::size_t& e) const;
+  // Thread t's range [b, e) of `items` by those shares (pairs' or disks'), in a team of `team`
+  // threads (equal shares if that is not the engine's thread count): for other passes over the
+  // pairs or disks, so that they balance as the force evaluation does.
+  void thread_range(bool disks, std::size_t items, std::size_t t, std::size_t team, std::size_t& b,
+                    std::size_t& e) const;
   // Sets those shares (one per thread, summing to 1; they go on adapting from there): for
   // tests that the results do not depend on the split, and for experiments.
   void set_thread_shares(const std::vector<double>& pairs, const std::vector<double>& disks);
