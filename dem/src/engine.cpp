@@ -119,7 +119,6 @@ struct RingSums {
   std::size_t next, end;  // the next disk to sum, and the end of this thread's disks
 };
 
-
 GW_CLONES void ring_sums(RingSums& rs, std::size_t done) {
   typedef std::uint32_t U8 __attribute__((vector_size(32)));
   const V4* __restrict q = rs.q;
@@ -918,6 +917,7 @@ bool Engine::forces_and_kick(bool kick, Output out, bool drift) {
     for (const ThreadResult& r : res) m = std::max(m, r.moved);
     return m;
   };
+  double drift_s = 0;  // of the time below, the drift's and the walls' (profile.integrate_s)
   team(threads_, [&](const Member m) {
     const std::size_t t = m.t;
     const auto team_size = static_cast<unsigned>(m.T);
@@ -936,6 +936,7 @@ bool Engine::forces_and_kick(bool kick, Output out, bool drift) {
           const double dz = z[i] - zb_[i];
           res[0].moved = std::max(res[0].moved, dx * dx + dz * dz);
         }
+        drift_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         profile.integrate_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - d0).count();
       }
       barrier.wait(team_size);
@@ -995,7 +996,7 @@ bool Engine::forces_and_kick(bool kick, Output out, bool drift) {
   max_half_kick_ = std::sqrt(dv2);
   profile.contact_events += static_cast<std::int64_t>(events);
   if (worst > params_.max_overlap) check_sanity(true);
-  profile.force_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  profile.force_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() - drift_s;
   return true;
 }
 
