@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <thread>
 #include <cstddef>
 
 // The hot loops are compiled three times, for AVX-512 (x86-64-v4: 512-bit vectors, 32 vector
@@ -64,7 +65,10 @@ inline void team(int threads, F&& body) {
 // futex system call each time (a wake, even when no thread sleeps): 1.4 us per barrier on the
 // development VM, where a system call is a paravirtualised kernel entry (bench/NOTES step 61).
 // wait(T) returns once T threads have called it; everything written before it is visible
-// after it.
+// after it. After kSpins rounds of spinning a waiting thread yields its core at each round:
+// with more threads than cores (--threads above the core count, or other jobs) a thread that
+// only spun would hold the core the last one needs (4 threads on this 2-core VM ran 80 times
+// slower so; yielding after 256 rounds, as fast as with libgomp's barriers).
 class alignas(64) SpinBarrier {
  public:
   void wait(unsigned threads) {
@@ -73,16 +77,21 @@ class alignas(64) SpinBarrier {
     if (count_.fetch_add(1, std::memory_order_acq_rel) + 1 == threads) {
       count_.store(0, std::memory_order_relaxed);
       generation_.store(g + 1, std::memory_order_release);
-    } else {
-      while (generation_.load(std::memory_order_acquire) == g) {
+      return;
+    }
+    for (unsigned spins = 0; generation_.load(std::memory_order_acquire) == g; ++spins) {
+      if (spins < kSpins) {
 #if defined(__x86_64__) || defined(__i386__)
         __builtin_ia32_pause();
 #endif
+      } else {
+        std::this_thread::yield();
       }
     }
   }
 
  private:
+  static constexpr unsigned kSpins = 256;
   std::atomic<unsigned> count_{0};
   alignas(64) std::atomic<unsigned> generation_{0};
 };
