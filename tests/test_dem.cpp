@@ -332,6 +332,20 @@ static ::testing::AssertionResult same_state(const Engine& a, const Engine& b) {
   return ::testing::AssertionSuccess();
 }
 
+// Two engines' contact sums (all five per-disk arrays) equal bit for bit.
+static ::testing::AssertionResult same_contact_sums(const Engine::ContactSums& a, const Engine::ContactSums& b) {
+  const std::pair<const char*, const std::vector<double> Engine::ContactSums::*> fields[] = {
+      {"e", &Engine::ContactSums::e}, {"f", &Engine::ContactSums::f}, {"sxx", &Engine::ContactSums::sxx},
+      {"sxz", &Engine::ContactSums::sxz}, {"szz", &Engine::ContactSums::szz}};
+  for (const auto& [name, v] : fields) {
+    const std::vector<double> &va = a.*v, &vb = b.*v;
+    if (va.size() != vb.size()) return ::testing::AssertionFailure() << name << ": sizes differ";
+    for (std::size_t i = 0; i < va.size(); ++i)
+      if (va[i] != vb[i]) return ::testing::AssertionFailure() << name << " of slot " << i << ": " << va[i] << " vs " << vb[i];
+  }
+  return ::testing::AssertionSuccess();
+}
+
 // The force evaluation splits pairs and disks over threads by shares that follow the threads'
 // measured speeds: forced to lopsided and changing splits (one thread with nothing, too), two
 // threads still give the one-thread state bit for bit.
@@ -443,11 +457,7 @@ TEST(DemContactSums, MadeInTheForceEvaluationOrAfterwardsTheyAreTheSame) {
     a.step(Engine::Output::contacts);
     b.step(Engine::Output::state);
     const Engine::ContactSums &ca = a.contact_sums(), &cb = b.contact_sums();
-    ASSERT_EQ(ca.e, cb.e) << "step " << s;
-    ASSERT_EQ(ca.f, cb.f) << "step " << s;
-    ASSERT_EQ(ca.sxx, cb.sxx) << "step " << s;
-    ASSERT_EQ(ca.sxz, cb.sxz) << "step " << s;
-    ASSERT_EQ(ca.szz, cb.szz) << "step " << s;
+    ASSERT_TRUE(same_contact_sums(ca, cb)) << "step " << s;
     for (const double e : ca.e) touching += e > 0;
   }
   EXPECT_GT(a.profile.contact_events - events0, 20);
@@ -544,11 +554,7 @@ TEST(DemContactSums, MadeWithinTheKernelThroughARingTheyAreTheSame) {
     ASSERT_GT(a.contact_ring(), 0u);
     wrapped += a.contact_ring() < a.pi.size();
     const Engine::ContactSums &ca = a.contact_sums(), &cb = b.contact_sums();
-    ASSERT_EQ(ca.e, cb.e) << "step " << s;
-    ASSERT_EQ(ca.f, cb.f) << "step " << s;
-    ASSERT_EQ(ca.sxx, cb.sxx) << "step " << s;
-    ASSERT_EQ(ca.sxz, cb.sxz) << "step " << s;
-    ASSERT_EQ(ca.szz, cb.szz) << "step " << s;
+    ASSERT_TRUE(same_contact_sums(ca, cb)) << "step " << s;
   }
   EXPECT_EQ(wrapped, 600u) << "ring " << a.contact_ring() << ", pairs " << a.pi.size();
   EXPECT_GT(a.profile.contact_events - events0, 20);
