@@ -103,6 +103,34 @@ constexpr double kMarginFloor = 1e-12;
 // that do the contact-event kick (contact.hpp, docs/dem.md). Returns the largest overlap.
 std::size_t contact_events(const PairKernel& k, std::size_t b0, std::size_t nb, const double* marks);
 
+// Disk i's contact sums from its pairs' shares (k.q, k.qzz): the table's eight entries, at
+// share slots u[0..7] (the zero share where absent), in the table's tree, then its other pairs
+// (first side, then second) in pair order, pair p at slot(p). K: SumKernel (the list's shares,
+// slot the identity) or RingSums (the ring's).
+template <class K, class Slot>
+[[gnu::always_inline]] inline void disk_contact_sum(const K& k, const std::uint32_t* __restrict u, std::size_t i,
+                                                    Slot slot) {
+  const V4* __restrict q = k.q;
+  const double* __restrict qzz = k.qzz;
+  V4 a = ((q[u[0]] + q[u[1]]) + (q[u[2]] + q[u[3]])) + ((q[u[4]] + q[u[5]]) + (q[u[6]] + q[u[7]]));
+  double zz = ((qzz[u[0]] + qzz[u[1]]) + (qzz[u[2]] + qzz[u[3]])) + ((qzz[u[4]] + qzz[u[5]]) + (qzz[u[6]] + qzz[u[7]]));
+  if (k.overflow[i]) [[unlikely]] {
+    for (std::uint32_t p = k.first_start[i] + Engine::kTableSide; p < k.first_start[i + 1]; ++p) {
+      a += q[slot(p)];
+      zz += qzz[slot(p)];
+    }
+    for (std::uint32_t r = k.second_start[i] + Engine::kTableSide; r < k.second_start[i + 1]; ++r) {
+      a += q[slot(k.second_pair[r])];
+      zz += qzz[slot(k.second_pair[r])];
+    }
+  }
+  k.ce[i] = a[0];
+  k.cf[i] = a[1];
+  k.csxx[i] = a[2];
+  k.csxz[i] = a[3];
+  k.cszz[i] = zz;
+}
+
 // The contact sums made within the force kernel (its sampling variant): after each block of
 // pairs, the sums of the disks whose pairs are all done (pairs are ordered by their first disk
 // and pi < pj, so disk i's are done once the kernel has passed first_start[i + 1]), read from
@@ -121,41 +149,18 @@ struct RingSums {
 
 GW_CLONES void ring_sums(RingSums& rs, std::size_t done) {
   typedef std::uint32_t U8 __attribute__((vector_size(32)));
-  const V4* __restrict q = rs.q;
-  const double* __restrict qzz = rs.qzz;
-  const std::uint32_t *__restrict fs = rs.first_start, *__restrict tab = rs.table;
-  const std::uint8_t* __restrict ovf = rs.overflow;
-  double *__restrict ce = rs.ce, *__restrict cf = rs.cf, *__restrict cxx = rs.csxx, *__restrict cxz = rs.csxz,
-                     *__restrict czz = rs.cszz;
   const auto np = static_cast<std::uint32_t>(rs.np), base = static_cast<std::uint32_t>(rs.q_base),
              mask = static_cast<std::uint32_t>(rs.q_mask), zero = mask + 1;
-  auto at = [&](std::uint32_t p) { return p == np ? zero : ((p - base) & mask); };
+  auto slot = [=](std::uint32_t p) { return p == np ? zero : ((p - base) & mask); };
   std::size_t i = rs.next;
-  const std::size_t end = rs.end;
-  for (; i < end && fs[i + 1] <= done; ++i) {
+  for (; i < rs.end && rs.first_start[i + 1] <= done; ++i) {
     // The eight entries' ring slots at once (an absent entry: the zero share).
     U8 tv;
-    __builtin_memcpy(&tv, tab + Engine::kTable * i, sizeof tv);
+    __builtin_memcpy(&tv, rs.table + Engine::kTable * i, sizeof tv);
     const U8 uv = tv == np ? U8{} + zero : (tv - base) & mask;
     std::uint32_t u[Engine::kTable];
     __builtin_memcpy(u, &uv, sizeof u);
-    V4 a = ((q[u[0]] + q[u[1]]) + (q[u[2]] + q[u[3]])) + ((q[u[4]] + q[u[5]]) + (q[u[6]] + q[u[7]]));
-    double zz = ((qzz[u[0]] + qzz[u[1]]) + (qzz[u[2]] + qzz[u[3]])) + ((qzz[u[4]] + qzz[u[5]]) + (qzz[u[6]] + qzz[u[7]]));
-    if (ovf[i]) [[unlikely]] {
-      for (std::uint32_t p = fs[i] + Engine::kTableSide; p < fs[i + 1]; ++p) {
-        a += q[at(p)];
-        zz += qzz[at(p)];
-      }
-      for (std::uint32_t r = rs.second_start[i] + Engine::kTableSide; r < rs.second_start[i + 1]; ++r) {
-        a += q[at(rs.second_pair[r])];
-        zz += qzz[at(rs.second_pair[r])];
-      }
-    }
-    ce[i] = a[0];
-    cf[i] = a[1];
-    cxx[i] = a[2];
-    cxz[i] = a[3];
-    czz[i] = zz;
+    disk_contact_sum(rs, u, i, slot);
   }
   rs.next = i;
 }
@@ -433,25 +438,7 @@ struct SumKernel {
 // Disk i's contact sums (Engine::contact_sums) from its pairs' shares, through the table t of
 // its first four pairs per side, then its other pairs (first side, then second) in pair order.
 [[gnu::always_inline]] inline void contact_sum(const SumKernel& k, const std::uint32_t* __restrict t, std::size_t i) {
-  const V4* __restrict q = k.q;
-  const double* __restrict qzz = k.qzz;
-  V4 a = ((q[t[0]] + q[t[1]]) + (q[t[2]] + q[t[3]])) + ((q[t[4]] + q[t[5]]) + (q[t[6]] + q[t[7]]));
-  double zz = ((qzz[t[0]] + qzz[t[1]]) + (qzz[t[2]] + qzz[t[3]])) + ((qzz[t[4]] + qzz[t[5]]) + (qzz[t[6]] + qzz[t[7]]));
-  if (k.overflow[i]) [[unlikely]] {
-    for (std::uint32_t p = k.first_start[i] + Engine::kTableSide; p < k.first_start[i + 1]; ++p) {
-      a += q[p];
-      zz += qzz[p];
-    }
-    for (std::uint32_t r = k.second_start[i] + Engine::kTableSide; r < k.second_start[i + 1]; ++r) {
-      a += q[k.second_pair[r]];
-      zz += qzz[k.second_pair[r]];
-    }
-  }
-  k.ce[i] = a[0];
-  k.cf[i] = a[1];
-  k.csxx[i] = a[2];
-  k.csxz[i] = a[3];
-  k.cszz[i] = zz;
+  disk_contact_sum(k, t, i, [](std::uint32_t p) { return p; });
 }
 
 // The contact sums alone over slots [b, e) (Engine::contact_sums on demand).
