@@ -62,7 +62,7 @@ struct EngineParams {
   // on, the sampling steps' contact sums are made within the force kernel from a ring of the
   // last pairs' shares, not in a pass of their own over the whole list's: the same bits, and
   // the whole list's shares no longer push the plain steps' data out of the cache
-  // (bench/NOTES step 59). On the development machine the ring was 6-8 % faster at 40,000
+  // (bench/NOTES step 59). On the development machine the ring was 5-7 % faster at 40,000
   // disks (4.7 MB of shares), 2-4 % slower at 10,000 (1.2 MB) and slower on two threads.
   double contact_ring_bytes = 2.5e6;
 };
