@@ -229,8 +229,8 @@ class Engine {
   std::int64_t steps_ = 0;
   std::vector<double> xb_, zb_;  // positions at the last neighbour build
   std::vector<double> drive_shape_;  // sin(k x0) of bottom-wall slots (1 when k = 0), else 0
-  std::vector<std::uint32_t> slot_, walls_;
-  std::vector<std::uint32_t> cstart_, order_;
+  std::vector<std::uint32_t> slot_, walls_;  // slot of each particle id; slots of wall disks
+  std::vector<std::uint32_t> cstart_, order_;  // rebuild scratch: cell slot ranges, sort order
   std::vector<int> cell_;                     // rebuild scratch: cell of each slot
   std::vector<std::vector<double>> scratch_;  // rebuild scratch: one permutation buffer per thread
   struct alignas(64) Chunk {                  // rebuild scratch: one thread's pairs (a cache line
@@ -241,7 +241,7 @@ class Engine {
       pj.clear();
     }
   };
-  std::vector<Chunk> chunks_;  // rebuild scratch: cell slot ranges, sort order  // slot of each particle id; slots of wall disks
+  std::vector<Chunk> chunks_;  // rebuild scratch: one per thread
   std::vector<double> p_eta_, p_imb_;  // per pair: eta = gamma_n mbar, 1 / mbar
   std::vector<float> p_wall_;           // per pair: 1 for a wall contact (mu, gamma_t / gamma_n by type)
   std::vector<double> vxh_, vzh_, wh_;  // half-step velocities v_{n+1/2}, from the last force sums
