@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # granwave vs LAMMPS on the same driven packings (the shared deck in ../shared/anchors/lammps),
 # alternating, 1 and 2 threads/ranks, at 10,000 and 40,000 disks; prints particle-steps per
-# second and the ratios, and records them in bench/results/dem-vs-lammps-<date>.csv.
+# second and the ratios, and records them in bench/results/dem-vs-lammps-<date>.csv, with a
+# summary (LAMMPS' rates, best-against-best and run-by-run ratios) beside it.
 # Needs Debian's lammps (apt-get install lammps). REPS=2 by default.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -45,12 +46,22 @@ for cfg in "10000 125 5000" "40000 250 2000"; do
   done
 done
 cat "$out"
-/usr/bin/python3 - "$out" <<'PY'
+# The summary beside the CSV (bench/results/dem-vs-lammps-summary-<stamp>.txt), LAMMPS' own
+# rates first: on this shared machine they are the record of how loaded it was.
+summary=${out/dem-vs-lammps-/dem-vs-lammps-summary-}
+summary=${summary%.csv}.txt
+/usr/bin/python3 - "$out" <<'PY' | tee "$summary"
 import csv, sys
 rows = [r for r in csv.reader(open(sys.argv[1])) if r and r[0] in ("granwave", "lammps")]
 best = {}
 for code, n, w, rep, s, t, ps in rows:
     k = (code, int(n), int(w)); best[k] = max(best.get(k, 0), float(ps))
+print("# " + open(sys.argv[1]).readline().lstrip("# ").strip())
+print("LAMMPS particle-steps/s, lowest to highest (the machine's load shows here):")
+for n in (10000, 40000):
+    for w in (1, 2):
+        v = sorted(float(r[6]) for r in rows if r[0] == "lammps" and int(r[1]) == n and int(r[2]) == w)
+        if v: print(f"  N={n:6d} workers={w}: {v[0]:.3g} .. {v[-1]:.3g}")
 print("best particle-steps/s and ratio granwave / LAMMPS (same workers):")
 for n in (10000, 40000):
     for w in (1, 2):
