@@ -443,6 +443,101 @@ TEST(DemDeterminism, OneThreadEnginesSideBySideInAnOuterRegionGiveTheirOwnResult
   }
 }
 
+// The field sampler's window means against their definition (measure.hpp, PHYSICS.md §5),
+// computed here from the pairs and disks alone: per sample and cell, the means over the
+// cell's mobile disks of e_i = sum_j k_n delta_ij^2 / 4, the kinetic energy and |F| sums, the
+// variance of e_i, and (1/A_cell) sum_i sum_j r_ij (x) F_ij / 2; per window, the mean over the
+// samples in which the cell held a disk. One and two threads alike; cells of ~35 disks (the
+// variance) and of about one (cells empty in some samples).
+TEST(DemSampler, WindowMeansAreTheirDefinitionFromThePairsAndDisks) {
+  for (const auto& [nx, nz] : {std::pair<std::size_t, std::size_t>{5, 4}, {40, 24}})
+  for (const int threads : {1, 2}) {
+    Engine e = driven_gas(37, threads);
+    e.run(300);
+    const std::size_t cells = nx * nz;
+    const double z_lo = e.z_bot() + 0.5, z_hi = e.z_top() - 0.5, W = e.width();
+    const double dnx = static_cast<double>(nx), dnz = static_cast<double>(nz);
+    const double area = W / dnx * (z_hi - z_lo) / dnz;
+    FieldSampler sampler(nx, nz, W, z_lo, z_hi);
+    std::vector<std::vector<double>> want(7, std::vector<double>(cells, 0.0));
+    std::vector<double> occupied(cells, 0.0);
+    std::size_t touching = 0, partly_empty = 0;
+    for (int s = 1; s <= 160; ++s) {
+      if (s % 4 != 0) {
+        e.step(Engine::Output::dynamics);
+        continue;
+      }
+      e.step(Engine::Output::contacts);
+      sampler.sample(e);
+      // Per disk, from the pairs: e, |F| and the stress moment (r_ij = r_i - r_j, F_ij the
+      // force on i: the pair's record is the force on its first disk).
+      std::vector<double> ed(e.n, 0.0), fd(e.n, 0.0), xx(e.n, 0.0), xz(e.n, 0.0), zz(e.n, 0.0);
+      for (std::size_t q = 0; q < e.pi.size(); ++q) {
+        const std::uint32_t i = e.pi[q], j = e.pj[q];
+        const double d = e.overlap(q);
+        if (d <= 0) continue;
+        double rx = e.x[i] - e.x[j];
+        rx -= W * std::round(rx / W);
+        const double rz = e.z[i] - e.z[j], fx = e.pf[q].fx, fz = e.pf[q].fz;
+        for (const std::uint32_t a : {i, j}) {  // r_ji (x) F_ji = r_ij (x) F_ij
+          ed[a] += 0.25 * e.params().disk.kn * d * d;
+          fd[a] += std::hypot(fx, fz);
+          xx[a] += 0.5 * rx * fx;
+          xz[a] += 0.25 * (rx * fz + rz * fx);
+          zz[a] += 0.5 * rz * fz;
+        }
+        ++touching;
+      }
+      std::vector<std::vector<double>> sum(8, std::vector<double>(cells, 0.0));
+      for (std::size_t i = 0; i < e.n; ++i) {
+        if (e.species[i] != kMobile) continue;
+        const double sx = dnx / W, sz = dnz / (z_hi - z_lo);
+        const auto cx = static_cast<std::size_t>(std::clamp(std::floor(e.x[i] * sx), 0.0, dnx - 1.0));
+        const auto cz = static_cast<std::size_t>(std::clamp(std::floor((e.z[i] - z_lo) * sz), 0.0, dnz - 1.0));
+        const std::size_t c = cz * nx + cx;
+        const double m = e.mass[i], r = e.radius[i];
+        const double kin = 0.5 * m * (e.vx[i] * e.vx[i] + e.vz[i] * e.vz[i]) + 0.5 * (0.5 * m * r * r) * e.w[i] * e.w[i];
+        const double v[8] = {1, ed[i], ed[i] * ed[i], kin, fd[i], xx[i], xz[i], zz[i]};
+        for (int k = 0; k < 8; ++k) sum[k][c] += v[k];
+      }
+      for (std::size_t c = 0; c < cells; ++c) {
+        const double count = sum[0][c];
+        if (count == 0) {
+          ++partly_empty;
+          continue;
+        }
+        const double me = sum[1][c] / count;
+        const double v[7] = {me, sum[2][c] / count - me * me, sum[3][c] / count, sum[4][c] / count,
+                             sum[5][c] / area, sum[6][c] / area, sum[7][c] / area};
+        for (int k = 0; k < 7; ++k) want[k][c] += v[k];
+        occupied[c] += 1;
+      }
+    }
+    ASSERT_EQ(sampler.samples(), 40u);
+    std::vector<std::vector<double>> frames;
+    sampler.finish_window(frames);
+    ASSERT_EQ(frames.size(), 7u);
+    EXPECT_GT(touching, 40u * 40u);
+    for (std::size_t k = 0; k < 7; ++k)
+      for (std::size_t c = 0; c < cells; ++c) {
+        const double w = occupied[c] > 0 ? want[k][c] / occupied[c] : 0.0;
+        EXPECT_NEAR(frames[k][c], w, 1e-12 * (std::abs(w) + 1e-3)) << FieldSampler::specs()[k].name << " cell " << c
+                                                                   << " of " << nx << " x " << nz << ", "
+                                                                   << threads << " thread(s)";
+      }
+    if (nx == 5) {  // the variance of many disks' e_i is not zero
+      EXPECT_GT(*std::min_element(frames[1].begin(), frames[1].end()), 0.0);
+    } else {  // some cells empty in some samples: the mean over occupied samples is exercised
+      EXPECT_GT(partly_empty, 0u);
+      EXPECT_GT(std::count_if(occupied.begin(), occupied.end(), [](double o) { return o > 0 && o < 40; }), 10);
+    }
+    EXPECT_GT(*std::max_element(frames[0].begin(), frames[0].end()), 0.0);  // disks touch
+    EXPECT_GT(*std::max_element(frames[6].begin(), frames[6].end()), 0.0);
+    sampler.finish_window(frames);  // a window with no sample: zeros
+    EXPECT_EQ(*std::max_element(frames[0].begin(), frames[0].end()), 0.0);
+  }
+}
+
 // The contact sums made within the force evaluation (Output::contacts: shares from the
 // kernel's block geometry, recomputed for pairs given the contact-event kick, summed by the
 // force sums) equal those computed afterwards from the stored forces, bit for bit, at every
