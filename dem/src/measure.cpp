@@ -57,7 +57,7 @@ const std::vector<FieldSpec>& FieldSampler::specs() {
 FieldSampler::FieldSampler(std::size_t nx, std::size_t nz, double width, double z_lo, double z_hi)
     : nx_(nx), nz_(nz), width_(width), z_lo_(z_lo), z_hi_(z_hi),
       area_(width / static_cast<double>(nx) * (z_hi - z_lo) / static_cast<double>(nz)),
-      acc_(specs().size() * nx * nz, 0.0), occupied_(nx * nz, 0.0) {}
+      acc_(8 * nx * nz, 0.0) {}
 
 void FieldSampler::sample(const Engine& en) {
   en.require_full_state("FieldSampler::sample");
@@ -86,27 +86,43 @@ void FieldSampler::sample(const Engine& en) {
     thread_share(m.t, m.T, nz_, r0, r1);
     const auto c0 = static_cast<std::int64_t>(r0 * nx_), c1 = static_cast<std::int64_t>(r1 * nx_);
     std::fill(sums_.begin() + static_cast<std::ptrdiff_t>(8 * c0), sums_.begin() + static_cast<std::ptrdiff_t>(8 * c1), 0.0);
+    // (raw pointers: through the vectors g++ reloaded each one's data pointer per disk)
+    const std::int32_t* __restrict cell = cell_.data();
+    const double *__restrict pe = e.data(), *__restrict pk = k.data(), *__restrict pf = f.data(),
+                 *__restrict pxx = sxx.data(), *__restrict pxz = sxz.data(), *__restrict pzz = szz.data();
+    double* __restrict sums = sums_.data();
     for (std::size_t i = 0; i < n; ++i) {
-      const std::int64_t ci = cell_[i];
+      const std::int64_t ci = cell[i];
       if (ci < c0 || ci >= c1) continue;  // a wall disk (-1) or another thread's cell
-      double* c = sums_.data() + 8 * ci;
+      double* c = sums + 8 * ci;
       c[0] += 1;
-      c[1] += e[i];
-      c[2] += e[i] * e[i];
-      c[3] += k[i];
-      c[4] += f[i];
-      c[5] += sxx[i];
-      c[6] += sxz[i];
-      c[7] += szz[i];
+      c[1] += pe[i];
+      c[2] += pe[i] * pe[i];
+      c[3] += pk[i];
+      c[4] += pf[i];
+      c[5] += pxx[i];
+      c[6] += pxz[i];
+      c[7] += pzz[i];
     }
+    // Each cell's sample values from its sums (two rows of four: one division by the area for
+    // the three stress components), added to its window sums beside its count of samples.
+    double* __restrict acc = acc_.data();
     for (auto c = static_cast<std::size_t>(c0); c < static_cast<std::size_t>(c1); ++c) {
-      const double* sc = sums_.data() + 8 * c;
+      const double* sc = sums + 8 * c;
       if (sc[0] == 0) continue;
       const double inv = 1.0 / sc[0];
-      const double me = sc[1] * inv;
-      const double vals[7] = {me, sc[2] * inv - me * me, sc[3] * inv, sc[4] * inv, sc[5] / area_, sc[6] / area_, sc[7] / area_};
-      for (std::size_t fld = 0; fld < 7; ++fld) acc_[fld * cells + c] += vals[fld];
-      occupied_[c] += 1;
+      V4 s_lo, s_hi, a_lo, a_hi;
+      __builtin_memcpy(&s_lo, sc, sizeof s_lo);      // count, e, e^2, k
+      __builtin_memcpy(&s_hi, sc + 4, sizeof s_hi);  // f, sxx, sxz, szz
+      const V4 mean = s_lo * inv;
+      const V4 stress = s_hi / area_;
+      const double me = mean[1];
+      __builtin_memcpy(&a_lo, acc + 8 * c, sizeof a_lo);
+      __builtin_memcpy(&a_hi, acc + 8 * c + 4, sizeof a_hi);
+      a_lo += V4{me, mean[2] - me * me, mean[3], s_hi[0] * inv};  // E, T, K, F
+      a_hi += V4{stress[1], stress[2], stress[3], 1.0};          // sxx, sxz, szz, samples
+      __builtin_memcpy(acc + 8 * c, &a_lo, sizeof a_lo);
+      __builtin_memcpy(acc + 8 * c + 4, &a_hi, sizeof a_hi);
     }
   });
   ++samples_;
@@ -116,10 +132,11 @@ void FieldSampler::finish_window(std::vector<std::vector<double>>& frames) {
   const std::size_t cells = nx_ * nz_;
   frames.assign(specs().size(), std::vector<double>(cells, 0.0));
   for (std::size_t fld = 0; fld < specs().size(); ++fld)
-    for (std::size_t c = 0; c < cells; ++c)
-      frames[fld][c] = occupied_[c] > 0 ? acc_[fld * cells + c] / occupied_[c] : 0.0;
+    for (std::size_t c = 0; c < cells; ++c) {
+      const double samples = acc_[8 * c + 7];
+      frames[fld][c] = samples > 0 ? acc_[8 * c + fld] / samples : 0.0;
+    }
   std::fill(acc_.begin(), acc_.end(), 0.0);
-  std::fill(occupied_.begin(), occupied_.end(), 0.0);
   samples_ = 0;
 }
 

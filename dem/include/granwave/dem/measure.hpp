@@ -44,8 +44,8 @@ class FieldSampler {
   std::size_t samples_ = 0;
   std::vector<double> sums_;     // per-sample cell sums
   std::vector<std::int32_t> cell_;  // cell of each slot in this sample (-1: a wall disk)
-  std::vector<double> acc_;      // [field][cell]
-  std::vector<double> occupied_;  // samples with a disk, per cell
+  std::vector<double> acc_;      // per cell: the window's sums of its 7 fields, then its samples
+                                 // with a disk
 };
 
 // A particle snapshot as legacy VTK polydata (ParaView, VisIt): points with radius, velocity,
