@@ -469,13 +469,14 @@ TEST(DemSampler, WindowMeansAreTheirDefinitionFromThePairsAndDisks) {
       }
       e.step(Engine::Output::contacts);
       sampler.sample(e);
-      // Per disk, from the pairs: e, |F| and the stress moment (r_ij = r_i - r_j, F_ij the
-      // force on i: the pair's record is the force on its first disk).
+      // Per disk, from the pairs: e from the overlap, |F| and the stress moment from the
+      // step's force record (r_ij = r_i - r_j, F_ij the force on i: the pair's record is the
+      // force on its first disk; zero for a pair apart).
       std::vector<double> ed(e.n, 0.0), fd(e.n, 0.0), xx(e.n, 0.0), xz(e.n, 0.0), zz(e.n, 0.0);
       for (std::size_t q = 0; q < e.pi.size(); ++q) {
         const std::uint32_t i = e.pi[q], j = e.pj[q];
-        const double d = e.overlap(q);
-        if (d <= 0) continue;
+        const double d = std::max(0.0, e.overlap(q));
+        touching += d > 0;
         double rx = e.x[i] - e.x[j];
         rx -= W * std::round(rx / W);
         const double rz = e.z[i] - e.z[j], fx = e.pf[q].fx, fz = e.pf[q].fz;
@@ -486,7 +487,6 @@ TEST(DemSampler, WindowMeansAreTheirDefinitionFromThePairsAndDisks) {
           xz[a] += 0.25 * (rx * fz + rz * fx);
           zz[a] += 0.5 * rz * fz;
         }
-        ++touching;
       }
       std::vector<std::vector<double>> sum(8, std::vector<double>(cells, 0.0));
       for (std::size_t i = 0; i < e.n; ++i) {
