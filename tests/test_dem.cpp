@@ -477,8 +477,7 @@ TEST(DemSampler, WindowMeansAreTheirDefinitionFromThePairsAndDisks) {
         const std::uint32_t i = e.pi[q], j = e.pj[q];
         const double d = std::max(0.0, e.overlap(q));
         touching += d > 0;
-        double rx = e.x[i] - e.x[j];
-        rx -= W * std::round(rx / W);
+        const double rx = min_image(e.x[i] - e.x[j], W);
         const double rz = e.z[i] - e.z[j], fx = e.pf[q].fx, fz = e.pf[q].fz;
         for (const std::uint32_t a : {i, j}) {  // r_ji (x) F_ji = r_ij (x) F_ij
           ed[a] += 0.25 * e.params().disk.kn * d * d;

@@ -1128,8 +1128,6 @@ void Engine::check_sanity(bool pairs) const {
   }
 }
 
-
-
 void Engine::step(Output out) {
   time_ = static_cast<double>(steps_ + 1) * params_.dt;  // no drift from summing dt
   // The drift, the walls' placement and the rebuild test run in the force evaluation's
