@@ -1,10 +1,15 @@
-// Profile CSV: exact round trip and a clear error for each malformed input.
+// Profile CSV: exact round trip and a clear error for each malformed input. fields.nc: the
+// writer's resident size does not grow with the number of frames.
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "granwave/core/errors.hpp"
+#include "granwave/core/fields.hpp"
 #include "granwave/core/profile.hpp"
 
 using namespace granwave;
@@ -23,6 +28,18 @@ std::string error_of(const fs::path& p) {
     return e.what();
   }
   return "";
+}
+// This process's resident set size now, in bytes (Linux: /proc/self/status).
+double resident_bytes() {
+  std::ifstream in("/proc/self/status");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("VmRSS:", 0) == 0) {
+      std::istringstream v(line.substr(6));
+      double kb = 0;
+      v >> kb;
+      return kb * 1024.0;
+    }
+  return -1;
 }
 }  // namespace
 
@@ -80,4 +97,57 @@ TEST(ProfileCsv, MissingHeaderNumberIsAnInputError) {
   EXPECT_THROW((void)q.number("k", f.string()), InputError);
   const auto g = write_text("badk.csv", "# k = abc\nz,re,im,re_err,im_err\n0,1,0,,\n");
   EXPECT_THROW((void)read_profile_csv(g).number("k", g.string()), InputError);
+}
+
+TEST(FieldsFile, NeitherWritingNorReadingKeepsFramesInMemory) {
+  // A DEM run streams its windows into fields.nc after the loop; a letter-scale run writes
+  // 3,200 frames of 7 fields on 64 x 64 cells (735 MB). netCDF's default chunk cache (16 MB
+  // per variable) would keep the last 16 MB of each field resident until close, so the
+  // writer's resident size would grow with the run up to ~115 MB. Here 320 frames (73 MB,
+  // 10.5 MB per field, all of which that cache would have kept) may add at most 8 MB, in
+  // writing and in reading them all back (exactly).
+  const std::size_t nx = 64, nz = 64, nt = 320;
+  FieldsLayout lay;
+  for (std::size_t i = 0; i < nx; ++i) lay.x.push_back((static_cast<double>(i) + 0.5) / static_cast<double>(nx));
+  for (std::size_t j = 0; j < nz; ++j) lay.z.push_back(0.01 * static_cast<double>(j));
+  for (const char* name : {"E", "T", "K", "F", "sxx", "sxz", "szz"}) lay.fields.push_back({name, "test", "1"});
+  lay.attributes = {{"origin", std::string("synthetic")}};
+  const auto dir = fs::temp_directory_path() / "granwave_test_fields_memory";
+  fs::create_directories(dir);
+  std::vector<std::vector<double>> frame(lay.fields.size(), std::vector<double>(nx * nz));
+  auto fill = [&](std::size_t t) {
+    for (std::size_t f = 0; f < frame.size(); ++f)
+      for (std::size_t c = 0; c < nx * nz; ++c)
+        frame[f][c] = static_cast<double>(t) + 1e-3 * static_cast<double>(f) + 1e-7 * static_cast<double>(c);
+  };
+  std::vector<const double*> ptrs;
+  for (const auto& f : frame) ptrs.push_back(f.data());
+  double before = 0, after = 0;
+  {
+    FieldsWriter out(dir / "fields.nc", lay);
+    for (std::size_t t = 0; t < nt; ++t) {
+      if (t == 8) before = resident_bytes();  // the library's own set-up is behind us
+      fill(t);
+      out.append(static_cast<double>(t), static_cast<double>(t + 1), ptrs);
+    }
+    after = resident_bytes();
+    out.close();
+  }
+  ASSERT_GT(before, 0) << "no VmRSS in /proc/self/status";
+  EXPECT_LT(after - before, 8.0 * 1024 * 1024) << "resident size grew by " << (after - before) / 1048576 << " MB";
+  // Reading every frame in order (as the analysis does) keeps none of them either.
+  FieldsReader in(dir / "fields.nc");
+  ASSERT_EQ(in.time().size(), nt);
+  std::vector<double> got;
+  for (std::size_t t = 0; t < nt; ++t) {
+    if (t == 8) before = resident_bytes();
+    fill(t);
+    for (std::size_t f = 0; f < frame.size(); ++f) {
+      in.read_frame(lay.fields[f].name, t, got);
+      ASSERT_EQ(got, frame[f]) << lay.fields[f].name << " frame " << t;
+    }
+  }
+  after = resident_bytes();
+  EXPECT_LT(after - before, 8.0 * 1024 * 1024) << "reading: resident size grew by " << (after - before) / 1048576 << " MB";
+  fs::remove_all(dir);
 }

@@ -74,6 +74,10 @@ FieldsWriter::FieldsWriter(const std::filesystem::path& file, const FieldsLayout
       check_write(nc_def_var(ncid_, f.name.c_str(), NC_DOUBLE, 3, fdims, &v), tmp_, "def_var");
       const std::size_t chunk[3] = {1, nz_, nx_};
       check_write(nc_def_var_chunking(ncid_, v, NC_CHUNKED, chunk), tmp_, "chunking");
+      // Each chunk is one whole frame, written once: HDF5's chunk cache (netCDF's default
+      // per variable) would only hold written frames in memory, so the writer's resident
+      // size would grow with the run. Room for one chunk.
+      check_write(nc_set_var_chunk_cache(ncid_, v, nz_ * nx_ * sizeof(double), 1, 1.0f), tmp_, "chunk cache");
       put_text_att(ncid_, v, "long_name", f.long_name, tmp_);
       put_text_att(ncid_, v, "units", f.units, tmp_);
       put_text_att(ncid_, v, "cell_methods", "time: mean", tmp_);
@@ -155,9 +159,16 @@ FieldsReader::FieldsReader(const std::filesystem::path& file) : path_(file) {
       int dims[NC_MAX_VAR_DIMS];
       char name[NC_MAX_NAME + 1];
       nc_inq_var(ncid_, v, name, nullptr, &ndims, dims, nullptr);
-      if (ndims == 3 && dims[0] == dt && dims[1] == dz && dims[2] == dx)
+      if (ndims == 3 && dims[0] == dt && dims[1] == dz && dims[2] == dx) {
         fields_.push_back({name, read_text_att(ncid_, v, "long_name"),
                            read_text_att(ncid_, v, "units")});
+        // Frames are read in order, each chunk once: a cache of one chunk, not netCDF's
+        // default 16 MB per variable, which would keep every field's last chunks resident.
+        int storage = 0;
+        std::size_t chunk[3] = {0, 0, 0};
+        if (nc_inq_var_chunking(ncid_, v, &storage, chunk) == NC_NOERR && storage == NC_CHUNKED)
+          nc_set_var_chunk_cache(ncid_, v, chunk[0] * chunk[1] * chunk[2] * sizeof(double), 1, 1.0f);
+      }
     }
     if (fields_.empty())
       throw InputError({{file.string(), "", "", "no variable with dimensions (time, z, x)"}});
