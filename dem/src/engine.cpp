@@ -708,8 +708,12 @@ void Engine::build_neighbours() {
     const std::size_t ce = tid + 1 == static_cast<std::size_t>(omp_get_num_threads()) ? static_cast<std::size_t>(cells) : first_cell(se);
     Chunk& ch_out = chunks_[tid];
     const double skin = params_.skin, L = width_;
-    for (std::size_t c = cb; c < ce; ++c) {
-      const int cx = static_cast<int>(c) % ncx, cz = static_cast<int>(c) / ncx;
+    // (cx, cz) advanced with c and the stencil's columns wrapped by compares: the integer
+    // divisions c % ncx, c / ncx and (cx + dx) % ncx (14 per cell, ~1.9 disks per cell) had
+    // been a seventh of the search's time.
+    int cx = static_cast<int>(cb % static_cast<std::size_t>(ncx)), cz = static_cast<int>(cb / static_cast<std::size_t>(ncx));
+    for (std::size_t c = cb; c < ce; ++c, cx = cx + 1 == ncx ? 0 : cx + 1, cz += cx == 0) {
+      const int cols[3] = {cx == 0 ? ncx - 1 : cx - 1, cx, cx + 1 == ncx ? 0 : cx + 1};
       // The cell's half stencil, once per cell (in the order the pairs are generated: that
       // order is each disk's summation order).
       // Cells next to each other in that order hold consecutive slots: they are merged into one
@@ -721,7 +725,7 @@ void Engine::build_neighbours() {
         const int zz = cz + dz;
         if (zz < 0 || zz >= ncz) continue;
         for (int dx = -1; dx <= 1; ++dx) {
-          const auto nc = static_cast<std::size_t>(zz * ncx + ((cx + dx) % ncx + ncx) % ncx);
+          const auto nc = static_cast<std::size_t>(zz * ncx + cols[dx + 1]);
           if (nc < c) continue;  // a cell below holds slots below i: those pairs are its
           if (m > 0 && nc == last + 1) {
             re[m - 1] = cstart[nc + 1];
