@@ -793,15 +793,17 @@ void Engine::build_neighbours() {
   std::vector<std::uint32_t> fill(second_start_.begin(), second_start_.end() - 1);
   for (std::size_t p = 0; p < np; ++p) second_pair_[fill[pj[p]]++] = static_cast<std::uint32_t>(p);
   // The sums' table: each slot's first four pairs as first disk, then as second (np: absent).
-  sum_table_.assign(kTable * n, static_cast<std::uint32_t>(np));
-  sum_overflow_.assign(n, 0);
+  // (every entry written in the parallel loop: no serial fill of the 1.3 MB first)
+  sum_table_.resize(kTable * n);
+  sum_overflow_.resize(n);
+  const auto absent = static_cast<std::uint32_t>(np);
 #pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     std::uint32_t* t = sum_table_.data() + kTable * i;
     const std::uint32_t f0 = first_start_[i], nf = first_start_[i + 1] - f0;
     const std::uint32_t s0 = second_start_[i], ns = second_start_[i + 1] - s0;
-    for (std::uint32_t u = 0; u < std::min(nf, kTableSide); ++u) t[u] = f0 + u;
-    for (std::uint32_t u = 0; u < std::min(ns, kTableSide); ++u) t[kTableSide + u] = second_pair_[s0 + u];
+    for (std::uint32_t u = 0; u < kTableSide; ++u) t[u] = u < nf ? f0 + u : absent;
+    for (std::uint32_t u = 0; u < kTableSide; ++u) t[kTableSide + u] = u < ns ? second_pair_[s0 + u] : absent;
     sum_overflow_[i] = nf > kTableSide || ns > kTableSide;
   }
   // The contact sums' ring (forces_and_kick), on one thread only and only if the list's shares
