@@ -1,5 +1,5 @@
-// Profile CSV: exact round trip and a clear error for each malformed input. fields.nc: the
-// writer's resident size does not grow with the number of frames.
+// Profile CSV: exact round trip and a clear error for each malformed input. fields.nc: neither
+// writing nor reading it grows the resident size with the number of frames.
 #include <gtest/gtest.h>
 
 #include <filesystem>

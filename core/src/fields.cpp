@@ -164,6 +164,7 @@ FieldsReader::FieldsReader(const std::filesystem::path& file) : path_(file) {
                            read_text_att(ncid_, v, "units")});
         // Frames are read in order, each chunk once: a cache of one chunk, not netCDF's
         // default 16 MB per variable, which would keep every field's last chunks resident.
+        // (Only a saving: a file the call fails on is read as before.)
         int storage = 0;
         std::size_t chunk[3] = {0, 0, 0};
         if (nc_inq_var_chunking(ncid_, v, &storage, chunk) == NC_NOERR && storage == NC_CHUNKED)
