@@ -3,9 +3,10 @@
 # empty packing cache (preparation, driven DEM, analysis, fit, continuum, report) under
 # /usr/bin/time -v, with the process's resident size polled each second and summarised per
 # stage (the stage is told by the output folders present). Writes
-# bench/results/<folder>-<case>-run-<stamp>/ (letter-fig3-run-... for the default) with run.log, rss.log, rss-by-stage.txt and the
-# run's dem.json, fit.json, loop.json and run.json; the run's own output (its 735 MB of fields
-# for fig3) stays in a temporary folder that is removed at the end unless KEEP=1.
+# bench/results/<folder>-<case>-run-<stamp>/ (letter-fig3-run-... for the default) with
+# run.log, rss.log, rss-by-stage.txt and the run's dem.json, fit.json, loop.json and run.json;
+# the run's own output (its 735 MB of fields for fig3) stays in a temporary folder that is
+# removed at the end unless KEEP=1.
 #   bench/letter_run.sh [CASE] [THREADS]       defaults: cases/letter/fig3.toml, 2
 set -euo pipefail
 cd "$(dirname "$0")/.."

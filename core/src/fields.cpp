@@ -77,7 +77,8 @@ FieldsWriter::FieldsWriter(const std::filesystem::path& file, const FieldsLayout
       // Each chunk is one whole frame, written once: HDF5's chunk cache (netCDF's default
       // per variable) would only hold written frames in memory, so the writer's resident
       // size would grow with the run. Room for one chunk.
-      check_write(nc_set_var_chunk_cache(ncid_, v, nz_ * nx_ * sizeof(double), 1, 1.0f), tmp_, "chunk cache");
+      check_write(nc_set_var_chunk_cache(ncid_, v, chunk[0] * chunk[1] * chunk[2] * sizeof(double), 1, 1.0f), tmp_,
+                  "chunk cache");
       put_text_att(ncid_, v, "long_name", f.long_name, tmp_);
       put_text_att(ncid_, v, "units", f.units, tmp_);
       put_text_att(ncid_, v, "cell_methods", "time: mean", tmp_);
