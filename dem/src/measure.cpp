@@ -40,6 +40,49 @@ GW_CLONES void disk_cells(const DiskCells& s, std::size_t b, std::size_t e) {
   }
 }
 
+struct BinDisks {
+  const std::int32_t* cell;
+  const double *e, *k, *f, *sxx, *sxz, *szz;
+  double* sums;  // per cell: count, e, e^2, k, f, sxx, sxz, szz
+  std::size_t n;
+};
+
+// Adds, in slot order, each disk whose cell lies in [c0, c1) to its cell's sums. A cell's sums
+// stay in two vector registers while consecutive disks fall in it (2.8 in a row in the letter's
+// packing: slots run along x within each neighbour-list row, which straddles two rows of cells)
+// and go to memory when the cell changes: the same additions in the same order as adding each
+// disk to the sums in memory, with fewer of the store-to-load round trips that chained them
+// (bench/NOTES step 67). Cloned: in the lambda's baseline build g++ kept the two vectors (two
+// SSE halves each) on the stack, and it was slower than the scalar sums.
+GW_CLONES void bin_disks(const BinDisks& b, std::int64_t c0, std::int64_t c1) {
+  const std::int32_t* __restrict cell = b.cell;
+  const double *__restrict pe = b.e, *__restrict pk = b.k, *__restrict pf = b.f, *__restrict pxx = b.sxx,
+                           *__restrict pxz = b.sxz, *__restrict pzz = b.szz;
+  double* __restrict sums = b.sums;
+  std::int64_t cur = -1;
+  V4 r_lo{}, r_hi{};  // the current cell's (count, e, e^2, k) and (f, sxx, sxz, szz)
+  for (std::size_t i = 0; i < b.n; ++i) {
+    const std::int64_t ci = cell[i];
+    if (ci < c0 || ci >= c1) continue;  // a wall disk (-1) or another thread's cell
+    if (ci != cur) {
+      if (cur >= 0) {
+        __builtin_memcpy(sums + 8 * cur, &r_lo, sizeof r_lo);
+        __builtin_memcpy(sums + 8 * cur + 4, &r_hi, sizeof r_hi);
+      }
+      cur = ci;
+      __builtin_memcpy(&r_lo, sums + 8 * cur, sizeof r_lo);
+      __builtin_memcpy(&r_hi, sums + 8 * cur + 4, sizeof r_hi);
+    }
+    const double ei = pe[i];
+    r_lo += V4{1.0, ei, ei * ei, pk[i]};
+    r_hi += V4{pf[i], pxx[i], pxz[i], pzz[i]};
+  }
+  if (cur >= 0) {
+    __builtin_memcpy(sums + 8 * cur, &r_lo, sizeof r_lo);
+    __builtin_memcpy(sums + 8 * cur + 4, &r_hi, sizeof r_hi);
+  }
+}
+
 }  // namespace
 
 const std::vector<FieldSpec>& FieldSampler::specs() {
@@ -86,26 +129,11 @@ void FieldSampler::sample(const Engine& en) {
     thread_share(m.t, m.T, nz_, r0, r1);
     const auto c0 = static_cast<std::int64_t>(r0 * nx_), c1 = static_cast<std::int64_t>(r1 * nx_);
     std::fill(sums_.begin() + static_cast<std::ptrdiff_t>(8 * c0), sums_.begin() + static_cast<std::ptrdiff_t>(8 * c1), 0.0);
-    // (raw pointers: through the vectors g++ reloaded each one's data pointer per disk)
-    const std::int32_t* __restrict cell = cell_.data();
-    const double *__restrict pe = e.data(), *__restrict pk = k.data(), *__restrict pf = f.data(),
-                 *__restrict pxx = sxx.data(), *__restrict pxz = sxz.data(), *__restrict pzz = szz.data();
-    double* __restrict sums = sums_.data();
-    for (std::size_t i = 0; i < n; ++i) {
-      const std::int64_t ci = cell[i];
-      if (ci < c0 || ci >= c1) continue;  // a wall disk (-1) or another thread's cell
-      double* c = sums + 8 * ci;
-      c[0] += 1;
-      c[1] += pe[i];
-      c[2] += pe[i] * pe[i];
-      c[3] += pk[i];
-      c[4] += pf[i];
-      c[5] += pxx[i];
-      c[6] += pxz[i];
-      c[7] += pzz[i];
-    }
+    const BinDisks bd{cell_.data(), e.data(), k.data(), f.data(), sxx.data(), sxz.data(), szz.data(), sums_.data(), n};
+    bin_disks(bd, c0, c1);
     // Each cell's sample values from its sums (two rows of four: one division by the area for
     // the three stress components), added to its window sums beside its count of samples.
+    const double* __restrict sums = sums_.data();
     double* __restrict acc = acc_.data();
     for (auto c = static_cast<std::size_t>(c0); c < static_cast<std::size_t>(c1); ++c) {
       const double* sc = sums + 8 * c;
