@@ -537,6 +537,41 @@ TEST(DemSampler, WindowMeansAreTheirDefinitionFromThePairsAndDisks) {
   }
 }
 
+// The sampler splits its rows of cells over the threads as the engine splits the disks (by
+// the threads' measured speeds): forced to lopsided and changing splits, a thread with no rows
+// among them, two threads still give the one-thread window means bit for bit.
+TEST(DemSampler, AnySplitOfTheRowsGivesTheSameWindowMeans) {
+  Engine a = driven_gas(41, 1), b = driven_gas(41, 2);
+  a.run(300);
+  b.run(300);
+  const double z_lo = a.z_bot() + 0.5, z_hi = a.z_top() - 0.5;
+  FieldSampler sa(12, 10, a.width(), z_lo, z_hi), sb(12, 10, b.width(), z_lo, z_hi);
+  const std::vector<std::vector<double>> splits{{1.0, 0.0}, {0.0, 1.0}, {0.9, 0.1}, {0.23, 0.77}};
+  std::vector<std::vector<double>> fa, fb;
+  for (int window = 0; window < 2; ++window) {
+    for (int s = 1; s <= 64; ++s) {
+      const bool sample = s % 4 == 0;
+      a.step(sample ? Engine::Output::contacts : Engine::Output::dynamics);
+      b.step(sample ? Engine::Output::contacts : Engine::Output::dynamics);
+      if (!sample) continue;
+      const std::vector<double>& split = splits[static_cast<std::size_t>(s / 4) % splits.size()];
+      b.set_thread_shares(split, split);
+      std::size_t r0 = 0, r1 = 0;
+      b.thread_range(true, 10, 1, 2, r0, r1);
+      EXPECT_EQ(r1 - r0, static_cast<std::size_t>(std::llround(10 * split[1])));  // the split is the rows'
+      sa.sample(a);
+      sb.sample(b);
+    }
+    sa.finish_window(fa);
+    sb.finish_window(fb);
+    ASSERT_EQ(fa.size(), fb.size());
+    for (std::size_t k = 0; k < fa.size(); ++k)
+      for (std::size_t c = 0; c < fa[k].size(); ++c)
+        ASSERT_EQ(fa[k][c], fb[k][c]) << FieldSampler::specs()[k].name << " cell " << c << ", window " << window;
+  }
+  EXPECT_GT(*std::max_element(fa[0].begin(), fa[0].end()), 0.0);  // disks touch
+}
+
 // The contact sums made within the force evaluation (Output::contacts: shares from the
 // kernel's block geometry, recomputed for pairs given the contact-event kick, summed by the
 // force sums) equal those computed afterwards from the stored forces, bit for bit, at every

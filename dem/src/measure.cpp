@@ -124,9 +124,11 @@ void FieldSampler::sample(const Engine& en) {
     disk_cells(dc, lo, hi);
     barrier.wait(static_cast<unsigned>(m.T));
     // Cells by rows to threads: each thread adds, in slot order, the disks whose cell it owns,
-    // so every cell's sums run in one order whatever the thread count.
+    // so every cell's sums run in one order whatever the thread count and whatever the split.
+    // The rows split as the engine splits the disks, by the threads' measured speeds (the two
+    // cores of this VM differ by up to 1.8x in the binning; bench/NOTES step 69).
     std::size_t r0 = 0, r1 = 0;
-    thread_share(m.t, m.T, nz_, r0, r1);
+    en.thread_range(true, nz_, m.t, m.T, r0, r1);
     const auto c0 = static_cast<std::int64_t>(r0 * nx_), c1 = static_cast<std::int64_t>(r1 * nx_);
     std::fill(sums_.begin() + static_cast<std::ptrdiff_t>(8 * c0), sums_.begin() + static_cast<std::ptrdiff_t>(8 * c1), 0.0);
     const BinDisks bd{cell_.data(), e.data(), k.data(), f.data(), sxx.data(), sxz.data(), szz.data(), sums_.data(), n};
