@@ -662,6 +662,46 @@ void Engine::sort_by_cell(const std::vector<int>& cell, int cells) {
     if (species[k] != kMobile) walls_.push_back(static_cast<std::uint32_t>(k));
 }
 
+namespace {
+struct CellGrid {
+  const double *x, *z;
+  int* cell;
+  double cw, ch, zmin;
+  int ncx, ncz;
+};
+
+// The neighbour-list cell of slots [b, e): column floor(x / w) wrapped into [0, ncx) (as
+// ((c % ncx) + ncx) % ncx; x in [0, L) gives c in [0, ncx], ncx where x / w rounds up to it),
+// row (z - zmin) / h truncated, at most ncz - 1. The wrap by compares, with the modulo kept
+// for columns beyond [-ncx, 2 ncx) (none for positions in the strip), and a function of its
+// own, cloned: in the OpenMP region's baseline body the loop had made two integer divisions
+// and an inlined scalar floor per disk, 130-240 us per rebuild of 40,000 disks (bench/NOTES
+// step 70). The same cells.
+GW_CLONES void cells_range(const CellGrid& g, std::size_t b, std::size_t e) {
+  const double *__restrict x = g.x, *__restrict z = g.z;
+  int* __restrict cell = g.cell;
+  const double cw = g.cw, ch = g.ch, zmin = g.zmin;
+  const int ncx = g.ncx, ncz = g.ncz;
+  int outside = 0;
+#pragma omp simd reduction(| : outside)
+  for (std::size_t k = b; k < e; ++k) {
+    int cx = static_cast<int>(std::floor(x[k] / cw));
+    outside |= (cx < -ncx) | (cx >= 2 * ncx);
+    cx = cx >= ncx ? cx - ncx : (cx < 0 ? cx + ncx : cx);
+    const int cz = std::min(ncz - 1, static_cast<int>((z[k] - zmin) / ch));
+    cell[k] = cz * ncx + cx;
+  }
+  if (outside == 0) [[likely]]
+    return;
+  for (std::size_t k = b; k < e; ++k) {
+    int cx = static_cast<int>(std::floor(x[k] / cw));
+    if (cx >= -ncx && cx < 2 * ncx) continue;
+    cx = ((cx % ncx) + ncx) % ncx;
+    cell[k] = std::min(ncz - 1, static_cast<int>((z[k] - zmin) / ch)) * ncx + cx;
+  }
+}
+}  // namespace
+
 void Engine::build_neighbours() {
   const auto t0 = std::chrono::steady_clock::now();
   double rmax = 0, zmin = std::numeric_limits<double>::infinity(), zmax = -zmin;
@@ -678,13 +718,12 @@ void Engine::build_neighbours() {
   const int cells = ncx * ncz;
   std::vector<int>& cell = cell_;
   cell.resize(n);
-#pragma omp parallel for num_threads(threads_) schedule(static)
-  for (std::size_t k = 0; k < n; ++k) {
-    int cx = static_cast<int>(std::floor(x[k] / cw));
-    cx = ((cx % ncx) + ncx) % ncx;
-    const int cz = std::min(ncz - 1, static_cast<int>((z[k] - zmin) / ch));
-    cell[k] = cz * ncx + cx;
-  }
+  const CellGrid grid{x.data(), z.data(), cell.data(), cw, ch, zmin, ncx, ncz};
+  team(threads_, [&](const Member m) {
+    std::size_t b = 0, e = 0;
+    thread_share(m.t, m.T, n, b, e);
+    cells_range(grid, b, e);
+  });
   sort_by_cell(cell, cells);
   const auto& cstart = cstart_;
 
