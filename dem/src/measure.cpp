@@ -125,8 +125,9 @@ void FieldSampler::sample(const Engine& en) {
     barrier.wait(static_cast<unsigned>(m.T));
     // Cells by rows to threads: each thread adds, in slot order, the disks whose cell it owns,
     // so every cell's sums run in one order whatever the thread count and whatever the split.
-    // The rows split as the engine splits the disks, by the threads' measured speeds (the two
-    // cores of this VM differ by up to 1.8x in the binning; bench/NOTES step 69).
+    // The rows split as the engine splits the disks, by the threads' measured speeds (split
+    // equally, the two threads' binning had differed by 2x on the same number of disks;
+    // bench/NOTES step 69).
     std::size_t r0 = 0, r1 = 0;
     en.thread_range(true, nz_, m.t, m.T, r0, r1);
     const auto c0 = static_cast<std::int64_t>(r0 * nx_), c1 = static_cast<std::int64_t>(r1 * nx_);
