@@ -49,7 +49,7 @@ void BM_DrivenStep(benchmark::State& state) {
   for (auto _ : state) {
     for (std::int64_t k = 1; k <= steps; ++k) {
       // As granwave dem runs it: the state and contact sums where the sampler reads them.
-      e.step(k % 4 == 0 ? dem::Engine::Output::contacts : dem::Engine::Output::dynamics);
+      e.step(k % 4 == 0 ? dem::Engine::Output::sample : dem::Engine::Output::dynamics);
       if (k % 4 == 0) s.sample(e);
     }
   }

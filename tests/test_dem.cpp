@@ -608,6 +608,70 @@ TEST(DemContactSums, MadeInTheForceEvaluationOrAfterwardsTheyAreTheSame) {
   }
 }
 
+// A sampling step that leaves out the full-step velocities and forces (Output::sample: the
+// force sums write each disk's kinetic energy instead) gives the contact sums, kinetic
+// energies and window means of one that writes them (Output::contacts), bit for bit, and the
+// kinetic energies are m v^2 / 2 + I w^2 / 2 of that twin's full-step velocities; on one
+// thread (the ring's contact sums too) and on two. Reading the full-step state after it is
+// refused, as after Output::dynamics; the dynamics are the same.
+TEST(DemContactSums, ASampleWithoutTheFullStepStateReadsTheSame) {
+  for (const int threads : {1, 2})
+    for (const double ring_bytes : {1e300, 0.0}) {
+      if (threads == 2 && ring_bytes == 0.0) continue;  // the ring is one thread's
+      EngineParams ep = params(DampingMode::clipped);
+      ep.contact_ring_bytes = ring_bytes;
+      Engine a(walled_gas(40, 24.0, 18, 34, 1.15, 1.3, 43), ep, threads);
+      Engine b(walled_gas(40, 24.0, 18, 34, 1.15, 1.3, 43), ep, threads);
+      for (Engine* e : {&a, &b}) {
+        e->set_wall_motion(gas_drive(0.3));
+        e->run(300);
+      }
+      ASSERT_EQ(a.contact_ring() > 0, ring_bytes == 0.0);
+      const double z_lo = a.z_bot() + 0.5, z_hi = a.z_top() - 0.5;
+      FieldSampler sa(6, 5, a.width(), z_lo, z_hi), sb(6, 5, b.width(), z_lo, z_hi);
+      const std::int64_t rebuilds0 = a.profile.rebuilds, events0 = a.profile.contact_events;
+      double moving = 0;
+      for (int s = 1; s <= 400; ++s) {
+        if (s % 4 != 0) {
+          a.step(Engine::Output::dynamics);
+          b.step(Engine::Output::dynamics);
+          continue;
+        }
+        a.step(Engine::Output::sample);
+        b.step(Engine::Output::contacts);
+        ASSERT_FALSE(a.full_state());
+        ASSERT_TRUE(same_contact_sums(a.contact_sums(), b.contact_sums())) << "step " << s;
+        const std::vector<double>&ka = a.kinetic_energies(), &kb = b.kinetic_energies();
+        ASSERT_EQ(ka.size(), b.n);
+        for (std::size_t i = 0; i < b.n; ++i) {
+          const double want = 0.5 * b.mass[i] * (b.vx[i] * b.vx[i] + b.vz[i] * b.vz[i]) +
+                              0.25 * b.mass[i] * b.radius[i] * b.radius[i] * b.w[i] * b.w[i];
+          ASSERT_EQ(ka[i], want) << "slot " << i << ", step " << s << ", " << threads << " thread(s)";
+          ASSERT_EQ(kb[i], want) << "slot " << i << ", step " << s;
+          if (b.species[i] == kMobile) moving += want;
+        }
+        sa.sample(a);
+        sb.sample(b);
+      }
+      EXPECT_THROW((void)a.state(), std::logic_error);
+      EXPECT_THROW((void)a.kinetic_energy(), std::logic_error);
+      a.step(Engine::Output::dynamics);
+      EXPECT_THROW((void)a.kinetic_energies(), std::logic_error);
+      EXPECT_THROW(sa.sample(a), std::logic_error);
+      b.step(Engine::Output::dynamics);
+      std::vector<std::vector<double>> fa, fb;
+      sa.finish_window(fa);
+      sb.finish_window(fb);
+      EXPECT_EQ(fa, fb);
+      EXPECT_GT(moving, 0.0);
+      EXPECT_GT(a.profile.rebuilds - rebuilds0, 2);
+      EXPECT_GT(a.profile.contact_events - events0, 5);
+      a.step();
+      b.step();
+      EXPECT_TRUE(same_state(a, b));
+    }
+}
+
 TEST(DemSums, EveryDiskSumsAllItsPairsPastTheTable) {
   // A disk of radius 2.5 pressed by a ring of sixteen small ones: its sixteen pairs exceed the
   // sums' table (Engine::kTableSide per side), so the rest come from the pair lists. Each

@@ -424,6 +424,8 @@ struct SumKernel {
   const Engine::PairForce* pf;
   const double *inv_mass, *inv_inertia;
   double *Fx, *Fz, *T, *vx, *vz, *w;  // full-step velocities
+  const double *mass, *radius;
+  double* ke;                         // out (kKin): the full-step kinetic energies
   double *vxh, *vzh, *wh;             // half-step velocities (in: v_{n-1/2}; out: v_{n+1/2})
   Engine::Kin* kin;                   // out: v_{n+1/2} + (dt/2) a_n, for damping and friction
   double* group_max2;  // out: per kKickGroup slots the largest |h a|^2 (the event margins)
@@ -468,8 +470,10 @@ GW_CLONES void pair_share_range(const PairKernel& k, std::size_t b, std::size_t 
 // Also the next step's first half kick and the velocities predicted at its end (written here,
 // beside the full-step ones, so the step's first pass only drifts); returns the largest |h a|^2, and
 // writes each group's into group_max2 (b is a multiple of kKickGroup). kFull: also write the
-// full-step velocities and the forces (the same arithmetic either way).
-template <bool kFull>
+// full-step velocities and the forces (the same arithmetic either way). kKin: also write the
+// full-step kinetic energies (the field sampler's; one stream instead of the three velocities,
+// which it would read back with the masses and radii).
+template <bool kFull, bool kKin>
 [[gnu::always_inline]] inline double sum_and_kick_body(const SumKernel& k, std::size_t b, std::size_t e) {
   const std::uint32_t* __restrict tab = k.table;
   const std::uint8_t* __restrict ovf = k.overflow;
@@ -479,6 +483,8 @@ template <bool kFull>
                      *__restrict vz = k.vz, *__restrict w = k.w, *__restrict vxh = k.vxh, *__restrict vzh = k.vzh,
                      *__restrict wh = k.wh;
   Engine::Kin* __restrict kin = k.kin;
+  const double *__restrict mass = k.mass, *__restrict rad = k.radius;
+  double* __restrict ke = k.ke;
   const double h_end = k.h_end, h = k.h;
   double dv2 = 0;
   for (std::size_t g0 = b; g0 < e; g0 += kKickGroup) {
@@ -509,6 +515,8 @@ template <bool kFull>
         vz[i] = fvz;
         w[i] = fw;
       }
+      if constexpr (kKin)  // Engine::kinetic_energies' operations, in its order
+        ke[i] = 0.5 * mass[i] * (fvx * fvx + fvz * fvz) + 0.25 * mass[i] * rad[i] * rad[i] * fw * fw;
       const double ax = next_half_kick(fvx, sx, im[i], h, vxh[i], kin[i].vx);
       const double az = next_half_kick(fvz, sz, im[i], h, vzh[i], kin[i].vz);
       next_half_kick(fw, st, ii[i], h, wh[i], kin[i].w);
@@ -522,10 +530,16 @@ template <bool kFull>
 
 // The two variants, each with the AVX2 clone (an always-inline body takes its caller's target).
 GW_CLONES double sum_and_kick_full(const SumKernel& k, std::size_t b, std::size_t e) {
-  return sum_and_kick_body<true>(k, b, e);
+  return sum_and_kick_body<true, false>(k, b, e);
 }
 GW_CLONES double sum_and_kick_half(const SumKernel& k, std::size_t b, std::size_t e) {
-  return sum_and_kick_body<false>(k, b, e);
+  return sum_and_kick_body<false, false>(k, b, e);
+}
+GW_CLONES double sum_and_kick_full_kin(const SumKernel& k, std::size_t b, std::size_t e) {
+  return sum_and_kick_body<true, true>(k, b, e);
+}
+GW_CLONES double sum_and_kick_kin(const SumKernel& k, std::size_t b, std::size_t e) {
+  return sum_and_kick_body<false, true>(k, b, e);
 }
 
 }  // namespace
@@ -580,7 +594,7 @@ Engine::Engine(const Packing& pk, const EngineParams& params, int threads)
 
 void Engine::set_wall_motion(const WallMotion& m) {
   motion_ = m;
-  csum_step_ = -1;  // the walls move below: contact sums made at this step no longer hold
+  csum_step_ = kin_e_step_ = -1;  // the walls move below: sums made at this step no longer hold
   for (std::size_t i = 0; i < n; ++i)
     drive_shape_[i] = species[i] != kBottomWall ? 0.0 : (m.k == 0 ? 1.0 : std::sin(m.k * x0[i]));
   place_walls(time_);
@@ -904,11 +918,15 @@ GW_CLONES double drift_range(double* __restrict x, double* __restrict z, const d
 bool Engine::forces_and_kick(bool kick, Output out, bool drift) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t np = pi.size();
-  const bool full = out != Output::dynamics, contacts = out == Output::contacts;
+  const bool full = out == Output::state || out == Output::contacts;
+  const bool contacts = out == Output::contacts || out == Output::sample;  // and kinetic energies
   // One thread and a long list: the contact sums within the kernel, the shares in a ring
   // (ring_sums; build_neighbours decides), not in the list-long share_ arrays.
   const bool ring = contacts && ring_size_ > 0;
-  if (contacts) prepare_contact_sums(!ring);
+  if (contacts) {
+    prepare_contact_sums(!ring);
+    kin_e_.resize(n);
+  }
   const PairKernel k{x.data(), z.data(), vxh_.data(), vzh_.data(), wh_.data(), radius.data(),
                      kin_.data(), pi.data(), pj.data(),
                      p_eta_.data(), p_imb_.data(), p_wall_.data(), params_.disk.mu, params_.wall.mu,
@@ -928,7 +946,8 @@ bool Engine::forces_and_kick(bool kick, Output out, bool drift) {
   const double h = kick ? 0.5 * params_.dt : 0.0;
   const SumKernel sk{first_start_.data(), second_start_.data(), second_pair_.data(), sum_table_.data(),
                      sum_overflow_.data(), pf.data(), inv_mass.data(), inv_inertia.data(), fx.data(),
-                     fz.data(), tq.data(), vx.data(), vz.data(), w.data(), vxh_.data(), vzh_.data(),
+                     fz.data(), tq.data(), vx.data(), vz.data(), w.data(), mass.data(), radius.data(),
+                     kin_e_.data(), vxh_.data(), vzh_.data(),
                      wh_.data(), kin_.data(), kick_max2_.data(), h, 0.5 * params_.dt,
                      reinterpret_cast<const V4*>(share_.data()), share_zz_.data(), csum_.e.data(), csum_.f.data(),
                      csum_.sxx.data(), csum_.sxz.data(), csum_.szz.data()};
@@ -1000,7 +1019,8 @@ bool Engine::forces_and_kick(bool kick, Output out, bool drift) {
     const auto c1 = std::chrono::steady_clock::now();
     barrier.wait(team_size);
     const auto c2 = std::chrono::steady_clock::now();
-    dv2 = std::max(dv2, full ? sum_and_kick_full(sk, db, de) : sum_and_kick_half(sk, db, de));
+    dv2 = std::max(dv2, contacts ? (full ? sum_and_kick_full_kin(sk, db, de) : sum_and_kick_kin(sk, db, de))
+                                 : (full ? sum_and_kick_full(sk, db, de) : sum_and_kick_half(sk, db, de)));
     // The contact sums in a pass of their own over the same disks: within the kick loop they
     // were slower than apart (17 written streams in one loop; bench/NOTES step 35).
     if (contacts && !ring) contact_sum_range(sk, db, de);
@@ -1090,6 +1110,16 @@ const Engine::ContactSums& Engine::contact_sums() const {
   }
   csum_step_ = steps_;
   return csum_;
+}
+
+const std::vector<double>& Engine::kinetic_energies() const {
+  if (kin_e_step_ == steps_) return kin_e_;  // made by this step's force sums
+  require_full_state("Engine::kinetic_energies");
+  kin_e_.resize(n);
+  for (std::size_t i = 0; i < n; ++i)
+    kin_e_[i] = 0.5 * mass[i] * (vx[i] * vx[i] + vz[i] * vz[i]) + 0.25 * mass[i] * radius[i] * radius[i] * w[i] * w[i];
+  kin_e_step_ = steps_;
+  return kin_e_;
 }
 
 void Engine::set_thread_shares(const std::vector<double>& pairs, const std::vector<double>& disks) {
@@ -1185,7 +1215,7 @@ void Engine::step(Output out) {
     forces_and_kick(true, out);
   }
   ++steps_;
-  csum_step_ = out == Output::contacts ? steps_ : -1;
+  csum_step_ = kin_e_step_ = out == Output::contacts || out == Output::sample ? steps_ : -1;
   // A non-finite velocity reaches the displacement test only with the next drift, and the
   // walls' placement is not in it: check the whole state every 1,024 steps as well.
   if (steps_ % 1024 == 0) check_sanity(false);
@@ -1231,7 +1261,7 @@ void Engine::restore(double time, std::int64_t steps, const DynamicState& s) {
   time_ = time;
   steps_ = steps;
   full_state_ = true;  // the checkpoint's full-step velocities and forces, set below
-  csum_step_ = -1;
+  csum_step_ = kin_e_step_ = -1;
   auto from_id = [&](std::vector<double>& v, const std::vector<double>& src) {
     for (std::size_t k = 0; k < n; ++k) v[k] = src[id[k]];
   };

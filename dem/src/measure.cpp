@@ -14,25 +14,21 @@ namespace {
 
 
 struct DiskCells {
-  const double *mass, *radius, *vx, *vz, *w, *x, *z, *inv_mass;
-  double* k;
+  const double *x, *z, *inv_mass;
   std::int32_t* cell;
   double sx, sz, z_lo, cx_max, cz_max;
   std::int32_t nx;
 };
 
-// Per disk over slots [b, e): its kinetic energy and its sampling cell (-1: a wall disk). The
-// cell's coordinates are clamped as doubles and converted to 32-bit integers, which vectorises.
+// Per disk over slots [b, e): its sampling cell (-1: a wall disk). The cell's coordinates are
+// clamped as doubles and converted to 32-bit integers, which vectorises.
 GW_CLONES void disk_cells(const DiskCells& s, std::size_t b, std::size_t e) {
-  const double *__restrict m = s.mass, *__restrict r = s.radius, *__restrict vx = s.vx, *__restrict vz = s.vz,
-                           *__restrict w = s.w, *__restrict x = s.x, *__restrict z = s.z, *__restrict im = s.inv_mass;
-  double* __restrict k = s.k;
+  const double *__restrict x = s.x, *__restrict z = s.z, *__restrict im = s.inv_mass;
   std::int32_t* __restrict cell = s.cell;
   const double sx = s.sx, sz = s.sz, z_lo = s.z_lo, cx_max = s.cx_max, cz_max = s.cz_max;
   const std::int32_t nx = s.nx;
 #pragma omp simd
   for (std::size_t i = b; i < e; ++i) {
-    k[i] = 0.5 * m[i] * (vx[i] * vx[i] + vz[i] * vz[i]) + 0.25 * m[i] * r[i] * r[i] * w[i] * w[i];
     const double fx = std::clamp(std::floor(x[i] * sx), 0.0, cx_max);
     const double fz = std::clamp(std::floor((z[i] - z_lo) * sz), 0.0, cz_max);
     const auto c = static_cast<std::int32_t>(fz) * nx + static_cast<std::int32_t>(fx);
@@ -103,17 +99,16 @@ FieldSampler::FieldSampler(std::size_t nx, std::size_t nz, double width, double 
       acc_(8 * nx * nz, 0.0) {}
 
 void FieldSampler::sample(const Engine& en) {
-  en.require_full_state("FieldSampler::sample");
   const std::size_t n = en.n;
-  k.resize(n);
-  // Per disk: the contact sums (the engine's force evaluation makes them on a step that asks,
-  // else contact_sums() does from the stored pair forces), its kinetic energy and cell.
+  // Per disk: the contact sums and the kinetic energy (the engine's force evaluation makes them
+  // on a step that asks, Output::sample or contacts; else the engine computes them, the
+  // kinetic energies only from a full-step state: std::logic_error otherwise), and its cell.
+  const std::vector<double>& k = en.kinetic_energies();
   const Engine::ContactSums& cs = en.contact_sums();
   const std::vector<double>&e = cs.e, &f = cs.f, &sxx = cs.sxx, &sxz = cs.sxz, &szz = cs.szz;
   cell_.resize(n);
   const double sx = static_cast<double>(nx_) / width_, sz = static_cast<double>(nz_) / (z_hi_ - z_lo_);
-  const DiskCells dc{en.mass.data(), en.radius.data(), en.vx.data(), en.vz.data(), en.w.data(), en.x.data(),
-                     en.z.data(), en.inv_mass.data(), k.data(), cell_.data(), sx, sz, z_lo_,
+  const DiskCells dc{en.x.data(), en.z.data(), en.inv_mass.data(), cell_.data(), sx, sz, z_lo_,
                      static_cast<double>(nx_ - 1), static_cast<double>(nz_ - 1), static_cast<std::int32_t>(nx_)};
   const std::size_t cells = nx_ * nz_;
   sums_.resize(8 * cells);  // count, e, e^2, k, f, sxx, sxz, szz per cell
@@ -171,11 +166,12 @@ void FieldSampler::finish_window(std::vector<std::vector<double>>& frames) {
   samples_ = 0;
 }
 
-void write_snapshot_vtk(const std::string& file, const Engine& en, const FieldSampler& s) {
+void write_snapshot_vtk(const std::string& file, const Engine& en) {
   en.require_full_state("write_snapshot_vtk");
   std::ostringstream os;
   os.precision(9);
   const Engine::ContactSums& cs = en.contact_sums();
+  const std::vector<double>& ke = en.kinetic_energies();
   std::size_t m = 0;
   double fmean = 0;
   for (std::size_t i = 0; i < en.n; ++i)
@@ -198,7 +194,7 @@ void write_snapshot_vtk(const std::string& file, const Engine& en, const FieldSa
   scalar("force", [&](std::size_t i) { return cs.f[i]; });
   scalar("force_over_mean", [&](std::size_t i) { return fmean == 0 ? 0.0 : cs.f[i] / fmean; });
   scalar("elastic_energy", [&](std::size_t i) { return cs.e[i]; });
-  scalar("kinetic_energy", [&](std::size_t i) { return s.k.size() == en.n ? s.k[i] : 0.0; });
+  scalar("kinetic_energy", [&](std::size_t i) { return ke[i]; });
   scalar("spin", [&](std::size_t i) { return en.w[i]; });
   os << "VECTORS velocity double\n";
   for (std::size_t i = 0; i < en.n; ++i) os << en.vx[i] << " " << en.vz[i] << " 0\n";

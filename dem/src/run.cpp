@@ -213,15 +213,14 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
     const bool snapshot = (snap_step >= 0 && s == std::max<std::int64_t>(1, snap_step)) ||
                           (snap_every > 0 && snap_step >= 0 && s > snap_step && (s - snap_step) % snap_every == 0);
     const bool window_end = s % settings.steps_per_window == 0;  // a checkpoint may follow
-    // The full-step velocities and forces only where something reads them; on sampling steps
-    // the contact sums too, within the force evaluation.
-    e.step(sample ? Engine::Output::contacts
-                  : (snapshot || window_end || s == total_steps ? Engine::Output::state : Engine::Output::dynamics));
+    // The full-step velocities and forces only where something reads them (a snapshot, a
+    // checkpoint, the final state); on sampling steps the contact sums and kinetic energies,
+    // within the force evaluation.
+    const bool state = snapshot || window_end || s == total_steps;
+    e.step(sample ? (state ? Engine::Output::contacts : Engine::Output::sample)
+                  : (state ? Engine::Output::state : Engine::Output::dynamics));
     if (sample) sampler.sample(e);
-    if (snapshot) {
-      if (s % c.dem.sample_interval != 0) sampler.sample(e);
-      write_snapshot_vtk((out / ("snapshot_" + std::to_string(s) + ".vtk")).string(), e, sampler);
-    }
+    if (snapshot) write_snapshot_vtk((out / ("snapshot_" + std::to_string(s) + ".vtk")).string(), e);
     if (window_end) {
       sampler.finish_window(frames);
       const double w0 = static_cast<double>(written) * settings.period / static_cast<double>(W);

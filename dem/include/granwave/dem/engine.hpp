@@ -98,9 +98,13 @@ class Engine {
   //             packing(), the energies, top_wall_force() and the field sampler refuse to read
   //             them until a step writes them;
   //   state:    those full-step velocities and forces;
-  //   contacts: those, and the per-disk contact sums (contact_sums()) made within the force
-  //             evaluation instead of by a pass of their own afterwards.
-  enum class Output { dynamics, state, contacts };
+  //   contacts: those, and the per-disk contact sums (contact_sums()) and kinetic energies
+  //             (kinetic_energies()) made within the force evaluation instead of by passes of
+  //             their own afterwards;
+  //   sample:   the contact sums and kinetic energies as contacts (all the field sampler
+  //             reads), without the full-step velocities and forces (as dynamics): the force
+  //             sums write one stream per disk for them instead of six (bench/NOTES step 71).
+  enum class Output { dynamics, state, contacts, sample };
   void step(Output out = Output::state);
   // `steps` steps, the last one writing the state.
   void run(std::int64_t steps) {
@@ -120,6 +124,11 @@ class Engine {
     std::vector<double> e, f, sxx, sxz, szz;
   };
   [[nodiscard]] const ContactSums& contact_sums() const;
+  // Per-disk kinetic energy m v^2 / 2 + I w^2 / 2 (I = m R^2 / 2) at the current step, in slot
+  // order, from the full-step velocities: made by the step's force sums if it was asked for
+  // them (Output::sample, contacts), else computed here (std::logic_error unless
+  // full_state()). The same operations either way, so the same bits.
+  [[nodiscard]] const std::vector<double>& kinetic_energies() const;
 
   // Current state as a packing (walls included), in the packing's particle order.
   [[nodiscard]] Packing packing() const;
@@ -279,6 +288,8 @@ class Engine {
   std::vector<double> ring_zz_;
   std::size_t ring_size_ = 0;
   mutable std::int64_t csum_step_ = -1;
+  mutable std::vector<double> kin_e_;   // kinetic_energies()
+  mutable std::int64_t kin_e_step_ = -1;  // the step they are of (-1: none)
   std::vector<std::uint32_t> first_start_, second_start_, second_pair_, sum_table_;
   std::vector<std::uint8_t> sum_overflow_;
 };

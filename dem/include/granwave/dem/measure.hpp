@@ -34,10 +34,6 @@ class FieldSampler {
   void finish_window(std::vector<std::vector<double>>& frames);
   [[nodiscard]] std::size_t samples() const { return samples_; }
 
-  // Kinetic energy per particle at the last sample (for snapshots; the contact quantities are
-  // the engine's contact_sums()).
-  std::vector<double> k;
-
  private:
   std::size_t nx_, nz_;
   double width_, z_lo_, z_hi_, area_;
@@ -51,6 +47,6 @@ class FieldSampler {
 // A particle snapshot as legacy VTK polydata (ParaView, VisIt): points with radius, velocity,
 // spin, contact force |F| and |F| / <|F|>, elastic and kinetic energy, and the particle id
 // (points are in the engine's slot order).
-void write_snapshot_vtk(const std::string& file, const Engine& e, const FieldSampler& s);
+void write_snapshot_vtk(const std::string& file, const Engine& e);
 
 }  // namespace granwave::dem
