@@ -528,7 +528,8 @@ template <bool kFull, bool kKin>
   return dv2;
 }
 
-// The two variants, each with the AVX2 clone (an always-inline body takes its caller's target).
+// The four variants (half, full, and each with the kinetic energies), each with the AVX2 and
+// AVX-512 clones (an always-inline body takes its caller's target).
 GW_CLONES double sum_and_kick_full(const SumKernel& k, std::size_t b, std::size_t e) {
   return sum_and_kick_body<true, false>(k, b, e);
 }

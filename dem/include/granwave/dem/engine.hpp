@@ -118,7 +118,7 @@ class Engine {
   // Per-disk contact sums at the current step, in slot order, over each disk's pairs j:
   // e = sum (1/2)(1/2) k_n delta_ij^2 (half of each spring), f = sum |F_ij|, and the stress
   // half-moment sum (1/2) r_ij (x) F_ij (xx, xz, zz; r_ij = r_i - r_j, F_ij the force on i).
-  // From the step's force evaluation if it was asked for them (Output::contacts), else
+  // From the step's force evaluation if it was asked for them (Output::contacts, sample), else
   // computed here from the stored pair forces: the same operations, so the same bits.
   struct ContactSums {
     std::vector<double> e, f, sxx, sxz, szz;
