@@ -108,23 +108,48 @@ def fmt(v, err=None, digits=4):
 # Fig. 1: the packing snapshot (legacy VTK polydata written by granwave dem)
 
 def read_vtk(path):
-    with open(path) as f:
-        tok = f.read().split("\n")
-    pts, scal, i = None, {}, 0
-    while i < len(tok):
-        line = tok[i].strip()
-        if line.startswith("POINTS"):
-            n = int(line.split()[1])
-            pts = np.loadtxt(tok[i + 1:i + 1 + n])
-            i += n + 1
+    """Points and point scalars of a legacy VTK polydata file, BINARY (big-endian, as granwave
+    dem writes it) or ASCII (its files before 2026-12-16)."""
+    with open(path, "rb") as f:
+        data = f.read()
+    pos = 0
+
+    def line():
+        nonlocal pos
+        end = data.index(b"\n", pos)
+        text = data[pos:end].decode("ascii", "replace").strip()
+        pos = end + 1
+        return text
+
+    def values(count, kind):
+        nonlocal pos
+        if binary:
+            dt = np.dtype(">f8" if kind == "double" else ">f4")
+            arr = np.frombuffer(data, dtype=dt, count=count, offset=pos).astype(float)
+            pos += count * dt.itemsize
+            return arr
+        out = []
+        while len(out) < count:
+            out.extend(float(v) for v in line().split())
+        return np.array(out[:count])
+
+    for _ in range(2):
+        line()  # version, title
+    binary = line().upper() == "BINARY"
+    pts, scal = None, {}
+    while pos < len(data):
+        words = line().split()
+        if not words:
             continue
-        if line.startswith("SCALARS"):
-            name = line.split()[1]
-            n = len(pts)
-            scal[name] = np.array([float(x) for x in tok[i + 2:i + 2 + n]])
-            i += n + 2
-            continue
-        i += 1
+        if words[0] == "POINTS":
+            n = int(words[1])
+            pts = values(3 * n, words[2]).reshape(n, 3)
+        elif words[0] == "SCALARS":
+            name, kind = words[1], words[2]
+            line()  # LOOKUP_TABLE
+            scal[name] = values(len(pts), kind)
+        elif words[0] == "VECTORS":
+            scal[words[1]] = values(3 * len(pts), words[2]).reshape(len(pts), 3)
     return pts, scal
 
 

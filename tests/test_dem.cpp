@@ -6,6 +6,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <map>
 #include <random>
 #include <stdexcept>
 
@@ -670,6 +675,81 @@ TEST(DemContactSums, ASampleWithoutTheFullStepStateReadsTheSame) {
       b.step();
       EXPECT_TRUE(same_state(a, b));
     }
+}
+
+// A particle snapshot is legacy VTK polydata in BINARY form: read back as the format defines it
+// (text headers, big-endian doubles), it holds the engine's positions, velocities, spins,
+// radii, ids, species and per-disk sums exactly, in slot order.
+TEST(DemSnapshot, BinaryVtkHoldsTheStateExactly) {
+  Engine e = driven_gas(47, 2);
+  e.run(300);
+  e.step(Engine::Output::contacts);
+  const auto file = std::filesystem::temp_directory_path() / "granwave_test_snapshot.vtk";
+  write_snapshot_vtk(file.string(), e);
+  std::ifstream in(file, std::ios::binary);
+  const std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::filesystem::remove(file);
+  std::size_t pos = 0;
+  auto line = [&] {
+    const std::size_t end = data.find('\n', pos);
+    EXPECT_NE(end, std::string::npos);
+    std::string l = data.substr(pos, end - pos);
+    pos = end + 1;
+    return l;
+  };
+  auto values = [&](std::size_t count) {
+    std::vector<double> v(count);
+    EXPECT_LE(pos + 8 * count, data.size());
+    for (std::size_t k = 0; k < count && pos + 8 <= data.size(); ++k, pos += 8) {
+      std::uint64_t u = 0;
+      for (int b = 0; b < 8; ++b) u = (u << 8) | static_cast<unsigned char>(data[pos + static_cast<std::size_t>(b)]);
+      std::memcpy(&v[k], &u, sizeof u);
+    }
+    EXPECT_EQ(line(), "");  // each block ends with a newline
+    return v;
+  };
+  EXPECT_EQ(line(), "# vtk DataFile Version 3.0");
+  EXPECT_EQ(line().rfind("granwave DEM snapshot t = ", 0), 0u);
+  EXPECT_EQ(line(), "BINARY");
+  EXPECT_EQ(line(), "DATASET POLYDATA");
+  EXPECT_EQ(line(), "POINTS " + std::to_string(e.n) + " double");
+  const std::vector<double> pts = values(3 * e.n);
+  EXPECT_EQ(line(), "POINT_DATA " + std::to_string(e.n));
+  std::map<std::string, std::vector<double>> scalars;
+  std::vector<double> vel;
+  while (pos < data.size()) {
+    const std::string l = line();
+    if (l.rfind("SCALARS ", 0) == 0) {
+      const std::string name = l.substr(8, l.find(' ', 8) - 8);
+      EXPECT_EQ(l, "SCALARS " + name + " double 1");
+      EXPECT_EQ(line(), "LOOKUP_TABLE default");
+      scalars[name] = values(e.n);
+    } else {
+      EXPECT_EQ(l, "VECTORS velocity double");
+      vel = values(3 * e.n);
+    }
+  }
+  const Engine::ContactSums& cs = e.contact_sums();
+  const std::vector<double>& ke = e.kinetic_energies();
+  ASSERT_EQ(scalars.size(), 8u);
+  ASSERT_EQ(vel.size(), 3 * e.n);
+  double touching = 0;
+  for (std::size_t i = 0; i < e.n; ++i) {
+    ASSERT_EQ(pts[3 * i], e.x[i]) << i;
+    ASSERT_EQ(pts[3 * i + 1], e.z[i]) << i;
+    ASSERT_EQ(vel[3 * i], e.vx[i]) << i;
+    ASSERT_EQ(vel[3 * i + 1], e.vz[i]) << i;
+    ASSERT_EQ(scalars["spin"][i], e.w[i]) << i;
+    ASSERT_EQ(scalars["radius"][i], e.radius[i]) << i;
+    ASSERT_EQ(scalars["id"][i], static_cast<double>(e.id[i])) << i;
+    ASSERT_EQ(scalars["species"][i], static_cast<double>(e.species[i])) << i;
+    ASSERT_EQ(scalars["force"][i], cs.f[i]) << i;
+    ASSERT_EQ(scalars["elastic_energy"][i], cs.e[i]) << i;
+    ASSERT_EQ(scalars["kinetic_energy"][i], ke[i]) << i;
+    touching += cs.f[i];
+  }
+  EXPECT_GT(touching, 0.0);
+  EXPECT_GT(scalars["force_over_mean"].size(), 0u);
 }
 
 TEST(DemSums, EveryDiskSumsAllItsPairsPastTheTable) {

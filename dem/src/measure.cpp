@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -166,10 +167,20 @@ void FieldSampler::finish_window(std::vector<std::vector<double>>& frames) {
   samples_ = 0;
 }
 
+namespace {
+// Appends v as the big-endian IEEE double legacy VTK's BINARY format holds.
+void put_be(std::string& out, double v) {
+  std::uint64_t u = 0;
+  std::memcpy(&u, &v, sizeof u);
+  u = __builtin_bswap64(u);
+  char b[sizeof u];
+  std::memcpy(b, &u, sizeof u);
+  out.append(b, sizeof b);
+}
+}  // namespace
+
 void write_snapshot_vtk(const std::string& file, const Engine& en) {
   en.require_full_state("write_snapshot_vtk");
-  std::ostringstream os;
-  os.precision(9);
   const Engine::ContactSums& cs = en.contact_sums();
   const std::vector<double>& ke = en.kinetic_energies();
   std::size_t m = 0;
@@ -180,13 +191,25 @@ void write_snapshot_vtk(const std::string& file, const Engine& en) {
       fmean += cs.f[i];
     }
   fmean = m ? fmean / static_cast<double>(m) : 1.0;
-  os << "# vtk DataFile Version 3.0\ngranwave DEM snapshot t = " << en.time() << " tau\nASCII\nDATASET POLYDATA\n";
-  os << "POINTS " << en.n << " double\n";
-  for (std::size_t i = 0; i < en.n; ++i) os << en.x[i] << " " << en.z[i] << " 0\n";
-  os << "POINT_DATA " << en.n << "\n";
+  // Binary (big-endian doubles, exact): the ASCII file had cost ~0.16 s per 40,000-disk
+  // snapshot in number formatting, ~300 two-thread steps, while the other thread waited.
+  std::string out;
+  out.reserve(en.n * 15 * sizeof(double) + 1024);
+  std::ostringstream head;
+  head.precision(17);
+  head << "# vtk DataFile Version 3.0\ngranwave DEM snapshot t = " << en.time() << " tau\nBINARY\nDATASET POLYDATA\n"
+       << "POINTS " << en.n << " double\n";
+  out += head.str();
+  for (std::size_t i = 0; i < en.n; ++i) {
+    put_be(out, en.x[i]);
+    put_be(out, en.z[i]);
+    put_be(out, 0.0);
+  }
+  out += "\nPOINT_DATA " + std::to_string(en.n) + "\n";
   auto scalar = [&](const char* name, auto get) {
-    os << "SCALARS " << name << " double 1\nLOOKUP_TABLE default\n";
-    for (std::size_t i = 0; i < en.n; ++i) os << get(i) << "\n";
+    out += std::string("SCALARS ") + name + " double 1\nLOOKUP_TABLE default\n";
+    for (std::size_t i = 0; i < en.n; ++i) put_be(out, get(i));
+    out += "\n";
   };
   scalar("id", [&](std::size_t i) { return static_cast<double>(en.id[i]); });
   scalar("radius", [&](std::size_t i) { return en.radius[i]; });
@@ -196,9 +219,14 @@ void write_snapshot_vtk(const std::string& file, const Engine& en) {
   scalar("elastic_energy", [&](std::size_t i) { return cs.e[i]; });
   scalar("kinetic_energy", [&](std::size_t i) { return ke[i]; });
   scalar("spin", [&](std::size_t i) { return en.w[i]; });
-  os << "VECTORS velocity double\n";
-  for (std::size_t i = 0; i < en.n; ++i) os << en.vx[i] << " " << en.vz[i] << " 0\n";
-  write_file_atomic(file, os.str());
+  out += "VECTORS velocity double\n";
+  for (std::size_t i = 0; i < en.n; ++i) {
+    put_be(out, en.vx[i]);
+    put_be(out, en.vz[i]);
+    put_be(out, 0.0);
+  }
+  out += "\n";
+  write_file_atomic(file, out);
 }
 
 }  // namespace granwave::dem

@@ -44,9 +44,10 @@ class FieldSampler {
                                  // with a disk
 };
 
-// A particle snapshot as legacy VTK polydata (ParaView, VisIt): points with radius, velocity,
-// spin, contact force |F| and |F| / <|F|>, elastic and kinetic energy, and the particle id
-// (points are in the engine's slot order).
+// A particle snapshot as legacy VTK polydata (ParaView, VisIt), BINARY (big-endian doubles,
+// the values exact): points with radius, velocity, spin, contact force |F| and |F| / <|F|>,
+// elastic and kinetic energy, species and the particle id (points are in the engine's slot
+// order).
 void write_snapshot_vtk(const std::string& file, const Engine& e);
 
 }  // namespace granwave::dem
