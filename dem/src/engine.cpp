@@ -418,6 +418,13 @@ inline double next_half_kick(double v, double F, double im, double h, double& vh
   return a;
 }
 
+// A disk's kinetic energy m v^2 / 2 + I w^2 / 2 (uniform disk: I = m R^2 / 2), one expression
+// for the force sums' (sampling steps), kinetic_energies()' and kinetic_energy()'s, so that
+// they agree to the bit.
+[[gnu::always_inline]] inline double disk_kinetic_energy(double m, double r, double vx, double vz, double w) {
+  return 0.5 * m * (vx * vx + vz * vz) + 0.25 * m * r * r * w * w;
+}
+
 struct SumKernel {
   const std::uint32_t *first_start, *second_start, *second_pair, *table;
   const std::uint8_t* overflow;
@@ -515,8 +522,7 @@ template <bool kFull, bool kKin>
         vz[i] = fvz;
         w[i] = fw;
       }
-      if constexpr (kKin)  // Engine::kinetic_energies' operations, in its order
-        ke[i] = 0.5 * mass[i] * (fvx * fvx + fvz * fvz) + 0.25 * mass[i] * rad[i] * rad[i] * fw * fw;
+      if constexpr (kKin) ke[i] = disk_kinetic_energy(mass[i], rad[i], fvx, fvz, fw);
       const double ax = next_half_kick(fvx, sx, im[i], h, vxh[i], kin[i].vx);
       const double az = next_half_kick(fvz, sz, im[i], h, vzh[i], kin[i].vz);
       next_half_kick(fw, st, ii[i], h, wh[i], kin[i].w);
@@ -1118,7 +1124,7 @@ const std::vector<double>& Engine::kinetic_energies() const {
   require_full_state("Engine::kinetic_energies");
   kin_e_.resize(n);
   for (std::size_t i = 0; i < n; ++i)
-    kin_e_[i] = 0.5 * mass[i] * (vx[i] * vx[i] + vz[i] * vz[i]) + 0.25 * mass[i] * radius[i] * radius[i] * w[i] * w[i];
+    kin_e_[i] = disk_kinetic_energy(mass[i], radius[i], vx[i], vz[i], w[i]);
   kin_e_step_ = steps_;
   return kin_e_;
 }
@@ -1322,9 +1328,7 @@ double Engine::kinetic_energy() const {
   require_full_state("Engine::kinetic_energy");
   double e = 0;
   for (std::size_t i = 0; i < n; ++i)
-    if (species[i] == kMobile)
-      e += 0.5 * mass[i] * (vx[i] * vx[i] + vz[i] * vz[i]) +
-           0.25 * mass[i] * radius[i] * radius[i] * w[i] * w[i];
+    if (species[i] == kMobile) e += disk_kinetic_energy(mass[i], radius[i], vx[i], vz[i], w[i]);
   return e;
 }
 
