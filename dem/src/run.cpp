@@ -15,8 +15,21 @@
 #include "granwave/dem/packing_io.hpp"
 
 #include <fstream>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 
 namespace granwave::dem {
+
+namespace {
+// Hands the heap's free pages back to the system (glibc keeps them, so a process's resident
+// size would not fall when a large object goes).
+void release_free_memory() {
+#ifdef __GLIBC__
+  malloc_trim(0);
+#endif
+}
+}  // namespace
 
 namespace {
 
@@ -133,7 +146,9 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
                        "must be below the packing's free gap " + std::to_string(packing.gap()) + " d"}});
   std::filesystem::create_directories(out);
   write_resolved_case(c, out);
-  Engine e(packing, settings.params, opt.threads);
+  // (held so that its memory, nearly all of the run's, goes before fields.nc is written)
+  auto engine = std::make_unique<Engine>(packing, settings.params, opt.threads);
+  Engine& e = *engine;
   WallMotion m;
   m.amplitude = settings.amplitude;
   m.omega = settings.omega;
@@ -239,6 +254,15 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
   }
   const double wall = std::chrono::duration<double>(clock::now() - t0).count();
   frames_out.close();
+  // The final state, and what the summary needs of the engine; then the engine goes: writing
+  // fields.nc (netCDF's and HDF5's buffers) beside it had been the driven stage's peak, ~10 MB
+  // over the loop's (bench/NOTES.md, "Memory").
+  write_packing(out / "final.gwp", e.packing());
+  const std::size_t n_mobile = e.n_mobile, n_slots = e.n;
+  const StepProfile profile = e.profile;
+  const auto pair_shares = e.thread_shares(false), disk_shares = e.thread_shares(true);
+  engine.reset();
+  release_free_memory();
   {
     // fields.nc from the frames, one window at a time: memory stays one frame.
     FieldsWriter writer(out / "fields.nc", lay);
@@ -254,21 +278,20 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
     }
     writer.close();
   }
-  write_packing(out / "final.gwp", e.packing());
   {
     std::error_code ec;
     std::filesystem::remove(frames_file, ec);
     std::filesystem::remove(ckpt_file, ec);
   }
   DemRunSummary sum;
-  sum.particles = e.n_mobile;
+  sum.particles = n_mobile;
   sum.steps = total_steps;
   sum.windows = written;
   sum.wall_seconds = wall;
   // The rate counts the steps this process ran (a resumed run ran fewer than total_steps).
-  sum.particle_steps_per_second = wall > 0 ? static_cast<double>(e.n_mobile) * static_cast<double>(total_steps - start_step) / wall : 0;
+  sum.particle_steps_per_second = wall > 0 ? static_cast<double>(n_mobile) * static_cast<double>(total_steps - start_step) / wall : 0;
   sum.settings = settings;
-  sum.profile = e.profile;
+  sum.profile = profile;
   nlohmann::json j{{"particles", sum.particles}, {"steps", sum.steps}, {"windows", sum.windows},
                    {"wall_seconds", wall}, {"particle_steps_per_second", sum.particle_steps_per_second},
                    {"threads", opt.threads}, {"dt", settings.params.dt}, {"period_tau", settings.period},
@@ -278,10 +301,10 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
                    {"restitution_pair_at_dt", settings.e_pair}, {"restitution_wall_at_dt", settings.e_wall},
                    {"restitution_pair_continuous", settings.e_pair_exact}, {"restitution_wall_continuous", settings.e_wall_exact},
                    {"damping", std::string(to_string(c.contact.damping))},
-                   {"neighbour_rebuilds", e.profile.rebuilds}, {"pairs_per_particle", static_cast<double>(e.profile.pairs) / static_cast<double>(e.n)}, {"force_seconds", e.profile.force_s},
-                   {"contact_events_per_pair_step", e.profile.pairs ? static_cast<double>(e.profile.contact_events) / (static_cast<double>(e.profile.pairs) * static_cast<double>(std::max<std::int64_t>(sum.steps, 1))) : 0.0},
-                   {"integrate_seconds", e.profile.integrate_s}, {"neighbour_seconds", e.profile.neighbour_s},
-                   {"thread_pair_shares", e.thread_shares(false)}, {"thread_disk_shares", e.thread_shares(true)},
+                   {"neighbour_rebuilds", profile.rebuilds}, {"pairs_per_particle", static_cast<double>(profile.pairs) / static_cast<double>(n_slots)}, {"force_seconds", profile.force_s},
+                   {"contact_events_per_pair_step", profile.pairs ? static_cast<double>(profile.contact_events) / (static_cast<double>(profile.pairs) * static_cast<double>(std::max<std::int64_t>(sum.steps, 1))) : 0.0},
+                   {"integrate_seconds", profile.integrate_s}, {"neighbour_seconds", profile.neighbour_s},
+                   {"thread_pair_shares", pair_shares}, {"thread_disk_shares", disk_shares},
                    {"version", version_string()}};
   write_file_atomic(out / "dem.json", j.dump(2) + "\n");
   return sum;
