@@ -254,10 +254,11 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
   }
   const double wall = std::chrono::duration<double>(clock::now() - t0).count();
   frames_out.close();
-  // The final state, and what the summary needs of the engine; then the engine goes: writing
+  // The final state and what the summary needs of the engine; then the engine goes: writing
   // fields.nc (netCDF's and HDF5's buffers) beside it had been the driven stage's peak, ~10 MB
   // over the loop's (bench/NOTES.md, "Memory").
-  write_packing(out / "final.gwp", e.packing());
+  const Packing final_state = e.packing();  // (written after fields.nc, as before: the two
+                                           // appear only when the run is complete)
   const std::size_t n_mobile = e.n_mobile, n_slots = e.n;
   const StepProfile profile = e.profile;
   const auto pair_shares = e.thread_shares(false), disk_shares = e.thread_shares(true);
@@ -278,6 +279,7 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
     }
     writer.close();
   }
+  write_packing(out / "final.gwp", final_state);
   {
     std::error_code ec;
     std::filesystem::remove(frames_file, ec);
