@@ -22,6 +22,7 @@
 namespace granwave::dem {
 
 namespace {
+
 // Hands the heap's free pages back to the system (glibc keeps them, so a process's resident
 // size would not fall when a large object goes).
 void release_free_memory() {
@@ -29,9 +30,6 @@ void release_free_memory() {
   malloc_trim(0);
 #endif
 }
-}  // namespace
-
-namespace {
 
 struct Checkpoint {
   std::string case_text;
