@@ -200,11 +200,14 @@ void write_snapshot_vtk(const std::string& file, const Engine& en) {
   head << "# vtk DataFile Version 3.0\ngranwave DEM snapshot t = " << en.time() << " tau\nBINARY\nDATASET POLYDATA\n"
        << "POINTS " << en.n << " double\n";
   out += head.str();
-  for (std::size_t i = 0; i < en.n; ++i) {
-    put_be(out, en.x[i]);
-    put_be(out, en.z[i]);
-    put_be(out, 0.0);
-  }
+  auto in_plane = [&](const std::vector<double>& a, const std::vector<double>& b) {  // (a, b, 0) per disk
+    for (std::size_t i = 0; i < en.n; ++i) {
+      put_be(out, a[i]);
+      put_be(out, b[i]);
+      put_be(out, 0.0);
+    }
+  };
+  in_plane(en.x, en.z);
   out += "\nPOINT_DATA " + std::to_string(en.n) + "\n";
   auto scalar = [&](const char* name, auto get) {
     out += std::string("SCALARS ") + name + " double 1\nLOOKUP_TABLE default\n";
@@ -220,11 +223,7 @@ void write_snapshot_vtk(const std::string& file, const Engine& en) {
   scalar("kinetic_energy", [&](std::size_t i) { return ke[i]; });
   scalar("spin", [&](std::size_t i) { return en.w[i]; });
   out += "VECTORS velocity double\n";
-  for (std::size_t i = 0; i < en.n; ++i) {
-    put_be(out, en.vx[i]);
-    put_be(out, en.vz[i]);
-    put_be(out, 0.0);
-  }
+  in_plane(en.vx, en.vz);
   out += "\n";
   write_file_atomic(file, out);
 }
