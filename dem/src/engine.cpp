@@ -1,7 +1,6 @@
 // DEM engine (see engine.hpp).
 #include "granwave/dem/engine.hpp"
 
-#include <omp.h>
 
 #include <algorithm>
 #include <chrono>
@@ -653,12 +652,11 @@ void Engine::sort_by_cell(const std::vector<int>& cell, int cells) {
                                         &drive_shape_, &vxh_, &vzh_, &wh_};
   if (full_state_) dbl.insert(dbl.end(), {&vx, &vz, &w, &fx, &fz, &tq});
   scratch_.resize(static_cast<std::size_t>(threads_));
-#pragma omp parallel num_threads(threads_)
-  {
-    std::vector<double>& tmp = scratch_[static_cast<std::size_t>(omp_get_thread_num())];
+  team(threads_, [&](const Member m) {
+    std::vector<double>& tmp = scratch_[m.t];
     tmp.resize(n);
     std::size_t b = 0, e = 0;
-    thread_share(dbl.size() + 3, b, e);
+    thread_share(m.t, m.T, dbl.size() + 3, b, e);
     for (std::size_t a = b; a < e; ++a) {
       if (a < dbl.size()) {
         auto& v = *dbl[a];
@@ -676,7 +674,7 @@ void Engine::sort_by_cell(const std::vector<int>& cell, int cells) {
         for (std::size_t k = 0; k < n; ++k) id[k] = old[order_[k]];
       }
     }
-  }
+  });
   for (std::size_t k = 0; k < n; ++k) slot_[id[k]] = static_cast<std::uint32_t>(k);
   walls_.clear();
   for (std::size_t k = 0; k < n; ++k)
@@ -754,18 +752,17 @@ void Engine::build_neighbours() {
   // Per-thread chunks kept between rebuilds (no allocation, no page faults once grown).
   chunks_.resize(static_cast<std::size_t>(threads_));
   for (Chunk& c : chunks_) c.clear();  // all of them: a smaller team than asked leaves some unused
-#pragma omp parallel num_threads(threads_)
-  {
+  team(threads_, [&](const Member mem) {
     // The cells whose slots start in the thread's share of the disks (balanced by the threads'
     // measured speeds, as the force evaluation): any contiguous split gives the same list.
     std::size_t sb = 0, se = 0;
-    const auto tid = static_cast<std::size_t>(omp_get_thread_num());
-    thread_range(true, n, tid, static_cast<std::size_t>(omp_get_num_threads()), sb, se);
+    const std::size_t tid = mem.t;
+    thread_range(true, n, tid, mem.T, sb, se);
     const auto first_cell = [&](std::size_t slot) {
       return static_cast<std::size_t>(std::lower_bound(cstart.begin(), cstart.begin() + cells, slot) - cstart.begin());
     };
     const std::size_t cb = tid == 0 ? 0 : first_cell(sb);
-    const std::size_t ce = tid + 1 == static_cast<std::size_t>(omp_get_num_threads()) ? static_cast<std::size_t>(cells) : first_cell(se);
+    const std::size_t ce = tid + 1 == mem.T ? static_cast<std::size_t>(cells) : first_cell(se);
     Chunk& ch_out = chunks_[tid];
     const double skin = params_.skin, L = width_;
     // (cx, cz) advanced with c and the stencil's columns wrapped by compares: the integer
@@ -813,7 +810,7 @@ void Engine::build_neighbours() {
         }
       }
     }
-  }
+  });
   // Concatenated in thread order (the same list for any thread count), each thread copying
   // its own chunk.
   std::vector<std::size_t> offset(chunks_.size() + 1, 0);
@@ -826,15 +823,13 @@ void Engine::build_neighbours() {
   p_imb_.resize(total);
   const PairConstants pc{inv_mass.data(), mass.data(), pi.data(), pj.data(), p_eta_.data(), p_imb_.data(),
                          p_wall_.data(), params_.disk.kn, params_.disk.zeta, params_.wall.kn, params_.wall.zeta};
-#pragma omp parallel num_threads(threads_)
-  {
-    const auto t = static_cast<std::size_t>(omp_get_thread_num());
-    const Chunk& c = chunks_[t];
-    const auto o = static_cast<std::ptrdiff_t>(offset[t]);
+  team(threads_, [&](const Member m) {
+    const Chunk& c = chunks_[m.t];
+    const auto o = static_cast<std::ptrdiff_t>(offset[m.t]);
     std::copy(c.pi.begin(), c.pi.end(), pi.begin() + o);
     std::copy(c.pj.begin(), c.pj.end(), pj.begin() + o);
-    pair_constants(pc, offset[t], offset[t + 1]);
-  }
+    pair_constants(pc, offset[m.t], offset[m.t + 1]);
+  });
   const std::size_t np = pi.size();
   pf.resize(np + 1);  // written in full by every force evaluation
   pf[np] = Engine::PairForce{0, 0, 0, 0};  // the zero record of absent entries
@@ -857,15 +852,18 @@ void Engine::build_neighbours() {
   sum_table_.resize(kTable * n);
   sum_overflow_.resize(n);
   const auto absent = static_cast<std::uint32_t>(np);
-#pragma omp parallel for num_threads(threads_) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    std::uint32_t* t = sum_table_.data() + kTable * i;
-    const std::uint32_t f0 = first_start_[i], nf = first_start_[i + 1] - f0;
-    const std::uint32_t s0 = second_start_[i], ns = second_start_[i + 1] - s0;
-    for (std::uint32_t u = 0; u < kTableSide; ++u) t[u] = u < nf ? f0 + u : absent;
-    for (std::uint32_t u = 0; u < kTableSide; ++u) t[kTableSide + u] = u < ns ? second_pair_[s0 + u] : absent;
-    sum_overflow_[i] = nf > kTableSide || ns > kTableSide;
-  }
+  team(threads_, [&](const Member m) {
+    std::size_t b = 0, e = 0;
+    thread_share(m.t, m.T, n, b, e);
+    for (std::size_t i = b; i < e; ++i) {
+      std::uint32_t* t = sum_table_.data() + kTable * i;
+      const std::uint32_t f0 = first_start_[i], nf = first_start_[i + 1] - f0;
+      const std::uint32_t s0 = second_start_[i], ns = second_start_[i + 1] - s0;
+      for (std::uint32_t u = 0; u < kTableSide; ++u) t[u] = u < nf ? f0 + u : absent;
+      for (std::uint32_t u = 0; u < kTableSide; ++u) t[kTableSide + u] = u < ns ? second_pair_[s0 + u] : absent;
+      sum_overflow_[i] = nf > kTableSide || ns > kTableSide;
+    }
+  });
   // The contact sums' ring (forces_and_kick), on one thread only and only if the list's shares
   // would be large: on two threads the ring lost to the separate pass, and so it did on one with
   // a list whose shares fit the cache (bench/NOTES step 59). Disk i is summed at the first
@@ -1105,16 +1103,15 @@ const Engine::ContactSums& Engine::contact_sums() const {
   sk.csxz = csum_.sxz.data();
   sk.cszz = csum_.szz.data();
   const std::size_t np = pi.size();
-#pragma omp parallel num_threads(threads_)
-  {
-    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+  SpinBarrier barrier;
+  team(threads_, [&](const Member m) {
     std::size_t lo = 0, hi = 0;
-    thread_range(false, np, t, static_cast<std::size_t>(omp_get_num_threads()), lo, hi);
+    thread_range(false, np, m.t, m.T, lo, hi);
     pair_share_range(k, lo, hi);
-#pragma omp barrier
-    thread_range(true, n, t, static_cast<std::size_t>(omp_get_num_threads()), lo, hi);
+    barrier.wait(static_cast<unsigned>(m.T));
+    thread_range(true, n, m.t, m.T, lo, hi);
     contact_sum_range(sk, lo, hi);
-  }
+  });
   csum_step_ = steps_;
   return csum_;
 }

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <thread>
 #include <cstddef>
+#include <type_traits>
 
 // The hot loops are compiled three times, for AVX-512 (x86-64-v4: 512-bit vectors, 32 vector
 // and 8 mask registers), for AVX2 + FMA (x86-64-v3) and for the baseline, and the loader picks
@@ -44,19 +45,31 @@ struct Member {
   std::size_t t, T;
 };
 
-// Runs body(Member) on a team of `threads` OpenMP threads (fewer if the runtime gives fewer:
-// OMP_THREAD_LIMIT, nesting), or, for one thread, directly on the calling one: libgomp makes a
-// futex system call at the end of every parallel region and at every barrier even for a team
-// of one, about 1 us each on the development VM; one-thread runs at 10,000 disks were 9-12 %
-// faster without them (bench/NOTES step 60). The body must take its thread number and team
-// size from the Member, not from omp_get_thread_num(): called directly from inside someone
-// else's parallel region (engines run side by side), those are that region's.
+using TeamFn = void (*)(void*, Member);
+// Runs fn(arg, Member{t, T}) for t = 0 .. T - 1 on the engine's own team of threads (team.cpp),
+// t = 0 on the calling thread, and returns true; or returns false, having run nothing, where
+// that team cannot: called from within one of its sections or from inside an OpenMP region,
+// while another thread's section runs on it, or for more threads than the process has CPUs.
+bool run_on_pool(unsigned threads, TeamFn fn, void* arg);
+
+// Runs body(Member) on a team of `threads` threads: the engine's own (run_on_pool), or else an
+// OpenMP team (fewer threads if the runtime gives fewer: OMP_THREAD_LIMIT, nesting); for one
+// thread, directly on the calling one. libgomp makes a futex system call at the start and end
+// of every parallel region and at every barrier, even for a team of one, about 1 us each on
+// the development VM: one-thread runs at 10,000 disks were 9-12 % faster without them
+// (bench/NOTES step 60), two-thread ones 2-4 % on the engine's own team (step 84). The body must take its thread number
+// and team size from the Member, not from omp_get_thread_num(): called directly from inside
+// someone else's parallel region (engines run side by side), those are that region's, and on
+// the engine's own team there are none.
 template <class F>
 inline void team(int threads, F&& body) {
   if (threads <= 1) {
     body(Member{0, 1});
     return;
   }
+  using B = std::remove_reference_t<F>;
+  const TeamFn call = [](void* b, Member m) { (*static_cast<B*>(b))(m); };
+  if (run_on_pool(static_cast<unsigned>(threads), call, const_cast<void*>(static_cast<const void*>(&body)))) return;
 #pragma omp parallel num_threads(threads)
   body(Member{static_cast<std::size_t>(omp_get_thread_num()), static_cast<std::size_t>(omp_get_num_threads())});
 }
@@ -101,11 +114,6 @@ inline void thread_share(std::size_t t, std::size_t T, std::size_t n, std::size_
   b = n * t / T;
   e = n * (t + 1) / T;
 }
-// The calling OpenMP thread's.
-inline void thread_share(std::size_t n, std::size_t& b, std::size_t& e) {
-  thread_share(static_cast<std::size_t>(omp_get_thread_num()), static_cast<std::size_t>(omp_get_num_threads()), n, b, e);
-}
-
 // The same split with every boundary but the last at a multiple of `align` items.
 inline void thread_share_aligned(std::size_t t, std::size_t T, std::size_t n, std::size_t align, std::size_t& b,
                                  std::size_t& e) {
