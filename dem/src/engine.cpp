@@ -606,29 +606,43 @@ void Engine::set_wall_motion(const WallMotion& m) {
   place_walls(time_);
 }
 
-void Engine::place_walls(double t) {
+Engine::WallPlacement Engine::wall_placement(double t) const {
   const auto& m = motion_;
   const double td = t - m.drive_start;
   const bool driven = m.amplitude != 0 && td >= 0;
-  const double s = driven ? m.amplitude * std::sin(m.omega * td) : 0.0;
-  const double c = driven ? m.amplitude * m.omega * std::cos(m.omega * td) : 0.0;
-  double ztop = z_top0_;
-  double vtop = 0;
+  WallPlacement wp{driven ? m.amplitude * std::sin(m.omega * td) : 0.0,
+                   driven ? m.amplitude * m.omega * std::cos(m.omega * td) : 0.0, z_top0_, 0.0};
   if (m.top_speed != 0) {
     const double tt = std::max(0.0, t - m.top_start_time);
-    ztop = std::max(m.top_stop, z_top0_ - m.top_speed * tt);
-    vtop = ztop > m.top_stop ? -m.top_speed : 0.0;
+    wp.ztop = std::max(m.top_stop, z_top0_ - m.top_speed * tt);
+    wp.vtop = wp.ztop > m.top_stop ? -m.top_speed : 0.0;
   }
-  z_top_now_ = ztop;
-  for (const std::uint32_t i : walls_) {
+  return wp;
+}
+
+void Engine::place_walls(double t) {
+  const WallPlacement wp = wall_placement(t);
+  z_top_now_ = wp.ztop;
+  place_walls(wp, 0, n);
+}
+
+double Engine::place_walls(const WallPlacement& wp, std::size_t b, std::size_t e) {
+  double moved = 0;
+  const auto first = std::lower_bound(walls_.begin(), walls_.end(), static_cast<std::uint32_t>(b));
+  for (auto it = first; it != walls_.end() && *it < e; ++it) {
+    const std::uint32_t i = *it;
     if (species[i] == kBottomWall) {
-      z[i] = z_bot_ + s * drive_shape_[i];
-      vz[i] = vzh_[i] = kin_[i].vz = c * drive_shape_[i];
+      z[i] = z_bot_ + wp.s * drive_shape_[i];
+      vz[i] = vzh_[i] = kin_[i].vz = wp.c * drive_shape_[i];
     } else {
-      z[i] = ztop;
-      vz[i] = vzh_[i] = kin_[i].vz = vtop;
+      z[i] = wp.ztop;
+      vz[i] = vzh_[i] = kin_[i].vz = wp.vtop;
     }
+    const double dx = min_image(x[i] - xb_[i], width_);
+    const double dz = z[i] - zb_[i];
+    moved = std::max(moved, dx * dx + dz * dz);
   }
+  return moved;
 }
 
 // Counting sort of the slots by cell, ties in particle-id order: a pure function of the
@@ -974,6 +988,11 @@ bool Engine::forces_and_kick(bool kick, Output out, bool drift) {
     return m;
   };
   double drift_s = 0;  // of the time below, the drift's and the walls' (profile.integrate_s)
+  WallPlacement walls{};
+  if (drift) {
+    walls = wall_placement(time_);
+    z_top_now_ = walls.ztop;
+  }
   team(threads_, [&](const Member m) {
     const std::size_t t = m.t;
     const auto team_size = static_cast<unsigned>(m.T);
@@ -983,15 +1002,11 @@ bool Engine::forces_and_kick(bool kick, Output out, bool drift) {
       thread_range(true, n, t, m.T, b, e);
       res[t].moved = drift_range(x.data(), z.data(), vxh_.data(), vzh_.data(), inv_mass.data(), xb_.data(),
                                  zb_.data(), params_.dt, width_, b, e);
-      barrier.wait(team_size);
+      // Each thread the wall disks among its own slots (their lines are in its cache; placed by
+      // one thread, the other's had waited ~4 us a step at 10,000 disks, bench/NOTES step 85),
+      // after their drift (which leaves them), and their displacements checked with the rest.
+      res[t].moved = std::max(res[t].moved, place_walls(walls, b, e));
       if (t == 0) {
-        place_walls(time_);
-        // Wall disks are moved by place_walls, after the drift: check them here.
-        for (const std::uint32_t i : walls_) {
-          const double dx = min_image(x[i] - xb_[i], width_);
-          const double dz = z[i] - zb_[i];
-          res[0].moved = std::max(res[0].moved, dx * dx + dz * dz);
-        }
         drift_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         profile.integrate_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - d0).count();
       }

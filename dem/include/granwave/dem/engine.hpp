@@ -219,7 +219,16 @@ class Engine {
   void restore(double time, std::int64_t steps, const DynamicState& s);
 
  private:
-  void place_walls(double t);
+  // The walls at time t: the bottom row's drive (z = z_bot + s sin(k x0), v_z = c sin(k x0)) and
+  // the top row's height and speed.
+  struct WallPlacement {
+    double s, c, ztop, vtop;
+  };
+  [[nodiscard]] WallPlacement wall_placement(double t) const;
+  void place_walls(double t);  // every wall disk, and z_top()
+  // The wall disks of slots [b, e) (z_top() untouched), returning the largest squared
+  // displacement among them since the last rebuild.
+  double place_walls(const WallPlacement& wp, std::size_t b, std::size_t e);
   void build_neighbours();
   void sort_by_cell(const std::vector<int>& cell, int cells);
   // Pair forces, per-particle sums, then (if kick) a half kick; the full-step velocities and
