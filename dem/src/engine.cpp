@@ -1,7 +1,6 @@
 // DEM engine (see engine.hpp).
 #include "granwave/dem/engine.hpp"
 
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -628,6 +627,7 @@ void Engine::place_walls(double t) {
 
 double Engine::place_walls(const WallPlacement& wp, std::size_t b, std::size_t e) {
   double moved = 0;
+  const bool built = xb_.size() == n;  // a neighbour list to have moved from
   const auto first = std::lower_bound(walls_.begin(), walls_.end(), static_cast<std::uint32_t>(b));
   for (auto it = first; it != walls_.end() && *it < e; ++it) {
     const std::uint32_t i = *it;
@@ -638,6 +638,7 @@ double Engine::place_walls(const WallPlacement& wp, std::size_t b, std::size_t e
       z[i] = wp.ztop;
       vz[i] = vzh_[i] = kin_[i].vz = wp.vtop;
     }
+    if (!built) continue;
     const double dx = min_image(x[i] - xb_[i], width_);
     const double dz = z[i] - zb_[i];
     moved = std::max(moved, dx * dx + dz * dz);

@@ -14,8 +14,8 @@
 // one for the machine (GNU ifunc). The lanes are independent and nothing is contracted
 // (-ffp-contract=off), so every clone gives the same bits (the v4 and v3 clones' final states
 // compared bitwise, bench/NOTES step 37); every thread runs the same clone in any case. Loops
-// that use it are called from inside an OpenMP region: the region's outlined body would not
-// inherit the clones.
+// that use it are functions of their own, called from inside a parallel section (team()): the
+// section's body, a lambda (or an OpenMP region's outlined body), would not inherit the clones.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #define GW_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #else
@@ -57,10 +57,10 @@ bool run_on_pool(unsigned threads, TeamFn fn, void* arg);
 // thread, directly on the calling one. libgomp makes a futex system call at the start and end
 // of every parallel region and at every barrier, even for a team of one, about 1 us each on
 // the development VM: one-thread runs at 10,000 disks were 9-12 % faster without them
-// (bench/NOTES step 60), two-thread ones 2-4 % on the engine's own team (step 84). The body must take its thread number
-// and team size from the Member, not from omp_get_thread_num(): called directly from inside
-// someone else's parallel region (engines run side by side), those are that region's, and on
-// the engine's own team there are none.
+// (bench/NOTES step 60), two-thread ones 2-4 % faster on the engine's own team (step 84). The
+// body must take its thread number and team size from the Member, not from
+// omp_get_thread_num(): called directly from inside someone else's parallel region (engines
+// run side by side), those are that region's, and on the engine's own team there are none.
 template <class F>
 inline void team(int threads, F&& body) {
   if (threads <= 1) {

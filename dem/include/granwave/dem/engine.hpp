@@ -227,7 +227,7 @@ class Engine {
   [[nodiscard]] WallPlacement wall_placement(double t) const;
   void place_walls(double t);  // every wall disk, and z_top()
   // The wall disks of slots [b, e) (z_top() untouched), returning the largest squared
-  // displacement among them since the last rebuild.
+  // displacement among them since the last rebuild (0 before the first).
   double place_walls(const WallPlacement& wp, std::size_t b, std::size_t e);
   void build_neighbours();
   void sort_by_cell(const std::vector<int>& cell, int cells);
