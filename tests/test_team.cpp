@@ -23,7 +23,8 @@ using granwave::dem::team;
 
 unsigned cpus() {
   cpu_set_t set;
-  return sched_getaffinity(0, sizeof set, &set) == 0 ? static_cast<unsigned>(CPU_COUNT(&set)) : 1u;
+  const unsigned c = sched_getaffinity(0, sizeof set, &set) == 0 ? static_cast<unsigned>(CPU_COUNT(&set)) : 1u;
+  return std::min(c, static_cast<unsigned>(std::max(1, omp_get_thread_limit())));  // OMP_THREAD_LIMIT too
 }
 
 // Runs a section of `threads` on team() and returns, per member number, how often it ran (the
@@ -49,7 +50,7 @@ std::vector<int> members(int threads, std::set<std::thread::id>* ids = nullptr) 
 
 TEST(DemTeam, EveryMemberRunsOnceOnItsOwnThread) {
   const int T = static_cast<int>(std::min(2u, cpus()));
-  if (T < 2) GTEST_SKIP() << "one CPU";
+  if (T < 2) GTEST_SKIP() << "one CPU (or OMP_THREAD_LIMIT=1)";
   for (int section = 0; section < 2000; ++section) {  // the same workers, section after section
     std::set<std::thread::id> ids;
     const std::vector<int> runs = members(T, &ids);
@@ -62,7 +63,7 @@ TEST(DemTeam, EveryMemberRunsOnceOnItsOwnThread) {
 // an OpenMP team (whose member 1 would be inside a parallel region).
 TEST(DemTeam, SectionsRunOnTheSameWorkersOutsideAnyOpenMPRegion) {
   const int T = static_cast<int>(std::min(2u, cpus()));
-  if (T < 2) GTEST_SKIP() << "one CPU";
+  if (T < 2) GTEST_SKIP() << "one CPU (or OMP_THREAD_LIMIT=1)";
   std::set<std::thread::id> workers;
   for (int section = 0; section < 100; ++section) {
     std::thread::id worker;
@@ -82,7 +83,7 @@ TEST(DemTeam, SectionsRunOnTheSameWorkersOutsideAnyOpenMPRegion) {
 // is seen by the caller after it (no data race: each writes its own element).
 TEST(DemTeam, WritesBeforeASectionAreSeenInItAndItsWritesAfterIt) {
   const int T = static_cast<int>(std::min(2u, cpus()));
-  if (T < 2) GTEST_SKIP() << "one CPU";
+  if (T < 2) GTEST_SKIP() << "one CPU (or OMP_THREAD_LIMIT=1)";
   std::vector<long> in(4096), out(4096);
   for (long round = 0; round < 500; ++round) {
     for (std::size_t i = 0; i < in.size(); ++i) in[i] = round * 7919 + static_cast<long>(i);
@@ -98,6 +99,7 @@ TEST(DemTeam, WritesBeforeASectionAreSeenInItAndItsWritesAfterIt) {
 // A section started from within a section, and one started from inside an OpenMP region, run
 // on an OpenMP team: still each member once.
 TEST(DemTeam, NestedSectionsAndOuterOpenMPRegionsFallBackToOpenMP) {
+  if (cpus() < 2) GTEST_SKIP() << "one CPU (or OMP_THREAD_LIMIT=1)";
   std::atomic<int> inner{0}, outer{0};
   team(2, [&](const Member) {
     outer++;
@@ -146,7 +148,7 @@ TEST(DemTeam, MoreThreadsThanCPUsStillRunEveryMember) {
 // (they may still be using the section's data); the team then takes the next section.
 TEST(DemTeam, AnExceptionFromTheCallersMemberIsRethrownAfterTheOthersFinish) {
   const int T = static_cast<int>(std::min(2u, cpus()));
-  if (T < 2) GTEST_SKIP() << "one CPU";
+  if (T < 2) GTEST_SKIP() << "one CPU (or OMP_THREAD_LIMIT=1)";
   std::atomic<int> finished{0};
   EXPECT_THROW(team(T,
                     [&](const Member m) {
@@ -162,7 +164,7 @@ TEST(DemTeam, AnExceptionFromTheCallersMemberIsRethrownAfterTheOthersFinish) {
 // After a long idle spell (workers asleep) a section still starts and runs every member.
 TEST(DemTeam, WorkersWakeAfterSleeping) {
   const int T = static_cast<int>(std::min(2u, cpus()));
-  if (T < 2) GTEST_SKIP() << "one CPU";
+  if (T < 2) GTEST_SKIP() << "one CPU (or OMP_THREAD_LIMIT=1)";
   for (int round = 0; round < 3; ++round) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));  // past the spins and yields
     EXPECT_EQ(members(T), std::vector<int>(static_cast<std::size_t>(T), 1)) << "round " << round;

@@ -49,7 +49,8 @@ using TeamFn = void (*)(void*, Member);
 // Runs fn(arg, Member{t, T}) for t = 0 .. T - 1 on the engine's own team of threads (team.cpp),
 // t = 0 on the calling thread, and returns true; or returns false, having run nothing, where
 // that team cannot: called from within one of its sections or from inside an OpenMP region,
-// while another thread's section runs on it, or for more threads than the process has CPUs.
+// while another thread's section runs on it, or for more threads than the process has CPUs
+// or than OMP_THREAD_LIMIT allows.
 bool run_on_pool(unsigned threads, TeamFn fn, void* arg);
 
 // Runs body(Member) on a team of `threads` threads: the engine's own (run_on_pool), or else an

@@ -47,7 +47,7 @@ class Pool {
   }
 
   bool run(unsigned T, TeamFn fn, void* arg) {
-    if (in_team || omp_in_parallel() || T > cpus_) return false;
+    if (in_team || omp_in_parallel() || T > cpus_ || T > thread_limit_) return false;
     std::unique_lock<std::mutex> busy(busy_, std::try_to_lock);  // another caller's section: OpenMP's
     if (!busy.owns_lock()) return false;
     while (workers_.size() + 1 < T) {
@@ -120,6 +120,8 @@ class Pool {
   static constexpr unsigned kSpins = 4096;
   static constexpr unsigned kYields = 1024;
   const unsigned cpus_ = usable_cpus();
+  // OMP_THREAD_LIMIT, which users may have set to cap every team: OpenMP's then gives fewer.
+  const unsigned thread_limit_ = static_cast<unsigned>(std::max(1, omp_get_thread_limit()));
   std::mutex busy_;
   std::vector<std::thread> workers_;
   TeamFn fn_ = nullptr;
