@@ -75,6 +75,19 @@ inline void team(int threads, F&& body) {
   body(Member{static_cast<std::size_t>(omp_get_thread_num()), static_cast<std::size_t>(omp_get_num_threads())});
 }
 
+// One round of a thread's wait: a pause while round < spins, else a yield of its core (with
+// more threads than cores, or other jobs, a thread that only spun would hold the core the one
+// it waits for needs). The spinning barrier and the engine's team (team.cpp) wait so.
+inline void wait_round(unsigned round, unsigned spins) {
+  if (round < spins) {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+  } else {
+    std::this_thread::yield();
+  }
+}
+
 // A barrier for the threads of one parallel region that only spins: libgomp's barrier makes a
 // futex system call each time (a wake, even when no thread sleeps): 1.4 us per barrier on the
 // development VM, where a system call is a paravirtualised kernel entry (bench/NOTES step 61).
@@ -93,15 +106,7 @@ class alignas(64) SpinBarrier {
       generation_.store(g + 1, std::memory_order_release);
       return;
     }
-    for (unsigned spins = 0; generation_.load(std::memory_order_acquire) == g; ++spins) {
-      if (spins < kSpins) {
-#if defined(__x86_64__) || defined(__i386__)
-        __builtin_ia32_pause();
-#endif
-      } else {
-        std::this_thread::yield();
-      }
-    }
+    for (unsigned round = 0; generation_.load(std::memory_order_acquire) == g; ++round) wait_round(round, kSpins);
   }
 
  private:

@@ -21,12 +21,6 @@ namespace {
 
 thread_local bool in_team = false;  // the calling thread is running a section of the pool's
 
-inline void pause() {
-#if defined(__x86_64__) || defined(__i386__)
-  __builtin_ia32_pause();
-#endif
-}
-
 // The CPUs this process may run on: a team larger than that would only spin against itself.
 unsigned usable_cpus() {
   cpu_set_t set;
@@ -73,12 +67,7 @@ class Pool {
     }
     in_team = false;
     const auto all = static_cast<unsigned>(workers_.size());
-    for (unsigned s = 0; acks_.load(std::memory_order_acquire) != all; ++s) {
-      if (s < kSpins)
-        pause();
-      else
-        std::this_thread::yield();
-    }
+    for (unsigned round = 0; acks_.load(std::memory_order_acquire) != all; ++round) wait_round(round, kSpins);
     if (error) std::rethrow_exception(error);
     return true;
   }
@@ -90,10 +79,8 @@ class Pool {
     for (;;) {
       unsigned g = 0;
       for (unsigned s = 0; (g = generation_.load(std::memory_order_acquire)) == seen; ++s) {
-        if (s < kSpins) {
-          pause();
-        } else if (s < kSpins + kYields) {
-          std::this_thread::yield();  // other jobs may need the core (more threads than cores)
+        if (s < kSpins + kYields) {
+          wait_round(s, kSpins);
         } else {  // idle for long (the run is elsewhere): sleep until the next section
           sleepers_.fetch_add(1, std::memory_order_seq_cst);
           {
