@@ -736,6 +736,88 @@ GW_CLONES void cells_range(const CellGrid& g, std::size_t b, std::size_t e) {
 }
 }  // namespace
 
+namespace {
+// The neighbour search over cells [cb, ce) of the rebuild's grid (slots sorted by cell): for
+// each slot i in slot order, the pairs (i, j), j > i in its cell's half stencil, within
+// R_i + R_j + skin, the rigid rows' pairs left out; appended to the chunk in that order (each
+// disk's summation order). Every candidate is stored and the count advanced by whether it
+// is kept, without a branch: the kept ones are about a third, in no predictable pattern, and
+// the mispredicted branch had been most of the search's ~5 ns per candidate (bench/NOTES step
+// 87). A function of its own, so that it gets the clones.
+struct SearchGrid {
+  const double *x, *z, *radius;
+  const std::uint8_t* species;
+  const std::uint32_t* cstart;
+  double skin, L;
+  int ncx, ncz;
+};
+
+GW_CLONES void search_cells(const SearchGrid& g, std::size_t cb, std::size_t ce, std::vector<std::uint32_t>& out_pi,
+                            std::vector<std::uint32_t>& out_pj, std::size_t& count) {
+  const double *__restrict x = g.x, *__restrict z = g.z, *__restrict radius = g.radius;
+  const std::uint8_t* __restrict species = g.species;
+  const std::uint32_t* cstart = g.cstart;
+  const int ncx = g.ncx, ncz = g.ncz;
+  const double skin = g.skin, L = g.L;
+  std::size_t cnt = count;
+  // (cx, cz) advanced with c and the stencil's columns wrapped by compares: the integer
+  // divisions c % ncx, c / ncx and (cx + dx) % ncx (14 per cell, ~1.9 disks per cell) had
+  // been a seventh of the search's time.
+  int cx = static_cast<int>(cb % static_cast<std::size_t>(ncx)), cz = static_cast<int>(cb / static_cast<std::size_t>(ncx));
+  for (std::size_t c = cb; c < ce; ++c, cx = cx + 1 == ncx ? 0 : cx + 1, cz += cx == 0) {
+    const int cols[3] = {cx == 0 ? ncx - 1 : cx - 1, cx, cx + 1 == ncx ? 0 : cx + 1};
+    // The cell's half stencil, once per cell (in the order the pairs are generated: that
+    // order is each disk's summation order). Cells next to each other in that order hold
+    // consecutive slots: they are merged into one slot range (the same pairs in the same
+    // order, fewer loops over one or two disks each).
+    std::uint32_t rb[9], re[9];
+    int m = 0;
+    std::size_t last = 0, span = 0;
+    for (int dz = -1; dz <= 1; ++dz) {
+      const int zz = cz + dz;
+      if (zz < 0 || zz >= ncz) continue;
+      for (int dx = -1; dx <= 1; ++dx) {
+        const auto nc = static_cast<std::size_t>(zz * ncx + cols[dx + 1]);
+        if (nc < c) continue;  // a cell below holds slots below i: those pairs are its
+        if (m > 0 && nc == last + 1) {
+          re[m - 1] = cstart[nc + 1];
+        } else {
+          rb[m] = cstart[nc];
+          re[m++] = cstart[nc + 1];
+        }
+        last = nc;
+      }
+    }
+    for (int u = 0; u < m; ++u) span += re[u] - rb[u];
+    const std::size_t room = (cstart[c + 1] - cstart[c]) * span;  // candidates at most
+    if (cnt + room > out_pi.size()) {
+      const std::size_t grow = std::max(2 * out_pi.size(), cnt + room);
+      out_pi.resize(grow);
+      out_pj.resize(grow);
+    }
+    std::uint32_t *__restrict opi = out_pi.data(), *__restrict opj = out_pj.data();
+    for (std::uint32_t i = cstart[c]; i < cstart[c + 1]; ++i) {
+      const bool mi = species[i] == kMobile;
+      const double xi = x[i], zi = z[i], ri = radius[i];
+      for (int u = 0; u < m; ++u) {
+        for (std::uint32_t j = std::max(rb[u], i + 1); j < re[u]; ++j) {
+          const double ddx = min_image(xi - x[j], L);
+          const double ddz = zi - z[j];
+          const double cut = ri + radius[j] + skin;
+          // kept unless both are wall disks (rigid rows) or they are beyond the cut (a NaN
+          // distance is kept, as before: the force evaluation's sanity check names it)
+          const bool keep = (mi | (species[j] == kMobile)) & !(ddx * ddx + ddz * ddz >= cut * cut);
+          opi[cnt] = i;
+          opj[cnt] = j;
+          cnt += keep;
+        }
+      }
+    }
+  }
+  count = cnt;
+}
+}  // namespace
+
 void Engine::build_neighbours() {
   const auto t0 = std::chrono::steady_clock::now();
   double rmax = 0, zmin = std::numeric_limits<double>::infinity(), zmax = -zmin;
@@ -766,7 +848,8 @@ void Engine::build_neighbours() {
   // same for any thread count.
   // Per-thread chunks kept between rebuilds (no allocation, no page faults once grown).
   chunks_.resize(static_cast<std::size_t>(threads_));
-  for (Chunk& c : chunks_) c.clear();  // all of them: a smaller team than asked leaves some unused
+  for (Chunk& c : chunks_) c.count = 0;  // all of them: a smaller team than asked leaves some unused
+  const SearchGrid sg{x.data(), z.data(), radius.data(), species.data(), cstart.data(), params_.skin, width_, ncx, ncz};
   team(threads_, [&](const Member mem) {
     // The cells whose slots start in the thread's share of the disks (balanced by the threads'
     // measured speeds, as the force evaluation): any contiguous split gives the same list.
@@ -778,58 +861,13 @@ void Engine::build_neighbours() {
     };
     const std::size_t cb = tid == 0 ? 0 : first_cell(sb);
     const std::size_t ce = tid + 1 == mem.T ? static_cast<std::size_t>(cells) : first_cell(se);
-    Chunk& ch_out = chunks_[tid];
-    const double skin = params_.skin, L = width_;
-    // (cx, cz) advanced with c and the stencil's columns wrapped by compares: the integer
-    // divisions c % ncx, c / ncx and (cx + dx) % ncx (14 per cell, ~1.9 disks per cell) had
-    // been a seventh of the search's time.
-    int cx = static_cast<int>(cb % static_cast<std::size_t>(ncx)), cz = static_cast<int>(cb / static_cast<std::size_t>(ncx));
-    for (std::size_t c = cb; c < ce; ++c, cx = cx + 1 == ncx ? 0 : cx + 1, cz += cx == 0) {
-      const int cols[3] = {cx == 0 ? ncx - 1 : cx - 1, cx, cx + 1 == ncx ? 0 : cx + 1};
-      // The cell's half stencil, once per cell (in the order the pairs are generated: that
-      // order is each disk's summation order).
-      // Cells next to each other in that order hold consecutive slots: they are merged into one
-      // slot range (the same pairs in the same order, fewer loops over one or two disks each).
-      std::uint32_t rb[9], re[9];
-      int m = 0;
-      std::size_t last = 0;
-      for (int dz = -1; dz <= 1; ++dz) {
-        const int zz = cz + dz;
-        if (zz < 0 || zz >= ncz) continue;
-        for (int dx = -1; dx <= 1; ++dx) {
-          const auto nc = static_cast<std::size_t>(zz * ncx + cols[dx + 1]);
-          if (nc < c) continue;  // a cell below holds slots below i: those pairs are its
-          if (m > 0 && nc == last + 1) {
-            re[m - 1] = cstart[nc + 1];
-          } else {
-            rb[m] = cstart[nc];
-            re[m++] = cstart[nc + 1];
-          }
-          last = nc;
-        }
-      }
-      for (std::uint32_t i = cstart[c]; i < cstart[c + 1]; ++i) {
-        const bool mi = species[i] == kMobile;
-        const double xi = x[i], zi = z[i], ri = radius[i];
-        for (int u = 0; u < m; ++u) {
-          for (std::uint32_t j = std::max(rb[u], i + 1); j < re[u]; ++j) {
-            const bool mj = species[j] == kMobile;
-            if (!mi && !mj) continue;  // rigid rows
-            const double ddx = min_image(xi - x[j], L);
-            const double ddz = zi - z[j];
-            const double cut = ri + radius[j] + skin;
-            if (ddx * ddx + ddz * ddz >= cut * cut) continue;
-            ch_out.pi.push_back(i);
-            ch_out.pj.push_back(j);
-          }
-        }
-      }
-    }
+    Chunk& out = chunks_[tid];
+    search_cells(sg, cb, ce, out.pi, out.pj, out.count);
   });
   // Concatenated in thread order (the same list for any thread count), each thread copying
   // its own chunk.
   std::vector<std::size_t> offset(chunks_.size() + 1, 0);
-  for (std::size_t t = 0; t < chunks_.size(); ++t) offset[t + 1] = offset[t] + chunks_[t].pi.size();
+  for (std::size_t t = 0; t < chunks_.size(); ++t) offset[t + 1] = offset[t] + chunks_[t].count;
   const std::size_t total = offset.back();
   pi.resize(total);
   pj.resize(total);
@@ -841,8 +879,9 @@ void Engine::build_neighbours() {
   team(threads_, [&](const Member m) {
     const Chunk& c = chunks_[m.t];
     const auto o = static_cast<std::ptrdiff_t>(offset[m.t]);
-    std::copy(c.pi.begin(), c.pi.end(), pi.begin() + o);
-    std::copy(c.pj.begin(), c.pj.end(), pj.begin() + o);
+    const auto k = static_cast<std::ptrdiff_t>(c.count);
+    std::copy(c.pi.begin(), c.pi.begin() + k, pi.begin() + o);
+    std::copy(c.pj.begin(), c.pj.begin() + k, pj.begin() + o);
     pair_constants(pc, offset[m.t], offset[m.t + 1]);
   });
   const std::size_t np = pi.size();

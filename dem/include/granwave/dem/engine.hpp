@@ -252,12 +252,9 @@ class Engine {
   std::vector<int> cell_;                     // rebuild scratch: cell of each slot
   std::vector<std::vector<double>> scratch_;  // rebuild scratch: one permutation buffer per thread
   struct alignas(64) Chunk {                  // rebuild scratch: one thread's pairs (a cache line
-                                              // apart: their push_backs would false-share)
-    std::vector<std::uint32_t> pi, pj;
-    void clear() {
-      pi.clear();
-      pj.clear();
-    }
+                                              // apart: their headers would false-share)
+    std::vector<std::uint32_t> pi, pj;  // the first `count` entries; the rest is room, kept
+    std::size_t count = 0;              // between rebuilds (grown, never zeroed again)
   };
   std::vector<Chunk> chunks_;  // rebuild scratch: one per thread
   std::vector<double> p_eta_, p_imb_;  // per pair: eta = gamma_n mbar, 1 / mbar
