@@ -1,7 +1,8 @@
 // The DEM's driven step with field sampling on, on the shared LAMMPS packings (10,000 and
 // 40,000 disks; ../shared/anchors/lammps/data), 1 and 2 threads: particle-steps per second of
 // the engine and the sampler as a run uses them (the drive and law of bench/lammps_N*.toml:
-// textbook damping, A = 0.6 d, lambda = L, omega = 0.3 * 2 pi / tau, a sample every 4 steps).
+// textbook damping, A = 0.6 d, lambda = L, omega = 0.3 * 2 pi / tau, a sample every 4 steps,
+// the driven run's default skin).
 // The side-by-side comparison with LAMMPS is bench/dem_vs_lammps.sh (whole runs, one script).
 #include <benchmark/benchmark.h>
 
@@ -37,7 +38,7 @@ void BM_DrivenStep(benchmark::State& state) {
   }
   const auto& p = packing(n);
   const auto prm = dem::engine_params(4000, 0.9, 0.1, 0.5, 0.1, 0.9, 0.5, dem::DampingMode::textbook,
-                                      7.028764201247983e-4, 0.25, 0.2);
+                                      7.028764201247983e-4, DemOptions{}.skin_d, 0.2);  // a run's default skin
   dem::Engine e(p, prm, threads);
   dem::WallMotion m;
   m.amplitude = 0.6;

@@ -41,6 +41,23 @@ TEST(DemPrepare, ReachesTheTargetVolumeFractionAndRelaxes) {
   EXPECT_EQ(p.mobile_count(), 300u);
 }
 
+TEST(DemPrepare, UsesThePreparationsSkinNotTheDrivenRuns) {
+  // The packing (and its cache key) follows preparation.skin_d; the driven run's dem.skin_d
+  // changes neither, so cases that differ only in it share a packing.
+  Case c = small_case();
+  const std::string key = packing_key(c);
+  EXPECT_EQ(packing_case(c).dem.skin_d, c.preparation.skin_d);
+  c.dem.skin_d = 2 * c.dem.skin_d;
+  EXPECT_EQ(packing_key(c), key);
+  const Packing other_driven_skin = prepare_packing(c, 2);
+  const auto& p = small_packing();
+  EXPECT_EQ(other_driven_skin.x, p.x);  // bitwise: the same preparation
+  EXPECT_EQ(other_driven_skin.vz, p.vz);
+  c.preparation.skin_d = 0.4;
+  EXPECT_NE(packing_key(c), key);
+  EXPECT_EQ(packing_case(c).dem.skin_d, 0.4);
+}
+
 TEST(Validation, DemCompressionSpeedsFourApartGiveTheSamePressure) {
   // Long (about 4 minutes): 2,000 disks (cases/validation/compression_dem.toml) compressed at
   // 0.5 and 0.125 d/tau, the mean pressure over the packings of twelve seeds (7-18) at each

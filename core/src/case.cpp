@@ -233,7 +233,8 @@ const std::vector<Entry>& schema() {
                      "time step [tau]; 0 = t_col / steps_per_collision, fitted to the windows"));
     e.push_back(real("dem", "steps_per_collision", GW_REF(dem.steps_per_collision), {10.0, 1e6, false, false},
                      "auto dt: steps per shortest textbook contact time"));
-    e.push_back(real("dem", "skin_d", GW_REF(dem.skin_d), positive(), "Verlet skin [d]"));
+    e.push_back(real("dem", "skin_d", GW_REF(dem.skin_d), positive(),
+                     "Verlet skin of the driven run [d] (preparation.skin_d: the preparation's)"));
     e.push_back(real("dem", "max_overlap_d", GW_REF(dem.max_overlap_d), {0.0, 1.0, true, false},
                      "sanity guard: a larger overlap stops the run [d]"));
     e.push_back(integer("dem", "sample_interval", GW_REF(dem.sample_interval), 1,
@@ -253,6 +254,8 @@ const std::vector<Entry>& schema() {
                      "relaxation ends below this translational kinetic energy per disk [m g d]"));
     e.push_back(real("preparation", "max_relax_time", GW_REF(preparation.max_relax_time), positive(),
                      "relaxation gives up after this time [tau]"));
+    e.push_back(real("preparation", "skin_d", GW_REF(preparation.skin_d), positive(),
+                     "Verlet skin during the preparation [d]"));
     // [fit]
     e.push_back(choice("fit", "model", GW_REF(fit.model), std::vector{FitModel::two_wave, FitModel::plane},
                        "profile model whose c, D the run's continuum stage uses (both are fitted)"));

@@ -21,7 +21,11 @@ Case packing_case(const Case& c) {
   p.preparation = c.preparation;
   p.dem.dt = c.dem.dt;
   p.dem.steps_per_collision = c.dem.steps_per_collision;
-  p.dem.skin_d = c.dem.skin_d;
+  // The preparation's own skin: its compression starts from loose packings, where a wider
+  // skin lists many more pairs; the driven run's dense packing has hardly any pair between
+  // its contacts and its second shell, and a wider skin there mostly saves rebuilds
+  // (bench/NOTES step 88).
+  p.dem.skin_d = c.preparation.skin_d;
   return p;
 }
 

@@ -84,7 +84,7 @@ struct ContactOptions {
 struct DemOptions {
   double dt = 0.0;               // time step [tau]; 0 = t_col/steps_per_collision, fitted to windows
   double steps_per_collision = 50;  // auto dt: fraction of the shortest textbook contact time
-  double skin_d = 0.25;          // Verlet skin [d]
+  double skin_d = 0.5;           // Verlet skin of the driven run [d]
   double max_overlap_d = 0.2;    // sanity guard: a larger overlap stops the run [d]
   std::int64_t sample_interval = 4;  // steps between samples inside a window (must divide it)
   std::int64_t checkpoint_periods = 10;  // periods between checkpoints; 0 = none
@@ -97,6 +97,7 @@ struct PreparationOptions {
   double compression_speed_d = 0.05;     // top-wall speed [d / tau], > 0
   double relax_ke = 1e-7;                // stop relaxing below this translational KE per disk [m g d]
   double max_relax_time = 2000;          // give up relaxing after this time [tau]
+  double skin_d = 0.25;                  // Verlet skin during the preparation [d]
 };
 
 struct FitOptions {

@@ -28,8 +28,9 @@ struct DemSettings {
 DemSettings dem_settings(const Case& c, const Packing& p);
 
 // The part of a case that determines its packing: [system] (but the physical diameter),
-// [contact], [preparation] and the integration keys of [dem] (dt, steps_per_collision,
-// skin_d); everything else at its default (the overlap guard too)
+// [contact], [preparation] (its skin_d as the packing case's dem.skin_d) and the integration
+// keys of [dem] (dt, steps_per_collision; not the driven run's skin_d); everything else at its
+// default (the overlap guard too)
 // (so the drive and the diameter, which set dt through the windows, do not change the packing). prepare_packing uses it, and
 // packing_key hashes it: cases of one study that differ only in the drive share a packing.
 Case packing_case(const Case& c);
