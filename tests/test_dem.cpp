@@ -14,6 +14,7 @@
 #include <random>
 #include <stdexcept>
 
+#include "granwave/core/case.hpp"
 #include "granwave/dem/contact.hpp"
 #include "granwave/dem/engine.hpp"
 #include "granwave/dem/measure.hpp"
@@ -294,30 +295,35 @@ TEST(DemConservation, MomentumOfAnIsolatedGas) {
 TEST(DemNeighbours, TheListHoldsEveryTouchingPairAtEveryStep) {
   // Brute force at every step of a strongly driven gas (the wall moves 0.5 d, disks fly at
   // ~1 d/tau, the list is rebuilt when a disk moved more than skin/2): every touching pair is
-  // in the pair list.
-  const Packing p = walled_gas(20, 12.0, 9, 17, 1.15, 1.3, 5);
-  const WallMotion m = gas_drive(0.5);
-  Engine e(p, params(DampingMode::clipped), 2);
-  e.set_wall_motion(m);
-  std::size_t touching = 0;
-  for (int s = 0; s < 3000; ++s) {
-    e.step();
-    std::vector<std::pair<std::uint32_t, std::uint32_t>> listed;
-    for (std::size_t q = 0; q < e.pi.size(); ++q) listed.emplace_back(e.pi[q], e.pj[q]);
-    std::sort(listed.begin(), listed.end());
-    for (std::uint32_t i = 0; i < e.n; ++i)
-      for (std::uint32_t j = i + 1; j < e.n; ++j) {
-        if (e.species[i] != kMobile && e.species[j] != kMobile) continue;
-        const double dx = min_image(e.x[i] - e.x[j], e.width()), dz = e.z[i] - e.z[j];
-        const double rs = e.radius[i] + e.radius[j];
-        if (dx * dx + dz * dz >= rs * rs) continue;
-        ++touching;
-        ASSERT_TRUE(std::binary_search(listed.begin(), listed.end(), std::pair{i, j}))
-            << "touching pair of slots " << i << ", " << j << " missing at step " << s + 1;
-      }
+  // in the pair list, at the preparation's default skin (0.25 d) and the driven run's (0.5 d).
+  for (const double skin : {granwave::PreparationOptions{}.skin_d, granwave::DemOptions{}.skin_d}) {
+    SCOPED_TRACE("skin " + std::to_string(skin));
+    const Packing p = walled_gas(20, 12.0, 9, 17, 1.15, 1.3, 5);
+    const WallMotion m = gas_drive(0.5);
+    auto prm = params(DampingMode::clipped);
+    prm.skin = skin;
+    Engine e(p, prm, 2);
+    e.set_wall_motion(m);
+    std::size_t touching = 0;
+    for (int s = 0; s < 3000; ++s) {
+      e.step();
+      std::vector<std::pair<std::uint32_t, std::uint32_t>> listed;
+      for (std::size_t q = 0; q < e.pi.size(); ++q) listed.emplace_back(e.pi[q], e.pj[q]);
+      std::sort(listed.begin(), listed.end());
+      for (std::uint32_t i = 0; i < e.n; ++i)
+        for (std::uint32_t j = i + 1; j < e.n; ++j) {
+          if (e.species[i] != kMobile && e.species[j] != kMobile) continue;
+          const double dx = min_image(e.x[i] - e.x[j], e.width()), dz = e.z[i] - e.z[j];
+          const double rs = e.radius[i] + e.radius[j];
+          if (dx * dx + dz * dz >= rs * rs) continue;
+          ++touching;
+          ASSERT_TRUE(std::binary_search(listed.begin(), listed.end(), std::pair{i, j}))
+              << "touching pair of slots " << i << ", " << j << " missing at step " << s + 1;
+        }
+    }
+    EXPECT_GT(touching, 3000u);
+    EXPECT_GT(e.profile.rebuilds, 5);
   }
-  EXPECT_GT(touching, 3000u);
-  EXPECT_GT(e.profile.rebuilds, 5);
 }
 
 // The 40-disk walled gas of the determinism tests (seed `seed`), driven at 0.3 d, clipped
