@@ -742,8 +742,10 @@ namespace {
 // R_i + R_j + skin, the rigid rows' pairs left out; appended to the chunk in that order (each
 // disk's summation order). Every candidate is stored and the count advanced by whether it
 // is kept, without a branch: the kept ones are about a third, in no predictable pattern, and
-// the mispredicted branch had been most of the search's ~5 ns per candidate (bench/NOTES step
-// 87). A function of its own, so that it gets the clones.
+// the mispredicted branch had cost a quarter of the search's time (~5 ns per candidate; 1.2
+// -> 0.7 ms per rebuild of 40,000 disks on two threads, bench/NOTES step 87; what is left is
+// the arithmetic and the short inner loops' exits). A function of its own, so that it gets
+// the clones.
 struct SearchGrid {
   const double *x, *z, *radius;
   const std::uint8_t* species;
