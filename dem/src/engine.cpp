@@ -97,9 +97,12 @@ constexpr double kMarginFloor = 1e-12;
 // would spill; 32-bit types keep the factor the 32-bit indices set (8).
 // Damping and friction see the velocities predicted at the step's end (the last sums). Marks
 // (in the block's bev) the pairs whose contact state may differ between the start and the end of the
-// step just drifted: contact_events then decides on the step's straight path and gives those
-// that do the contact-event kick (contact.hpp, docs/dem.md). Returns the largest overlap.
-std::size_t contact_events(const PairKernel& k, std::size_t b0, std::size_t nb, const double* marks);
+// step just drifted: marked_pairs lists them (and prefetches what event_kick reads that the
+// kernel did not), and contact_events, one block later, decides on the step's straight path
+// and gives those that do the contact-event kick (contact.hpp, docs/dem.md). Returns the
+// largest overlap.
+inline std::size_t marked_pairs(const PairKernel& k, std::size_t b0, std::size_t nb, const double* marks, std::uint32_t* out);
+std::size_t contact_events(const PairKernel& k, const std::uint32_t* pairs, std::size_t n);
 
 // Disk i's contact sums from its pairs' shares (k.q, k.qzz): the table's eight entries, at
 // share slots u[0..7] (the zero share where absent), in the table's tree, then its other pairs
@@ -184,6 +187,12 @@ template <bool kShares>
   alignas(64) double bev[kBlock];  // the block's contact-event marks
   alignas(64) double bdvx[kBlock], bdvz[kBlock], bri[kBlock], brj[kBlock], bsw[kBlock];
   alignas(64) double bdx[kShares ? kBlock : 1], bdz[kShares ? kBlock : 1];  // branch vectors
+  // The marked pairs of this block and of the one before, whose kicks come after this block's
+  // forces: the half-step velocities event_kick reads are not the kernel's and were mostly out
+  // of cache (two loads were 70 % of its samples), so they are prefetched a block ahead.
+  std::uint32_t marks_a[kBlock], marks_b[kBlock];
+  std::uint32_t *pending = marks_a, *current = marks_b;
+  std::size_t n_pending = 0;
   for (std::size_t b0 = b; b0 < e; b0 += kBlock) {
     const std::size_t nb = std::min(kBlock, e - b0);
     // The block's shares, contiguous in the ring (its size a multiple of kBlock).
@@ -289,13 +298,19 @@ template <bool kShares>
       worst = std::max(worst, touching ? dl : 0.0);
       if constexpr (kShares) pair_share(touching ? dl : 0.0, bdx[q], bdz[q], fx, fz, kn, oq + 4 * p, oqzz[p]);
     }
-    // The few blocks with a marked pair (a scan of every pair's mark cost 4 % of a step).
-    if (marked != 0) events += contact_events(k, b0, nb, bev);
-    // The disks the blocks before this one completed (or this one's too: either is right, the
-    // ring has room for a block more).
+    // The few blocks with a marked pair (a scan of every pair's mark cost 4 % of a step); the
+    // block before's kicks (each writes its own pair's force and shares only, in pair order:
+    // the same bits as right after its block).
+    const std::size_t n_current = marked != 0 ? marked_pairs(k, b0, nb, bev, current) : 0;
+    if (n_pending != 0) events += contact_events(k, pending, n_pending);
+    std::swap(pending, current);
+    n_pending = n_current;
+    // The disks the blocks before this one completed (their kicks given; or this one's too:
+    // either is right, the ring has room for a block more).
     if constexpr (kShares)
       if (k.rs != nullptr) ring_sums(*k.rs, b0);
   }
+  if (n_pending != 0) events += contact_events(k, pending, n_pending);
   if constexpr (kShares)
     if (k.rs != nullptr) ring_sums(*k.rs, e);
   return worst;
@@ -351,10 +366,12 @@ bool event_kick(const PairKernel& k, std::size_t p) {
   return true;
 }
 
-// The kick for the marked pairs of the block [b0, b0 + nb) (marks[q] for pair b0 + q);
-// returns how many there were.
-std::size_t contact_events(const PairKernel& k, std::size_t b0, std::size_t nb, const double* marks) {
-  std::size_t count = 0;  // (1.5e-4 of the pair-steps of the driven 40,000-disk packing)
+// The marked pairs of the block [b0, b0 + nb) (marks[q] for pair b0 + q) into out, in pair
+// order, their disks' half-step velocities prefetched; returns how many. Inlined into the
+// cloned kernels.
+[[gnu::always_inline]] inline std::size_t marked_pairs(const PairKernel& k, std::size_t b0, std::size_t nb,
+                                                       const double* marks, std::uint32_t* out) {
+  std::size_t n = 0;  // (1.5e-4 of the pair-steps of the driven 40,000-disk packing)
   constexpr std::size_t kScan = 8;  // a marked block holds a mark or two: skip eight at a time
   for (std::size_t q0 = 0; q0 < nb; q0 += kScan) {
     const std::size_t q1 = std::min(nb, q0 + kScan);
@@ -362,8 +379,24 @@ std::size_t contact_events(const PairKernel& k, std::size_t b0, std::size_t nb, 
     for (std::size_t q = q0; q < q1; ++q) any += marks[q];
     if (any == 0.0) continue;
     for (std::size_t q = q0; q < q1; ++q)
-      if (marks[q] != 0.0 && event_kick(k, b0 + q)) ++count;
+      if (marks[q] != 0.0) {
+        const std::size_t p = b0 + q, i = k.pi[p], j = k.pj[p];
+        __builtin_prefetch(k.inv_mbar + p);  // read by event_kick only
+        __builtin_prefetch(k.vx + i);
+        __builtin_prefetch(k.vz + i);
+        __builtin_prefetch(k.vx + j);
+        __builtin_prefetch(k.vz + j);
+        out[n++] = static_cast<std::uint32_t>(p);
+      }
   }
+  return n;
+}
+
+// The kick for the listed marked pairs, in their order; returns how many were events.
+std::size_t contact_events(const PairKernel& k, const std::uint32_t* pairs, std::size_t n) {
+  std::size_t count = 0;
+  for (std::size_t u = 0; u < n; ++u)
+    if (event_kick(k, pairs[u])) ++count;
   return count;
 }
 
