@@ -305,8 +305,9 @@ template <bool kShares>
     if (n_pending != 0) events += contact_events(k, pending, n_pending);
     std::swap(pending, current);
     n_pending = n_current;
-    // The disks the blocks before this one completed (their kicks given; or this one's too:
-    // either is right, the ring has room for a block more).
+    // The disks the blocks before this one completed, their kicks now given (not this block's
+    // disks: its kicks come after the next block; DemContactSums.MadeWithinTheKernelThroughARing
+    // fails if they are summed here).
     if constexpr (kShares)
       if (k.rs != nullptr) ring_sums(*k.rs, b0);
   }
