@@ -336,7 +336,9 @@ bool event_kick(const PairKernel& k, std::size_t p) {
   const double dx = min_image(k.x[i] - k.x[j], k.L), dz = k.z[i] - k.z[j];
   const double rr = std::sqrt(dx * dx + dz * dz);
   const double nx = dx / rr, nz = dz / rr;
-  const double ri = k.r[i], rj = k.r[j], dl = ri + rj - rr;
+  // (the radii from the kinematic records the kernel has just read, not the radius array,
+  // which nothing else in the step touches: the same values, and no load that misses)
+  const double ri = k.kin[i].r, rj = k.kin[j].r, dl = ri + rj - rr;
   // The step's straight path (half-step velocities), and the predicted velocities the damping
   // and friction see.
   const double vn_path = (k.vx[i] - k.vx[j]) * nx + (k.vz[i] - k.vz[j]) * nz;
