@@ -269,6 +269,11 @@ void print_packing(const gd::Packing& p, const std::string& label) {
   std::fprintf(stderr, "%s: %zu disks, L = %g d, gap %.4f d, nu = %.6f, pressure %.4g m g/d, %.3f contacts per disk, KE/disk %.3g\n",
                label.c_str(), p.mobile_count(), p.width, p.gap(), p.volume_fraction, p.pressure,
                p.mean_contacts, p.kinetic_per_disk);
+  if (p.compression_steps > 0)
+    std::fprintf(stderr, "%s: compression %.4g tau (%lld steps), relaxation %.4g tau (%lld steps), dt %.4g tau\n",
+                 label.c_str(), static_cast<double>(p.compression_steps) * p.preparation_dt,
+                 static_cast<long long>(p.compression_steps), static_cast<double>(p.relaxation_steps) * p.preparation_dt,
+                 static_cast<long long>(p.relaxation_steps), p.preparation_dt);
 }
 
 int cmd_prepare(const std::string& case_file, const std::string& out, int threads, bool as_json) {
@@ -287,7 +292,8 @@ int cmd_prepare(const std::string& case_file, const std::string& out, int thread
   if (as_json) {
     json j{{"packing", file.string()}, {"particles", p.mobile_count()}, {"volume_fraction", p.volume_fraction},
            {"pressure", p.pressure}, {"mean_contacts", p.mean_contacts}, {"kinetic_per_disk", p.kinetic_per_disk},
-           {"gap_d", p.gap()}, {"wall_seconds", wall}};
+           {"gap_d", p.gap()}, {"compression_steps", p.compression_steps}, {"relaxation_steps", p.relaxation_steps},
+           {"preparation_dt", p.preparation_dt}, {"wall_seconds", wall}};
     std::cout << j.dump(2) << "\n";
   }
   return 0;

@@ -150,10 +150,22 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
       dem::write_lammps_data(cache / (key + ".data"), packing);
       run["packing"] = {{"file", file.string()}, {"key", key}, {"source", "prepared"},
                         {"wall_seconds", seconds_since(t0)}};
+      char line[200];
+      std::snprintf(line, sizeof line, "prepared: compression %.4g tau, relaxation %.4g tau (%lld + %lld steps), pressure %.4g m g/d",
+                    static_cast<double>(packing.compression_steps) * packing.preparation_dt,
+                    static_cast<double>(packing.relaxation_steps) * packing.preparation_dt,
+                    static_cast<long long>(packing.compression_steps), static_cast<long long>(packing.relaxation_steps),
+                    packing.pressure);
+      say(name, line);
     }
     run["packing"]["volume_fraction"] = packing.volume_fraction;
     run["packing"]["pressure"] = packing.pressure;
     run["packing"]["mean_contacts"] = packing.mean_contacts;
+    if (packing.compression_steps > 0) {  // granwave prepared it, now or for the cache
+      run["packing"]["compression_steps"] = packing.compression_steps;
+      run["packing"]["relaxation_steps"] = packing.relaxation_steps;
+      run["packing"]["preparation_dt"] = packing.preparation_dt;
+    }
     save_run();
   }
 

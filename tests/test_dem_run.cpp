@@ -41,6 +41,23 @@ TEST(DemPrepare, ReachesTheTargetVolumeFractionAndRelaxes) {
   EXPECT_EQ(p.mobile_count(), 300u);
 }
 
+TEST(DemPrepare, RecordsItsCompressionAndRelaxation) {
+  // The compression runs until the top wall has closed the gap to the target at its speed;
+  // the relaxation in whole checks of 1,000 steps until the kinetic energy is below relax_ke.
+  const auto& p = small_packing();
+  const Case c = small_case();
+  EXPECT_EQ(p.preparation_dt, dem_settings(packing_case(c), p).params.dt);
+  ASSERT_GT(p.compression_steps, 0);
+  EXPECT_GT(p.relaxation_steps, 0);
+  EXPECT_EQ(p.relaxation_steps % 1000, 0);
+  // Twice the speed, half the steps (each count is ceil(t / dt) + 1 of the same gap).
+  Case fast = small_case(1.0);
+  fast.preparation.relax_ke = 1e3;  // below it at once: no relaxation
+  const Packing q = prepare_packing(fast, 2);
+  EXPECT_EQ(q.relaxation_steps, 0);
+  EXPECT_NEAR(static_cast<double>(p.compression_steps - 1), 2.0 * static_cast<double>(q.compression_steps - 1), 2.0);
+}
+
 TEST(DemPrepare, UsesThePreparationsSkinNotTheDrivenRuns) {
   // The packing (and its cache key) follows preparation.skin_d; the driven run's dem.skin_d
   // changes neither, so cases that differ only in it share a packing.
@@ -91,6 +108,9 @@ TEST(DemPackingIo, OwnFormatRoundTripsExactly) {
   EXPECT_EQ(q.w, p.w);
   EXPECT_EQ(q.species, p.species);
   EXPECT_EQ(q.volume_fraction, p.volume_fraction);
+  EXPECT_EQ(q.compression_steps, p.compression_steps);
+  EXPECT_EQ(q.relaxation_steps, p.relaxation_steps);
+  EXPECT_EQ(q.preparation_dt, p.preparation_dt);
 }
 
 TEST(DemPackingIo, LammpsDataRoundTripAndTheSharedPacking) {

@@ -35,7 +35,9 @@ void write_packing(const std::filesystem::path& file, const Packing& p) {
   nlohmann::json j{{"width", p.width}, {"z_bot", p.z_bot}, {"z_top", p.z_top}, {"count", p.size()},
                    {"mobile", p.mobile_count()}, {"volume_fraction", p.volume_fraction},
                    {"pressure", p.pressure}, {"mean_contacts", p.mean_contacts},
-                   {"kinetic_per_disk", p.kinetic_per_disk}, {"seed", p.seed}, {"version", version_string()}};
+                   {"kinetic_per_disk", p.kinetic_per_disk}, {"seed", p.seed},
+                   {"compression_steps", p.compression_steps}, {"relaxation_steps", p.relaxation_steps},
+                   {"preparation_dt", p.preparation_dt}, {"version", version_string()}};
   std::ostringstream os;
   os << kMagic << "\n" << j.dump() << "\n";
   os.write(reinterpret_cast<const char*>(p.species.data()), static_cast<std::streamsize>(p.size()));
@@ -68,6 +70,9 @@ Packing read_packing(const std::filesystem::path& file) {
   p.mean_contacts = j.value("mean_contacts", 0.0);
   p.kinetic_per_disk = j.value("kinetic_per_disk", 0.0);
   p.seed = j.value("seed", std::int64_t{0});
+  p.compression_steps = j.value("compression_steps", std::int64_t{0});
+  p.relaxation_steps = j.value("relaxation_steps", std::int64_t{0});
+  p.preparation_dt = j.value("preparation_dt", 0.0);
   p.species.resize(n);
   in.read(reinterpret_cast<char*>(p.species.data()), static_cast<std::streamsize>(n));
   for (auto* v : {&p.radius, &p.x, &p.z, &p.vx, &p.vz, &p.w}) {

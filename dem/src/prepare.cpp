@@ -139,6 +139,9 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
   out.pressure = e.top_wall_force() / L;
   out.mean_contacts = e.mean_contacts();
   out.kinetic_per_disk = ke;
+  out.compression_steps = compress_steps;
+  out.relaxation_steps = relaxed;
+  out.preparation_dt = dt;
   return out;
 }
 

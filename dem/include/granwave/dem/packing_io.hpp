@@ -1,7 +1,9 @@
 // Packing files. granwave's own format (docs/dem.md):
 //   line 1  "granwave-packing 1"
 //   line 2  one JSON object: width, z_bot, z_top, count, volume_fraction, pressure,
-//           mean_contacts, kinetic_per_disk, seed, version
+//           mean_contacts, kinetic_per_disk, seed, compression_steps, relaxation_steps,
+//           preparation_dt [tau], version (the three preparation keys 0 or absent for a
+//           packing granwave did not prepare)
 //   then    little-endian binary: uint8 species[count], then double radius, x, z, vx, vz, w
 //           (count values each). species: 0 mobile, 1 bottom wall, 2 top wall.
 // LAMMPS data files (atom_style sphere, 2D in x-y): atom types 1 mobile, 2 bottom wall,
