@@ -3,9 +3,11 @@
 # alternating, 1 and 2 threads/ranks, at 10,000 and 40,000 disks; prints particle-steps per
 # second and the ratios, and records them in bench/results/dem-vs-lammps-<date>.csv, with a
 # summary (LAMMPS' rates, best-against-best and run-by-run ratios) beside it.
-# Needs Debian's lammps (apt-get install lammps). REPS=2 by default.
+# Installs what it needs first (scripts/install-deps.sh --bench: Debian's lammps, MPI). REPS=2
+# by default.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+bash scripts/install-deps.sh --bench
 deck=${DECK:-../shared/anchors/lammps}
 reps=${REPS:-2}
 # One-worker runs of both codes on the same CPU (PIN_CPU, default 0; PIN_CPU= for none): this

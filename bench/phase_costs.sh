@@ -15,7 +15,7 @@ bin=${1:?usage: bench/phase_costs.sh BINARY [CASE] [PACKING] [THREADS] [STEPS] [
 case_file=${2:-bench/lammps_N40000.toml}
 packing=${3:-../shared/anchors/lammps/data/packed_N40000.data}
 threads=${4:-2} steps=${5:-4000} reps=${6:-3}
-command -v perf > /dev/null || { echo "bench/phase_costs.sh: perf not found (Debian package linux-perf)" >&2; exit 2; }
+command -v perf > /dev/null || { echo "bench/phase_costs.sh: perf not found (Debian package linux-perf: bash scripts/install-deps.sh --bench)" >&2; exit 2; }
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 for r in $(seq "$reps"); do

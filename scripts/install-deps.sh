@@ -1,6 +1,10 @@
 #!/usr/bin/env bash
 # Installs every Debian 12 package granwave needs to build, test, benchmark and plot.
 # Idempotent; run as root (or through sudo). No other network access is needed, ever.
+#   scripts/install-deps.sh            build, test, run, plot (Google Benchmark included)
+#   scripts/install-deps.sh --bench    also what bench/ compares and profiles with: LAMMPS
+#                                      (bench/dem_vs_lammps.sh, the `lammps` test label), MPI
+#                                      for its two ranks, perf and valgrind
 set -euo pipefail
 packages=(
   build-essential cmake pkg-config git
@@ -9,6 +13,12 @@ packages=(
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev libnetcdf-dev netcdf-bin
   python3-matplotlib python3-numpy python3-netcdf4
 )
+for arg in "$@"; do
+  case $arg in
+    --bench) packages+=(lammps openmpi-bin linux-perf valgrind) ;;
+    *) echo "scripts/install-deps.sh: unknown option '$arg' (the one option is --bench)" >&2; exit 2 ;;
+  esac
+done
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
