@@ -276,13 +276,18 @@ void print_packing(const gd::Packing& p, const std::string& label) {
                  static_cast<long long>(p.relaxation_steps), p.preparation_dt);
 }
 
-int cmd_prepare(const std::string& case_file, const std::string& out, int threads, bool as_json) {
+int cmd_prepare(const std::string& case_file, const std::string& out, int threads, bool resume, bool as_json) {
   const auto c = gw::read_case(case_file);
+  gd::PrepareOptions popt;
+  popt.checkpoint = std::filesystem::path(out) / "prepare.checkpoint";
+  popt.resume = resume;
+  if (resume && !std::filesystem::exists(popt.checkpoint))
+    throw gw::InputError({{popt.checkpoint.string(), "", "", "no checkpoint to resume from (prepare without --resume)"}});
   std::filesystem::create_directories(out);
   gw::write_resolved_case(c, out);
   gw::app::ProgressLine bar("prepare", "%", 100.0);
   const auto t0 = std::chrono::steady_clock::now();
-  const auto p = gd::prepare_packing(c, threads, [&](double f) { return bar(f); });
+  const auto p = gd::prepare_packing(c, threads, [&](double f) { return bar(f); }, popt);
   bar(1.0);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const auto file = std::filesystem::path(out) / "packing.gwp";
@@ -428,6 +433,8 @@ int main(int argc, char** argv) {
   prep->add_option("CASE", case_file, "case file (TOML)")->required();
   prep->add_option("--out", out_dir, "output directory (packing.gwp, packing.data)")->required();
   prep->add_option("--threads", threads, "OpenMP threads")->capture_default_str();
+  bool prep_resume = false;
+  prep->add_flag("--resume", prep_resume, "continue an interrupted preparation from OUT/prepare.checkpoint");
   prep->add_flag("--json", json_out, "print a JSON summary on stdout");
   auto* dem = app.add_subcommand("dem", "driven DEM run -> fields.nc, snapshots, dem.json");
   dem->add_option("CASE", case_file, "case file (TOML)")->required();
@@ -449,7 +456,7 @@ int main(int argc, char** argv) {
   run_cmd->add_option("CASE", run_inputs, "case file(s) (TOML) or a folder of them")->required();
   run_cmd->add_option("--out", run_out, "output directory (default out/<case or folder name>)");
   run_cmd->add_option("--threads", run_opt.threads, "OpenMP threads (default: every core)");
-  run_cmd->add_flag("--resume", run_opt.resume, "continue an interrupted DEM from its checkpoint (finished stages are always kept)");
+  run_cmd->add_flag("--resume", run_opt.resume, "continue an interrupted preparation or DEM from its checkpoint (finished stages are always kept)");
   run_cmd->add_option("--packing-cache", run_cache, "packing cache (default $GRANWAVE_CACHE or ~/.cache/granwave/packings)");
   run_cmd->add_option("--packing", run_packing, "use this packing (.gwp or LAMMPS data) instead of the cache");
   run_cmd->add_flag("--no-report", no_report, "skip the report (make it later with granwave report)");
@@ -482,7 +489,7 @@ int main(int argc, char** argv) {
     if (case_cmd->parsed()) return cmd_case(case_file, keys, want_key);
     if (an->parsed()) return cmd_analyse(fields_file, out_dir, blocks, json_out);
     if (prep->parsed() || dem->parsed()) gw::app::install_stop_handlers();
-    if (prep->parsed()) return cmd_prepare(case_file, out_dir, threads, json_out);
+    if (prep->parsed()) return cmd_prepare(case_file, out_dir, threads, prep_resume, json_out);
     if (dem->parsed()) return cmd_dem(case_file, out_dir, packing_file, dem_steps, threads, resume, json_out);
     if (fit->parsed()) return cmd_fit(fa);
     if (report_cmd->parsed()) {

@@ -141,15 +141,21 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
       say(name, "packing " + file.string() + " (cached)");
       run["packing"] = {{"file", file.string()}, {"key", key}, {"source", "cache"}};
     } else {
-      say(name, "preparing a packing of " + std::to_string(c.system.particles) + " disks -> " + file.string());
+      dem::PrepareOptions popt;
+      popt.checkpoint = cache / (key + ".checkpoint");
+      popt.resume = opt.resume && fs::exists(popt.checkpoint);
+      say(name, std::string(popt.resume ? "continuing the preparation of " : "preparing ") + "a packing of " +
+                    std::to_string(c.system.particles) + " disks -> " + file.string());
+      fs::create_directories(cache);
       ProgressLine bar("prepare", "%", 100.0);
-      packing = dem::prepare_packing(c, threads, [&](double f) { return bar(f); });
+      packing = dem::prepare_packing(c, threads, [&](double f) { return bar(f); }, popt);
       bar(1.0);
       fs::create_directories(cache);
       dem::write_packing(file, packing);
       dem::write_lammps_data(cache / (key + ".data"), packing);
       run["packing"] = {{"file", file.string()}, {"key", key}, {"source", "prepared"},
-                        {"wall_seconds", seconds_since(t0)}};
+                        {"wall_seconds", seconds_since(t0)}};  // (the continued part's, if resumed)
+      if (popt.resume) run["packing"]["continued_from"] = popt.checkpoint.string();
       char line[200];
       std::snprintf(line, sizeof line, "prepared: compression %.4g tau, relaxation %.4g tau (%lld + %lld steps), pressure %.4g m g/d",
                     static_cast<double>(packing.compression_steps) * packing.preparation_dt,

@@ -28,7 +28,7 @@ namespace granwave::app {
 struct RunOptions {
   std::filesystem::path out;            // empty: out/<case name> or out/<folder name>
   int threads = 0;                      // 0: every core
-  bool resume = false;                  // also continue an interrupted DEM from its checkpoint
+  bool resume = false;                  // also continue an interrupted preparation or DEM from its checkpoint
   std::filesystem::path packing_cache;  // empty: $GRANWAVE_CACHE or ~/.cache/granwave/packings
   std::filesystem::path packing;        // use this packing file instead of the cache
   bool report = true;

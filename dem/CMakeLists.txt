@@ -1,5 +1,5 @@
 find_package(OpenMP REQUIRED COMPONENTS CXX)
-add_library(granwave_dem src/contact.cpp src/engine.cpp src/team.cpp src/packing_io.cpp src/measure.cpp src/prepare.cpp src/run.cpp)
+add_library(granwave_dem src/contact.cpp src/engine.cpp src/team.cpp src/packing_io.cpp src/measure.cpp src/prepare.cpp src/run.cpp src/checkpoint.cpp)
 add_library(granwave::dem ALIAS granwave_dem)
 target_include_directories(granwave_dem PUBLIC include PRIVATE src)
 target_link_libraries(granwave_dem PUBLIC granwave::core OpenMP::OpenMP_CXX PRIVATE granwave_warnings nlohmann_json::nlohmann_json)

@@ -90,4 +90,9 @@ check "fit of a missing file exits 2" test $? -eq 2
 "$gw" analyse /nonexistent.nc --out "$tmp/x" > /dev/null 2>&1
 check "analyse of a missing file exits 2" test $? -eq 2
 
+"$gw" prepare "$src/cases/quick.toml" --out "$tmp/prep-none" --resume > /dev/null 2> "$tmp/e"
+check "prepare --resume without a checkpoint exits 2" test $? -eq 2
+check "its message names the checkpoint" grep -q "prep-none/prepare.checkpoint: no checkpoint to resume from" "$tmp/e"
+check "and it writes nothing" test ! -e "$tmp/prep-none"
+
 finish

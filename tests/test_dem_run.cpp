@@ -58,6 +58,92 @@ TEST(DemPrepare, RecordsItsCompressionAndRelaxation) {
   EXPECT_NEAR(static_cast<double>(p.compression_steps - 1), 2.0 * static_cast<double>(q.compression_steps - 1), 2.0);
 }
 
+namespace {
+void expect_same_packing(const Packing& a, const Packing& b) {
+  EXPECT_EQ(a.x, b.x);  // bitwise
+  EXPECT_EQ(a.z, b.z);
+  EXPECT_EQ(a.vx, b.vx);
+  EXPECT_EQ(a.vz, b.vz);
+  EXPECT_EQ(a.w, b.w);
+  EXPECT_EQ(a.pressure, b.pressure);
+  EXPECT_EQ(a.compression_steps, b.compression_steps);
+  EXPECT_EQ(a.relaxation_steps, b.relaxation_steps);
+}
+struct Killed {};  // a preparation stopped without its stop checkpoint, as by kill -9
+}  // namespace
+
+TEST(DemPrepare, AnInterruptedPreparationContinuesToTheSamePacking) {
+  // Stopped (as by Ctrl-C) in the compression and in the relaxation, continued on another
+  // thread count: the packing of the uninterrupted preparation, bit for bit.
+  // Progress is called once after each chunk of 1,000 steps, so the chunks run before the
+  // stop and after it add up to the uninterrupted preparation's (a restart from the beginning
+  // would give the same packing, but run them all again).
+  const auto& ref = small_packing();
+  const Case c = small_case();
+  int full = 0;
+  prepare_packing(c, 2, [&](double) { return ++full > 0; });
+  const auto ck = fs::temp_directory_path() / "granwave_test_prepare.checkpoint";
+  for (const double stop_at : {0.2, 0.75}) {  // progress fractions: compression, relaxation
+    SCOPED_TRACE(stop_at);
+    fs::remove(ck);
+    PrepareOptions o;
+    o.checkpoint = ck;
+    int before = 0, after = 0;
+    EXPECT_THROW(prepare_packing(c, 2, [&](double f) { ++before; return f < stop_at; }, o), RunError);
+    ASSERT_TRUE(fs::exists(ck));
+    o.resume = true;
+    const Packing p = prepare_packing(c, 1, [&](double) { return ++after > 0; }, o);
+    expect_same_packing(p, ref);
+    EXPECT_GT(before, 1);
+    EXPECT_GT(after, 1);
+    EXPECT_EQ(before + after, full);
+    EXPECT_FALSE(fs::exists(ck));  // removed once the packing is made
+  }
+}
+
+TEST(DemPrepare, AKilledPreparationContinuesFromItsLastPeriodicCheckpoint) {
+  const auto& ref = small_packing();
+  const Case c = small_case();
+  const auto ck = fs::temp_directory_path() / "granwave_test_prepare_killed.checkpoint";
+  fs::remove(ck);
+  PrepareOptions o;
+  o.checkpoint = ck;
+  o.checkpoint_every = 3000;
+  int full = 0, calls = 0, after = 0;
+  prepare_packing(c, 2, [&](double) { return ++full > 0; });
+  ASSERT_GT(full, 8);
+  EXPECT_THROW(prepare_packing(c, 2, [&](double) { if (++calls == 8) throw Killed{}; return true; }, o), Killed);
+  ASSERT_TRUE(fs::exists(ck));  // the periodic one of step 6,000
+  o.resume = true;
+  expect_same_packing(prepare_packing(c, 2, [&](double) { return ++after > 0; }, o), ref);
+  EXPECT_EQ(after, full - 6);  // from the end of the sixth chunk
+  // Without resume a stale checkpoint is not used: the preparation starts afresh.
+  EXPECT_THROW(prepare_packing(c, 2, [&](double f) { return f < 0.2; }, o), RunError);
+  ASSERT_TRUE(fs::exists(ck));
+  o.resume = false;
+  int afresh = 0;
+  expect_same_packing(prepare_packing(c, 2, [&](double) { return ++afresh > 0; }, o), ref);
+  EXPECT_EQ(afresh, full);
+  EXPECT_FALSE(fs::exists(ck));
+}
+
+TEST(DemPrepare, ACheckpointOfAnotherCaseIsRefused) {
+  const auto ck = fs::temp_directory_path() / "granwave_test_prepare_other.checkpoint";
+  fs::remove(ck);
+  PrepareOptions o;
+  o.checkpoint = ck;
+  EXPECT_THROW(prepare_packing(small_case(), 2, [&](double f) { return f < 0.2; }, o), RunError);
+  o.resume = true;
+  try {
+    prepare_packing(small_case(1.0), 2, {}, o);
+    FAIL() << "a checkpoint of another packing case was used";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("different packing case"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(fs::exists(ck));  // left for its own case
+  fs::remove(ck);
+}
+
 TEST(DemPrepare, UsesThePreparationsSkinNotTheDrivenRuns) {
   // The packing (and its cache key) follows preparation.skin_d; the driven run's dem.skin_d
   // changes neither, so cases that differ only in it share a packing.

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 
+#include "checkpoint.hpp"
 #include "granwave/core/errors.hpp"
 #include "granwave/dem/run.hpp"
 
@@ -31,7 +32,7 @@ Case packing_case(const Case& c) {
 
 std::string packing_key(const Case& c) { return case_digest(packing_case(c)); }
 
-Packing prepare_packing(const Case& case_in, int threads, const Progress& progress) {
+Packing prepare_packing(const Case& case_in, int threads, const Progress& progress, const PrepareOptions& options) {
   const Case c = packing_case(case_in);
   const auto& s = c.system;
   const double L = s.width_d;
@@ -104,10 +105,46 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
   const auto compress_steps = static_cast<std::int64_t>(std::ceil(t_compress / dt)) + 1;
   const auto relax_max = static_cast<std::int64_t>(c.preparation.max_relax_time / dt);
   const std::int64_t chunk = 1000;
-  for (std::int64_t st = 0; st < compress_steps; st += chunk) {
+  // Checkpoints (PrepareOptions): the engine's state at the end of a chunk (whose last step
+  // writes the full state), by particle id, with the packing case's text. The chunks restart
+  // where they stopped, so a continued preparation takes the same steps.
+  const std::string case_text = to_toml(c);
+  const auto& ck_file = options.checkpoint;
+  std::int64_t last_ck = 0;
+  if (!ck_file.empty()) {
+    if (options.resume && std::filesystem::exists(ck_file)) {
+      const Checkpoint ck = read_checkpoint(ck_file);
+      if (!same_case(ck.case_text, case_text))
+        throw InputError({{ck_file.string(), "", "", "was written for a different packing case; remove it or prepare without --resume"}});
+      if (ck.st.x.size() != p.size() || ck.windows != 0)
+        throw InputError({{ck_file.string(), "", "", "is not a checkpoint of this preparation (" + std::to_string(ck.st.x.size()) +
+                                                         " particles, the packing " + std::to_string(p.size()) + ")"}});
+      e.restore(ck.time, ck.step, ck.st);
+      last_ck = ck.step;
+    } else {
+      std::error_code ec;
+      std::filesystem::remove(ck_file, ec);
+    }
+  }
+  auto save = [&] {
+    if (ck_file.empty()) return;
+    write_checkpoint(ck_file, Checkpoint{case_text, e.steps(), e.time(), 0, e.state()});
+    last_ck = e.steps();
+  };
+  auto stop = [&](const char* phase) {
+    save();
+    throw RunError(std::string("preparation interrupted during ") + phase +
+                   (ck_file.empty() ? std::string()
+                                    : " at step " + std::to_string(e.steps()) + "; its state is in " + ck_file.string() +
+                                          ": continue with --resume"));
+  };
+  auto periodic = [&] {
+    if (!ck_file.empty() && options.checkpoint_every > 0 && e.steps() - last_ck >= options.checkpoint_every) save();
+  };
+  for (std::int64_t st = std::min(e.steps(), compress_steps); st < compress_steps; st += chunk) {
     e.run(std::min(chunk, compress_steps - st));
-    if (progress && !progress(0.5 * static_cast<double>(st) / static_cast<double>(compress_steps)))
-      throw RunError("preparation interrupted during compression");
+    periodic();
+    if (progress && !progress(0.5 * static_cast<double>(st) / static_cast<double>(compress_steps))) stop("compression");
   }
   // Relaxation, walls fixed at the target, until the translational kinetic energy per disk is
   // below the threshold: a rattler spinning in its cage touches nothing and keeps its spin
@@ -115,7 +152,8 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
   // Progress: the larger of the time used and the kinetic energy's way down to the threshold on
   // a log scale (the time fraction alone stood near 5 % of max_relax_time until the end), never
   // going back when the kinetic energy rises again.
-  std::int64_t relaxed = 0;
+  // (A continued relaxation's progress counts its kinetic energy's way from where it resumed.)
+  std::int64_t relaxed = e.steps() - compress_steps;
   double ke = e.translational_kinetic_energy() / static_cast<double>(N);
   const double ke_start = ke, thr = c.preparation.relax_ke;
   double shown = 0;
@@ -123,10 +161,11 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
     e.run(chunk);
     relaxed += chunk;
     ke = e.translational_kinetic_energy() / static_cast<double>(N);
+    periodic();
     const double by_time = static_cast<double>(relaxed) / static_cast<double>(relax_max);
     const double by_ke = ke_start > thr && ke > 0 ? std::log(ke_start / ke) / std::log(ke_start / thr) : 0.0;
     shown = std::max(shown, std::clamp(std::max(by_time, by_ke), 0.0, 0.999));
-    if (progress && !progress(0.5 + 0.5 * shown)) throw RunError("preparation interrupted during relaxation");
+    if (progress && !progress(0.5 + 0.5 * shown)) stop("relaxation");
   }
   if (ke > c.preparation.relax_ke)
     throw RunError("relaxation did not reach preparation.relax_ke = " + std::to_string(c.preparation.relax_ke) +
@@ -142,6 +181,10 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
   out.compression_steps = compress_steps;
   out.relaxation_steps = relaxed;
   out.preparation_dt = dt;
+  if (!ck_file.empty()) {
+    std::error_code ec;
+    std::filesystem::remove(ck_file, ec);
+  }
   return out;
 }
 

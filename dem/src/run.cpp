@@ -13,6 +13,7 @@
 #include "granwave/core/version.hpp"
 #include "granwave/dem/measure.hpp"
 #include "granwave/dem/packing_io.hpp"
+#include "checkpoint.hpp"
 
 #include <fstream>
 #ifdef __GLIBC__
@@ -29,55 +30,6 @@ void release_free_memory() {
 #ifdef __GLIBC__
   malloc_trim(0);
 #endif
-}
-
-struct Checkpoint {
-  std::string case_text;
-  std::int64_t step = 0;
-  double time = 0;
-  std::int64_t windows = 0;
-  DynamicState st;  // by particle id
-};
-
-// checkpoint.bin: "granwave-checkpoint 2\n", the case text's length and text, step, time,
-// windows, particle count, then the ten arrays (doubles, in particle-id order).
-void write_checkpoint(const std::filesystem::path& file, const Checkpoint& c) {
-  std::string s = "granwave-checkpoint 2\n";
-  auto put = [&](const void* p, std::size_t n) { s.append(static_cast<const char*>(p), n); };
-  const std::uint64_t len = c.case_text.size(), n = c.st.x.size();
-  put(&len, sizeof len);
-  s += c.case_text;
-  put(&c.step, sizeof c.step);
-  put(&c.time, sizeof c.time);
-  put(&c.windows, sizeof c.windows);
-  put(&n, sizeof n);
-  const auto& t = c.st;
-  for (const auto* v : {&t.x, &t.z, &t.vx, &t.vz, &t.w, &t.fx, &t.fz, &t.tq, &t.xb, &t.zb}) put(v->data(), v->size() * sizeof(double));
-  write_file_atomic(file, s);
-}
-
-Checkpoint read_checkpoint(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError({{file.string(), "", "", "no checkpoint to resume from (run without --resume)"}});
-  std::string magic;
-  std::getline(in, magic);
-  if (magic != "granwave-checkpoint 2") throw InputError({{file.string(), "", "", "not a granwave checkpoint"}});
-  Checkpoint c;
-  std::uint64_t len = 0, n = 0;
-  in.read(reinterpret_cast<char*>(&len), sizeof len);
-  c.case_text.resize(len);
-  in.read(c.case_text.data(), static_cast<std::streamsize>(len));
-  in.read(reinterpret_cast<char*>(&c.step), sizeof c.step);
-  in.read(reinterpret_cast<char*>(&c.time), sizeof c.time);
-  in.read(reinterpret_cast<char*>(&c.windows), sizeof c.windows);
-  in.read(reinterpret_cast<char*>(&n), sizeof n);
-  auto& t = c.st;
-  for (auto* v : {&t.x, &t.z, &t.vx, &t.vz, &t.w, &t.fx, &t.fz, &t.tq, &t.xb, &t.zb}) {
-    v->resize(n);
-    in.read(reinterpret_cast<char*>(v->data()), static_cast<std::streamsize>(n * sizeof(double)));
-  }
-  if (!in) throw InputError({{file.string(), "", "", "truncated checkpoint"}});
-  return c;
 }
 
 }  // namespace
@@ -199,7 +151,7 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
   std::int64_t start_step = 0, written = 0;
   if (opt.resume) {
     const auto ck = read_checkpoint(ckpt_file);
-    if (ck.case_text.substr(ck.case_text.find('[')) != case_text.substr(case_text.find('[')))
+    if (!same_case(ck.case_text, case_text))
       throw InputError({{ckpt_file.string(), "", "", "was written for a different case; resume with the same case file"}});
     if (ck.st.x.size() != e.n) throw InputError({{ckpt_file.string(), "", "", "was written for a different packing"}});
     e.restore(ck.time, ck.step, ck.st);

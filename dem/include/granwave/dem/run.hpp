@@ -36,7 +36,19 @@ DemSettings dem_settings(const Case& c, const Packing& p);
 Case packing_case(const Case& c);
 std::string packing_key(const Case& c);  // 16 hex digits
 
-Packing prepare_packing(const Case& c, int threads, const Progress& progress = {});
+// A preparation that can be interrupted and continued: with a checkpoint file it writes its
+// state there every checkpoint_every steps and when progress asks it to stop (then
+// throws RunError naming the file); with resume and that file present it continues from it
+// (a file written for another packing case is an InputError), to a packing bitwise identical
+// to an uninterrupted preparation's. Without resume a stale file is removed first; the file
+// is removed when the packing is made.
+inline constexpr std::int64_t kPrepareCheckpointSteps = 50'000;  // ~20 s at 40,000 disks
+struct PrepareOptions {
+  std::filesystem::path checkpoint;  // empty: none
+  bool resume = false;
+  std::int64_t checkpoint_every = kPrepareCheckpointSteps;  // steps between periodic checkpoints
+};
+Packing prepare_packing(const Case& c, int threads, const Progress& progress = {}, const PrepareOptions& options = {});
 
 struct DemRunOptions {
   std::int64_t steps = -1;  // exactly this many steps instead of the case's periods
