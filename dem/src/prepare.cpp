@@ -116,9 +116,11 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
       const Checkpoint ck = read_checkpoint(ck_file);
       if (!same_case(ck.case_text, case_text))
         throw InputError({{ck_file.string(), "", "", "was written for a different packing case; remove it or prepare without --resume"}});
-      if (ck.st.x.size() != p.size() || ck.windows != 0)
-        throw InputError({{ck_file.string(), "", "", "is not a checkpoint of this preparation (" + std::to_string(ck.st.x.size()) +
-                                                         " particles, the packing " + std::to_string(p.size()) + ")"}});
+      if (ck.windows != 0)
+        throw InputError({{ck_file.string(), "", "", "is a driven run's checkpoint (it holds field windows), not a preparation's"}});
+      if (ck.st.x.size() != p.size())
+        throw InputError({{ck_file.string(), "", "", "holds " + std::to_string(ck.st.x.size()) + " particles, this preparation " +
+                                                         std::to_string(p.size())}});
       e.restore(ck.time, ck.step, ck.st);
       last_ck = ck.step;
     } else {
