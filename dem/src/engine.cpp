@@ -167,11 +167,13 @@ GW_CLONES void ring_sums(RingSums& rs, std::size_t done) {
 }
 
 // kShares: also each pair's shares of the contact sums (k.q, k.qzz), from the block's
-// geometry in L1 (no gathers of their own).
-template <bool kShares>
+// geometry in L1 (no gathers of their own). kClipped: k.mode is DampingMode::clipped (the
+// floor of 0 and the clipped conditions of the contact-event mark; compiled out of the
+// textbook variant, whose floor is -inf and whose conditions are true: the same values).
+template <bool kShares, bool kClipped>
 [[gnu::always_inline]] inline double pair_forces_body(const PairKernel& k, std::size_t b, std::size_t e, std::size_t& events) {
-  const double L = k.L, kn = k.kn, fn_floor = k.fn_floor, h = k.h;
-  const bool clipped = k.mode == DampingMode::clipped;
+  const double L = k.L, kn = k.kn, h = k.h;
+  constexpr bool clipped = kClipped;
   const double *__restrict x = k.x, *__restrict z = k.z, *__restrict eta = k.eta;
   const double* __restrict kin = reinterpret_cast<const double*>(k.kin);  // 4 per disk
   const float* __restrict wall = k.wall;
@@ -270,7 +272,7 @@ template <bool kShares>
       const double vt = -dvx * nz + dvz * nx - bsw[q];
       const double et = eta[p];
       const double g1 = kn * dl - et * vn;
-      const double fn = std::max(g1, fn_floor);  // clipping: a floor of 0
+      const double fn = clipped ? std::max(g1, 0.0) : g1;  // clipping: a floor of 0 (k.fn_floor)
       const bool wc = wall[p] != 0.0f;
       const double cap = (wc ? mu_w : mu_d) * std::abs(fn);
       const double visc = ((wc ? gt_w : gt_d) * et) * std::abs(vt);
@@ -317,11 +319,24 @@ template <bool kShares>
   return worst;
 }
 
-GW_CLONES double pair_forces(const PairKernel& k, std::size_t b, std::size_t e, std::size_t& events) {
-  return pair_forces_body<false>(k, b, e, events);
+GW_CLONES double pair_forces_clipped(const PairKernel& k, std::size_t b, std::size_t e, std::size_t& events) {
+  return pair_forces_body<false, true>(k, b, e, events);
 }
-GW_CLONES double pair_forces_shares(const PairKernel& k, std::size_t b, std::size_t e, std::size_t& events) {
-  return pair_forces_body<true>(k, b, e, events);
+GW_CLONES double pair_forces_shares_clipped(const PairKernel& k, std::size_t b, std::size_t e, std::size_t& events) {
+  return pair_forces_body<true, true>(k, b, e, events);
+}
+GW_CLONES double pair_forces_textbook(const PairKernel& k, std::size_t b, std::size_t e, std::size_t& events) {
+  return pair_forces_body<false, false>(k, b, e, events);
+}
+GW_CLONES double pair_forces_shares_textbook(const PairKernel& k, std::size_t b, std::size_t e, std::size_t& events) {
+  return pair_forces_body<true, false>(k, b, e, events);
+}
+double pair_forces(const PairKernel& k, std::size_t b, std::size_t e, std::size_t& events) {
+  return k.mode == DampingMode::clipped ? pair_forces_clipped(k, b, e, events) : pair_forces_textbook(k, b, e, events);
+}
+double pair_forces_shares(const PairKernel& k, std::size_t b, std::size_t e, std::size_t& events) {
+  return k.mode == DampingMode::clipped ? pair_forces_shares_clipped(k, b, e, events)
+                                        : pair_forces_shares_textbook(k, b, e, events);
 }
 
 // The contact-event kick (contact_step, in the pair's normal coordinate) for a pair that
