@@ -277,7 +277,9 @@ template <bool kShares, bool kClipped>
       const double cap = (wc ? mu_w : mu_d) * std::abs(fn);
       const double visc = ((wc ? gt_w : gt_d) * et) * std::abs(vt);
       const double mag = std::min(visc, cap);
-      const double ft = vt > 0 ? -mag : (vt < 0 ? mag : 0.0);
+      // -sign(v_t) mag, in one bitwise select (was two compares and two blends: step 95); where
+      // v_t = 0, mag = 0 too, and only the zero's sign can differ from the old 0.0
+      const double ft = std::copysign(mag, -vt);
       // Contact state at the step's start and end (bitwise & and |: short-circuit operators are
       // control flow to g++). The start's overlap from the predicted velocities is within
       // `margin` of the one on the step's straight path (the half-step velocities, which
