@@ -269,11 +269,8 @@ void print_packing(const gd::Packing& p, const std::string& label) {
   std::fprintf(stderr, "%s: %zu disks, L = %g d, gap %.4f d, nu = %.6f, pressure %.4g m g/d, %.3f contacts per disk, KE/disk %.3g\n",
                label.c_str(), p.mobile_count(), p.width, p.gap(), p.volume_fraction, p.pressure,
                p.mean_contacts, p.kinetic_per_disk);
-  if (p.compression_steps > 0)
-    std::fprintf(stderr, "%s: compression %.4g tau (%lld steps), relaxation %.4g tau (%lld steps), dt %.4g tau\n",
-                 label.c_str(), static_cast<double>(p.compression_steps) * p.preparation_dt,
-                 static_cast<long long>(p.compression_steps), static_cast<double>(p.relaxation_steps) * p.preparation_dt,
-                 static_cast<long long>(p.relaxation_steps), p.preparation_dt);
+  if (const auto prep = gd::describe_preparation(p); !prep.empty())
+    std::fprintf(stderr, "%s: %s\n", label.c_str(), prep.c_str());
 }
 
 int cmd_prepare(const std::string& case_file, const std::string& out, int threads, bool resume, bool as_json) {

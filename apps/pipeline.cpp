@@ -150,19 +150,12 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
       ProgressLine bar("prepare", "%", 100.0);
       packing = dem::prepare_packing(c, threads, [&](double f) { return bar(f); }, popt);
       bar(1.0);
-      fs::create_directories(cache);
       dem::write_packing(file, packing);
       dem::write_lammps_data(cache / (key + ".data"), packing);
       run["packing"] = {{"file", file.string()}, {"key", key}, {"source", "prepared"},
                         {"wall_seconds", seconds_since(t0)}};  // (the continued part's, if resumed)
       if (popt.resume) run["packing"]["continued_from"] = popt.checkpoint.string();
-      char line[200];
-      std::snprintf(line, sizeof line, "prepared: compression %.4g tau, relaxation %.4g tau (%lld + %lld steps), pressure %.4g m g/d",
-                    static_cast<double>(packing.compression_steps) * packing.preparation_dt,
-                    static_cast<double>(packing.relaxation_steps) * packing.preparation_dt,
-                    static_cast<long long>(packing.compression_steps), static_cast<long long>(packing.relaxation_steps),
-                    packing.pressure);
-      say(name, line);
+      say(name, "prepared: " + dem::describe_preparation(packing) + ", pressure " + format_number(packing.pressure) + " m g/d");
     }
     run["packing"]["volume_fraction"] = packing.volume_fraction;
     run["packing"]["pressure"] = packing.pressure;

@@ -56,7 +56,7 @@ struct PairKernel {
   const float* wall;  // per pair: 1 for a wall contact, 0 between disks (a float, so the kernel stays 8-wide)
   double mu_disk, mu_wall, gt_disk, gt_wall;  // friction coefficient and gamma_t / gamma_n per type
   Engine::PairForce* pf;
-  double kn, L, fn_floor;
+  double kn, L;
   double h;       // the step just drifted (0: no previous step, no contact events)
   double margin;  // bound on |start overlap from predicted - from half-step velocities|, all pairs
   // Or null: per group of kKickGroup slots the largest |h a|^2 of the last sums, from which
@@ -272,7 +272,7 @@ template <bool kShares, bool kClipped>
       const double vt = -dvx * nz + dvz * nx - bsw[q];
       const double et = eta[p];
       const double g1 = kn * dl - et * vn;
-      const double fn = clipped ? std::max(g1, 0.0) : g1;  // clipping: a floor of 0 (k.fn_floor)
+      const double fn = clipped ? std::max(g1, 0.0) : g1;  // clipping: a floor of 0
       const bool wc = wall[p] != 0.0f;
       const double cap = (wc ? mu_w : mu_d) * std::abs(fn);
       const double visc = ((wc ? gt_w : gt_d) * et) * std::abs(vt);
@@ -1046,7 +1046,6 @@ bool Engine::forces_and_kick(bool kick, Output out, bool drift) {
                      p_eta_.data(), p_imb_.data(), p_wall_.data(), params_.disk.mu, params_.wall.mu,
                      params_.disk.gt_ratio, params_.wall.gt_ratio, pf.data(),
                      params_.disk.kn, width_,
-                     params_.mode == DampingMode::clipped ? 0.0 : -std::numeric_limits<double>::infinity(),
                      kick ? params_.dt : 0.0, kick ? 2.0 * params_.dt * max_half_kick_ + kMarginFloor : 0.0,
                      kick && kick_groups_valid_ ? kick_max2_.data() : nullptr, params_.mode,
                      contacts ? reinterpret_cast<double*>(share_.data()) : nullptr,

@@ -1,5 +1,7 @@
 #include "granwave/dem/packing_io.hpp"
 
+#include <cstdio>
+
 #include <cstring>
 #include <fstream>
 #include <map>
@@ -44,6 +46,16 @@ void write_packing(const std::filesystem::path& file, const Packing& p) {
   for (const auto* v : {&p.radius, &p.x, &p.z, &p.vx, &p.vz, &p.w})
     os.write(reinterpret_cast<const char*>(v->data()), static_cast<std::streamsize>(v->size() * sizeof(double)));
   write_file_atomic(file, os.str());
+}
+
+std::string describe_preparation(const Packing& p) {
+  if (p.compression_steps <= 0) return {};
+  char line[200];
+  std::snprintf(line, sizeof line, "compression %.4g tau (%lld steps), relaxation %.4g tau (%lld steps), dt %.4g tau",
+                static_cast<double>(p.compression_steps) * p.preparation_dt, static_cast<long long>(p.compression_steps),
+                static_cast<double>(p.relaxation_steps) * p.preparation_dt, static_cast<long long>(p.relaxation_steps),
+                p.preparation_dt);
+  return line;
 }
 
 Packing read_packing(const std::filesystem::path& file) {

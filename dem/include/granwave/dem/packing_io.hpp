@@ -11,6 +11,7 @@
 #pragma once
 
 #include <filesystem>
+#include <string>
 
 #include "granwave/dem/engine.hpp"
 
@@ -24,5 +25,9 @@ void write_lammps_data(const std::filesystem::path& file, const Packing& p);
 
 // Either format, by content.
 Packing read_any_packing(const std::filesystem::path& file);
+
+// "compression 88.91 tau (135098 steps), relaxation 209.3 tau (318000 steps), dt 0.0006581
+// tau" for a packing granwave prepared; empty for one without the preparation keys.
+std::string describe_preparation(const Packing& p);
 
 }  // namespace granwave::dem
