@@ -34,6 +34,7 @@ for line in open(report):
     if len(p) >= 3 and p[0].endswith("%"):
         name = " ".join(x for x in p[2:] if x != "-").replace("(anonymous namespace)::", "")
         name = name.split("(")[0].split("::")[-1].split(".")[0]  # no arguments, scope or clone suffix
+        name = name.removesuffix("_textbook").removesuffix("_clipped")  # the kernel per damping law
         share[name] = share.get(name, 0.0) + float(p[0][:-1])
 samples = steps // interval          # sampling steps (the share kernel's calls)
 plain = steps - samples              # plain kernel calls

@@ -583,6 +583,41 @@ TEST(DemSampler, AnySplitOfTheRowsGivesTheSameWindowMeans) {
   EXPECT_GT(*std::max_element(fa[0].begin(), fa[0].end()), 0.0);  // disks touch
 }
 
+// The binning passes over the blocks of slots that hold none of a thread's cells, judged by
+// each block's least and largest cell: on one column of cells (a cell per row, so that a
+// block's least or largest cell is often a thread's first or last) and on three, with the
+// threads' cut at every row in turn, each window's means are the one-thread ones bit for bit.
+TEST(DemSampler, EveryCutOfTheRowsBinsTheSameDisks) {
+  Engine a = driven_gas(43, 1), b = driven_gas(43, 2);
+  a.run(200);
+  b.run(200);
+  const double z_lo = a.z_bot() + 0.5, z_hi = a.z_top() - 0.5;
+  constexpr std::size_t kRows = 24;
+  for (const std::size_t nx : {1, 3}) {
+    FieldSampler sa(nx, kRows, a.width(), z_lo, z_hi), sb(nx, kRows, b.width(), z_lo, z_hi);
+    for (std::size_t cut = 0; cut <= kRows; ++cut) {
+      const double s0 = static_cast<double>(cut) / kRows;
+      b.set_thread_shares({s0, 1 - s0}, {s0, 1 - s0});
+      a.step(Engine::Output::contacts);
+      b.step(Engine::Output::contacts);
+      b.set_thread_shares({s0, 1 - s0}, {s0, 1 - s0});  // (the step moved them)
+      std::size_t r0 = 0, r1 = 0;
+      b.thread_range(true, kRows, 0, 2, r0, r1);
+      ASSERT_EQ(r1, cut);
+      sa.sample(a);
+      sb.sample(b);
+      std::vector<std::vector<double>> fa, fb;
+      sa.finish_window(fa);
+      sb.finish_window(fb);
+      for (std::size_t k = 0; k < fa.size(); ++k)
+        for (std::size_t c = 0; c < fa[k].size(); ++c)
+          ASSERT_EQ(fa[k][c], fb[k][c]) << FieldSampler::specs()[k].name << " cell " << c << ", " << nx
+                                        << " columns, cut after row " << cut;
+      EXPECT_GT(*std::max_element(fa[2].begin(), fa[2].end()), 0.0);  // disks move
+    }
+  }
+}
+
 // The contact sums made within the force evaluation (Output::contacts: shares from the
 // kernel's block geometry, recomputed for pairs given the contact-event kick, summed by the
 // force sums) equal those computed afterwards from the stored forces, bit for bit, at every

@@ -16,13 +16,19 @@ namespace {
 
 struct DiskCells {
   const double *x, *z, *inv_mass;
-  std::int32_t* cell;
+  std::int32_t *cell, *block_lo, *block_hi;
   double sx, sz, z_lo, cx_max, cz_max;
   std::int32_t nx;
 };
 
+// Slots per block of the binning's scan (FieldSampler::sample).
+constexpr std::size_t kBinBlock = 64;
+
 // Per disk over slots [b, e): its sampling cell (-1: a wall disk). The cell's coordinates are
-// clamped as doubles and converted to 32-bit integers, which vectorises.
+// clamped as doubles and converted to 32-bit integers, which vectorises. Then per block of
+// kBinBlock slots in [b, e) (b a multiple of kBinBlock, e too or the last slot) the least and
+// the largest cell of its mobile disks (INT32_MAX and -1 for a block of walls), so that the
+// binning can pass over the blocks that hold none of a thread's cells.
 GW_CLONES void disk_cells(const DiskCells& s, std::size_t b, std::size_t e) {
   const double *__restrict x = s.x, *__restrict z = s.z, *__restrict im = s.inv_mass;
   std::int32_t* __restrict cell = s.cell;
@@ -35,22 +41,37 @@ GW_CLONES void disk_cells(const DiskCells& s, std::size_t b, std::size_t e) {
     const auto c = static_cast<std::int32_t>(fz) * nx + static_cast<std::int32_t>(fx);
     cell[i] = im[i] != 0 ? c : -1;  // walls have inv_mass 0
   }
+  for (std::size_t k = b; k < e; k += kBinBlock) {
+    const std::size_t ke = std::min(e, k + kBinBlock);
+    std::int32_t lo = INT32_MAX, hi = -1;
+#pragma omp simd reduction(min : lo) reduction(max : hi)
+    for (std::size_t i = k; i < ke; ++i) {
+      const std::int32_t c = cell[i];
+      lo = std::min(lo, c < 0 ? INT32_MAX : c);
+      hi = std::max(hi, c);
+    }
+    s.block_lo[k / kBinBlock] = lo;
+    s.block_hi[k / kBinBlock] = hi;
+  }
 }
 
 struct BinDisks {
-  const std::int32_t* cell;
+  const std::int32_t *cell, *block_lo, *block_hi;
   const double *e, *k, *f, *sxx, *sxz, *szz;
   double* sums;  // per cell: count, e, e^2, k, f, sxx, sxz, szz
   std::size_t n;
 };
 
-// Adds, in slot order, each disk whose cell lies in [c0, c1) to its cell's sums. A cell's sums
-// stay in two vector registers while consecutive disks fall in it (2.8 in a row in the letter's
-// packing: slots run along x within each neighbour-list row, which straddles two rows of cells)
-// and go to memory when the cell changes: the same additions in the same order as adding each
-// disk to the sums in memory, with fewer of the store-to-load round trips that chained them
-// (bench/NOTES step 67). Cloned: in the lambda's baseline build g++ kept the two vectors (two
-// SSE halves each) on the stack, and it was slower than the scalar sums.
+// Adds, in slot order, each disk whose cell lies in [c0, c1) to its cell's sums, passing over
+// the blocks of slots that hold no such disk (a thread's rows of cells lie in about its own
+// share of the slots, which are ordered by the neighbour grid's rows: the scan of the other
+// threads' slots had been a loop of its own per disk). A cell's sums stay in two vector
+// registers while consecutive disks fall in it (2.8 in a row in the letter's packing: slots
+// run along x within each neighbour-list row, which straddles two rows of cells) and go to
+// memory when the cell changes: the same additions in the same order as adding each disk to
+// the sums in memory, with fewer of the store-to-load round trips that chained them (bench/NOTES
+// step 67). Cloned: in the lambda's baseline build g++ kept the two vectors (two SSE halves
+// each) on the stack, and it was slower than the scalar sums.
 GW_CLONES void bin_disks(const BinDisks& b, std::int64_t c0, std::int64_t c1) {
   const std::int32_t* __restrict cell = b.cell;
   const double *__restrict pe = b.e, *__restrict pk = b.k, *__restrict pf = b.f, *__restrict pxx = b.sxx,
@@ -58,21 +79,25 @@ GW_CLONES void bin_disks(const BinDisks& b, std::int64_t c0, std::int64_t c1) {
   double* __restrict sums = b.sums;
   std::int64_t cur = -1;
   V4 r_lo{}, r_hi{};  // the current cell's (count, e, e^2, k) and (f, sxx, sxz, szz)
-  for (std::size_t i = 0; i < b.n; ++i) {
-    const std::int64_t ci = cell[i];
-    if (ci < c0 || ci >= c1) continue;  // a wall disk (-1) or another thread's cell
-    if (ci != cur) {
-      if (cur >= 0) {
-        __builtin_memcpy(sums + 8 * cur, &r_lo, sizeof r_lo);
-        __builtin_memcpy(sums + 8 * cur + 4, &r_hi, sizeof r_hi);
+  for (std::size_t k = 0; k < b.n; k += kBinBlock) {
+    if (b.block_hi[k / kBinBlock] < c0 || b.block_lo[k / kBinBlock] >= c1) continue;
+    const std::size_t ke = std::min(b.n, k + kBinBlock);
+    for (std::size_t i = k; i < ke; ++i) {
+      const std::int64_t ci = cell[i];
+      if (ci < c0 || ci >= c1) continue;  // a wall disk (-1) or another thread's cell
+      if (ci != cur) {
+        if (cur >= 0) {
+          __builtin_memcpy(sums + 8 * cur, &r_lo, sizeof r_lo);
+          __builtin_memcpy(sums + 8 * cur + 4, &r_hi, sizeof r_hi);
+        }
+        cur = ci;
+        __builtin_memcpy(&r_lo, sums + 8 * cur, sizeof r_lo);
+        __builtin_memcpy(&r_hi, sums + 8 * cur + 4, sizeof r_hi);
       }
-      cur = ci;
-      __builtin_memcpy(&r_lo, sums + 8 * cur, sizeof r_lo);
-      __builtin_memcpy(&r_hi, sums + 8 * cur + 4, sizeof r_hi);
+      const double ei = pe[i];
+      r_lo += V4{1.0, ei, ei * ei, pk[i]};
+      r_hi += V4{pf[i], pxx[i], pxz[i], pzz[i]};
     }
-    const double ei = pe[i];
-    r_lo += V4{1.0, ei, ei * ei, pk[i]};
-    r_hi += V4{pf[i], pxx[i], pxz[i], pzz[i]};
   }
   if (cur >= 0) {
     __builtin_memcpy(sums + 8 * cur, &r_lo, sizeof r_lo);
@@ -108,8 +133,11 @@ void FieldSampler::sample(const Engine& en) {
   const Engine::ContactSums& cs = en.contact_sums();
   const std::vector<double>&e = cs.e, &f = cs.f, &sxx = cs.sxx, &sxz = cs.sxz, &szz = cs.szz;
   cell_.resize(n);
+  const std::size_t blocks = (n + kBinBlock - 1) / kBinBlock;
+  block_lo_.resize(blocks);
+  block_hi_.resize(blocks);
   const double sx = static_cast<double>(nx_) / width_, sz = static_cast<double>(nz_) / (z_hi_ - z_lo_);
-  const DiskCells dc{en.x.data(), en.z.data(), en.inv_mass.data(), cell_.data(), sx, sz, z_lo_,
+  const DiskCells dc{en.x.data(), en.z.data(), en.inv_mass.data(), cell_.data(), block_lo_.data(), block_hi_.data(), sx, sz, z_lo_,
                      static_cast<double>(nx_ - 1), static_cast<double>(nz_ - 1), static_cast<std::int32_t>(nx_)};
   const std::size_t cells = nx_ * nz_;
   sums_.resize(8 * cells);  // count, e, e^2, k, f, sxx, sxz, szz per cell
@@ -117,6 +145,10 @@ void FieldSampler::sample(const Engine& en) {
   team(en.threads(), [&](const Member m) {
     std::size_t lo = 0, hi = 0;
     en.thread_range(true, n, m.t, m.T, lo, hi);
+    // cut on whole blocks, so that each block's least and largest cell are one thread's
+    const auto cut = [&](std::size_t s) { return s == n ? n : s / kBinBlock * kBinBlock; };
+    lo = cut(lo);
+    hi = cut(hi);
     disk_cells(dc, lo, hi);
     barrier.wait(static_cast<unsigned>(m.T));
     // Cells by rows to threads: each thread adds, in slot order, the disks whose cell it owns,
@@ -128,7 +160,7 @@ void FieldSampler::sample(const Engine& en) {
     en.thread_range(true, nz_, m.t, m.T, r0, r1);
     const auto c0 = static_cast<std::int64_t>(r0 * nx_), c1 = static_cast<std::int64_t>(r1 * nx_);
     std::fill(sums_.begin() + static_cast<std::ptrdiff_t>(8 * c0), sums_.begin() + static_cast<std::ptrdiff_t>(8 * c1), 0.0);
-    const BinDisks bd{cell_.data(), e.data(), k.data(), f.data(), sxx.data(), sxz.data(), szz.data(), sums_.data(), n};
+    const BinDisks bd{cell_.data(), block_lo_.data(), block_hi_.data(), e.data(), k.data(), f.data(), sxx.data(), sxz.data(), szz.data(), sums_.data(), n};
     bin_disks(bd, c0, c1);
     // Each cell's sample values from its sums (two rows of four: one division by the area for
     // the three stress components), added to its window sums beside its count of samples.

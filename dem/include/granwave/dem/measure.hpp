@@ -40,6 +40,7 @@ class FieldSampler {
   std::size_t samples_ = 0;
   std::vector<double> sums_;     // per-sample cell sums
   std::vector<std::int32_t> cell_;  // cell of each slot in this sample (-1: a wall disk)
+  std::vector<std::int32_t> block_lo_, block_hi_;  // per block of slots: its least and largest cell
   std::vector<double> acc_;      // per cell: the window's sums of its 7 fields, then its samples
                                  // with a disk
 };
