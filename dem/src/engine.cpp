@@ -461,19 +461,32 @@ GW_CLONES void pair_constants(const PairConstants& c, std::size_t b, std::size_t
 // From a disk's full-step velocity component v and its force component F (inverse mass or
 // inertia im): the next half-step velocity and the one predicted at that step's end. The
 // force sums and a restored checkpoint use it alike, so a resumed run stays bit for bit.
-// Returns the half kick h F im.
-inline double next_half_kick(double v, double F, double im, double h, double& vh, double& vp) {
-  const double a = h * F * im;
+// The half kick h F im in a. T: a double, or four disks' values as a V4 (the sums' vectorised
+// kick: the same operations per lane; results through references, as a 32-byte vector
+// returned by value would have the baseline clone warn of its ABI).
+template <class T>
+[[gnu::always_inline]] inline void half_kick(const T& v, const T& F, const T& im, double h, T& vh, T& vp, T& a) {
+  a = h * F * im;
   vh = v + a;
   vp = vh + a;
+}
+inline double next_half_kick(double v, double F, double im, double h, double& vh, double& vp) {
+  double a;
+  half_kick(v, F, im, h, vh, vp, a);
   return a;
 }
 
 // A disk's kinetic energy m v^2 / 2 + I w^2 / 2 (uniform disk: I = m R^2 / 2), one expression
-// for the force sums' (sampling steps), kinetic_energies()' and kinetic_energy()'s, so that
-// they agree to the bit.
+// for the force sums' (sampling steps; four disks at a time as a V4), kinetic_energies()' and
+// kinetic_energy()'s, so that they agree to the bit.
+template <class T>
+[[gnu::always_inline]] inline void kinetic_energy_of(const T& m, const T& r, const T& vx, const T& vz, const T& w, T& out) {
+  out = 0.5 * m * (vx * vx + vz * vz) + 0.25 * m * r * r * w * w;
+}
 [[gnu::always_inline]] inline double disk_kinetic_energy(double m, double r, double vx, double vz, double w) {
-  return 0.5 * m * (vx * vx + vz * vz) + 0.25 * m * r * r * w * w;
+  double out;
+  kinetic_energy_of(m, r, vx, vz, w, out);
+  return out;
 }
 
 struct SumKernel {
@@ -525,6 +538,25 @@ GW_CLONES void pair_share_range(const PairKernel& k, std::size_t b, std::size_t 
   }
 }
 
+// Disk i's sums of its pair records pf, first side a and second side c (the table's tree, then
+// its other pairs in pair order): (F_x, F_z, T) = (a_x - c_x, a_z - c_z, a_ti + c_tj), in the
+// first three lanes.
+[[gnu::always_inline]] inline void force_sum(const SumKernel& k, const V4* __restrict pf, std::size_t i, V4& out) {
+  const std::uint32_t* __restrict t = k.table + Engine::kTable * i;
+  V4 a = (pf[t[0]] + pf[t[1]]) + (pf[t[2]] + pf[t[3]]);
+  V4 c = (pf[t[4]] + pf[t[5]]) + (pf[t[6]] + pf[t[7]]);
+  if (k.overflow[i]) [[unlikely]] {  // more than four pairs on a side
+    for (std::uint32_t p = k.first_start[i] + Engine::kTableSide; p < k.first_start[i + 1]; ++p) a += pf[p];
+    for (std::uint32_t q = k.second_start[i] + Engine::kTableSide; q < k.second_start[i + 1]; ++q)
+      c += pf[k.second_pair[q]];
+  }
+  const V4 d = a - c, u = a + __builtin_shuffle(c, V4i{0, 1, 3, 2});
+  out = __builtin_shuffle(d, u, V4i{0, 1, 6, 3});
+}
+// Four doubles from p into v, and from v to p (no alignment asked).
+[[gnu::always_inline]] inline void load4(const double* p, V4& v) { __builtin_memcpy(&v, p, sizeof v); }
+[[gnu::always_inline]] inline void store4(double* p, const V4& v) { __builtin_memcpy(p, &v, sizeof v); }
+
 // Also the next step's first half kick and the velocities predicted at its end (written here,
 // beside the full-step ones, so the step's first pass only drifts); returns the largest |h a|^2, and
 // writes each group's into group_max2 (b is a multiple of kKickGroup). kFull: also write the
@@ -533,8 +565,6 @@ GW_CLONES void pair_share_range(const PairKernel& k, std::size_t b, std::size_t 
 // which it would read back with the masses and radii).
 template <bool kFull, bool kKin>
 [[gnu::always_inline]] inline double sum_and_kick_body(const SumKernel& k, std::size_t b, std::size_t e) {
-  const std::uint32_t* __restrict tab = k.table;
-  const std::uint8_t* __restrict ovf = k.overflow;
   const auto* __restrict pf = reinterpret_cast<const V4*>(k.pf);
   const double *__restrict im = k.inv_mass, *__restrict ii = k.inv_inertia;
   double *__restrict Fx = k.Fx, *__restrict Fz = k.Fz, *__restrict T = k.T, *__restrict vx = k.vx,
@@ -546,17 +576,62 @@ template <bool kFull, bool kKin>
   const double h_end = k.h_end, h = k.h;
   double dv2 = 0;
   for (std::size_t g0 = b; g0 < e; g0 += kKickGroup) {
-    double gm = 0;
-    for (std::size_t i = g0; i < std::min(e, g0 + kKickGroup); ++i) {
-      const std::uint32_t* t = tab + Engine::kTable * i;
-      V4 a = (pf[t[0]] + pf[t[1]]) + (pf[t[2]] + pf[t[3]]);
-      V4 c = (pf[t[4]] + pf[t[5]]) + (pf[t[6]] + pf[t[7]]);
-      if (ovf[i]) [[unlikely]] {  // more than four pairs on a side
-        for (std::uint32_t p = k.first_start[i] + Engine::kTableSide; p < k.first_start[i + 1]; ++p) a += pf[p];
-        for (std::uint32_t q = k.second_start[i] + Engine::kTableSide; q < k.second_start[i + 1]; ++q)
-          c += pf[k.second_pair[q]];
+    const std::size_t ge = std::min(e, g0 + kKickGroup);
+    // Four disks at a time: their sums transposed into rows (F_x, F_z, T) of four disks, the
+    // kick on the rows (the same operations per disk as the scalar loop below), the predicted
+    // velocities transposed back into the disks' records (with their radii, unchanged).
+    V4 gm4{};
+    std::size_t i = g0;
+    for (; i + 4 <= ge; i += 4) {
+      V4 s4[4], f[4];
+      for (int u = 0; u < 4; ++u) force_sum(k, pf, i + static_cast<std::size_t>(u), s4[u]);
+      transpose4(s4[0], s4[1], s4[2], s4[3], f);
+      const V4 sx = f[0], sz = f[1], st = f[2];
+      if constexpr (kFull) {
+        store4(Fx + i, sx);
+        store4(Fz + i, sz);
+        store4(T + i, st);
       }
-      const double sx = a[0] - c[0], sz = a[1] - c[1], st = a[2] + c[3];
+      V4 imi, iii, hx, hz, hw;
+      load4(im + i, imi);
+      load4(ii + i, iii);
+      load4(vxh + i, hx);
+      load4(vzh + i, hz);
+      load4(wh + i, hw);
+      const V4 fvx = hx + h_end * sx * imi;
+      const V4 fvz = hz + h_end * sz * imi;
+      const V4 fw = hw + h_end * st * iii;
+      if constexpr (kFull) {
+        store4(vx + i, fvx);
+        store4(vz + i, fvz);
+        store4(w + i, fw);
+      }
+      V4 r4;
+      load4(rad + i, r4);
+      if constexpr (kKin) {
+        V4 m4, e4;
+        load4(mass + i, m4);
+        kinetic_energy_of(m4, r4, fvx, fvz, fw, e4);
+        store4(ke + i, e4);
+      }
+      V4 px, pz, pw, ax, az, aw;
+      half_kick(fvx, sx, imi, h, hx, px, ax);
+      half_kick(fvz, sz, imi, h, hz, pz, az);
+      half_kick(fw, st, iii, h, hw, pw, aw);
+      store4(vxh + i, hx);
+      store4(vzh + i, hz);
+      store4(wh + i, hw);
+      V4 rec[4];
+      transpose4(px, pz, pw, r4, rec);  // Kin{vx, vz, w, R}
+      for (int u = 0; u < 4; ++u) __builtin_memcpy(&kin[i + u], &rec[u], sizeof(V4));
+      const V4 a2 = ax * ax + az * az;
+      gm4 = gm4 < a2 ? a2 : gm4;
+    }
+    double gm = std::max(std::max(gm4[0], gm4[1]), std::max(gm4[2], gm4[3]));
+    for (; i < ge; ++i) {
+      V4 f;
+      force_sum(k, pf, i, f);
+      const double sx = f[0], sz = f[1], st = f[2];
       if constexpr (kFull) {
         Fx[i] = sx;
         Fz[i] = sz;
