@@ -104,8 +104,14 @@ constexpr double kMarginFloor = 1e-12;
 inline std::size_t marked_pairs(const PairKernel& k, std::size_t b0, std::size_t nb, const double* marks, std::uint32_t* out);
 std::size_t contact_events(const PairKernel& k, const std::uint32_t* pairs, std::size_t n);
 
+// The element `off` bytes past base (the sums' table holds byte offsets: no index shift).
+template <class T>
+[[gnu::always_inline]] inline const T* at_bytes(const T* base, std::uint32_t off) {
+  return reinterpret_cast<const T*>(reinterpret_cast<const char*>(base) + off);
+}
+
 // Disk i's contact sums from its pairs' shares (k.q, k.qzz): the table's eight entries, at
-// share slots u[0..7] (the zero share where absent), in the table's tree, then its other pairs
+// share slots 32 u[0..7] (bytes; the zero share where absent), in the table's tree, then its other pairs
 // (first side, then second) in pair order, pair p at slot(p). K: SumKernel (the list's shares,
 // slot the identity) or RingSums (the ring's).
 template <class K, class Slot>
@@ -113,8 +119,13 @@ template <class K, class Slot>
                                                     Slot slot) {
   const V4* __restrict q = k.q;
   const double* __restrict qzz = k.qzz;
-  V4 a = ((q[u[0]] + q[u[1]]) + (q[u[2]] + q[u[3]])) + ((q[u[4]] + q[u[5]]) + (q[u[6]] + q[u[7]]));
-  double zz = ((qzz[u[0]] + qzz[u[1]]) + (qzz[u[2]] + qzz[u[3]])) + ((qzz[u[4]] + qzz[u[5]]) + (qzz[u[6]] + qzz[u[7]]));
+  // u: byte offsets of 32-byte shares (the table's, Engine::sum_table); a share's zz (8 bytes)
+  // at a quarter of its offset
+  const auto Z = [](std::uint32_t off) { return off >> 2; };
+  V4 a = ((*at_bytes(q, u[0]) + *at_bytes(q, u[1])) + (*at_bytes(q, u[2]) + *at_bytes(q, u[3]))) +
+         ((*at_bytes(q, u[4]) + *at_bytes(q, u[5])) + (*at_bytes(q, u[6]) + *at_bytes(q, u[7])));
+  double zz = ((*at_bytes(qzz, Z(u[0])) + *at_bytes(qzz, Z(u[1]))) + (*at_bytes(qzz, Z(u[2])) + *at_bytes(qzz, Z(u[3])))) +
+              ((*at_bytes(qzz, Z(u[4])) + *at_bytes(qzz, Z(u[5]))) + (*at_bytes(qzz, Z(u[6])) + *at_bytes(qzz, Z(u[7]))));
   if (k.overflow[i]) [[unlikely]] {
     for (std::uint32_t p = k.first_start[i] + Engine::kTableSide; p < k.first_start[i + 1]; ++p) {
       a += q[slot(p)];
@@ -155,10 +166,11 @@ GW_CLONES void ring_sums(RingSums& rs, std::size_t done) {
   auto slot = [=](std::uint32_t p) { return p == np ? zero : ((p - base) & mask); };
   std::size_t i = rs.next;
   for (; i < rs.end && rs.first_start[i + 1] <= done; ++i) {
-    // The eight entries' ring slots at once (an absent entry: the zero share).
+    // The eight entries' ring slots at once, as byte offsets like the table's (an absent
+    // entry: the zero share); 32 ((p - base) & mask) = (32 p - 32 base) & 32 mask.
     U8 tv;
     __builtin_memcpy(&tv, rs.table + Engine::kTable * i, sizeof tv);
-    const U8 uv = tv == np ? U8{} + zero : (tv - base) & mask;
+    const U8 uv = tv == 32 * np ? U8{} + 32 * zero : (tv - 32 * base) & (32 * mask);
     std::uint32_t u[Engine::kTable];
     __builtin_memcpy(u, &uv, sizeof u);
     disk_contact_sum(rs, u, i, slot);
@@ -542,9 +554,9 @@ GW_CLONES void pair_share_range(const PairKernel& k, std::size_t b, std::size_t 
 // its other pairs in pair order): (F_x, F_z, T) = (a_x - c_x, a_z - c_z, a_ti + c_tj), in the
 // first three lanes.
 [[gnu::always_inline]] inline void force_sum(const SumKernel& k, const V4* __restrict pf, std::size_t i, V4& out) {
-  const std::uint32_t* __restrict t = k.table + Engine::kTable * i;
-  V4 a = (pf[t[0]] + pf[t[1]]) + (pf[t[2]] + pf[t[3]]);
-  V4 c = (pf[t[4]] + pf[t[5]]) + (pf[t[6]] + pf[t[7]]);
+  const std::uint32_t* __restrict t = k.table + Engine::kTable * i;  // byte offsets of records
+  V4 a = (*at_bytes(pf, t[0]) + *at_bytes(pf, t[1])) + (*at_bytes(pf, t[2]) + *at_bytes(pf, t[3]));
+  V4 c = (*at_bytes(pf, t[4]) + *at_bytes(pf, t[5])) + (*at_bytes(pf, t[6]) + *at_bytes(pf, t[7]));
   if (k.overflow[i]) [[unlikely]] {  // more than four pairs on a side
     for (std::uint32_t p = k.first_start[i] + Engine::kTableSide; p < k.first_start[i + 1]; ++p) a += pf[p];
     for (std::uint32_t q = k.second_start[i] + Engine::kTableSide; q < k.second_start[i + 1]; ++q)
@@ -1031,7 +1043,13 @@ void Engine::build_neighbours() {
   second_pair_.assign(np, 0);
   std::vector<std::uint32_t> fill(second_start_.begin(), second_start_.end() - 1);
   for (std::size_t p = 0; p < np; ++p) second_pair_[fill[pj[p]]++] = static_cast<std::uint32_t>(p);
-  // The sums' table: each slot's first four pairs as first disk, then as second (np: absent).
+  // The sums' table: each slot's first four pairs as first disk, then as second (np: absent),
+  // as byte offsets of their 32-byte records (the sums' loads take no index shift), so np + 1
+  // records must lie within 4 GiB.
+  static_assert(sizeof(PairForce) == kRecordBytes && sizeof(Share) == kRecordBytes, "the table's offsets");
+  if (np >= (std::size_t{1} << 32) / kRecordBytes - 1)
+    throw InputError("too many contact pairs for the sums' table: " + std::to_string(np) + " (at most " +
+                     std::to_string((std::size_t{1} << 32) / kRecordBytes - 2) + ")");
   // (every entry written in the parallel loop: no serial fill of the 1.3 MB first)
   sum_table_.resize(kTable * n);
   sum_overflow_.resize(n);
@@ -1043,8 +1061,9 @@ void Engine::build_neighbours() {
       std::uint32_t* t = sum_table_.data() + kTable * i;
       const std::uint32_t f0 = first_start_[i], nf = first_start_[i + 1] - f0;
       const std::uint32_t s0 = second_start_[i], ns = second_start_[i + 1] - s0;
-      for (std::uint32_t u = 0; u < kTableSide; ++u) t[u] = u < nf ? f0 + u : absent;
-      for (std::uint32_t u = 0; u < kTableSide; ++u) t[kTableSide + u] = u < ns ? second_pair_[s0 + u] : absent;
+      for (std::uint32_t u = 0; u < kTableSide; ++u) t[u] = kRecordBytes * (u < nf ? f0 + u : absent);
+      for (std::uint32_t u = 0; u < kTableSide; ++u)
+        t[kTableSide + u] = kRecordBytes * (u < ns ? second_pair_[s0 + u] : absent);
       sum_overflow_[i] = nf > kTableSide || ns > kTableSide;
     }
   });

@@ -207,8 +207,10 @@ class Engine {
   [[nodiscard]] const std::vector<std::uint32_t>& second_start() const { return second_start_; }
   [[nodiscard]] const std::vector<std::uint32_t>& second_pair() const { return second_pair_; }
   // The same, as a table of kTable entries per slot: its first four pairs as first disk, then
-  // its first four as second disk, absent entries the index np (pf[np] is a zero record); and
-  // a flag per slot with more than four pairs on a side (the rest are in the lists above).
+  // its first four as second disk, absent entries the pair np (pf[np] is a zero record), each
+  // entry the byte offset of the pair's 32-byte record (kRecordBytes times its index); and a
+  // flag per slot with more than four pairs on a side (the rest are in the lists above).
+  static constexpr std::uint32_t kRecordBytes = 32;
   static constexpr std::uint32_t kTableSide = 4;          // pairs per side in the table
   static constexpr std::size_t kTable = 2 * kTableSide;
   [[nodiscard]] const std::vector<std::uint32_t>& sum_table() const { return sum_table_; }
