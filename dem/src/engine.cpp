@@ -111,9 +111,9 @@ template <class T>
 }
 
 // Disk i's contact sums from its pairs' shares (k.q, k.qzz): the table's eight entries, at
-// share slots 32 u[0..7] (bytes; the zero share where absent), in the table's tree, then its other pairs
-// (first side, then second) in pair order, pair p at slot(p). K: SumKernel (the list's shares,
-// slot the identity) or RingSums (the ring's).
+// byte offsets u[0..7] (32 times each share's slot; the zero share where absent), in the
+// table's tree, then its other pairs (first side, then second) in pair order, pair p at share
+// slot slot(p). K: SumKernel (the list's shares, slot the identity) or RingSums (the ring's).
 template <class K, class Slot>
 [[gnu::always_inline]] inline void disk_contact_sum(const K& k, const std::uint32_t* __restrict u, std::size_t i,
                                                     Slot slot) {
