@@ -121,6 +121,7 @@ template <class K, class Slot>
   const double* __restrict qzz = k.qzz;
   // u: byte offsets of 32-byte shares (the table's, Engine::sum_table); a share's zz (8 bytes)
   // at a quarter of its offset
+  static_assert(Engine::kRecordBytes == 4 * sizeof(double), "zz's offset is a quarter of the share's");
   const auto Z = [](std::uint32_t off) { return off >> 2; };
   V4 a = ((*at_bytes(q, u[0]) + *at_bytes(q, u[1])) + (*at_bytes(q, u[2]) + *at_bytes(q, u[3]))) +
          ((*at_bytes(q, u[4]) + *at_bytes(q, u[5])) + (*at_bytes(q, u[6]) + *at_bytes(q, u[7])));
@@ -167,10 +168,11 @@ GW_CLONES void ring_sums(RingSums& rs, std::size_t done) {
   std::size_t i = rs.next;
   for (; i < rs.end && rs.first_start[i + 1] <= done; ++i) {
     // The eight entries' ring slots at once, as byte offsets like the table's (an absent
-    // entry: the zero share); 32 ((p - base) & mask) = (32 p - 32 base) & 32 mask.
+    // entry: the zero share); with B = kRecordBytes, B ((p - base) & mask) = (B p - B base) & B mask.
+    constexpr std::uint32_t B = Engine::kRecordBytes;
     U8 tv;
     __builtin_memcpy(&tv, rs.table + Engine::kTable * i, sizeof tv);
-    const U8 uv = tv == 32 * np ? U8{} + 32 * zero : (tv - 32 * base) & (32 * mask);
+    const U8 uv = tv == B * np ? U8{} + B * zero : (tv - B * base) & (B * mask);
     std::uint32_t u[Engine::kTable];
     __builtin_memcpy(u, &uv, sizeof u);
     disk_contact_sum(rs, u, i, slot);
