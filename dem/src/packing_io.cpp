@@ -1,7 +1,6 @@
 #include "granwave/dem/packing_io.hpp"
 
 #include <cstdio>
-
 #include <cstring>
 #include <fstream>
 #include <map>
