@@ -6,3 +6,9 @@ target_link_libraries(bench_fit PRIVATE granwave::core granwave::continuum granw
 add_executable(bench_dem bench_dem.cpp)
 target_link_libraries(bench_dem PRIVATE granwave::dem benchmark::benchmark)
 target_compile_definitions(bench_dem PRIVATE GRANWAVE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# Whole runs of granwave and LAMMPS side by side (each a process; bench/dem_vs_lammps.sh runs it).
+add_executable(bench_vs_lammps bench_vs_lammps.cpp)
+target_link_libraries(bench_vs_lammps PRIVATE benchmark::benchmark)
+target_compile_definitions(bench_vs_lammps PRIVATE GRANWAVE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                                                   GRANWAVE_BINARY="$<TARGET_FILE:granwave>")
+add_dependencies(bench_vs_lammps granwave)

@@ -2,7 +2,9 @@
 # granwave vs LAMMPS on the same driven packings (the shared deck in ../shared/anchors/lammps),
 # alternating, 1 and 2 threads/ranks, at 10,000 and 40,000 disks; prints particle-steps per
 # second and the ratios, and records them in bench/results/dem-vs-lammps-<date>.csv, with a
-# summary (LAMMPS' rates, best-against-best and run-by-run ratios) beside it.
+# summary (LAMMPS' rates, best-against-best and run-by-run ratios) beside it. The runs are
+# Google Benchmark's (build/release/bench/bench_vs_lammps, whose JSON is kept as
+# bench/results/dem-vs-lammps-<date>.json); this script builds it, runs it and tabulates.
 # Installs what it needs first (scripts/install-deps.sh --bench: Debian's lammps, MPI). REPS=2
 # by default.
 set -euo pipefail
@@ -16,37 +18,30 @@ reps=${REPS:-2}
 pin_cpu=${PIN_CPU-0}
 pin1=""
 [ -n "$pin_cpu" ] && command -v taskset > /dev/null && pin1="taskset -c $pin_cpu"
-cmake --preset release > /dev/null && cmake --build --preset release --target granwave > /dev/null
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-cp "$deck"/run_driven.in "$deck"/params.in "$work"/ && mkdir -p "$work/data" && cp "$deck"/data/packed_N*.data "$work/data/"
+cmake --preset release > /dev/null && cmake --build --preset release --target granwave bench_vs_lammps > /dev/null
 out=bench/results/dem-vs-lammps-$(date +%Y%m%d).csv
 [ -e "$out" ] && out=bench/results/dem-vs-lammps-$(date +%Y%m%d-%H%M).csv  # a second run that day
 mkdir -p bench/results
+# The runs themselves: Google Benchmark (bench/bench_vs_lammps.cpp), whole runs of each code
+# as a process of its own, alternating (for each size and worker count, each repeat a LAMMPS
+# run and then a granwave run); its JSON beside the CSV, which is made from it.
+gbjson=${out%.csv}.json
+./build/release/bench/bench_vs_lammps --reps "$reps" --deck "$deck" --pin-cpu "${pin_cpu:--1}" \
+  --benchmark_out="$gbjson" --benchmark_out_format=json
 {
-  echo "# command: bench/dem_vs_lammps.sh (REPS=$reps, one-worker runs pinned: ${pin1:-no}); revision $(git describe --always --dirty)"
+  echo "# command: bench/dem_vs_lammps.sh (REPS=$reps, one-worker runs pinned: ${pin1:-no}; Google Benchmark bench_vs_lammps, $gbjson); revision $(git describe --always --dirty)"
   echo "# machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(free -g | awk '/Mem/{print $2}') GiB; LAMMPS $(dpkg-query -W -f='${Version}' lammps 2>/dev/null)"
   echo "code,particles,workers,repeat,steps,wall_seconds,particle_steps_per_second"
-} > "$out"
-for cfg in "10000 125 5000" "40000 250 2000"; do
-  set -- $cfg
-  N=$1 L=$2 S=$3
-  for w in 1 2; do
-    for r in $(seq "$reps"); do
-      if [ "$w" -eq 1 ]; then
-        (cd "$work" && OMP_NUM_THREADS=1 $pin1 lmp -in run_driven.in -var N $N -var L $L -var nsteps $S -log log.$N.$w.$r -screen none)
-      else
-        (cd "$work" && OMP_NUM_THREADS=1 mpirun --allow-run-as-root --oversubscribe -np 2 lmp -in run_driven.in -var N $N -var L $L -var nsteps $S -log log.$N.$w.$r -screen none)
-      fi
-      loop=$(grep -m1 "^Loop time" "$work/log.$N.$w.$r" | awk '{print $4}')
-      echo "lammps,$N,$w,$r,$S,$loop,$(awk -v n=$N -v s=$S -v t=$loop 'BEGIN{printf "%.4g", n*s/t}')" >> "$out"
-      pin=""; [ "$w" -eq 1 ] && pin=$pin1
-      j=$($pin ./build/release/granwave dem bench/lammps_N$N.toml --out "$work/gw" --packing "$work/data/packed_N$N.data" --steps $S --threads $w --json 2>/dev/null)
-      t=$(echo "$j" | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['wall_seconds'])")
-      echo "granwave,$N,$w,$r,$S,$t,$(awk -v n=$N -v s=$S -v t=$t 'BEGIN{printf "%.4g", n*s/t}')" >> "$out"
-    done
-  done
-done
+  /usr/bin/python3 - "$gbjson" <<'PY'
+import json, sys
+for b in json.load(open(sys.argv[1]))["benchmarks"]:
+    if b.get("error_occurred"):
+        sys.exit(f"bench_vs_lammps: {b['name']}: {b.get('error_message')}")
+    code, n, w, r = (f.split(":")[-1] for f in b["run_name"].split("/")[:4])
+    print(f"{code},{n},{w},{r},{int(b['steps'])},{b['real_time']:.9g},{b['particle_steps_per_s']:.4g}")
+PY
+} > "$out.part"
+mv "$out.part" "$out"  # a failed run leaves no table behind
 cat "$out"
 # The summary beside the CSV (bench/results/dem-vs-lammps-summary-<stamp>.txt), LAMMPS' own
 # rates first: on this shared machine they are the record of how loaded it was.
