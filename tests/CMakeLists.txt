@@ -50,3 +50,10 @@ set_tests_properties(validation.quick_case PROPERTIES LABELS "validation" TIMEOU
 add_test(NAME cli.run_end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
 set_tests_properties(cli.run_end_to_end PROPERTIES LABELS "cli" TIMEOUT 300)
+
+# The speed tables of README.md and docs/results.md are those of the recorded runs
+# (bench/results/dem-vs-lammps-*.csv, bench/speed_table.py).
+add_test(NAME docs.speed_tables_current
+  COMMAND bash -c "python3 bench/speed_table.py --check docs/results.md && python3 bench/speed_table.py --last 4 --check README.md"
+  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+set_tests_properties(docs.speed_tables_current PROPERTIES LABELS "docs" TIMEOUT 60)

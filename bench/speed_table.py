@@ -1,0 +1,144 @@
+#!/usr/bin/env python3
+"""The side-by-side runs with LAMMPS as one Markdown table, from their records.
+
+Reads every bench/results/dem-vs-lammps-<stamp>.csv that bench/dem_vs_lammps.sh wrote (the
+same columns since the first), in time order, with the notes of
+bench/results/dem-vs-lammps-notes.tsv (stamp, tab, what changed or how loaded the machine was; REPS
+where it was not 3),
+and prints one row per run: LAMMPS' own one-rank range at 40,000 disks (the record of how
+loaded the machine was), the medians of the run-by-run ratios granwave / LAMMPS on one
+worker (each granwave run against the LAMMPS run just before it, as the script's summary
+computes them; on two workers at 40,000 disks too), granwave's best one- and two-thread rates
+at 40,000 disks and their ratio.
+
+    python3 bench/speed_table.py [--since STAMP] [--last K]
+
+docs/results.md holds its output between the markers <!-- speed-table:begin --> and
+<!-- speed-table:end --> (the README the last four rows); `--update FILE` rewrites that part
+of FILE in place, `--check FILE` exits 1 if that part is not what --update would write (a
+test: tests/CMakeLists.txt, docs.speed_tables_current).
+"""
+import argparse
+import csv
+import glob
+import os
+import re
+import statistics
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+RESULTS = os.path.join(HERE, "results")
+STAMP = re.compile(r"dem-vs-lammps-(\d{8})(?:-(\d{4}))?\.csv$")
+BEGIN, END = "<!-- speed-table:begin -->", "<!-- speed-table:end -->"
+
+
+def runs():
+    found = []
+    for path in glob.glob(os.path.join(RESULTS, "dem-vs-lammps-*.csv")):
+        m = STAMP.search(os.path.basename(path))
+        if not m:  # the named one-off runs (-rebuild, -event-kick, ...) are not in the series
+            continue
+        day, hhmm = m.group(1), m.group(2)
+        stamp = day + ("-" + hhmm if hhmm else "")
+        found.append(((day, hhmm or ""), stamp, path))
+    return [(stamp, path) for _, stamp, path in sorted(found)]
+
+
+def read(path):
+    rows, revision = [], ""
+    with open(path) as f:
+        for line in f:
+            if line.startswith("#") and "revision" in line:
+                revision = line.rsplit("revision", 1)[1].strip()
+    for r in csv.reader(open(path)):
+        if r and r[0] in ("granwave", "lammps"):
+            code, n, w, rep, _steps, _t, ps = r
+            rows.append((code, int(n), int(w), int(rep), float(ps)))
+    return revision, rows
+
+
+def median_ratio(rows, n, w):
+    by = {(c, rep): ps for c, nn, ww, rep, ps in rows if nn == n and ww == w}
+    ratios = [by[("granwave", rep)] / by[("lammps", rep)] for (c, rep) in by if c == "lammps" and ("granwave", rep) in by]
+    return statistics.median(ratios) if ratios else None
+
+
+def best(rows, code, n, w):
+    v = [ps for c, nn, ww, _, ps in rows if c == code and nn == n and ww == w]
+    return max(v) if v else None
+
+
+def reps_note(rows):
+    reps = max(rep for *_, rep, _ in rows)
+    return "" if reps == 3 else f"REPS={reps}"
+
+
+def notes():
+    path = os.path.join(RESULTS, "dem-vs-lammps-notes.tsv")
+    out = {}
+    if os.path.exists(path):
+        for line in open(path):
+            if line.strip() and not line.startswith("#"):
+                stamp, _, text = line.rstrip("\n").partition("\t")
+                out[stamp] = text
+    return out
+
+
+def fmt(x, spec):
+    return "–" if x is None else format(x, spec)
+
+
+def table(since=None, last=None):
+    note = notes()
+    selected = [(s, p) for s, p in runs() if since is None or s >= since]
+    if last:
+        selected = selected[-last:]
+    lines = [
+        "| run | revision | LAMMPS 1 rank, 40,000 [1e6/s] | 1 thread / 1 rank, 10,000 | 1 thread / 1 rank, 40,000 "
+        "| 2 threads / 2 ranks, 40,000 | granwave 1 thread, 40,000 [1e7/s] | granwave 2 threads, 40,000 [1e7/s] "
+        "| 2 threads / 1, 40,000 | notes |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for stamp, path in selected:
+        rev, rows = read(path)
+        lam = sorted(ps for c, n, w, _, ps in rows if c == "lammps" and n == 40000 and w == 1)
+        g1, g2 = best(rows, "granwave", 40000, 1), best(rows, "granwave", 40000, 2)
+        lines.append(
+            f"| `{stamp}` | `{rev}` | {lam[0] / 1e6:.2f}–{lam[-1] / 1e6:.2f} | {fmt(median_ratio(rows, 10000, 1), '.2f')}× "
+            f"| {fmt(median_ratio(rows, 40000, 1), '.2f')}× | {fmt(median_ratio(rows, 40000, 2), '.2f')}× "
+            f"| {fmt(g1 and g1 / 1e7, '.2f')} | {fmt(g2 and g2 / 1e7, '.2f')} "
+            f"| {fmt(g1 and g2 and g2 / g1, '.2f')}× | {'; '.join(t for t in (reps_note(rows), note.get(stamp, '')) if t)} |"
+        )
+    return "\n".join(lines)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--since", help="the first run's stamp, e.g. 20261216-1507")
+    ap.add_argument("--last", type=int, help="only the last K runs")
+    ap.add_argument("--update", metavar="FILE", help="rewrite FILE's part between the markers")
+    ap.add_argument("--check", metavar="FILE", help="exit 1 unless FILE's part between the markers is current")
+    a = ap.parse_args()
+    t = table(a.since, a.last)
+    path = a.update or a.check
+    if not path:
+        print(t)
+        return
+    text = open(path).read()
+    if BEGIN not in text or END not in text:
+        sys.exit(f"speed_table.py: {path} has no {BEGIN} ... {END} part")
+    head, rest = text.split(BEGIN, 1)
+    old, tail = rest.split(END, 1)
+    if a.check:
+        if old != "\n" + t + "\n":
+            opts = "".join(f" --{k} {v}" for k, v in (("since", a.since), ("last", a.last)) if v)
+            sys.exit(f"speed_table.py: {path}'s table is not that of bench/results/dem-vs-lammps-*.csv; "
+                     f"update it with: python3 bench/speed_table.py{opts} --update {path}")
+        return
+    with open(path + ".part", "w") as f:  # then renamed: no half-written file
+        f.write(head + BEGIN + "\n" + t + "\n" + END + tail)
+    os.replace(path + ".part", path)
+
+
+if __name__ == "__main__":
+    main()
