@@ -40,6 +40,19 @@ target_link_libraries(granwave_lammps_tests PRIVATE granwave::dem GTest::gtest G
 target_compile_definitions(granwave_lammps_tests PRIVATE GRANWAVE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_test(NAME lammps.driven_energies COMMAND granwave_lammps_tests)
 set_tests_properties(lammps.driven_energies PROPERTIES LABELS "lammps" TIMEOUT 600)
+# Opt-in too: the side-by-side benchmark program runs both codes and records both (one pair of
+# one-worker runs at 10,000 disks, ~10 s).
+if(GRANWAVE_BUILD_BENCHMARKS)
+  add_test(NAME lammps.bench_vs_lammps_records_both
+    COMMAND bash -c "out=$(mktemp) && trap 'rm -f $out' EXIT && \
+$<TARGET_FILE:bench_vs_lammps> --reps 1 --benchmark_filter=N:10000/workers:1/ \
+  --benchmark_out=$out --benchmark_out_format=json > /dev/null && \
+python3 -c \"import json,sys; b=json.load(open(sys.argv[1]))['benchmarks']; \
+codes=sorted(x['run_name'].split('/')[0] for x in b if x.get('particle_steps_per_s', 0) > 1e6 and not x.get('error_occurred')); \
+sys.exit(0 if codes == ['granwave','lammps'] else 'expected one granwave and one LAMMPS run, got %s' % codes)\" $out"
+    WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  set_tests_properties(lammps.bench_vs_lammps_records_both PROPERTIES LABELS "lammps" TIMEOUT 300)
+endif()
 
 # Opt-in: the quick case end to end (prepare, dem, analyse, fit) in under 3 minutes.
 add_test(NAME validation.quick_case
