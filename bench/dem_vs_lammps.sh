@@ -76,3 +76,7 @@ for n in (10000, 40000):
     g1, g2 = best.get(("granwave", n, 1)), best.get(("granwave", n, 2))
     if g1 and g2: print(f"  N={n:6d}: granwave 2 threads / 1 thread = {g2/g1:.2f}")
 PY
+# The tables of docs/results.md (every run) and the README (the last four) are made from the
+# CSVs (bench/speed_table.py; a test checks they are current).
+python3 bench/speed_table.py --update docs/results.md && python3 bench/speed_table.py --last 4 --update README.md &&
+  echo "updated the speed tables of docs/results.md and README.md (a note for the run: bench/results/dem-vs-lammps-notes.tsv)"

@@ -112,6 +112,24 @@ def table(since=None, last=None):
     return "\n".join(lines)
 
 
+def write_part(path, text, check, begin=BEGIN, end=END, how="python3 bench/speed_table.py"):
+    """FILE's part between the markers: rewritten with text (to a temporary file, then
+    renamed: nothing half-written), or with check, exit 1 unless it is text already."""
+    whole = open(path).read()
+    if begin not in whole or end not in whole:
+        sys.exit(f"{how.split()[-1]}: {path} has no {begin} ... {end} part")
+    head, rest = whole.split(begin, 1)
+    old, tail = rest.split(end, 1)
+    if check:
+        if old != "\n" + text + "\n":
+            sys.exit(f"{how.split()[-1]}: {path}'s table is not that of the records in bench/results/; "
+                     f"update it with: {how} --update {path}")
+        return
+    with open(path + ".part", "w") as f:
+        f.write(head + begin + "\n" + text + "\n" + end + tail)
+    os.replace(path + ".part", path)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--since", help="the first run's stamp, e.g. 20261216-1507")
@@ -120,25 +138,11 @@ def main():
     ap.add_argument("--check", metavar="FILE", help="exit 1 unless FILE's part between the markers is current")
     a = ap.parse_args()
     t = table(a.since, a.last)
-    path = a.update or a.check
-    if not path:
+    if not (a.update or a.check):
         print(t)
         return
-    text = open(path).read()
-    if BEGIN not in text or END not in text:
-        sys.exit(f"speed_table.py: {path} has no {BEGIN} ... {END} part")
-    head, rest = text.split(BEGIN, 1)
-    old, tail = rest.split(END, 1)
-    if a.check:
-        if old != "\n" + t + "\n":
-            opts = "".join(f" --{k} {v}" for k, v in (("since", a.since), ("last", a.last)) if v)
-            sys.exit(f"speed_table.py: {path}'s table is not that of bench/results/dem-vs-lammps-*.csv; "
-                     f"update it with: python3 bench/speed_table.py{opts} --update {path}")
-        return
-    with open(path + ".part", "w") as f:  # then renamed: no half-written file
-        f.write(head + BEGIN + "\n" + t + "\n" + END + tail)
-    os.replace(path + ".part", path)
-
+    opts = "".join(f" --{k} {v}" for k, v in (("since", a.since), ("last", a.last)) if v)
+    write_part(a.update or a.check, t, bool(a.check), how="python3 bench/speed_table.py" + opts)
 
 if __name__ == "__main__":
     main()

@@ -65,8 +65,8 @@ add_test(NAME cli.run_end_to_end
 set_tests_properties(cli.run_end_to_end PROPERTIES LABELS "cli" TIMEOUT 300)
 
 # The speed tables of README.md and docs/results.md are those of the recorded runs
-# (bench/results/dem-vs-lammps-*.csv, bench/speed_table.py).
+# (bench/results/dem-vs-lammps-*.csv, bench/speed_table.py; letter-fig3-run-*/, bench/letter_table.py).
 add_test(NAME docs.speed_tables_current
-  COMMAND bash -c "python3 bench/speed_table.py --check docs/results.md && python3 bench/speed_table.py --last 4 --check README.md"
+  COMMAND bash -c "python3 bench/speed_table.py --check docs/results.md && python3 bench/speed_table.py --last 4 --check README.md && python3 bench/letter_table.py --check docs/results.md"
   WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
 set_tests_properties(docs.speed_tables_current PROPERTIES LABELS "docs" TIMEOUT 60)
