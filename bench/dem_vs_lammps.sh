@@ -26,6 +26,8 @@ mkdir -p bench/results
 # as a process of its own, alternating (for each size and worker count, each repeat a LAMMPS
 # run and then a granwave run); its JSON beside the CSV, which is made from it.
 gbjson=${out%.csv}.json
+done=0  # until the CSV is in place, a failed or interrupted run leaves none of its files behind
+trap '[ "$done" = 1 ] || rm -f "$gbjson" "$out.part"' EXIT
 ./build/release/bench/bench_vs_lammps --reps "$reps" --deck "$deck" --pin-cpu "${pin_cpu:--1}" \
   --benchmark_out="$gbjson" --benchmark_out_format=json
 {
@@ -41,7 +43,7 @@ for b in json.load(open(sys.argv[1]))["benchmarks"]:
     print(f"{code},{n},{w},{r},{int(b['steps'])},{b['real_time']:.9g},{b['particle_steps_per_s']:.4g}")
 PY
 } > "$out.part"
-mv "$out.part" "$out"  # a failed run leaves no table behind
+mv "$out.part" "$out" && done=1
 cat "$out"
 # The summary beside the CSV (bench/results/dem-vs-lammps-summary-<stamp>.txt), LAMMPS' own
 # rates first: on this shared machine they are the record of how loaded it was.
