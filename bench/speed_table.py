@@ -47,10 +47,11 @@ def runs():
 def read(path):
     rows, revision = [], ""
     with open(path) as f:
-        for line in f:
-            if line.startswith("#") and "revision" in line:
-                revision = line.rsplit("revision", 1)[1].strip()
-    for r in csv.reader(open(path)):
+        lines = f.read().splitlines()
+    for line in lines:
+        if line.startswith("#") and "revision" in line:
+            revision = line.rsplit("revision", 1)[1].strip()
+    for r in csv.reader(lines):
         if r and r[0] in ("granwave", "lammps"):
             code, n, w, rep, _steps, _t, ps = r
             rows.append((code, int(n), int(w), int(rep), float(ps)))
