@@ -484,6 +484,13 @@ template <class T>
   vh = v + a;
   vp = vh + a;
 }
+// The full-step velocity v from the half-step one vh and the force F: vh + h_end F im (T and
+// the result by reference as for half_kick; the sums' vector path and its scalar tail share it,
+// so their lanes do the same operations).
+template <class T>
+[[gnu::always_inline]] inline void full_kick(const T& vh, const T& F, const T& im, double h_end, T& v) {
+  v = vh + h_end * F * im;
+}
 inline double next_half_kick(double v, double F, double im, double h, double& vh, double& vp) {
   double a;
   half_kick(v, F, im, h, vh, vp, a);
@@ -612,9 +619,10 @@ template <bool kFull, bool kKin>
       load4(vxh + i, hx);
       load4(vzh + i, hz);
       load4(wh + i, hw);
-      const V4 fvx = hx + h_end * sx * imi;
-      const V4 fvz = hz + h_end * sz * imi;
-      const V4 fw = hw + h_end * st * iii;
+      V4 fvx, fvz, fw;
+      full_kick(hx, sx, imi, h_end, fvx);
+      full_kick(hz, sz, imi, h_end, fvz);
+      full_kick(hw, st, iii, h_end, fw);
       if constexpr (kFull) {
         store4(vx + i, fvx);
         store4(vz + i, fvz);
@@ -654,9 +662,10 @@ template <bool kFull, bool kKin>
       // v_n = v_{n-1/2} + (h_end F) / m (walls: inv_mass = 0, their velocities set by place_walls);
       // then v_{n+1/2} = v_n + a and the prediction v_{n+1/2} + a, a = (h F) / m: the same
       // operations, in the same order, as two separate kicks.
-      const double fvx = vxh[i] + h_end * sx * im[i];
-      const double fvz = vzh[i] + h_end * sz * im[i];
-      const double fw = wh[i] + h_end * st * ii[i];
+      double fvx, fvz, fw;
+      full_kick(vxh[i], sx, im[i], h_end, fvx);
+      full_kick(vzh[i], sz, im[i], h_end, fvz);
+      full_kick(wh[i], st, ii[i], h_end, fw);
       if constexpr (kFull) {
         vx[i] = fvx;
         vz[i] = fvz;
