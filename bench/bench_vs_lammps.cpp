@@ -131,6 +131,15 @@ void run_granwave(benchmark::State& state, Size s, int workers) {
   std::exit(2);
 }
 
+// A flag's whole value as an integer >= least, or the usage message naming flag, value and rule.
+int integer_flag(const std::string& flag, const char* value, int least) {
+  char* end = nullptr;
+  const long v = std::strtol(value, &end, 10);
+  if (end == value || *end != '\0' || v < least || v > 1'000'000)
+    usage(flag + " " + value + ": must be a whole number >= " + std::to_string(least));
+  return static_cast<int>(v);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -145,14 +154,13 @@ int main(int argc, char** argv) {
     const bool has_value = a + 1 < argc;
     if ((f == "--reps" || f == "--deck" || f == "--granwave" || f == "--pin-cpu") && !has_value) usage(f + " needs a value");
     if (f == "--reps") {
-      reps = std::atoi(argv[++a]);
-      if (reps < 1) usage("--reps " + std::string(argv[a]) + ": must be a whole number >= 1");
+      reps = integer_flag(f, argv[++a], 1);
     } else if (f == "--deck") {
       setup.deck = argv[++a];
     } else if (f == "--granwave") {
       setup.granwave = argv[++a];
     } else if (f == "--pin-cpu") {
-      setup.pin_cpu = std::atoi(argv[++a]);
+      setup.pin_cpu = integer_flag(f, argv[++a], -1);  // -1: no pinning
     } else {
       rest.push_back(argv[a]);
     }
