@@ -11,12 +11,18 @@
 // for each size, for one worker and two, each repeat a LAMMPS run and then a granwave run, so
 // each pair saw the same machine. One-worker runs of both codes are pinned to one CPU
 // (--pin-cpu, default 0; -1 for none): this VM's two vCPUs differ by up to 30-50 % at times.
+// So each one-worker repeat also runs granwave pinned to another CPU (--other-cpu, default the
+// first other CPU this process may run on; -1 for none), recorded as "granwave_other_cpu":
+// two threads against the sum of the two CPUs' one-thread rates tells the code's parallel
+// efficiency from a difference between the CPUs, which two threads against one cannot.
 //
-//   bench_vs_lammps [--reps R] [--deck DIR] [--granwave PATH] [--pin-cpu C] [benchmark flags]
+//   bench_vs_lammps [--reps R] [--deck DIR] [--granwave PATH] [--pin-cpu C] [--other-cpu C]
+//                   [benchmark flags]
 //
 // Every run's time is the benchmark's manual time (UseManualTime, one iteration), so the
 // JSON reporter (--benchmark_out=FILE --benchmark_out_format=json) records each run.
 #include <benchmark/benchmark.h>
+#include <sched.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -34,6 +40,7 @@ namespace {
 struct Setup {
   fs::path deck, granwave, source, work;
   int pin_cpu = 0;
+  int other_cpu = -1;  // -1: no run on another CPU
   bool taskset = false;
 };
 Setup setup;
@@ -61,8 +68,24 @@ bool on_path(const std::string& program) {
   return capture("command -v " + program + " 2>/dev/null", out) == 0 && !out.empty();
 }
 
-std::string pin(int workers) {
-  return workers == 1 && setup.taskset && setup.pin_cpu >= 0 ? "taskset -c " + std::to_string(setup.pin_cpu) + " " : "";
+std::string pin(int workers, int cpu = setup.pin_cpu) {
+  return workers == 1 && setup.taskset && cpu >= 0 ? "taskset -c " + std::to_string(cpu) + " " : "";
+}
+
+// The first CPU this process may run on other than `not_this`, or -1.
+int first_other_cpu(int not_this) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof set, &set) != 0) return -1;
+  for (int c = 0; c < CPU_SETSIZE; ++c)
+    if (c != not_this && CPU_ISSET(c, &set)) return c;
+  return -1;
+}
+
+bool may_run_on(int cpu) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  return cpu >= 0 && cpu < CPU_SETSIZE && sched_getaffinity(0, sizeof set, &set) == 0 && CPU_ISSET(cpu, &set);
 }
 
 // LAMMPS' loop time [s] from its log ("Loop time of T on P procs for S steps with N atoms"),
@@ -108,9 +131,9 @@ void run_lammps(benchmark::State& state, Size s, int workers, int repeat) {
   }
 }
 
-void run_granwave(benchmark::State& state, Size s, int workers) {
+void run_granwave(benchmark::State& state, Size s, int workers, int cpu = setup.pin_cpu) {
   const std::string n = std::to_string(s.n);
-  const std::string cmd = pin(workers) + quote(setup.granwave) + " dem " + quote(setup.source / "bench" / ("lammps_N" + n + ".toml")) +
+  const std::string cmd = pin(workers, cpu) + quote(setup.granwave) + " dem " + quote(setup.source / "bench" / ("lammps_N" + n + ".toml")) +
                           " --out " + quote(setup.work / "gw") + " --packing " + quote(setup.work / "data" / ("packed_N" + n + ".data")) +
                           " --steps " + std::to_string(s.steps) + " --threads " + std::to_string(workers) + " --json 2>/dev/null";
   for (auto _ : state) {
@@ -127,7 +150,7 @@ void run_granwave(benchmark::State& state, Size s, int workers) {
 
 [[noreturn]] void usage(const std::string& why) {
   std::cerr << "bench_vs_lammps: " << why
-            << "\nusage: bench_vs_lammps [--reps R] [--deck DIR] [--granwave PATH] [--pin-cpu C] [benchmark flags]\n";
+            << "\nusage: bench_vs_lammps [--reps R] [--deck DIR] [--granwave PATH] [--pin-cpu C] [--other-cpu C] [benchmark flags]\n";
   std::exit(2);
 }
 
@@ -144,6 +167,7 @@ int integer_flag(const std::string& flag, const char* value, int least) {
 
 int main(int argc, char** argv) {
   int reps = 2;
+  bool other_given = false;
   setup.source = GRANWAVE_SOURCE_DIR;
   setup.deck = setup.source / ".." / "shared" / "anchors" / "lammps";
   setup.granwave = GRANWAVE_BINARY;
@@ -152,7 +176,8 @@ int main(int argc, char** argv) {
   for (int a = 1; a < argc; ++a) {
     const std::string f = argv[a];
     const bool has_value = a + 1 < argc;
-    if ((f == "--reps" || f == "--deck" || f == "--granwave" || f == "--pin-cpu") && !has_value) usage(f + " needs a value");
+    if ((f == "--reps" || f == "--deck" || f == "--granwave" || f == "--pin-cpu" || f == "--other-cpu") && !has_value)
+      usage(f + " needs a value");
     if (f == "--reps") {
       reps = integer_flag(f, argv[++a], 1);
     } else if (f == "--deck") {
@@ -161,6 +186,9 @@ int main(int argc, char** argv) {
       setup.granwave = argv[++a];
     } else if (f == "--pin-cpu") {
       setup.pin_cpu = integer_flag(f, argv[++a], -1);  // -1: no pinning
+    } else if (f == "--other-cpu") {
+      setup.other_cpu = integer_flag(f, argv[++a], -1);  // -1: none
+      other_given = true;
     } else {
       rest.push_back(argv[a]);
     }
@@ -170,6 +198,15 @@ int main(int argc, char** argv) {
   if (!fs::exists(setup.granwave)) usage("no granwave program at " + setup.granwave.string() + " (--granwave PATH)");
   if (!on_path("lmp") || !on_path("mpirun")) usage("lmp or mpirun is not installed: bash scripts/install-deps.sh --bench");
   setup.taskset = on_path("taskset");
+  if (!other_given) setup.other_cpu = setup.taskset && setup.pin_cpu >= 0 ? first_other_cpu(setup.pin_cpu) : -1;
+  if (setup.other_cpu >= 0) {
+    if (!setup.taskset || setup.pin_cpu < 0) usage("--other-cpu needs the one-worker runs pinned (--pin-cpu C and taskset)");
+    if (setup.other_cpu == setup.pin_cpu) usage("--other-cpu " + std::to_string(setup.other_cpu) + ": must differ from --pin-cpu");
+    if (!may_run_on(setup.other_cpu))
+      usage("--other-cpu " + std::to_string(setup.other_cpu) + ": not a CPU this process may run on (see taskset -p $$)");
+  }
+  if (setup.pin_cpu >= 0 && setup.taskset && !may_run_on(setup.pin_cpu))
+    usage("--pin-cpu " + std::to_string(setup.pin_cpu) + ": not a CPU this process may run on (see taskset -p $$)");
 
   // A scratch copy of the deck (LAMMPS writes its logs beside it; granwave its run there).
   char tmpl[] = "/tmp/bench_vs_lammps.XXXXXX";
@@ -187,11 +224,16 @@ int main(int argc, char** argv) {
             ->UseManualTime()->Iterations(1)->Unit(benchmark::kSecond);
         benchmark::RegisterBenchmark(("granwave" + tail).c_str(), [s, w](benchmark::State& st) { run_granwave(st, s, w); })
             ->UseManualTime()->Iterations(1)->Unit(benchmark::kSecond);
+        if (w == 1 && setup.other_cpu >= 0)
+          benchmark::RegisterBenchmark(("granwave_other_cpu" + tail).c_str(),
+                                       [s](benchmark::State& st) { run_granwave(st, s, 1, setup.other_cpu); })
+              ->UseManualTime()->Iterations(1)->Unit(benchmark::kSecond);
       }
   int bargc = static_cast<int>(rest.size());
   benchmark::Initialize(&bargc, rest.data());
   if (benchmark::ReportUnrecognizedArguments(bargc, rest.data())) return 2;
   benchmark::AddCustomContext("one_worker_runs_pinned", setup.taskset && setup.pin_cpu >= 0 ? "cpu " + std::to_string(setup.pin_cpu) : "no");
+  benchmark::AddCustomContext("granwave_other_cpu_runs_pinned", setup.other_cpu >= 0 ? "cpu " + std::to_string(setup.other_cpu) : "none");
   benchmark::AddCustomContext("granwave", setup.granwave.string());
   benchmark::AddCustomContext("lammps_deck", fs::weakly_canonical(setup.deck).string());
   benchmark::RunSpecifiedBenchmarks();

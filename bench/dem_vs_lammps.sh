@@ -14,8 +14,11 @@ deck=${DECK:-../shared/anchors/lammps}
 reps=${REPS:-2}
 # One-worker runs of both codes on the same CPU (PIN_CPU, default 0; PIN_CPU= for none): this
 # VM's two vCPUs differ in speed by up to 30-50 % at times, and unpinned single-thread runs
-# landed on either.
+# landed on either. Each one-worker repeat also runs granwave on another CPU (OTHER_CPU,
+# default the program's choice: the first other CPU it may run on; OTHER_CPU=-1 for none),
+# so that two threads can be set against both CPUs' one-thread rates.
 pin_cpu=${PIN_CPU-0}
+other_cpu=${OTHER_CPU-}
 pin1=""
 [ -n "$pin_cpu" ] && command -v taskset > /dev/null && pin1="taskset -c $pin_cpu"
 cmake --preset release > /dev/null && cmake --build --preset release --target granwave bench_vs_lammps > /dev/null
@@ -29,9 +32,10 @@ gbjson=${out%.csv}.json
 done=0  # until the CSV is in place, a failed or interrupted run leaves none of its files behind
 trap '[ "$done" = 1 ] || rm -f "$gbjson" "$out.part"' EXIT
 ./build/release/bench/bench_vs_lammps --reps "$reps" --deck "$deck" --pin-cpu "${pin_cpu:--1}" \
-  --benchmark_out="$gbjson" --benchmark_out_format=json
+  ${other_cpu:+--other-cpu "$other_cpu"} --benchmark_out="$gbjson" --benchmark_out_format=json
+other=$(/usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["context"].get("granwave_other_cpu_runs_pinned", "none"))' "$gbjson")
 {
-  echo "# command: bench/dem_vs_lammps.sh (REPS=$reps, one-worker runs pinned: ${pin1:-no}; Google Benchmark bench_vs_lammps, $gbjson); revision $(git describe --always --dirty)"
+  echo "# command: bench/dem_vs_lammps.sh (REPS=$reps, one-worker runs pinned: ${pin1:-no}; granwave's one-thread runs also on: $other (granwave_other_cpu); Google Benchmark bench_vs_lammps, $gbjson); revision $(git describe --always --dirty)"
   echo "# machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(free -g | awk '/Mem/{print $2}') GiB; LAMMPS $(dpkg-query -W -f='${Version}' lammps 2>/dev/null)"
   echo "code,particles,workers,repeat,steps,wall_seconds,particle_steps_per_second"
   /usr/bin/python3 - "$gbjson" <<'PY'
@@ -51,7 +55,8 @@ summary=${out/dem-vs-lammps-/dem-vs-lammps-summary-}
 summary=${summary%.csv}.txt
 /usr/bin/python3 - "$out" <<'PY' | tee "$summary"
 import csv, sys
-rows = [r for r in csv.reader(open(sys.argv[1])) if r and r[0] in ("granwave", "lammps")]
+every = [r for r in csv.reader(open(sys.argv[1])) if r and not r[0].startswith("#") and r[0] != "code"]
+rows = [r for r in every if r[0] in ("granwave", "lammps")]
 best = {}
 for code, n, w, rep, s, t, ps in rows:
     k = (code, int(n), int(w)); best[k] = max(best.get(k, 0), float(ps))
@@ -77,6 +82,19 @@ for n in (10000, 40000):
             print(f"  N={n:6d} workers={w}: run-by-run ratios {', '.join(f'{x:.2f}' for x in ratios)}; median {med:.2f}")
     g1, g2 = best.get(("granwave", n, 1)), best.get(("granwave", n, 2))
     if g1 and g2: print(f"  N={n:6d}: granwave 2 threads / 1 thread = {g2/g1:.2f}")
+    # Two threads against the two CPUs' one-thread rates added (repeat by repeat): the code's
+    # parallel efficiency, whatever the CPUs' difference; 2 threads / 1 thread is twice it
+    # only when the CPUs are equally fast.
+    rate = lambda code, w: {int(r[3]): float(r[6]) for r in every if r[0] == code and int(r[1]) == n and int(r[2]) == w}
+    one, other, two = rate("granwave", 1), rate("granwave_other_cpu", 1), rate("granwave", 2)
+    if other:
+        print(f"  N={n:6d}: granwave 1 thread on the pinned CPU {min(one.values()):.3g} .. {max(one.values()):.3g}, "
+              f"on the other {min(other.values()):.3g} .. {max(other.values()):.3g}")
+        eff = sorted(two[r] / (one[r] + other[r]) for r in two if r in one and r in other)
+        if eff:
+            m = len(eff)
+            med = eff[m // 2] if m % 2 else 0.5 * (eff[m // 2 - 1] + eff[m // 2])
+            print(f"  N={n:6d}: granwave 2 threads / (1 thread on each CPU), run by run {', '.join(f'{x:.2f}' for x in eff)}; median {med:.2f}")
 PY
 # The tables of docs/results.md (every run) and the README (the last four) are made from the
 # CSVs (bench/speed_table.py; a test checks they are current).
