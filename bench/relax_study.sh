@@ -1,0 +1,83 @@
+#!/usr/bin/env bash
+# What a case's relaxation threshold does to its packing and its fits (docs/results.md, "The
+# relaxation threshold alone"): the case prepared with preparation.relax_ke at each of several
+# thresholds (the same compression; the relaxation checks the kinetic energy every 1,000 steps
+# of one deterministic trajectory, so the packings are that trajectory stopped at several
+# instants), then each packing driven with several Verlet skins (dem.skin_d: round-off
+# realisations of the same driven run). Writes
+# bench/results/<folder>-<case>-relax-study-<stamp>/ with each variant's case file, the
+# preparation's JSON, each driven run's log, run.json and fit.json, and table.md: per threshold
+# the relaxation steps, pressure and contacts, and c and D of the preferred E fit per skin
+# with their mean and standard deviation.
+#   bench/relax_study.sh [CASE] [THRESHOLDS] [SKINS]
+#       defaults: cases/letter/fig3.toml, "1e-3 1e-4 1e-5 1e-6", "0.25 0.4 0.5"; THREADS=2
+# fig3 with the defaults takes about an hour on two cores; cases/quick.toml a few minutes.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+case_file=${1:-cases/letter/fig3.toml}
+thresholds=${2:-1e-3 1e-4 1e-5 1e-6}
+skins=${3:-0.25 0.4 0.5}
+threads=${THREADS:-2}
+[ -f "$case_file" ] || { echo "bench/relax_study.sh: no case file $case_file" >&2; exit 2; }
+for v in $thresholds $skins; do
+  [[ $v =~ ^[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?$ ]] ||
+    { echo "bench/relax_study.sh: '$v' in THRESHOLDS or SKINS: must be a positive number" >&2; exit 2; }
+done
+cmake --preset release > /dev/null && cmake --build --preset release --target granwave > /dev/null
+bin=build/release/granwave
+name=$(basename "$(dirname "$(realpath "$case_file")")")-$(basename "$case_file" .toml)
+dest=bench/results/$name-relax-study-$(date +%Y%m%d-%H%M)
+work=$(mktemp -d)
+trap 'rm -rf "$work" "$dest.part"' EXIT  # a failed or interrupted study leaves nothing behind
+resolved=$work/case.toml
+"$bin" case "$case_file" > "$resolved"  # every key written out (exit 2 on a bad case)
+mkdir -p "$dest.part"
+# KEY in [SECTION] set to VALUE in a resolved case (which writes every key, once per section).
+set_key() {
+  awk -v sec="[$2]" -v key="$3" -v val="$4" '
+    /^\[/ { in_sec = ($1 == sec) }
+    in_sec && $1 == key { print key " = " val "  # (relax_study.sh)"; next }
+    { print }' "$1"
+}
+rev=$(git describe --always --dirty)
+for t in $thresholds; do
+  set_key "$resolved" preparation relax_ke "$t" > "$dest.part/relax$t.toml"
+  echo "bench/relax_study.sh: relax_ke = $t: preparing" >&2
+  "$bin" prepare "$dest.part/relax$t.toml" --out "$work/p$t" --threads "$threads" --json \
+    > "$dest.part/relax$t.prepare.json" 2> "$work/prepare.log" ||
+    { cat "$work/prepare.log" >&2; exit 1; }
+  for s in $skins; do
+    v=relax$t-skin$s
+    set_key "$dest.part/relax$t.toml" dem skin_d "$s" > "$dest.part/$v.toml"
+    echo "bench/relax_study.sh: relax_ke = $t, skin $s d: driving" >&2
+    { echo "# granwave run $dest/$v.toml --packing (relax$t's) --threads $threads --no-report; revision $rev"
+      "$bin" run "$dest.part/$v.toml" --packing "$work/p$t/packing.gwp" --out "$work/o" \
+        --threads "$threads" --no-report 2>&1; } > "$dest.part/$v.log" ||
+      { tail -5 "$dest.part/$v.log" >&2; exit 1; }
+    cp "$work/o/fit/fit.json" "$dest.part/$v.fit.json"
+    cp "$work/o/run.json" "$dest.part/$v.run.json"
+    rm -rf "$work/o"
+  done
+done
+/usr/bin/python3 - "$dest.part" "$thresholds" "$skins" > "$dest.part/table.md" <<'PY'
+import json, os, statistics, sys
+d, thresholds, skins = sys.argv[1], sys.argv[2].split(), sys.argv[3].split()
+print("| relax_ke | relaxation steps | pressure [m g/d] | contacts/disk | "
+      + " | ".join(f"c, D at skin {s} d" for s in skins) + " | c mean ± sd | D mean ± sd |")
+print("|---" * (6 + len(skins)) + "|")
+for t in thresholds:
+    p = json.load(open(os.path.join(d, f"relax{t}.prepare.json")))
+    cd = []
+    for s in skins:
+        e = json.load(open(os.path.join(d, f"relax{t}-skin{s}.fit.json")))["E"]
+        f = e[e["preferred"]]
+        cd.append((f["c"], f["D"]))
+    sd = lambda v: statistics.stdev(v) if len(v) > 1 else float("nan")
+    c, D = [a for a, _ in cd], [b for _, b in cd]
+    print(f"| {t} | {p['relaxation_steps']:,} | {p['pressure']:.3f} | {p['mean_contacts']:.4f} | "
+          + " | ".join(f"{a:.5f}, {b:.5f}" for a, b in cd)
+          + f" | {statistics.mean(c):.5f} ± {sd(c):.5f} | {statistics.mean(D):.5f} ± {sd(D):.5f} |")
+PY
+mv "$dest.part" "$dest"
+cat "$dest/table.md"
+echo "recorded in $dest"
