@@ -32,23 +32,27 @@ trap 'rm -rf "$work" "$dest.part"' EXIT  # a failed or interrupted study leaves 
 resolved=$work/case.toml
 "$bin" case "$case_file" > "$resolved"  # every key written out (exit 2 on a bad case)
 mkdir -p "$dest.part"
-# KEY in [SECTION] set to VALUE in a resolved case (which writes every key, once per section).
+# KEY in [SECTION] set to VALUE in a resolved case (which writes every key, once per section);
+# exit status 1 if the case has no such key.
 set_key() {
   awk -v sec="[$2]" -v key="$3" -v val="$4" '
     /^\[/ { in_sec = ($1 == sec) }
-    in_sec && $1 == key { print key " = " val "  # (relax_study.sh)"; next }
-    { print }' "$1"
+    in_sec && $1 == key { print key " = " val "  # (relax_study.sh)"; found = 1; next }
+    { print }
+    END { if (!found) exit 1 }' "$1"
 }
 rev=$(git describe --always --dirty)
 for t in $thresholds; do
-  set_key "$resolved" preparation relax_ke "$t" > "$dest.part/relax$t.toml"
+  set_key "$resolved" preparation relax_ke "$t" > "$dest.part/relax$t.toml" ||
+    { echo "bench/relax_study.sh: $case_file resolved has no preparation.relax_ke" >&2; exit 1; }
   echo "bench/relax_study.sh: relax_ke = $t: preparing" >&2
   "$bin" prepare "$dest.part/relax$t.toml" --out "$work/p$t" --threads "$threads" --json \
     > "$dest.part/relax$t.prepare.json" 2> "$work/prepare.log" ||
     { cat "$work/prepare.log" >&2; exit 1; }
   for s in $skins; do
     v=relax$t-skin$s
-    set_key "$dest.part/relax$t.toml" dem skin_d "$s" > "$dest.part/$v.toml"
+    set_key "$dest.part/relax$t.toml" dem skin_d "$s" > "$dest.part/$v.toml" ||
+      { echo "bench/relax_study.sh: $case_file resolved has no dem.skin_d" >&2; exit 1; }
     echo "bench/relax_study.sh: relax_ke = $t, skin $s d: driving" >&2
     { echo "# granwave run $dest/$v.toml --packing (relax$t's) --threads $threads --no-report; revision $rev"
       "$bin" run "$dest.part/$v.toml" --packing "$work/p$t/packing.gwp" --out "$work/o" \
