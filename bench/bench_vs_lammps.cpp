@@ -14,7 +14,11 @@
 // So each one-worker repeat also runs granwave pinned to another CPU (--other-cpu, default the
 // first other CPU this process may run on; -1 for none), recorded as "granwave_other_cpu":
 // two threads against the sum of the two CPUs' one-thread rates tells the code's parallel
-// efficiency from a difference between the CPUs, which two threads against one cannot.
+// efficiency from a difference between the CPUs, which two threads against one cannot. And
+// right after each two-thread granwave run, two one-thread granwave runs at once, one on each
+// of those CPUs ("granwave_pair", its rate the two runs' rates added): what the two CPUs do
+// together at that moment, shared cache and memory included, with no synchronisation at all,
+// the ceiling a two-thread run can approach.
 //
 //   bench_vs_lammps [--reps R] [--deck DIR] [--granwave PATH] [--pin-cpu C] [--other-cpu C]
 //                   [benchmark flags]
@@ -24,6 +28,7 @@
 #include <benchmark/benchmark.h>
 #include <sched.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -131,11 +136,22 @@ void run_lammps(benchmark::State& state, Size s, int workers, int repeat) {
   }
 }
 
-void run_granwave(benchmark::State& state, Size s, int workers, int cpu = setup.pin_cpu) {
+std::string granwave_command(const Size& s, int workers, int cpu, const std::string& out) {
   const std::string n = std::to_string(s.n);
-  const std::string cmd = pin(workers, cpu) + quote(setup.granwave) + " dem " + quote(setup.source / "bench" / ("lammps_N" + n + ".toml")) +
-                          " --out " + quote(setup.work / "gw") + " --packing " + quote(setup.work / "data" / ("packed_N" + n + ".data")) +
-                          " --steps " + std::to_string(s.steps) + " --threads " + std::to_string(workers) + " --json 2>/dev/null";
+  return pin(workers, cpu) + quote(setup.granwave) + " dem " + quote(setup.source / "bench" / ("lammps_N" + n + ".toml")) +
+         " --out " + quote(setup.work / out) + " --packing " + quote(setup.work / "data" / ("packed_N" + n + ".data")) +
+         " --steps " + std::to_string(s.steps) + " --threads " + std::to_string(workers) + " --json 2>/dev/null";
+}
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void run_granwave(benchmark::State& state, Size s, int workers, int cpu = setup.pin_cpu) {
+  const std::string cmd = granwave_command(s, workers, cpu, "gw");
   for (auto _ : state) {
     std::string out;
     const int rc = capture(cmd, out);
@@ -145,6 +161,33 @@ void run_granwave(benchmark::State& state, Size s, int workers, int cpu = setup.
       return;
     }
     report(state, s, t);
+  }
+}
+
+// Two one-thread runs at once, on the pinned and the other CPU; the rate is theirs added.
+void run_granwave_pair(benchmark::State& state, Size s) {
+  const fs::path ja = setup.work / "pair_a.json", jb = setup.work / "pair_b.json";
+  const std::string cmd = granwave_command(s, 1, setup.pin_cpu, "gw_a") + " > " + quote(ja) + " & a=$!; " +
+                          granwave_command(s, 1, setup.other_cpu, "gw_b") + " > " + quote(jb) +
+                          " & b=$!; wait $a; ra=$?; wait $b; rb=$?; [ $ra = 0 ] && [ $rb = 0 ]";
+  for (auto _ : state) {
+    std::error_code ec;
+    fs::remove(ja, ec);  // no earlier run's summary read as this one's
+    fs::remove(jb, ec);
+    std::string out;
+    const int rc = capture(cmd, out);
+    const double ta = json_number(read_text(ja), "wall_seconds"), tb = json_number(read_text(jb), "wall_seconds");
+    if (rc != 0 || !(ta > 0) || !(tb > 0)) {
+      state.SkipWithError(("granwave failed (two runs at once; exit status " + std::to_string(rc) + "): " + cmd).c_str());
+      return;
+    }
+    const double work = static_cast<double>(s.n) * s.steps;
+    state.SetIterationTime(std::max(ta, tb));
+    state.counters["particle_steps_per_s"] = work / ta + work / tb;
+    state.counters["particle_steps_per_s_pinned_cpu"] = work / ta;
+    state.counters["particle_steps_per_s_other_cpu"] = work / tb;
+    state.counters["particles"] = s.n;
+    state.counters["steps"] = s.steps;
   }
 }
 
@@ -224,6 +267,9 @@ int main(int argc, char** argv) {
             ->UseManualTime()->Iterations(1)->Unit(benchmark::kSecond);
         benchmark::RegisterBenchmark(("granwave" + tail).c_str(), [s, w](benchmark::State& st) { run_granwave(st, s, w); })
             ->UseManualTime()->Iterations(1)->Unit(benchmark::kSecond);
+        if (w == 2 && setup.other_cpu >= 0)
+          benchmark::RegisterBenchmark(("granwave_pair" + tail).c_str(), [s](benchmark::State& st) { run_granwave_pair(st, s); })
+              ->UseManualTime()->Iterations(1)->Unit(benchmark::kSecond);
         if (w == 1 && setup.other_cpu >= 0)
           benchmark::RegisterBenchmark(("granwave_other_cpu" + tail).c_str(),
                                        [s](benchmark::State& st) { run_granwave(st, s, 1, setup.other_cpu); })

@@ -16,7 +16,9 @@ reps=${REPS:-2}
 # VM's two vCPUs differ in speed by up to 30-50 % at times, and unpinned single-thread runs
 # landed on either. Each one-worker repeat also runs granwave on another CPU (OTHER_CPU,
 # default the program's choice: the first other CPU it may run on; OTHER_CPU=-1 for none),
-# so that two threads can be set against both CPUs' one-thread rates.
+# so that two threads can be set against both CPUs' one-thread rates; and each two-thread
+# granwave run is followed by two one-thread runs at once, one on each CPU ("granwave_pair",
+# their rates added): the ceiling two threads can approach at that moment.
 pin_cpu=${PIN_CPU-0}
 other_cpu=${OTHER_CPU-}
 pin1=""
@@ -95,6 +97,15 @@ for n in (10000, 40000):
             m = len(eff)
             med = eff[m // 2] if m % 2 else 0.5 * (eff[m // 2 - 1] + eff[m // 2])
             print(f"  N={n:6d}: granwave 2 threads / (1 thread on each CPU), run by run {', '.join(f'{x:.2f}' for x in eff)}; median {med:.2f}")
+    # Two threads against two one-thread runs at once right after (one on each CPU, their rates
+    # added): the same moment's machine, shared cache and memory included.
+    pair = rate("granwave_pair", 2)
+    at_once = sorted(two[r] / pair[r] for r in two if r in pair)
+    if at_once:
+        m = len(at_once)
+        med = at_once[m // 2] if m % 2 else 0.5 * (at_once[m // 2 - 1] + at_once[m // 2])
+        print(f"  N={n:6d}: granwave 2 threads / two 1-thread runs at once (their rates added {min(pair.values()):.3g} .. "
+              f"{max(pair.values()):.3g}), run by run {', '.join(f'{x:.2f}' for x in at_once)}; median {med:.2f}")
 PY
 # The tables of docs/results.md (every run) and the README (the last four) are made from the
 # CSVs (bench/speed_table.py; a test checks they are current).

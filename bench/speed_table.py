@@ -12,7 +12,10 @@ computes them; on two workers at 40,000 disks too), granwave's best one- and two
 at 40,000 disks and their ratio, and, for runs that also timed granwave's one thread on the
 other CPU (code granwave_other_cpu, since 20261217-1133), the median of two threads against
 the two CPUs' one-thread rates added, repeat by repeat: the parallel efficiency, which
-2 threads / 1 thread equals twice only when the two CPUs are equally fast.
+2 threads / 1 thread equals twice only when the two CPUs are equally fast; and, for runs that
+also made two one-thread runs at once after each two-thread run (code granwave_pair, since
+20261217-PAIRSTAMP), the median of two threads against those two runs' rates added: the same
+efficiency against what the two CPUs did together at that moment.
 
     python3 bench/speed_table.py [--since STAMP] [--last K]
 
@@ -55,7 +58,7 @@ def read(path):
         if line.startswith("#") and "revision" in line:
             revision = line.rsplit("revision", 1)[1].strip()
     for r in csv.reader(lines):
-        if r and r[0] in ("granwave", "lammps", "granwave_other_cpu"):
+        if r and r[0] in ("granwave", "lammps", "granwave_other_cpu", "granwave_pair"):
             code, n, w, rep, _steps, _t, ps = r
             rows.append((code, int(n), int(w), int(rep), float(ps)))
     return revision, rows
@@ -71,6 +74,13 @@ def efficiency(rows, n):
     rate = lambda code, w: {rep: ps for c, nn, ww, rep, ps in rows if c == code and nn == n and ww == w}
     one, other, two = rate("granwave", 1), rate("granwave_other_cpu", 1), rate("granwave", 2)
     eff = [two[r] / (one[r] + other[r]) for r in two if r in one and r in other]
+    return statistics.median(eff) if eff else None
+
+
+def at_once(rows, n):
+    rate = lambda code: {rep: ps for c, nn, ww, rep, ps in rows if c == code and nn == n and ww == 2}
+    two, pair = rate("granwave"), rate("granwave_pair")
+    eff = [two[r] / pair[r] for r in two if r in pair]
     return statistics.median(eff) if eff else None
 
 
@@ -107,8 +117,8 @@ def table(since=None, last=None):
     lines = [
         "| run | revision | LAMMPS 1 rank, 40,000 [1e6/s] | 1 thread / 1 rank, 10,000 | 1 thread / 1 rank, 40,000 "
         "| 2 threads / 2 ranks, 40,000 | granwave 1 thread, 40,000 [1e7/s] | granwave 2 threads, 40,000 [1e7/s] "
-        "| 2 threads / 1, 40,000 | 2 threads / (1 on each CPU), 40,000 | notes |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| 2 threads / 1, 40,000 | 2 threads / (1 on each CPU), 40,000 | 2 threads / two 1-thread runs at once, 40,000 | notes |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for stamp, path in selected:
         rev, rows = read(path)
@@ -118,7 +128,7 @@ def table(since=None, last=None):
             f"| `{stamp}` | `{rev}` | {lam[0] / 1e6:.2f}–{lam[-1] / 1e6:.2f} | {fmt(median_ratio(rows, 10000, 1), '.2f')}× "
             f"| {fmt(median_ratio(rows, 40000, 1), '.2f')}× | {fmt(median_ratio(rows, 40000, 2), '.2f')}× "
             f"| {fmt(g1 and g1 / 1e7, '.2f')} | {fmt(g2 and g2 / 1e7, '.2f')} "
-            f"| {fmt(g1 and g2 and g2 / g1, '.2f')}× | {fmt(efficiency(rows, 40000), '.2f')} | {'; '.join(t for t in (reps_note(rows), note.get(stamp, '')) if t)} |"
+            f"| {fmt(g1 and g2 and g2 / g1, '.2f')}× | {fmt(efficiency(rows, 40000), '.2f')} | {fmt(at_once(rows, 40000), '.2f')} | {'; '.join(t for t in (reps_note(rows), note.get(stamp, '')) if t)} |"
         )
     return "\n".join(lines)
 

@@ -41,15 +41,16 @@ target_compile_definitions(granwave_lammps_tests PRIVATE GRANWAVE_SOURCE_DIR="${
 add_test(NAME lammps.driven_energies COMMAND granwave_lammps_tests)
 set_tests_properties(lammps.driven_energies PROPERTIES LABELS "lammps" TIMEOUT 600)
 # Opt-in too: the side-by-side benchmark program runs both codes and records both (one pair of
-# one-worker runs at 10,000 disks, and granwave's on the other CPU where there is one; ~12 s).
+# one-worker runs at 10,000 disks, and where there is another CPU granwave's one thread on it and
+# two one-thread runs at once; ~14 s).
 if(GRANWAVE_BUILD_BENCHMARKS)
   add_test(NAME lammps.bench_vs_lammps_records_both
     COMMAND bash -c "out=$(mktemp) && trap 'rm -f $out' EXIT && \
-$<TARGET_FILE:bench_vs_lammps> --reps 1 --benchmark_filter=N:10000/workers:1/ \
+$<TARGET_FILE:bench_vs_lammps> --reps 1 '--benchmark_filter=N:10000/workers:1/|^granwave_pair/N:10000/' \
   --benchmark_out=$out --benchmark_out_format=json > /dev/null && \
 python3 -c \"import json,sys; b=json.load(open(sys.argv[1]))['benchmarks']; \
 import os,shutil; codes=sorted(x['run_name'].split('/')[0] for x in b if x.get('particle_steps_per_s', 0) > 1e6 and not x.get('error_occurred')); \
-want=sorted(['granwave','lammps'] + (['granwave_other_cpu'] if len(os.sched_getaffinity(0)) > 1 and shutil.which('taskset') else [])); \
+want=sorted(['granwave','lammps'] + (['granwave_other_cpu','granwave_pair'] if len(os.sched_getaffinity(0)) > 1 and shutil.which('taskset') else [])); \
 sys.exit(0 if codes == want else 'expected the runs %s, got %s' % (want, codes))\" $out"
     WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
   set_tests_properties(lammps.bench_vs_lammps_records_both PROPERTIES LABELS "lammps" TIMEOUT 300)
