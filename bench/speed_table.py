@@ -14,7 +14,7 @@ other CPU (code granwave_other_cpu, since 20261217-1133), the median of two thre
 the two CPUs' one-thread rates added, repeat by repeat: the parallel efficiency, which
 2 threads / 1 thread equals twice only when the two CPUs are equally fast; and, for runs that
 also made two one-thread runs at once after each two-thread run (code granwave_pair, since
-20261217-PAIRSTAMP), the median of two threads against those two runs' rates added: the same
+20261217-1201), the median of two threads against those two runs' rates added: the same
 efficiency against what the two CPUs did together at that moment.
 
     python3 bench/speed_table.py [--since STAMP] [--last K]
