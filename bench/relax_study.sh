@@ -20,7 +20,7 @@ skins=${3:-0.25 0.4 0.5}
 threads=${THREADS:-2}
 [ -f "$case_file" ] || { echo "bench/relax_study.sh: no case file $case_file" >&2; exit 2; }
 for v in $thresholds $skins; do
-  [[ $v =~ ^[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?$ ]] ||
+  [[ $v =~ ^[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?$ ]] && awk -v v="$v" 'BEGIN { exit !(v + 0 > 0) }' ||
     { echo "bench/relax_study.sh: '$v' in THRESHOLDS or SKINS: must be a positive number" >&2; exit 2; }
 done
 cmake --preset release > /dev/null && cmake --build --preset release --target granwave > /dev/null
@@ -48,7 +48,7 @@ for t in $thresholds; do
   echo "bench/relax_study.sh: relax_ke = $t: preparing" >&2
   "$bin" prepare "$dest.part/relax$t.toml" --out "$work/p$t" --threads "$threads" --json \
     > "$dest.part/relax$t.prepare.json" 2> "$work/prepare.log" ||
-    { cat "$work/prepare.log" >&2; exit 1; }
+    { rc=$?; cat "$work/prepare.log" >&2; exit "$rc"; }  # granwave's status: 2 for bad input
   for s in $skins; do
     v=relax$t-skin$s
     set_key "$dest.part/relax$t.toml" dem skin_d "$s" > "$dest.part/$v.toml" ||
@@ -57,7 +57,7 @@ for t in $thresholds; do
     { echo "# granwave run $dest/$v.toml --packing (relax$t's) --threads $threads --no-report; revision $rev"
       "$bin" run "$dest.part/$v.toml" --packing "$work/p$t/packing.gwp" --out "$work/o" \
         --threads "$threads" --no-report 2>&1; } > "$dest.part/$v.log" ||
-      { tail -5 "$dest.part/$v.log" >&2; exit 1; }
+      { rc=$?; tail -5 "$dest.part/$v.log" >&2; exit "$rc"; }
     cp "$work/o/fit/fit.json" "$dest.part/$v.fit.json"
     cp "$work/o/run.json" "$dest.part/$v.run.json"
     rm -rf "$work/o"
