@@ -56,56 +56,44 @@ cat "$out"
 summary=${out/dem-vs-lammps-/dem-vs-lammps-summary-}
 summary=${summary%.csv}.txt
 /usr/bin/python3 - "$out" <<'PY' | tee "$summary"
-import csv, sys
-every = [r for r in csv.reader(open(sys.argv[1])) if r and not r[0].startswith("#") and r[0] != "code"]
-rows = [r for r in every if r[0] in ("granwave", "lammps")]
-best = {}
-for code, n, w, rep, s, t, ps in rows:
-    k = (code, int(n), int(w)); best[k] = max(best.get(k, 0), float(ps))
+import os, sys
+sys.path.insert(0, os.path.join(os.getcwd(), "bench"))
+import speed_table as st  # the table's own reading and ratios (bench/speed_table.py)
+_, rows = st.read(sys.argv[1])
+runs = lambda v: ", ".join(f"{x:.2f}" for x in v)
 print("# " + open(sys.argv[1]).readline().lstrip("# ").strip())
 print("LAMMPS particle-steps/s, lowest to highest (the machine's load shows here):")
 for n in (10000, 40000):
     for w in (1, 2):
-        v = sorted(float(r[6]) for r in rows if r[0] == "lammps" and int(r[1]) == n and int(r[2]) == w)
+        v = sorted(st.rates(rows, "lammps", n, w).values())
         if v: print(f"  N={n:6d} workers={w}: {v[0]:.3g} .. {v[-1]:.3g}")
 print("best particle-steps/s and ratio granwave / LAMMPS (same workers):")
 for n in (10000, 40000):
     for w in (1, 2):
-        g, l = best.get(("granwave", n, w)), best.get(("lammps", n, w))
+        g, l = st.best(rows, "granwave", n, w), st.best(rows, "lammps", n, w)
         if g and l: print(f"  N={n:6d} workers={w}: granwave {g:.3g}, LAMMPS {l:.3g}, ratio {g/l:.2f}")
         # Each granwave run against the LAMMPS run just before it (the two saw the same
         # machine): the median of those ratios is steadier than best against best when the
         # machine's speed drifts between repeats.
-        pair = {(c, int(r)): float(ps) for c, nn, ww, r, s_, t_, ps in rows if int(nn) == n and int(ww) == w}
-        ratios = sorted(pair[("granwave", r)] / pair[("lammps", r)] for (c, r) in pair if c == "lammps" and ("granwave", r) in pair)
-        if ratios:
-            m = len(ratios)
-            med = ratios[m // 2] if m % 2 else 0.5 * (ratios[m // 2 - 1] + ratios[m // 2])
-            print(f"  N={n:6d} workers={w}: run-by-run ratios {', '.join(f'{x:.2f}' for x in ratios)}; median {med:.2f}")
-    g1, g2 = best.get(("granwave", n, 1)), best.get(("granwave", n, 2))
+        r = st.ratios(rows, n, w)
+        if r: print(f"  N={n:6d} workers={w}: run-by-run ratios {runs(r)}; median {st.median(r):.2f}")
+    g1, g2 = st.best(rows, "granwave", n, 1), st.best(rows, "granwave", n, 2)
     if g1 and g2: print(f"  N={n:6d}: granwave 2 threads / 1 thread = {g2/g1:.2f}")
     # Two threads against the two CPUs' one-thread rates added (repeat by repeat): the code's
     # parallel efficiency, whatever the CPUs' difference; 2 threads / 1 thread is twice it
     # only when the CPUs are equally fast.
-    rate = lambda code, w: {int(r[3]): float(r[6]) for r in every if r[0] == code and int(r[1]) == n and int(r[2]) == w}
-    one, other, two = rate("granwave", 1), rate("granwave_other_cpu", 1), rate("granwave", 2)
+    one, other = st.rates(rows, "granwave", n, 1), st.rates(rows, "granwave_other_cpu", n, 1)
     if other:
         print(f"  N={n:6d}: granwave 1 thread on the pinned CPU {min(one.values()):.3g} .. {max(one.values()):.3g}, "
               f"on the other {min(other.values()):.3g} .. {max(other.values()):.3g}")
-        eff = sorted(two[r] / (one[r] + other[r]) for r in two if r in one and r in other)
-        if eff:
-            m = len(eff)
-            med = eff[m // 2] if m % 2 else 0.5 * (eff[m // 2 - 1] + eff[m // 2])
-            print(f"  N={n:6d}: granwave 2 threads / (1 thread on each CPU), run by run {', '.join(f'{x:.2f}' for x in eff)}; median {med:.2f}")
+        eff = st.efficiencies(rows, n)
+        if eff: print(f"  N={n:6d}: granwave 2 threads / (1 thread on each CPU), run by run {runs(eff)}; median {st.median(eff):.2f}")
     # Two threads against two one-thread runs at once right after (one on each CPU, their rates
     # added): the same moment's machine, shared cache and memory included.
-    pair = rate("granwave_pair", 2)
-    at_once = sorted(two[r] / pair[r] for r in two if r in pair)
-    if at_once:
-        m = len(at_once)
-        med = at_once[m // 2] if m % 2 else 0.5 * (at_once[m // 2 - 1] + at_once[m // 2])
+    pair, a = st.rates(rows, "granwave_pair", n, 2), st.at_once_ratios(rows, n)
+    if a:
         print(f"  N={n:6d}: granwave 2 threads / two 1-thread runs at once (their rates added {min(pair.values()):.3g} .. "
-              f"{max(pair.values()):.3g}), run by run {', '.join(f'{x:.2f}' for x in at_once)}; median {med:.2f}")
+              f"{max(pair.values()):.3g}), run by run {runs(a)}; median {st.median(a):.2f}")
 PY
 # The tables of docs/results.md (every run) and the README (the last four) are made from the
 # CSVs (bench/speed_table.py; a test checks they are current).

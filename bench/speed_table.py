@@ -64,28 +64,47 @@ def read(path):
     return revision, rows
 
 
+def rates(rows, code, n, w):
+    """{repeat: particle-steps/s} of one code's runs at n disks on w workers."""
+    return {rep: ps for c, nn, ww, rep, ps in rows if c == code and nn == n and ww == w}
+
+
+def ratios(rows, n, w):
+    """Each granwave run against the LAMMPS run just before it (same repeat), sorted."""
+    g, l = rates(rows, "granwave", n, w), rates(rows, "lammps", n, w)
+    return sorted(g[r] / l[r] for r in l if r in g)
+
+
+def efficiencies(rows, n):
+    """Two threads against the two CPUs' one-thread rates added, repeat by repeat, sorted."""
+    one, other, two = rates(rows, "granwave", n, 1), rates(rows, "granwave_other_cpu", n, 1), rates(rows, "granwave", n, 2)
+    return sorted(two[r] / (one[r] + other[r]) for r in two if r in one and r in other)
+
+
+def at_once_ratios(rows, n):
+    """Two threads against the two one-thread runs at once after them, repeat by repeat, sorted."""
+    two, pair = rates(rows, "granwave", n, 2), rates(rows, "granwave_pair", n, 2)
+    return sorted(two[r] / pair[r] for r in two if r in pair)
+
+
+def median(v):
+    return statistics.median(v) if v else None
+
+
 def median_ratio(rows, n, w):
-    by = {(c, rep): ps for c, nn, ww, rep, ps in rows if nn == n and ww == w}
-    ratios = [by[("granwave", rep)] / by[("lammps", rep)] for (c, rep) in by if c == "lammps" and ("granwave", rep) in by]
-    return statistics.median(ratios) if ratios else None
+    return median(ratios(rows, n, w))
 
 
 def efficiency(rows, n):
-    rate = lambda code, w: {rep: ps for c, nn, ww, rep, ps in rows if c == code and nn == n and ww == w}
-    one, other, two = rate("granwave", 1), rate("granwave_other_cpu", 1), rate("granwave", 2)
-    eff = [two[r] / (one[r] + other[r]) for r in two if r in one and r in other]
-    return statistics.median(eff) if eff else None
+    return median(efficiencies(rows, n))
 
 
 def at_once(rows, n):
-    rate = lambda code: {rep: ps for c, nn, ww, rep, ps in rows if c == code and nn == n and ww == 2}
-    two, pair = rate("granwave"), rate("granwave_pair")
-    eff = [two[r] / pair[r] for r in two if r in pair]
-    return statistics.median(eff) if eff else None
+    return median(at_once_ratios(rows, n))
 
 
 def best(rows, code, n, w):
-    v = [ps for c, nn, ww, _, ps in rows if c == code and nn == n and ww == w]
+    v = rates(rows, code, n, w).values()
     return max(v) if v else None
 
 
