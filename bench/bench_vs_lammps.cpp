@@ -77,20 +77,25 @@ std::string pin(int workers, int cpu = setup.pin_cpu) {
   return workers == 1 && setup.taskset && cpu >= 0 ? "taskset -c " + std::to_string(cpu) + " " : "";
 }
 
-// The first CPU this process may run on other than `not_this`, or -1.
-int first_other_cpu(int not_this) {
+// The CPUs this process may run on (none if they cannot be read).
+cpu_set_t affinity() {
   cpu_set_t set;
   CPU_ZERO(&set);
-  if (sched_getaffinity(0, sizeof set, &set) != 0) return -1;
-  for (int c = 0; c < CPU_SETSIZE; ++c)
-    if (c != not_this && CPU_ISSET(c, &set)) return c;
-  return -1;
+  if (sched_getaffinity(0, sizeof set, &set) != 0) CPU_ZERO(&set);
+  return set;
 }
 
 bool may_run_on(int cpu) {
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  return cpu >= 0 && cpu < CPU_SETSIZE && sched_getaffinity(0, sizeof set, &set) == 0 && CPU_ISSET(cpu, &set);
+  const cpu_set_t set = affinity();
+  return cpu >= 0 && cpu < CPU_SETSIZE && CPU_ISSET(cpu, &set);
+}
+
+// The first CPU this process may run on other than `not_this`, or -1.
+int first_other_cpu(int not_this) {
+  const cpu_set_t set = affinity();
+  for (int c = 0; c < CPU_SETSIZE; ++c)
+    if (c != not_this && CPU_ISSET(c, &set)) return c;
+  return -1;
 }
 
 // LAMMPS' loop time [s] from its log ("Loop time of T on P procs for S steps with N atoms"),
@@ -182,12 +187,10 @@ void run_granwave_pair(benchmark::State& state, Size s) {
       return;
     }
     const double work = static_cast<double>(s.n) * s.steps;
-    state.SetIterationTime(std::max(ta, tb));
-    state.counters["particle_steps_per_s"] = work / ta + work / tb;
+    report(state, s, std::max(ta, tb));
+    state.counters["particle_steps_per_s"] = work / ta + work / tb;  // the two runs' rates added
     state.counters["particle_steps_per_s_pinned_cpu"] = work / ta;
     state.counters["particle_steps_per_s_other_cpu"] = work / tb;
-    state.counters["particles"] = s.n;
-    state.counters["steps"] = s.steps;
   }
 }
 
