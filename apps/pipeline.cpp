@@ -129,7 +129,13 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   auto t0 = clock_type::now();
   if (!opt.packing.empty()) {
     packing = dem::read_any_packing(opt.packing);
-    run["packing"] = {{"file", fs::absolute(opt.packing).string()}, {"source", "given"}};
+    run["packing"] = {{"file", fs::absolute(opt.packing).string()}, {"source", "given"},
+                      {"volume_fraction", packing.volume_fraction}};
+    if (packing.pressure > 0) {  // a granwave packing's; a LAMMPS data file carries neither
+      run["packing"]["pressure"] = packing.pressure;
+      run["packing"]["mean_contacts"] = packing.mean_contacts;
+    }
+    save_run();
   } else if (stage_done(dem_dir, hash) || (opt.resume && fs::exists(dem_dir / "checkpoint.bin"))) {
     packing = dem::read_packing(dem_dir / "packing.gwp");  // the run's own start
   } else {

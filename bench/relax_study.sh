@@ -10,9 +10,17 @@
 # the relaxation steps, pressure and contacts, and c and D of the preferred E fit per skin
 # with their mean and standard deviation.
 #   bench/relax_study.sh [CASE] [THRESHOLDS] [SKINS]
-#       defaults: cases/letter/fig3.toml, "1e-3 1e-4 1e-5 1e-6", "0.25 0.4 0.5"; THREADS=2
+#       defaults: cases/letter/fig3.toml, "1e-3 1e-4 1e-5 1e-6", "0.25 0.4 0.5"; THREADS=2;
+#       GRANWAVE=path/to/granwave to use that binary instead of building build/release's;
+#       RESULTS_DIR=dir to write the study's folder there instead of bench/results
 # fig3 with the defaults takes about an hour on two cores; cases/quick.toml a few minutes.
 set -euo pipefail
+# Paths given by the caller are the caller's: made absolute before the study moves to the
+# checkout (whose cases/ and bench/results the defaults name).
+abs() { case $1 in /*) echo "$1" ;; *) echo "$PWD/$1" ;; esac; }
+[ -n "${1:-}" ] && set -- "$(abs "$1")" "${@:2}"
+[ -n "${GRANWAVE:-}" ] && GRANWAVE=$(abs "$GRANWAVE")
+[ -n "${RESULTS_DIR:-}" ] && RESULTS_DIR=$(abs "$RESULTS_DIR")
 cd "$(dirname "$0")/.."
 case_file=${1:-cases/letter/fig3.toml}
 thresholds=${2:-1e-3 1e-4 1e-5 1e-6}
@@ -23,10 +31,22 @@ for v in $thresholds $skins; do
   [[ $v =~ ^[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?$ ]] && awk -v v="$v" 'BEGIN { exit !(v + 0 > 0) }' ||
     { echo "bench/relax_study.sh: '$v' in THRESHOLDS or SKINS: must be a positive number" >&2; exit 2; }
 done
-cmake --preset release > /dev/null && cmake --build --preset release --target granwave > /dev/null
-bin=build/release/granwave
+if [ -n "${GRANWAVE:-}" ]; then
+  bin=$GRANWAVE
+  [ -x "$bin" ] || { echo "bench/relax_study.sh: GRANWAVE=$bin: not an executable" >&2; exit 2; }
+else
+  cmake --preset release > /dev/null && cmake --build --preset release --target granwave > /dev/null
+  bin=build/release/granwave
+fi
+results=${RESULTS_DIR:-bench/results}
+[ -d "$results" ] || { echo "bench/relax_study.sh: RESULTS_DIR=$results: no such directory" >&2; exit 2; }
 name=$(basename "$(dirname "$(realpath "$case_file")")")-$(basename "$case_file" .toml)
-dest=bench/results/$name-relax-study-$(date +%Y%m%d-%H%M)
+dest=$results/$name-relax-study-$(date +%Y%m%d-%H%M)
+k=2
+while [ -e "$dest" ] || [ -e "$dest.part" ]; do  # a second study in the same minute
+  dest=$results/$name-relax-study-$(date +%Y%m%d-%H%M)-$k
+  k=$((k + 1))
+done
 work=$(mktemp -d)
 trap 'rm -rf "$work" "$dest.part"' EXIT  # a failed or interrupted study leaves nothing behind
 resolved=$work/case.toml

@@ -66,6 +66,12 @@ add_test(NAME cli.run_end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
 set_tests_properties(cli.run_end_to_end PROPERTIES LABELS "cli" TIMEOUT 300)
 
+# bench/relax_study.sh on the tiny case (seconds): its table, one compression and one relaxation
+# trajectory per study, bad input (exit 2) and interruption leaving nothing behind.
+add_test(NAME cli.relax_study
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/relax_study_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli.relax_study PROPERTIES LABELS "cli" TIMEOUT 300)
+
 # The speed tables of README.md and docs/results.md are those of the recorded runs
 # (bench/results/dem-vs-lammps-*.csv, bench/speed_table.py; letter-fig3-run-*/, bench/letter_table.py).
 add_test(NAME docs.speed_tables_current
