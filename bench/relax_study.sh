@@ -31,6 +31,8 @@ for v in $thresholds $skins; do
   [[ $v =~ ^[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?$ ]] && awk -v v="$v" 'BEGIN { exit !(v + 0 > 0) }' ||
     { echo "bench/relax_study.sh: '$v' in THRESHOLDS or SKINS: must be a positive number" >&2; exit 2; }
 done
+results=${RESULTS_DIR:-bench/results}
+[ -d "$results" ] || { echo "bench/relax_study.sh: RESULTS_DIR=$results: no such directory" >&2; exit 2; }
 if [ -n "${GRANWAVE:-}" ]; then
   bin=$GRANWAVE
   [ -x "$bin" ] || { echo "bench/relax_study.sh: GRANWAVE=$bin: not an executable" >&2; exit 2; }
@@ -38,8 +40,6 @@ else
   cmake --preset release > /dev/null && cmake --build --preset release --target granwave > /dev/null
   bin=build/release/granwave
 fi
-results=${RESULTS_DIR:-bench/results}
-[ -d "$results" ] || { echo "bench/relax_study.sh: RESULTS_DIR=$results: no such directory" >&2; exit 2; }
 name=$(basename "$(dirname "$(realpath "$case_file")")")-$(basename "$case_file" .toml)
 dest=$results/$name-relax-study-$(date +%Y%m%d-%H%M)
 k=2
@@ -61,7 +61,7 @@ set_key() {
     { print }
     END { if (!found) exit 1 }' "$1"
 }
-rev=$(git describe --always --dirty)
+rev=$(git describe --always --dirty 2> /dev/null || echo "(no git)")
 for t in $thresholds; do
   set_key "$resolved" preparation relax_ke "$t" > "$dest.part/relax$t.toml" ||
     { echo "bench/relax_study.sh: $case_file resolved has no preparation.relax_ke" >&2; exit 1; }

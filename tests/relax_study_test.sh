@@ -2,7 +2,8 @@
 # bench/relax_study.sh on the tiny case (seconds): its table (one row per threshold, one column
 # per skin), what the study's design promises (one compression, one relaxation trajectory
 # stopped later for a lower threshold, one packing per threshold under every skin), bad input
-# refused with exit 2 and nothing left behind, and an interrupted study leaving nothing behind.
+# refused with exit 2 and nothing left behind, a second study in the same minute in a folder of
+# its own, and an interrupted study leaving nothing behind.
 set -u
 gw=$1
 src=$2
@@ -57,6 +58,22 @@ for t in ("1e-3", "1e-4"):
         f = e[e["preferred"]]
         if f"{f['c']:.5f}, {f['D']:.5f}" not in table: sys.exit(f"{t}/{s}: fit not in the table")
 PY
+
+# A second study in the same minute gets a folder of its own (it had been moved into the
+# first's): empty folders named for this minute and the next stand in for an earlier study.
+mv "$d" "$tmp/first"
+pre=()
+for m in 0 60; do
+  pre+=("$res/data-tiny_run-relax-study-$(date -d "@$(($(date +%s) + m))" +%Y%m%d-%H%M)")
+  mkdir -p "${pre[-1]}"
+done
+(cd "$tmp" && bash "$study" "$case_file" "1e-3" "0.25") > /dev/null 2> "$tmp/second.err"
+check "a second study exits 0" test $? -eq 0
+check "a second study in the same minute writes a folder of its own" \
+  bash -c "ls '$res' | wc -l | grep -qx 3 && ls '$res'/*-2/table.md > /dev/null"
+check "and leaves the earlier study's folder alone" test -z "$(ls -A "${pre[0]}" "${pre[1]}" | grep -v '^/' | grep -v '^$')"
+rm -rf "${res:?}"/*
+mv "$tmp/first" "$d"
 
 # Bad input: exit 2, a message naming the value, nothing written.
 bad() {  # bad NAME PATTERN ARGS...
