@@ -16,6 +16,11 @@ threads=${2:-2}
 cmake --preset release > /dev/null && cmake --build --preset release --target granwave > /dev/null
 name=$(basename "$(dirname "$(realpath "$case_file")")")-$(basename "$case_file" .toml)  # letter-fig3
 dest=bench/results/$name-run-$(date +%Y%m%d-%H%M)
+k=2
+while [ -e "$dest" ]; do  # a second run in the same minute (e.g. after one that failed at once)
+  dest=bench/results/$name-run-$(date +%Y%m%d-%H%M)-$k
+  k=$((k + 1))
+done
 work=$(mktemp -d)
 [ "${KEEP:-0}" = 1 ] || trap 'rm -rf "$work"' EXIT
 mkdir -p "$dest"

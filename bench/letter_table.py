@@ -22,7 +22,7 @@ import re
 from speed_table import RESULTS, write_part
 
 BEGIN, END = "<!-- letter-table:begin -->", "<!-- letter-table:end -->"
-STAMP = re.compile(r"letter-fig3-run-(\d{8})(?:-(\d{4}))?([a-z]?)$")
+STAMP = re.compile(r"letter-fig3-run-(\d{8})(?:-(\d{4}))?([a-z]?)(?:-(\d+))?$")  # -2: a second in that minute
 
 
 def runs():
@@ -31,7 +31,7 @@ def runs():
         m = STAMP.search(os.path.basename(d))
         if m and os.path.isdir(d) and os.path.exists(os.path.join(d, "run.json")):
             # a day's lettered runs (b, c, ...) came before its runs stamped with a time
-            found.append(((m.group(1), m.group(2) or "", m.group(3)), os.path.basename(d), d))
+            found.append(((m.group(1), m.group(2) or "", m.group(3), int(m.group(4) or 1)), os.path.basename(d), d))
     return [(name, d) for _, name, d in sorted(found)]
 
 
