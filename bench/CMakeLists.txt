@@ -12,3 +12,8 @@ target_link_libraries(bench_vs_lammps PRIVATE benchmark::benchmark)
 target_compile_definitions(bench_vs_lammps PRIVATE GRANWAVE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                                                    GRANWAVE_BINARY="$<TARGET_FILE:granwave>")
 add_dependencies(bench_vs_lammps granwave)
+# Each CPU's arithmetic, cache and memory rates alone and with the others busy (the machine's
+# state beside a side-by-side run; bench/dem_vs_lammps.sh runs it).
+find_package(Threads REQUIRED)
+add_executable(vcpu_probe vcpu_probe.cpp)
+target_link_libraries(vcpu_probe PRIVATE Threads::Threads)

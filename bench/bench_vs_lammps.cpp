@@ -17,8 +17,9 @@
 // efficiency from a difference between the CPUs, which two threads against one cannot. And
 // right after each two-thread granwave run, two one-thread granwave runs at once, one on each
 // of those CPUs ("granwave_pair", its rate the two runs' rates added): what the two CPUs do
-// together at that moment, shared cache and memory included, with no synchronisation at all,
-// the ceiling a two-thread run can approach.
+// together at that moment with no synchronisation at all. Not a strict ceiling: the two runs
+// keep two working sets in the shared last-level cache, where a two-thread run keeps one
+// (bench/vcpu_probe measures that cache's sharing; bench/NOTES.md, "What the two vCPUs are").
 //
 //   bench_vs_lammps [--reps R] [--deck DIR] [--granwave PATH] [--pin-cpu C] [--other-cpu C]
 //                   [benchmark flags]

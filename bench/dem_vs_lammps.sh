@@ -18,12 +18,15 @@ reps=${REPS:-2}
 # default the program's choice: the first other CPU it may run on; OTHER_CPU=-1 for none),
 # so that two threads can be set against both CPUs' one-thread rates; and each two-thread
 # granwave run is followed by two one-thread runs at once, one on each CPU ("granwave_pair",
-# their rates added): the ceiling two threads can approach at that moment.
+# their rates added): the same moment's machine with no synchronisation, though with two
+# working sets in the shared cache where two threads have one, so two threads can pass it.
+# bench/vcpu_probe, before and after the runs, records what each CPU does alone and with the
+# other busy (bench/results/dem-vs-lammps-vcpus-<stamp>.txt).
 pin_cpu=${PIN_CPU-0}
 other_cpu=${OTHER_CPU-}
 pin1=""
 [ -n "$pin_cpu" ] && command -v taskset > /dev/null && pin1="taskset -c $pin_cpu"
-cmake --preset release > /dev/null && cmake --build --preset release --target granwave bench_vs_lammps > /dev/null
+cmake --preset release > /dev/null && cmake --build --preset release --target granwave bench_vs_lammps vcpu_probe > /dev/null
 out=bench/results/dem-vs-lammps-$(date +%Y%m%d).csv
 [ -e "$out" ] && out=bench/results/dem-vs-lammps-$(date +%Y%m%d-%H%M).csv  # a second run that day
 mkdir -p bench/results
@@ -31,8 +34,17 @@ mkdir -p bench/results
 # as a process of its own, alternating (for each size and worker count, each repeat a LAMMPS
 # run and then a granwave run); its JSON beside the CSV, which is made from it.
 gbjson=${out%.csv}.json
+# The machine's state before and after: each CPU's arithmetic, cache and memory rates alone and
+# with the other busy (bench/vcpu_probe.cpp), in bench/results/dem-vs-lammps-vcpus-<stamp>.txt.
+vcpus=${out/dem-vs-lammps-/dem-vs-lammps-vcpus-}
+vcpus=${vcpus%.csv}.txt
+probe() {
+  echo "# $1 ($(date +%H:%M:%S)), build/release/bench/vcpu_probe: rates in units of 1e9 per second"
+  ./build/release/bench/vcpu_probe
+}
 done=0  # until the CSV is in place, a failed or interrupted run leaves none of its files behind
-trap '[ "$done" = 1 ] || rm -f "$gbjson" "$out.part"' EXIT
+trap '[ "$done" = 1 ] || rm -f "$gbjson" "$out.part" "$vcpus"; rm -f "$vcpus.part"' EXIT
+probe "before the runs" > "$vcpus.part"
 ./build/release/bench/bench_vs_lammps --reps "$reps" --deck "$deck" --pin-cpu "${pin_cpu:--1}" \
   ${other_cpu:+--other-cpu "$other_cpu"} --benchmark_out="$gbjson" --benchmark_out_format=json
 other=$(/usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["context"].get("granwave_other_cpu_runs_pinned", "none"))' "$gbjson")
@@ -49,6 +61,8 @@ for b in json.load(open(sys.argv[1]))["benchmarks"]:
     print(f"{code},{n},{w},{r},{int(b['steps'])},{b['real_time']:.9g},{b['particle_steps_per_s']:.4g}")
 PY
 } > "$out.part"
+probe "after the runs" >> "$vcpus.part"
+mv "$vcpus.part" "$vcpus"
 mv "$out.part" "$out" && done=1
 cat "$out"
 # The summary beside the CSV (bench/results/dem-vs-lammps-summary-<stamp>.txt), LAMMPS' own
@@ -89,12 +103,14 @@ for n in (10000, 40000):
         eff = st.efficiencies(rows, n)
         if eff: print(f"  N={n:6d}: granwave 2 threads / (1 thread on each CPU), run by run {runs(eff)}; median {st.median(eff):.2f}")
     # Two threads against two one-thread runs at once right after (one on each CPU, their rates
-    # added): the same moment's machine, shared cache and memory included.
+    # added): the same moment's machine, with no synchronisation, but with two working sets in
+    # the shared cache where two threads have one (bench/NOTES.md, "What the two vCPUs are").
     pair, a = st.rates(rows, "granwave_pair", n, 2), st.at_once_ratios(rows, n)
     if a:
         print(f"  N={n:6d}: granwave 2 threads / two 1-thread runs at once (their rates added {min(pair.values()):.3g} .. "
               f"{max(pair.values()):.3g}), run by run {runs(a)}; median {st.median(a):.2f}")
 PY
+{ echo "each CPU alone and with the other busy ($vcpus):"; cat "$vcpus"; } | tee -a "$summary"
 # The tables of docs/results.md (every run) and the README (the last four) are made from the
 # CSVs (bench/speed_table.py; a test checks they are current).
 python3 bench/speed_table.py --update docs/results.md && python3 bench/speed_table.py --last 4 --update README.md &&

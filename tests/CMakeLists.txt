@@ -54,6 +54,11 @@ want=sorted(['granwave','lammps'] + (['granwave_other_cpu','granwave_pair'] if l
 sys.exit(0 if codes == want else 'expected the runs %s, got %s' % (want, codes))\" $out"
     WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
   set_tests_properties(lammps.bench_vs_lammps_records_both PROPERTIES LABELS "lammps" TIMEOUT 300)
+  # The machine probe (bench/vcpu_probe.cpp, ~1 s here): every loop's rates, positive, for every
+  # CPU alone and at once, and its bad input refused with exit 2.
+  add_test(NAME bench.vcpu_probe
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vcpu_probe_test.sh $<TARGET_FILE:vcpu_probe>)
+  set_tests_properties(bench.vcpu_probe PROPERTIES LABELS "bench" TIMEOUT 120)
 endif()
 
 # Opt-in: the quick case end to end (prepare, dem, analyse, fit) in under 3 minutes.
