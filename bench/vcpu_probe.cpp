@@ -55,11 +55,13 @@ bool pin(int cpu) {
   return pthread_setaffinity_np(pthread_self(), sizeof set, &set) == 0;
 }
 
-// Operations per second of one loop for `seconds` on the calling thread, after `start`.
-double run_loop(const Loop& loop, double seconds, const std::atomic<bool>& start) {
+// Operations per second of one loop for `seconds` on the calling thread: its data set up,
+// `ready` counted up, then the loop from `start` on.
+double run_loop(const Loop& loop, double seconds, std::atomic<std::size_t>& ready, const std::atomic<bool>& start) {
   std::vector<double> data(loop.bytes / sizeof(double));  // set up before the start
   for (std::size_t i = 0; i < data.size(); ++i) data[i] = static_cast<double>(i & 7);
   const std::uint64_t mask = data.empty() ? 0 : data.size() - 1;  // sizes are powers of two
+  ready.fetch_add(1, std::memory_order_acq_rel);
   while (!start.load(std::memory_order_acquire)) {
   }
   const auto t0 = clock_type::now();
@@ -99,8 +101,9 @@ double alone(const Loop& loop, int cpu, double seconds) {
   double rate = 0;
   std::thread t([&] {
     if (!pin(cpu)) bad("cannot run on CPU " + std::to_string(cpu));
+    std::atomic<std::size_t> ready{0};
     const std::atomic<bool> go{true};
-    rate = run_loop(loop, seconds, go);
+    rate = run_loop(loop, seconds, ready, go);
   });
   t.join();
   return rate;
@@ -114,11 +117,9 @@ std::vector<double> at_once(const Loop& loop, const std::vector<int>& cpus, doub
   for (std::size_t i = 0; i < cpus.size(); ++i)
     ts.emplace_back([&, i] {
       if (!pin(cpus[i])) bad("cannot run on CPU " + std::to_string(cpus[i]));
-      ready.fetch_add(1);
-      rate[i] = run_loop(loop, seconds, go);
+      rate[i] = run_loop(loop, seconds, ready, go);
     });
-  while (ready.load() < cpus.size()) std::this_thread::yield();
-  std::this_thread::sleep_for(std::chrono::milliseconds(20));  // every thread's set-up done
+  while (ready.load() < cpus.size()) std::this_thread::yield();  // every thread's data set up
   go.store(true, std::memory_order_release);
   for (auto& t : ts) t.join();
   return rate;

@@ -15,19 +15,20 @@ for name, l in j["loops"].items():
     ok = ok and len(l["alone"]) == len(cpus) == len(l["at_once"]) and all(r > 0 for r in l["alone"] + l["at_once"])
 sys.exit(0 if ok else 1)
 PY
-"$probe" --seconds 0.05 --cpus 0 > "$tmp/t.txt"
+first=$(/usr/bin/python3 -c 'import os; print(min(os.sched_getaffinity(0)))')
+"$probe" --seconds 0.05 --cpus "$first" > "$tmp/t.txt"
 check "one CPU: a table of four loops" test "$(grep -cE '^(fma|l2|l3|dram) ' "$tmp/t.txt")" -eq 4
 bad() {  # bad NAME PATTERN ARGS...
   local name=$1 pattern=$2
   shift 2
   "$probe" "$@" > /dev/null 2> "$tmp/bad.err"
   check "$name: exit 2" test $? -eq 2
-  check "$name: the message says why" grep -q -- "$pattern" "$tmp/bad.err"
+  check "$name: the message says why" grep -qF -- "$pattern" "$tmp/bad.err"
 }
 bad "zero seconds" "--seconds 0: must be a number of seconds in (0, 60]" --seconds 0
 bad "seconds not a number" "--seconds x: must be" --seconds x
-bad "a CPU this process may not use" "--cpus 0,4096: '4096' is not a CPU this process may run on" --cpus 0,4096
-bad "a CPU twice" "--cpus 0,0: CPU 0 twice" --cpus 0,0
+bad "a CPU this process may not use" "--cpus $first,4096: '4096' is not a CPU this process may run on" --cpus "$first,4096"
+bad "a CPU twice" "--cpus $first,$first: CPU $first twice" --cpus "$first,$first"
 bad "an unknown flag" "unknown argument --fast" --fast
 bad "a flag without its value" "--cpus: needs a value" --cpus
 finish
