@@ -28,6 +28,10 @@ bin=build/release/granwave
 echo "# granwave run $case_file --out $work/out --packing-cache $work/cache --threads $threads (empty cache), under /usr/bin/time -v; revision $(git describe --always --dirty); $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)" > "$dest/run.log"
 /usr/bin/time -v "$bin" run "$case_file" --out "$work/out" --packing-cache "$work/cache" --threads "$threads" >> "$dest/run.log" 2>&1 &
 timer=$!
+# A signal to the script stops the run as well (else granwave would run on, orphaned, into a
+# removed folder); the record made so far stays, as for a run that failed.
+trap 'kill "$timer" ${gw:+"$gw"} 2> /dev/null; wait 2> /dev/null; exit 130' INT
+trap 'kill "$timer" ${gw:+"$gw"} 2> /dev/null; wait 2> /dev/null; exit 143' TERM
 # The granwave process is /usr/bin/time's child.
 gw=""
 for _ in $(seq 50); do

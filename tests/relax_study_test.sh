@@ -92,13 +92,14 @@ GRANWAVE=$tmp/nosuch bad "a missing binary" "GRANWAVE=$tmp/nosuch: not an execut
 RESULTS_DIR=$tmp/nosuch bad "a missing results directory" "RESULTS_DIR=$tmp/nosuch: no such directory" "$case_file"
 check "bad input left one study folder and no .part" test "$(ls "$res" | wc -l)" -eq 1
 
-# Interrupted (SIGTERM during the first preparation or drive): nothing left behind.
+# Interrupted (SIGTERM during the first preparation): nothing left behind, nothing left running.
 (cd "$tmp" && exec bash "$study" "$case_file" "1e-6" "0.25") > /dev/null 2>&1 &
 pid=$!
 sleep 1.5
 kill -TERM $pid
 wait $pid
 check "an interrupted study exits non-zero" test $? -ne 0
+check "an interrupted study stops its granwave too" bash -c "! pgrep -f -- '[g]ranwave .*$res/' > /dev/null"
 check "an interrupted study leaves no folder" test "$(ls "$res" | wc -l)" -eq 1
 
 finish
