@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # `granwave run` and `granwave report` end to end on a tiny case (seconds): every output file,
 # the report's figures, the continuum loop returning its input c, D within 0.5 %, finished
-# stages kept on a second run, a study of two cases sharing one cached packing, and bad input.
+# stages kept on a second run, a study of two cases sharing one cached packing, runs from a
+# given packing (.gwp and LAMMPS data) and what run.json records of it, and bad input.
 set -u
 gw=$1
 src=$2
@@ -72,6 +73,20 @@ check "study.json holds a converged joint fit over both cases" "$py" -c "
 import json,sys; s=json.load(open('$tmp/study_out/study.json'))
 sys.exit(0 if len(s['cases'])==2 and s['joint']['status']=='converged' and s['joint']['c']>0 else 1)"
 check "the study report has the per-case figure" test -s "$tmp/study_out/figures/fig4_cases.png" -a -s "$tmp/study_out/report.html"
+
+# A given packing (--packing): run.json records it with its ν, and its pressure and contacts
+# where the file carries them (a granwave packing does; a LAMMPS data file, the cache's export
+# of the same packing, does not).
+"$gw" run "$case_file" --out "$tmp/given" --packing "$(ls "$cache"/*.gwp)" --no-report > /dev/null 2> "$tmp/given.err"
+check "a run from a given .gwp packing exits 0" test $? -eq 0
+check "its run.json: the file, ν, and the cached packing's pressure and contacts" "$py" -c "
+import json,sys; g=json.load(open('$tmp/given/run.json'))['packing']; c=json.load(open('$out/run.json'))['packing']
+sys.exit(0 if g['source']=='given' and g['file'].endswith('.gwp') and g['volume_fraction']==c['volume_fraction'] and g['pressure']==c['pressure'] and g['mean_contacts']==c['mean_contacts'] else 1)"
+"$gw" run "$case_file" --out "$tmp/given_data" --packing "$(ls "$cache"/*.data)" --no-report > /dev/null 2> "$tmp/given_data.err"
+check "a run from a given LAMMPS data file exits 0" test $? -eq 0
+check "its run.json: ν, and no pressure or contacts it could not know" "$py" -c "
+import json,sys; g=json.load(open('$tmp/given_data/run.json'))['packing']
+sys.exit(0 if g['source']=='given' and g['volume_fraction']>0.85 and 'pressure' not in g and 'mean_contacts' not in g else 1)"
 
 # Bad input: exit 2 with the file named, nothing run.
 "$gw" run "$tmp/none.toml" --out "$tmp/x" > /dev/null 2> "$tmp/bad.err"
