@@ -97,18 +97,8 @@ double run_loop(const Loop& loop, double seconds, std::atomic<std::size_t>& read
   return ops / elapsed;
 }
 
-double alone(const Loop& loop, int cpu, double seconds) {
-  double rate = 0;
-  std::thread t([&] {
-    if (!pin(cpu)) bad("cannot run on CPU " + std::to_string(cpu));
-    std::atomic<std::size_t> ready{0};
-    const std::atomic<bool> go{true};
-    rate = run_loop(loop, seconds, ready, go);
-  });
-  t.join();
-  return rate;
-}
-
+// The loop on each of `cpus` at once, one thread pinned to each, started when every thread's
+// data is set up (one CPU: the loop on it alone).
 std::vector<double> at_once(const Loop& loop, const std::vector<int>& cpus, double seconds) {
   std::vector<double> rate(cpus.size());
   std::atomic<bool> go{false};
@@ -186,7 +176,7 @@ int main(int argc, char** argv) {
   bool first = true;
   for (const Loop& loop : kLoops) {
     std::vector<double> a1;
-    for (int c : cpus) a1.push_back(alone(loop, c, seconds));
+    for (int c : cpus) a1.push_back(at_once(loop, {c}, seconds)[0]);
     const std::vector<double> a2 = cpus.size() > 1 ? at_once(loop, cpus, seconds) : a1;
     double s1 = 0, s2 = 0;
     for (std::size_t i = 0; i < cpus.size(); ++i) s1 += a1[i], s2 += a2[i];
