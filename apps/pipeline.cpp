@@ -127,14 +127,18 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   const auto dem_dir = dir / "dem";
   dem::Packing packing;
   auto t0 = clock_type::now();
-  if (!opt.packing.empty()) {
-    packing = dem::read_any_packing(opt.packing);
-    run["packing"] = {{"file", fs::absolute(opt.packing).string()}, {"source", "given"},
-                      {"volume_fraction", packing.volume_fraction}};
-    if (packing.pressure > 0) {  // a granwave packing's; a LAMMPS data file carries neither
+  // What run.json says of the packing used: ν, and its pressure and contacts where known.
+  auto record_packing = [&](bool pressure_known) {
+    run["packing"]["volume_fraction"] = packing.volume_fraction;
+    if (pressure_known) {
       run["packing"]["pressure"] = packing.pressure;
       run["packing"]["mean_contacts"] = packing.mean_contacts;
     }
+  };
+  if (!opt.packing.empty()) {
+    packing = dem::read_any_packing(opt.packing);
+    run["packing"] = {{"file", fs::absolute(opt.packing).string()}, {"source", "given"}};
+    record_packing(packing.pressure > 0);  // a granwave packing's; a LAMMPS data file carries neither
     save_run();
   } else if (stage_done(dem_dir, hash) || (opt.resume && fs::exists(dem_dir / "checkpoint.bin"))) {
     packing = dem::read_packing(dem_dir / "packing.gwp");  // the run's own start
@@ -163,9 +167,7 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
       if (popt.resume) run["packing"]["continued_from"] = popt.checkpoint.string();
       say(name, "prepared: " + dem::describe_preparation(packing) + ", pressure " + format_number(packing.pressure) + " m g/d");
     }
-    run["packing"]["volume_fraction"] = packing.volume_fraction;
-    run["packing"]["pressure"] = packing.pressure;
-    run["packing"]["mean_contacts"] = packing.mean_contacts;
+    record_packing(true);
     if (packing.compression_steps > 0) {  // granwave prepared it, now or for the cache
       run["packing"]["compression_steps"] = packing.compression_steps;
       run["packing"]["relaxation_steps"] = packing.relaxation_steps;
