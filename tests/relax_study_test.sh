@@ -76,20 +76,14 @@ rm -rf "${res:?}"/*
 mv "$tmp/first" "$d"
 
 # Bad input: exit 2, a message naming the value, nothing written.
-bad() {  # bad NAME PATTERN ARGS...
-  local name=$1 pattern=$2
-  shift 2
-  (cd "$tmp" && bash "$study" "$@") > /dev/null 2> "$tmp/bad.err"
-  check "$name: exit 2" test $? -eq 2
-  check "$name: the message says why" grep -q -- "$pattern" "$tmp/bad.err"
-}
-bad "a zero threshold" "'0' in THRESHOLDS or SKINS: must be a positive number" "$case_file" "1e-3 0" "0.25"
-bad "a skin that is not a number" "'abc' in THRESHOLDS or SKINS" "$case_file" "1e-3" "abc"
-bad "a missing case" "no case file $tmp/nosuch.toml" nosuch.toml
+study_from_tmp() { (cd "$tmp" && bash "$study" "$@"); }
+check_rejects "a zero threshold" "'0' in THRESHOLDS or SKINS: must be a positive number" study_from_tmp "$case_file" "1e-3 0" "0.25"
+check_rejects "a skin that is not a number" "'abc' in THRESHOLDS or SKINS" study_from_tmp "$case_file" "1e-3" "abc"
+check_rejects "a missing case" "no case file $tmp/nosuch.toml" study_from_tmp nosuch.toml
 printf '[system]\nparticles = -5\n' > "$tmp/bad_case.toml"
-bad "a case granwave rejects" "particles" "$tmp/bad_case.toml" "1e-3" "0.25"
-GRANWAVE=$tmp/nosuch bad "a missing binary" "GRANWAVE=$tmp/nosuch: not an executable" "$case_file"
-RESULTS_DIR=$tmp/nosuch bad "a missing results directory" "RESULTS_DIR=$tmp/nosuch: no such directory" "$case_file"
+check_rejects "a case granwave rejects" "particles" study_from_tmp "$tmp/bad_case.toml" "1e-3" "0.25"
+GRANWAVE=$tmp/nosuch check_rejects "a missing binary" "GRANWAVE=$tmp/nosuch: not an executable" study_from_tmp "$case_file"
+RESULTS_DIR=$tmp/nosuch check_rejects "a missing results directory" "RESULTS_DIR=$tmp/nosuch: no such directory" study_from_tmp "$case_file"
 check "bad input left one study folder and no .part" test "$(ls "$res" | wc -l)" -eq 1
 
 # Interrupted (SIGTERM during the first preparation): nothing left behind, nothing left running.

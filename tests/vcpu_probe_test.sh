@@ -18,17 +18,10 @@ PY
 first=$(/usr/bin/python3 -c 'import os; print(min(os.sched_getaffinity(0)))')
 "$probe" --seconds 0.05 --cpus "$first" > "$tmp/t.txt"
 check "one CPU: a table of four loops" test "$(grep -cE '^(fma|l2|l3|dram) ' "$tmp/t.txt")" -eq 4
-bad() {  # bad NAME PATTERN ARGS...
-  local name=$1 pattern=$2
-  shift 2
-  "$probe" "$@" > /dev/null 2> "$tmp/bad.err"
-  check "$name: exit 2" test $? -eq 2
-  check "$name: the message says why" grep -qF -- "$pattern" "$tmp/bad.err"
-}
-bad "zero seconds" "--seconds 0: must be a number of seconds in (0, 60]" --seconds 0
-bad "seconds not a number" "--seconds x: must be" --seconds x
-bad "a CPU this process may not use" "--cpus $first,4096: '4096' is not a CPU this process may run on" --cpus "$first,4096"
-bad "a CPU twice" "--cpus $first,$first: CPU $first twice" --cpus "$first,$first"
-bad "an unknown flag" "unknown argument --fast" --fast
-bad "a flag without its value" "--cpus: needs a value" --cpus
+check_rejects "zero seconds" "--seconds 0: must be a number of seconds in (0, 60]" "$probe" --seconds 0
+check_rejects "seconds not a number" "--seconds x: must be" "$probe" --seconds x
+check_rejects "a CPU this process may not use" "--cpus $first,4096: '4096' is not a CPU this process may run on" "$probe" --cpus "$first,4096"
+check_rejects "a CPU twice" "--cpus $first,$first: CPU $first twice" "$probe" --cpus "$first,$first"
+check_rejects "an unknown flag" "unknown argument --fast" "$probe" --fast
+check_rejects "a flag without its value" "--cpus: needs a value" "$probe" --cpus
 finish
