@@ -45,15 +45,11 @@ probe() {
 done=0  # until the CSV is in place, a failed or interrupted run leaves none of its files behind
 trap '[ "$done" = 1 ] || rm -f "$gbjson" "$out.part" "$vcpus"; rm -f "$vcpus.part"' EXIT
 probe "before the runs" > "$vcpus.part"
-# In the background and waited for, so that a signal to the script stops the benchmark too
-# (a foreground child would run on, orphaned, for minutes; the run it has started, seconds).
-./build/release/bench/bench_vs_lammps --reps "$reps" --deck "$deck" --pin-cpu "${pin_cpu:--1}" \
-  ${other_cpu:+--other-cpu "$other_cpu"} --benchmark_out="$gbjson" --benchmark_out_format=json &
-bench=$!
-trap 'kill "$bench" 2> /dev/null; wait 2> /dev/null; exit 130' INT
-trap 'kill "$bench" 2> /dev/null; wait 2> /dev/null; exit 143' TERM
-wait "$bench"
-trap - INT TERM
+# Waited for (bench/waited.sh), so that a signal to the script stops the benchmark too (it
+# would run on, orphaned, for minutes; the one run it has started finishes in seconds).
+source bench/waited.sh
+waited ./build/release/bench/bench_vs_lammps --reps "$reps" --deck "$deck" --pin-cpu "${pin_cpu:--1}" \
+  ${other_cpu:+--other-cpu "$other_cpu"} --benchmark_out="$gbjson" --benchmark_out_format=json
 other=$(/usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["context"].get("granwave_other_cpu_runs_pinned", "none"))' "$gbjson")
 {
   echo "# command: bench/dem_vs_lammps.sh (REPS=$reps, one-worker runs pinned: ${pin1:-no}; granwave's one-thread runs also on: $other (granwave_other_cpu); Google Benchmark bench_vs_lammps, $gbjson); revision $(git describe --always --dirty)"

@@ -28,15 +28,15 @@ bin=build/release/granwave
 echo "# granwave run $case_file --out $work/out --packing-cache $work/cache --threads $threads (empty cache), under /usr/bin/time -v; revision $(git describe --always --dirty); $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)" > "$dest/run.log"
 /usr/bin/time -v "$bin" run "$case_file" --out "$work/out" --packing-cache "$work/cache" --threads "$threads" >> "$dest/run.log" 2>&1 &
 timer=$!
-# A signal to the script stops the run as well (else granwave would run on, orphaned, into a
-# removed folder); the record made so far stays, as for a run that failed.
-trap 'kill "$timer" ${gw:+"$gw"} 2> /dev/null; wait 2> /dev/null; exit 130' INT
-trap 'kill "$timer" ${gw:+"$gw"} 2> /dev/null; wait 2> /dev/null; exit 143' TERM
+# A signal to the script stops the run as well (bench/waited.sh; else granwave would run on,
+# orphaned, into a removed folder); the record made so far stays, as for a run that failed.
+source bench/waited.sh
+waited_pids=$timer
 # The granwave process is /usr/bin/time's child.
 gw=""
 for _ in $(seq 50); do
   gw=$(pgrep -P "$timer" granwave || true)
-  [ -n "$gw" ] && break
+  [ -n "$gw" ] && waited_pids="$timer $gw" && break
   sleep 0.1
 done
 t0=$(date +%s)
@@ -48,6 +48,7 @@ while [ -n "$gw" ] && kill -0 "$gw" 2> /dev/null; do
 done
 rc=0
 wait "$timer" || rc=$?
+waited_pids=""
 for f in dem/dem.json fit/fit.json loop.json run.json; do
   [ -f "$work/out/$f" ] && cp "$work/out/$f" "$dest/"
 done

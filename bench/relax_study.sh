@@ -49,21 +49,7 @@ while [ -e "$dest" ] || [ -e "$dest.part" ]; do  # a second study in the same mi
 done
 work=$(mktemp -d)
 trap 'rm -rf "$work" "$dest.part"' EXIT  # a failed or interrupted study leaves nothing behind
-# granwave runs in the background and is waited for, so that a signal to the study (kill, a
-# batch system's TERM) reaches it at once and stops the running granwave too, not only the
-# study after it (a foreground child would have run on, orphaned, into removed folders).
-child=""
-stop() { [ -n "$child" ] && kill "$child" 2> /dev/null; wait 2> /dev/null; exit "$1"; }
-trap 'stop 130' INT
-trap 'stop 143' TERM
-gw() {
-  "$bin" "$@" &
-  child=$!
-  local rc=0
-  wait "$child" || rc=$?
-  child=""
-  return "$rc"
-}
+source bench/waited.sh  # a signal to the study stops the granwave it is running too
 resolved=$work/case.toml
 "$bin" case "$case_file" > "$resolved"  # every key written out (exit 2 on a bad case)
 mkdir -p "$dest.part"
@@ -81,7 +67,7 @@ for t in $thresholds; do
   set_key "$resolved" preparation relax_ke "$t" > "$dest.part/relax$t.toml" ||
     { echo "bench/relax_study.sh: $case_file resolved has no preparation.relax_ke" >&2; exit 1; }
   echo "bench/relax_study.sh: relax_ke = $t: preparing" >&2
-  gw prepare "$dest.part/relax$t.toml" --out "$work/p$t" --threads "$threads" --json \
+  waited "$bin" prepare "$dest.part/relax$t.toml" --out "$work/p$t" --threads "$threads" --json \
     > "$dest.part/relax$t.prepare.json" 2> "$work/prepare.log" ||
     { rc=$?; cat "$work/prepare.log" >&2; exit "$rc"; }  # granwave's status: 2 for bad input
   for s in $skins; do
@@ -90,7 +76,7 @@ for t in $thresholds; do
       { echo "bench/relax_study.sh: $case_file resolved has no dem.skin_d" >&2; exit 1; }
     echo "bench/relax_study.sh: relax_ke = $t, skin $s d: driving" >&2
     { echo "# granwave run $dest/$v.toml --packing (relax$t's) --threads $threads --no-report; revision $rev"
-      gw run "$dest.part/$v.toml" --packing "$work/p$t/packing.gwp" --out "$work/o" \
+      waited "$bin" run "$dest.part/$v.toml" --packing "$work/p$t/packing.gwp" --out "$work/o" \
         --threads "$threads" --no-report 2>&1; } > "$dest.part/$v.log" ||
       { rc=$?; tail -5 "$dest.part/$v.log" >&2; exit "$rc"; }
     cp "$work/o/fit/fit.json" "$dest.part/$v.fit.json"
