@@ -17,10 +17,9 @@
 set -euo pipefail
 # Paths given by the caller are the caller's: made absolute before the study moves to the
 # checkout (whose cases/ and bench/results the defaults name).
-abs() { case $1 in /*) echo "$1" ;; *) echo "$PWD/$1" ;; esac; }
-[ -n "${1:-}" ] && set -- "$(abs "$1")" "${@:2}"
-[ -n "${GRANWAVE:-}" ] && GRANWAVE=$(abs "$GRANWAVE")
-[ -n "${RESULTS_DIR:-}" ] && RESULTS_DIR=$(abs "$RESULTS_DIR")
+[ -n "${1:-}" ] && set -- "$(realpath -ms -- "$1")" "${@:2}"
+[ -n "${GRANWAVE:-}" ] && GRANWAVE=$(realpath -ms -- "$GRANWAVE")
+[ -n "${RESULTS_DIR:-}" ] && RESULTS_DIR=$(realpath -ms -- "$RESULTS_DIR")
 cd "$(dirname "$0")/.."
 case_file=${1:-cases/letter/fig3.toml}
 thresholds=${2:-1e-3 1e-4 1e-5 1e-6}
