@@ -45,8 +45,8 @@ probe() {
 done=0  # until the CSV is in place, a failed or interrupted run leaves none of its files behind
 trap '[ "$done" = 1 ] || rm -f "$gbjson" "$out.part" "$vcpus"; rm -f "$vcpus.part"' EXIT
 probe "before the runs" > "$vcpus.part"
-# Waited for (bench/waited.sh), so that a signal to the script stops the benchmark too (it
-# would run on, orphaned, for minutes; the one run it has started finishes in seconds).
+# Waited for (bench/waited.sh), so that a signal to the script stops the benchmark and the
+# LAMMPS or granwave run it has started too (they would run on, orphaned, for minutes).
 source bench/waited.sh
 waited ./build/release/bench/bench_vs_lammps --reps "$reps" --deck "$deck" --pin-cpu "${pin_cpu:--1}" \
   ${other_cpu:+--other-cpu "$other_cpu"} --benchmark_out="$gbjson" --benchmark_out_format=json

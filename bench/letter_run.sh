@@ -28,15 +28,16 @@ bin=build/release/granwave
 echo "# granwave run $case_file --out $work/out --packing-cache $work/cache --threads $threads (empty cache), under /usr/bin/time -v; revision $(git describe --always --dirty); $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)" > "$dest/run.log"
 /usr/bin/time -v "$bin" run "$case_file" --out "$work/out" --packing-cache "$work/cache" --threads "$threads" >> "$dest/run.log" 2>&1 &
 timer=$!
-# A signal to the script stops the run as well (bench/waited.sh; else granwave would run on,
-# orphaned, into a removed folder); the record made so far stays, as for a run that failed.
+# A signal to the script stops the run as well (bench/waited.sh stops /usr/bin/time and its
+# granwave; else granwave would run on, orphaned, into a removed folder); the record made so
+# far stays, as for a run that failed.
 source bench/waited.sh
 waited_pids=$timer
-# The granwave process is /usr/bin/time's child.
+# The granwave process is /usr/bin/time's child, whose resident size is polled.
 gw=""
 for _ in $(seq 50); do
   gw=$(pgrep -P "$timer" granwave || true)
-  [ -n "$gw" ] && waited_pids="$timer $gw" && break
+  [ -n "$gw" ] && break
   sleep 0.1
 done
 t0=$(date +%s)

@@ -77,6 +77,12 @@ add_test(NAME cli.relax_study
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/relax_study_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
 set_tests_properties(cli.relax_study PROPERTIES LABELS "cli" TIMEOUT 300)
 
+# bench/waited.sh (under a second): a TERM or INT to a bench script stops what it waits for and
+# that command's own children (a benchmark's LAMMPS run, /usr/bin/time's granwave).
+add_test(NAME bench.waited
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/waited_test.sh ${CMAKE_SOURCE_DIR})
+set_tests_properties(bench.waited PROPERTIES LABELS "bench" TIMEOUT 60)
+
 # The speed tables of README.md and docs/results.md are those of the recorded runs
 # (bench/results/dem-vs-lammps-*.csv, bench/speed_table.py; letter-fig3-run-*/, bench/letter_table.py).
 add_test(NAME docs.speed_tables_current
