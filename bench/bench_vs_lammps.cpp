@@ -30,6 +30,7 @@
 #include <sched.h>
 
 #include <algorithm>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -58,9 +59,19 @@ constexpr Size kSizes[] = {{10000, 125, 5000}, {40000, 250, 2000}};
 
 std::string quote(const fs::path& p) { return "'" + p.string() + "'"; }
 
-// A command's standard output, and its exit status (0: success).
+// INT or TERM (a kill, bench/dem_vs_lammps.sh stopped): the run under way is stopped with it
+// when the signal reaches its process group (bench/waited.sh sends it to every descendant),
+// no further run starts, and the scratch copy of the deck is removed before the exit.
+volatile std::sig_atomic_t stop_signal = 0;
+extern "C" void on_stop(int sig) { stop_signal = sig; }
+
+// What a failed run's error says: a signal's stop, or the failure.
+std::string failure(const std::string& what) { return stop_signal != 0 ? "stopped by a signal" : what; }
+
+// A command's standard output, and its exit status (0: success; -1 once a signal has come).
 int capture(const std::string& command, std::string& out) {
   out.clear();
+  if (stop_signal != 0) return -1;
   FILE* f = popen(command.c_str(), "r");
   if (f == nullptr) return -1;
   char buf[4096];
@@ -135,7 +146,7 @@ void run_lammps(benchmark::State& state, Size s, int workers, int repeat) {
     const int rc = capture(cmd, out);
     const double t = lammps_loop_seconds(log);
     if (rc != 0 || !(t > 0)) {
-      state.SkipWithError(("LAMMPS failed (exit status " + std::to_string(rc) + "; log " + log.string() + ")").c_str());
+      state.SkipWithError(failure("LAMMPS failed (exit status " + std::to_string(rc) + "; log " + log.string() + ")").c_str());
       return;
     }
     report(state, s, t);
@@ -163,7 +174,7 @@ void run_granwave(benchmark::State& state, Size s, int workers, int cpu = setup.
     const int rc = capture(cmd, out);
     const double t = json_number(out, "wall_seconds");
     if (rc != 0 || !(t > 0)) {
-      state.SkipWithError(("granwave failed (exit status " + std::to_string(rc) + "): " + cmd).c_str());
+      state.SkipWithError(failure("granwave failed (exit status " + std::to_string(rc) + "): " + cmd).c_str());
       return;
     }
     report(state, s, t);
@@ -184,7 +195,7 @@ void run_granwave_pair(benchmark::State& state, Size s) {
     const int rc = capture(cmd, out);
     const double ta = json_number(read_text(ja), "wall_seconds"), tb = json_number(read_text(jb), "wall_seconds");
     if (rc != 0 || !(ta > 0) || !(tb > 0)) {
-      state.SkipWithError(("granwave failed (two runs at once; exit status " + std::to_string(rc) + "): " + cmd).c_str());
+      state.SkipWithError(failure("granwave failed (two runs at once; exit status " + std::to_string(rc) + "): " + cmd).c_str());
       return;
     }
     const double work = static_cast<double>(s.n) * s.steps;
@@ -255,6 +266,12 @@ int main(int argc, char** argv) {
   if (setup.pin_cpu >= 0 && setup.taskset && !may_run_on(setup.pin_cpu))
     usage("--pin-cpu " + std::to_string(setup.pin_cpu) + ": not a CPU this process may run on (see taskset -p $$)");
 
+  struct sigaction stop {};
+  stop.sa_handler = on_stop;
+  sigemptyset(&stop.sa_mask);
+  stop.sa_flags = SA_RESTART;  // the run under way is read to its end (or its stop)
+  sigaction(SIGINT, &stop, nullptr);
+  sigaction(SIGTERM, &stop, nullptr);
   // A scratch copy of the deck (LAMMPS writes its logs beside it; granwave its run there).
   char tmpl[] = "/tmp/bench_vs_lammps.XXXXXX";
   if (mkdtemp(tmpl) == nullptr) usage("cannot make a scratch directory in /tmp");
@@ -289,5 +306,9 @@ int main(int argc, char** argv) {
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   fs::remove_all(setup.work);
+  if (stop_signal != 0) {
+    std::cerr << "bench_vs_lammps: stopped by signal " << stop_signal << "; the runs made so far are in the output\n";
+    return 128 + stop_signal;
+  }
   return 0;
 }
