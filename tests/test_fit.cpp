@@ -287,6 +287,56 @@ TEST(Analyse, ModePowerFractionOfKnownModes) {
   EXPECT_NEAR(a.fields[0].omega2_power_fraction, 1.0 / 6.0, 1e-12);
 }
 
+TEST(Analyse, AttributesThatDisagreeWithTheTimeAxisAreBadInput) {
+  // A file from another program: k must be 2 pi mode, windows_per_period windows of
+  // window_length must make one period, and the windows must follow each other evenly.
+  const std::size_t nx = 8, nz = 2, W = 8, M = 3;
+  const double omega = 2.0, period = kTwoPi / omega;
+  const auto dir = fs::temp_directory_path() / "granwave_test_consistency";
+  fs::create_directories(dir);
+  auto attempt = [&](double k, double window_attr, std::size_t gap_at) -> std::string {
+    FieldsLayout lay;
+    for (std::size_t i = 0; i < nx; ++i) lay.x.push_back((static_cast<double>(i) + 0.5) / static_cast<double>(nx));
+    lay.z = {0.0, 0.1};
+    lay.fields.push_back({"E", "test", "1"});
+    lay.attributes = {{"omega", omega}, {"k", k}, {"mode", std::int64_t{1}}, {"windows_per_period", std::int64_t{W}},
+                      {"window_length", window_attr}, {"discard_periods", std::int64_t{0}}};
+    const double window = period / static_cast<double>(W);
+    {
+      FieldsWriter out(dir / "fields.nc", lay);
+      std::vector<double> f(nz * nx);
+      for (std::size_t w = 0; w < M * W; ++w) {
+        const double t0 = (static_cast<double>(w) + (w >= gap_at ? 1.0 : 0.0)) * window;
+        for (std::size_t j = 0; j < nz; ++j)
+          for (std::size_t i = 0; i < nx; ++i)
+            f[j * nx + i] = std::sin(kTwoPi * lay.x[i]) * std::cos(omega * (t0 + 0.5 * window));
+        out.append(t0, t0 + window, {f.data()});
+      }
+      out.close();
+    }
+    try {
+      analyse_fields(dir / "fields.nc", dir / "out");
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  const double window = period / static_cast<double>(W);
+  constexpr std::size_t kNoGap = ~std::size_t{0};
+  EXPECT_EQ(attempt(kTwoPi, window, kNoGap), "");  // consistent: accepted
+  EXPECT_NE(attempt(kTwoPi * 1.01, window, kNoGap).find("attribute k"), std::string::npos);
+  EXPECT_NE(attempt(2.0, window, kNoGap).find("must be 2 pi mode"), std::string::npos);  // k in 1/d or 1/lambda
+  EXPECT_NE(attempt(kTwoPi, 1.1 * window, kNoGap).find("attribute window_length"), std::string::npos);
+  EXPECT_NE(attempt(kTwoPi, 0.0, kNoGap).find("attribute window_length"), std::string::npos);
+  const std::string gap = attempt(kTwoPi, window, 11);
+  EXPECT_NE(gap.find("windows 10 and 11"), std::string::npos) << gap;
+  EXPECT_NE(gap.find("evenly spaced"), std::string::npos) << gap;
+  // Both attribute problems at once are both reported.
+  const std::string both = attempt(3.0, 2.0 * window, kNoGap);
+  EXPECT_NE(both.find("attribute k"), std::string::npos) << both;
+  EXPECT_NE(both.find("attribute window_length"), std::string::npos) << both;
+}
+
 TEST(EndToEnd, ContinuumOutputFitsBackToItsSpeedAndDiffusivity) {
   // granwave continuum -> analyse -> fit returns the c, D it was given within 0.5 %.
   for (auto method : {ContinuumMethod::time, ContinuumMethod::frequency}) {

@@ -4,6 +4,7 @@
 #include <fftw3.h>
 #include <netcdf.h>
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <memory>
@@ -70,6 +71,34 @@ Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem
   if (nt_all < first + W)
     throw InputError({{where, "time", std::to_string(nt_all) + " windows",
                        "fewer than discard_periods + 1 whole periods (" + std::to_string(first + W) + " windows)"}});
+  // The projection sums e^{-i omega t} over whole periods of evenly spaced windows, and the x
+  // transform reads the drive mode at index `mode`: a file whose attributes disagree with its
+  // time axis or with each other would give a wrong profile silently (a file written by
+  // another program than granwave, docs/fit.md "Fields from your own simulation").
+  {
+    std::vector<Problem> bad;
+    const double two_pi = 2.0 * M_PI;
+    if (std::abs(a.k - two_pi * static_cast<double>(mode)) > 1e-9 * std::max(1.0, std::abs(a.k)))
+      bad.push_back({where, "attribute k", format_number(a.k),
+                     "must be 2 pi mode in units of 1/L (attribute mode = " + std::to_string(mode) + ": k = " +
+                         format_number(two_pi * static_cast<double>(mode)) + ")"});
+    const double period = two_pi / a.omega;
+    if (!(window > 0) || std::abs(window * static_cast<double>(W) - period) > 1e-6 * period)
+      bad.push_back({where, "attribute window_length", format_number(window),
+                     "must be one period 2 pi / omega = " + format_number(period) + " over windows_per_period = " +
+                         std::to_string(W) + " windows: " + format_number(period / static_cast<double>(W))});
+    else {
+      const auto& t = in.time();
+      for (std::size_t i = 1; i < nt_all; ++i)
+        if (std::abs((t[i] - t[i - 1]) - window) > 1e-6 * window) {
+          bad.push_back({where, "time", "windows " + std::to_string(i - 1) + " and " + std::to_string(i) + " at " +
+                                            format_number(t[i - 1]) + " and " + format_number(t[i]),
+                         "must be evenly spaced by window_length = " + format_number(window) + " (no gaps)"});
+          break;
+        }
+    }
+    if (!bad.empty()) throw InputError(bad);
+  }
   a.periods = static_cast<std::int64_t>((nt_all - first) / W);
   const std::size_t M = static_cast<std::size_t>(a.periods), nt = M * W;
   if (a.blocks < 2 || static_cast<std::size_t>(a.blocks) > M) a.blocks = static_cast<std::int64_t>(std::min<std::size_t>(M, 8));
