@@ -77,6 +77,12 @@ add_test(NAME cli.relax_study
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/relax_study_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
 set_tests_properties(cli.relax_study PROPERTIES LABELS "cli" TIMEOUT 300)
 
+# examples/own_fields.py (seconds): a fields file from another program (Python netCDF4, the
+# exact damped plane wave on particles, coarse-grained) analysed and fitted back to its c and D.
+add_test(NAME cli.own_fields
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/own_fields_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli.own_fields PROPERTIES LABELS "cli" TIMEOUT 120)
+
 # bench/waited.sh (under a second): a TERM or INT to a bench script stops what it waits for and
 # that command's own children (a benchmark's LAMMPS run, /usr/bin/time's granwave).
 add_test(NAME bench.waited

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# examples/own_fields.py (seconds): a fields file written by another program than granwave
+# (netCDF4 in Python, from particles carrying the exact damped plane wave with known c and D,
+# coarse-grained by its cell_means) is analysed and fitted by granwave back to c and D; its
+# cell means are the definition's; a file whose k disagrees with its mode is bad input (exit 2).
+set -u
+gw=$1
+src=$2
+source "$(dirname "$0")/check_lib.sh"
+py=/usr/bin/python3
+ex=$src/examples/own_fields.py
+
+check "the example writes a fields file" "$py" "$ex" --out "$tmp/fields.nc" --c 0.025 --D 0.01 --seed 1
+"$gw" analyse "$tmp/fields.nc" --out "$tmp/a" > /dev/null 2> "$tmp/analyse.err"
+check "granwave analyse reads it" test $? -eq 0
+"$gw" fit "$tmp/a/profile_E.csv" --model plane --json > "$tmp/fit.json" 2> "$tmp/fit.err"
+check "granwave fit converges" test $? -eq 0
+# The fit's own errors: within 4 of them (seed 1 gives -2.0 and 2.1; six other seeds -2.5..1.4).
+check "c and D come back within 4 standard errors" "$py" -c "
+import json, sys
+j = json.load(open('$tmp/fit.json'))
+pc, pd = (j['c'] - 0.025) / j['c_err'], (j['D'] - 0.01) / j['D_err']
+print('pulls: c %.2f, D %.2f' % (pc, pd))
+sys.exit(0 if abs(pc) < 4 and abs(pd) < 4 and j['c_err'] < 1e-3 * 0.025 and j['D_err'] < 1e-2 * 0.01 else 1)"
+check "the profile records its source" grep -q '^# source = own_fields.py' "$tmp/a/profile_E.csv"
+# A file that says k = 2 (per d, say) for mode 1: the analysis would read the wrong mode's phase.
+"$py" "$ex" --out "$tmp/bad.nc" --k 2.0 --periods 3 --discard-periods 0 > /dev/null
+check_rejects "k not 2 pi mode" "attribute k" "$gw" analyse "$tmp/bad.nc" --out "$tmp/bad"
+check "nothing written for the bad file" test ! -e "$tmp/bad/profile_E.csv"
+check_rejects "the example's bad input" "--D 0.0: must be > 0" "$py" "$ex" --out "$tmp/x.nc" --D 0
+check "the example's bad input writes nothing" test ! -e "$tmp/x.nc"
+# cell_means on a known configuration: means per cell, x wrapped, z outside left out, empty NaN.
+check "cell_means is the mean over the particles whose centre lies in the cell" "$py" -c "
+import sys, math
+sys.path.insert(0, '$src/examples')
+import numpy as np
+from own_fields import cell_means
+x = [0.1, 0.2, 1.3, 0.7, 0.6, 0.6]   # width 1: 1.3 wraps to 0.3; 2 columns
+z = [0.1, 0.2, 0.3, 0.9, 1.5, -0.1]  # z in [0, 1): the last two outside; 2 rows
+v = [1.0, 2.0, 6.0, 5.0, 100.0, 100.0]
+m = cell_means(x, z, v, 2, 2, 1.0, 0.0, 1.0)
+ok = m.shape == (2, 2) and m[0, 0] == 3.0 and math.isnan(m[0, 1]) and math.isnan(m[1, 0]) and m[1, 1] == 5.0
+print(m); sys.exit(0 if ok else 1)"
+finish
