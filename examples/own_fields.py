@@ -15,7 +15,10 @@ Debian packages python3-numpy and python3-netcdf4):
     write_fields("fields.nc", x_cells, z_cells, t0, t1, {"E": E_windows},
                  omega=..., mode=..., windows_per_period=..., discard_periods=...)
 
-then `granwave analyse fields.nc --out DIR` and `granwave fit DIR/profile_E.csv`.
+then `granwave analyse fields.nc --out DIR` and `granwave fit DIR/profile_E.csv`. For a LAMMPS
+run, `read_lammps_dump` gives each frame's columns (e.g. of `dump custom ... id type radius x
+y vx vy omegaz`) and `elastic_energy` each disk's elastic energy from its positions and radii
+(the quantity granwave's DEM coarse-grains as E; checked against granwave's own snapshots).
 
 Run as a program it is a worked example with a known answer: particles scattered over the
 strip carry the exact plane wave of the damped wave equation
@@ -54,6 +57,99 @@ def cell_means(x, z, values, nx, nz, width, z_lo, z_hi):
     with np.errstate(invalid="ignore", divide="ignore"):
         means = np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
     return means.reshape(nz, nx)
+
+
+def contacts(x, z, radius, width):
+    """The touching pairs of disks in a strip periodic in x over [0, width): (i, j, overlap),
+    i < j, overlap = R_i + R_j - |r_i - r_j| > 0 (the nearest image across the period)."""
+    x = np.mod(np.asarray(x, dtype=float), width)
+    z = np.asarray(z, dtype=float)
+    r = np.asarray(radius, dtype=float)
+    n = len(x)
+    size = 2.0 * r.max()  # cells at least one largest diameter wide: touching disks are neighbours
+    ncx = max(1, int(width // size))
+    cx = np.minimum((x / (width / ncx)).astype(np.int64), ncx - 1)
+    cz = np.floor((z - z.min()) / size).astype(np.int64)
+    ncz = int(cz.max()) + 1
+    key = cz * ncx + cx
+    order = np.argsort(key, kind="stable")
+    cells = np.arange(ncx * ncz)
+    start = np.searchsorted(key[order], cells, side="left")
+    end = np.searchsorted(key[order], cells, side="right")
+    found = []
+    for ox in (-1, 0, 1):
+        for oz in (-1, 0, 1):
+            nz_ = cz + oz
+            valid = (nz_ >= 0) & (nz_ < ncz)
+            nb = np.where(valid, nz_ * ncx + np.mod(cx + ox, ncx), 0)
+            count = np.where(valid, end[nb] - start[nb], 0)
+            i = np.repeat(np.arange(n), count)
+            first = np.repeat(start[nb], count)
+            within = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+            j = order[first + within]
+            keep = i < j
+            found.append(i[keep] * n + j[keep])
+    ij = np.unique(np.concatenate(found))  # a narrow strip's columns can repeat: each pair once
+    i, j = ij // n, ij % n
+    dx = x[j] - x[i]
+    dx -= width * np.round(dx / width)
+    overlap = r[i] + r[j] - np.hypot(dx, z[j] - z[i])
+    touch = overlap > 0
+    return i[touch], j[touch], overlap[touch]
+
+
+def elastic_energy(x, z, radius, kn, width):
+    """Each disk's elastic energy e_i = sum_j (1/2)(1/2) kn overlap_ij^2 (PHYSICS.md section 5:
+    half of each contact's spring to each of its disks), x, z and radius in d, kn in m g/d.
+    A wall disk holds its walls' halves, as in granwave's snapshots; coarse-graining leaves
+    wall disks out (granwave's fields average the mobile disks only)."""
+    i, j, overlap = contacts(x, z, radius, width)
+    half = 0.25 * kn * overlap**2
+    e = np.zeros(len(np.asarray(x)))
+    np.add.at(e, i, half)
+    np.add.at(e, j, half)
+    return e
+
+
+def read_lammps_dump(path):
+    """The frames of a LAMMPS text dump (`dump custom`), one at a time: (timestep, box, columns)
+    with box the three (lo, hi) pairs and columns a dict of numpy arrays by the dump's column
+    names, rows sorted by `id` where the dump has one (LAMMPS writes atoms in any order)."""
+    with open(path) as f:
+        lineno = 0
+
+        def line():
+            nonlocal lineno
+            lineno += 1
+            text = f.readline()
+            if not text:
+                raise ValueError(f"{path}:{lineno}: the dump ends inside a frame")
+            return text
+
+        while True:
+            head = f.readline()
+            lineno += 1
+            if not head:
+                return
+            if not head.startswith("ITEM: TIMESTEP"):
+                raise ValueError(f"{path}:{lineno}: expected 'ITEM: TIMESTEP', found {head.strip()!r}")
+            step = int(line())
+            if not line().startswith("ITEM: NUMBER OF ATOMS"):
+                raise ValueError(f"{path}:{lineno}: expected 'ITEM: NUMBER OF ATOMS'")
+            n = int(line())
+            if not line().startswith("ITEM: BOX BOUNDS"):
+                raise ValueError(f"{path}:{lineno}: expected 'ITEM: BOX BOUNDS'")
+            box = [tuple(float(v) for v in line().split()[:2]) for _ in range(3)]
+            atoms = line()
+            if not atoms.startswith("ITEM: ATOMS"):
+                raise ValueError(f"{path}:{lineno}: expected 'ITEM: ATOMS', found {atoms.strip()!r}")
+            names = atoms.split()[2:]
+            rows = np.loadtxt([line() for _ in range(n)], ndmin=2) if n else np.empty((0, len(names)))
+            if rows.shape[1] != len(names):
+                raise ValueError(f"{path}:{lineno}: {rows.shape[1]} values per atom for {len(names)} columns")
+            if "id" in names:
+                rows = rows[np.argsort(rows[:, names.index("id")], kind="stable")]
+            yield step, box, {name: rows[:, k] for k, name in enumerate(names)}
 
 
 def write_fields(path, x, z, t0, t1, fields, omega, mode, windows_per_period, discard_periods,

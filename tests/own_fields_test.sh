@@ -2,7 +2,8 @@
 # examples/own_fields.py (seconds): a fields file written by another program than granwave
 # (netCDF4 in Python, from particles carrying the exact damped plane wave with known c and D,
 # coarse-grained by its cell_means) is analysed and fitted by granwave back to c and D; its
-# cell means are the definition's; a file whose k disagrees with its mode is bad input (exit 2).
+# cell means are the definition's; a file whose k disagrees with its mode is bad input (exit 2);
+# its contact search, LAMMPS dump reader and per-disk elastic energy (tests/own_fields_check.py).
 set -u
 gw=$1
 src=$2
@@ -41,4 +42,11 @@ v = [1.0, 2.0, 6.0, 5.0, 100.0, 100.0]
 m = cell_means(x, z, v, 2, 2, 1.0, 0.0, 1.0)
 ok = m.shape == (2, 2) and m[0, 0] == 3.0 and math.isnan(m[0, 1]) and math.isnan(m[1, 0]) and m[1, 1] == 5.0
 print(m); sys.exit(0 if ok else 1)"
+# The particle-level helpers: contacts against a brute-force search, and through a LAMMPS dump
+# of a granwave snapshot (the tiny case, 600 steps), each disk's elastic energy against granwave's.
+"$gw" prepare "$src/tests/data/tiny_run.toml" --out "$tmp/p" --threads 2 > /dev/null 2>&1
+"$gw" dem "$src/tests/data/tiny_run.toml" --out "$tmp/d" --packing "$tmp/p/packing.gwp" --steps 600 --threads 2 \
+  > /dev/null 2>&1
+check "the tiny case's snapshot" test -s "$tmp/d/snapshot_512.vtk"
+check "contacts, read_lammps_dump and elastic_energy" "$py" "$src/tests/own_fields_check.py" "$src" "$tmp/d" "$tmp"
 finish
