@@ -3,7 +3,8 @@
 # (netCDF4 in Python, from particles carrying the exact damped plane wave with known c and D,
 # coarse-grained by its cell_means) is analysed and fitted by granwave back to c and D; its
 # cell means are the definition's; a file whose k disagrees with its mode is bad input (exit 2);
-# its contact search, LAMMPS dump reader and per-disk elastic energy (tests/own_fields_check.py).
+# its contact search, LAMMPS dump reader and per-disk elastic energy (tests/own_fields_check.py);
+# examples/lammps_fields.py from a dump carrying a known wave to c and D, and its bad input.
 set -u
 gw=$1
 src=$2
@@ -49,4 +50,28 @@ print(m); sys.exit(0 if ok else 1)"
   > /dev/null 2>&1
 check "the tiny case's snapshot" test -s "$tmp/d/snapshot_512.vtk"
 check "contacts, read_lammps_dump and elastic_energy" "$py" "$src/tests/own_fields_check.py" "$src" "$tmp/d" "$tmp"
+# examples/lammps_fields.py: a LAMMPS dump whose disk pairs carry the exact damped plane wave in
+# their overlaps (tests/synthetic_dump.py, c = D = 0.05, noise-free) coarse-grained into fields
+# that analyse and fit give c and D back to round-off.
+lf=$src/examples/lammps_fields.py
+"$py" "$src/tests/synthetic_dump.py" "$tmp/wave.dump" 0.05 0.05
+check "lammps_fields coarse-grains the dump" "$py" "$lf" "$tmp/wave.dump" --out "$tmp/wave.nc" --period-steps 320 \
+  --discard-periods 1 --nx 8 --nz 12
+"$gw" analyse "$tmp/wave.nc" --out "$tmp/wave" > /dev/null 2>&1
+"$gw" fit "$tmp/wave/profile_E.csv" --model plane --json > "$tmp/wave.json" 2> /dev/null
+check "the dump's c and D come back to 1e-9" "$py" -c "
+import json, sys
+j = json.load(open('$tmp/wave.json'))
+print('c %.12g, D %.12g' % (j['c'], j['D']))
+sys.exit(0 if abs(j['c'] / 0.05 - 1) < 1e-9 and abs(j['D'] / 0.05 - 1) < 1e-9 else 1)"
+"$py" "$src/tests/synthetic_dump.py" "$tmp/gap.dump" 0.05 0.05 --gap
+check_rejects "a frame missing inside a window" "window 49 (steps 1980 to 2000) has 3 frames" \
+  "$py" "$lf" "$tmp/gap.dump" --out "$tmp/gap.nc" --period-steps 320 --nx 8 --nz 12
+check_rejects "a period not divisible into windows" "must be >= 3 and divide --period-steps 330" \
+  "$py" "$lf" "$tmp/wave.dump" --out "$tmp/x.nc" --period-steps 330
+check_rejects "a file that is no dump" "expected 'ITEM: TIMESTEP'" \
+  "$py" "$lf" "$src/tests/data/tiny_run.toml" --out "$tmp/x.nc" --period-steps 320
+check_rejects "no wall rows of the types given" "wall rows of types 5 (bottom)" \
+  "$py" "$lf" "$tmp/wave.dump" --out "$tmp/x.nc" --period-steps 320 --types 1 5 3
+check "nothing written for bad input" test ! -e "$tmp/gap.nc" -a ! -e "$tmp/x.nc"
 finish

@@ -1,0 +1,162 @@
+#!/usr/bin/python3
+"""A LAMMPS run's dump, coarse-grained into the fields file `granwave analyse` reads.
+
+For a driven run of the letter's geometry in LAMMPS (or any code that writes LAMMPS text
+dumps): disks in a strip periodic in x, a bottom wall row driven with period P time steps and
+a fixed top wall row, dumped every few steps with `dump custom ... id type radius x y` (or
+`diameter` for `radius`). Per dump frame, each disk's elastic energy from the overlaps with
+its neighbours (own_fields.elastic_energy: e_i = sum_j (1/2)(1/2) kn delta_ij^2), then per cell
+its mean E and its variance T over the mobile disks whose centre lies in the cell; per window
+(P / W steps), the mean over the window's frames. Then
+
+    granwave analyse fields.nc --out DIR && granwave fit DIR/profile_E.csv
+
+give q, c and D in the letter's model units (docs/units.md): lengths in L (the box's x
+length), time in 1/omega_p where the drive's angular frequency is --omega omega_p (1 for the
+letter's reference 30 Hz). Only the drive period in steps and --omega set the time scale, and
+only ratios of lengths enter: the dump's units need not be the letter's. Usage:
+
+    /usr/bin/python3 examples/lammps_fields.py DUMP [DUMP ...] --out fields.nc \\
+        --period-steps P [--omega 1] [--mode 1] [--windows-per-period 16] [--discard-periods 10]
+        [--nx 64] [--nz 64] [--kn 4000] [--start-step S] [--types 1 2 3]
+
+The cells span [0, L) x [z_lo, z_hi): the inner envelopes of the two wall rows in the first
+frame (the bottom row's mean centre height plus its mean radius, the top row's minus), which
+the drive should show at rest (phase zero, as granwave's DEM starts). Time zero is the first
+frame's step, or --start-step. Bad input (a dump that is not one, a period not divisible into
+windows, frames missing inside a window, no wall rows) exits with code 2 and says why.
+"""
+import argparse
+import itertools
+import math
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from own_fields import elastic_energy, read_lammps_dump, write_fields  # noqa: E402
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("dumps", nargs="+", metavar="DUMP", help="LAMMPS text dump(s), frames in time order")
+    ap.add_argument("--out", required=True, help="the fields file to write")
+    ap.add_argument("--period-steps", type=int, required=True, help="the drive's period in time steps")
+    ap.add_argument("--omega", type=float, default=1.0, help="the drive's angular frequency in units of omega_p")
+    ap.add_argument("--mode", type=int, default=1, help="the drive's x mode m: sin(2 pi m x / L); 0 = flat piston")
+    ap.add_argument("--windows-per-period", type=int, default=16)
+    ap.add_argument("--discard-periods", type=int, default=10)
+    ap.add_argument("--nx", type=int, default=64)
+    ap.add_argument("--nz", type=int, default=64)
+    ap.add_argument("--kn", type=float, default=4000.0, help="normal stiffness, in the dump's force/length units")
+    ap.add_argument("--start-step", type=int, default=None, help="the step of the drive's phase zero")
+    ap.add_argument("--types", type=int, nargs=3, default=[1, 2, 3], metavar=("DISKS", "BOTTOM", "TOP"),
+                    help="atom types of the mobile disks and of the bottom and top wall rows")
+    a = ap.parse_args()
+    P, W = a.period_steps, a.windows_per_period
+    if P < 1:
+        ap.error(f"--period-steps {P}: must be >= 1")
+    if W < 3 or P % W:
+        ap.error(f"--windows-per-period {W}: must be >= 3 and divide --period-steps {P} (whole steps per window)")
+    if not a.omega > 0 or not a.kn > 0:
+        ap.error("--omega and --kn must be > 0")
+    for name in ("nx", "nz"):
+        if getattr(a, name) < 1:
+            ap.error(f"--{name} {getattr(a, name)}: must be >= 1")
+    if a.mode < 0 or 2 * a.mode >= a.nx:
+        ap.error(f"--mode {a.mode}: must be >= 0 and below nx / 2 = {a.nx / 2:g} (the cells must resolve it)")
+    if a.discard_periods < 0:
+        ap.error(f"--discard-periods {a.discard_periods}: must be >= 0")
+    steps_per_window = P // W
+    mobile_t, bottom_t, top_t = a.types
+    try:
+        frames = itertools.chain.from_iterable(read_lammps_dump(f) for f in a.dumps)
+        first = next(frames, None)
+        if first is None:
+            ap.error(f"{a.dumps[0]}: no frame")
+        step0, box, c = first
+        need = [k for k in ("type", "x", "y") if k not in c] + ([] if "radius" in c or "diameter" in c else ["radius"])
+        if need:
+            ap.error(f"{a.dumps[0]}: the dump has no column(s) {', '.join(need)} (dump custom ... id type radius x y)")
+        start = step0 if a.start_step is None else a.start_step
+        width = box[0][1] - box[0][0]
+        radius = c["radius"] if "radius" in c else 0.5 * c["diameter"]
+        typ = c["type"]
+        bottom, top, mob = typ == bottom_t, typ == top_t, typ == mobile_t
+        if not bottom.any() or not top.any() or not mob.any():
+            ap.error(f"{a.dumps[0]}: needs disks of type {mobile_t} and wall rows of types {bottom_t} (bottom) "
+                     f"and {top_t} (top) (--types)")
+        z_lo = c["y"][bottom].mean() + radius[bottom].mean()
+        z_hi = c["y"][top].mean() - radius[top].mean()
+        d = 2.0 * radius[mob].mean()
+        nx, nz = a.nx, a.nz
+        windows_E, windows_T, window_index = [], [], []
+        acc = None  # the current window: its index, sums of cell means, samples with a disk
+
+        def finish(acc):
+            w, sE, sT, cnt, samples = acc
+            with np.errstate(invalid="ignore", divide="ignore"):
+                windows_E.append(np.where(cnt > 0, sE / np.maximum(cnt, 1), np.nan).reshape(nz, nx))
+                windows_T.append(np.where(cnt > 0, sT / np.maximum(cnt, 1), np.nan).reshape(nz, nx))
+            window_index.append((w, samples))
+
+        for step, box, c in itertools.chain([first], frames):
+            s = step - start
+            if s < 0:
+                continue  # before the drive's phase zero
+            w = s // steps_per_window
+            if acc is not None and w != acc[0]:
+                finish(acc)
+                acc = None
+            if acc is None:
+                acc = [w, np.zeros(nx * nz), np.zeros(nx * nz), np.zeros(nx * nz), 0]
+            radius = c["radius"] if "radius" in c else 0.5 * c["diameter"]
+            e = elastic_energy(c["x"] - box[0][0], c["y"], radius, a.kn, width)
+            m = c["type"] == mobile_t
+            x, z, e = np.mod(c["x"][m] - box[0][0], width), c["y"][m], e[m]
+            ix = np.minimum((x / width * nx).astype(np.int64), nx - 1)
+            iz = np.floor((z - z_lo) / (z_hi - z_lo) * nz).astype(np.int64)
+            inside = (iz >= 0) & (iz < nz)
+            cell = iz[inside] * nx + ix[inside]
+            n_c = np.bincount(cell, minlength=nx * nz)
+            s1 = np.bincount(cell, weights=e[inside], minlength=nx * nz)
+            s2 = np.bincount(cell, weights=e[inside] ** 2, minlength=nx * nz)
+            held = n_c > 0
+            mean = np.where(held, s1 / np.maximum(n_c, 1), 0.0)
+            acc[1] += mean
+            acc[2] += np.where(held, s2 / np.maximum(n_c, 1) - mean**2, 0.0)
+            acc[3] += held
+            acc[4] += 1
+        if acc is not None:
+            finish(acc)
+    except (ValueError, OSError) as err:
+        ap.error(str(err))
+    if not window_index:
+        ap.error("no frame at or after the start step")
+    full = max(n for _, n in window_index)
+    if window_index[-1][1] < full:  # the last window cut short by the run's end
+        window_index.pop()
+        windows_E.pop()
+        windows_T.pop()
+    for k, (w, n) in enumerate(window_index):
+        if w != window_index[0][0] + k or n != full:
+            ap.error(f"window {w} (steps {start + w * steps_per_window} to {start + (w + 1) * steps_per_window}) has "
+                     f"{n} frames where the others have {full}: frames are missing (the dump interval must divide "
+                     f"the {steps_per_window} steps of a window)")
+    wl = 2.0 * math.pi / (a.omega * W)
+    t0 = np.array([w for w, _ in window_index], dtype=float) * wl
+    xc = (np.arange(nx) + 0.5) / nx
+    zc = (np.arange(nz) + 0.5) / nz * (z_hi - z_lo) / width
+    write_fields(a.out, xc, zc, t0, t0 + wl, {"E": np.array(windows_E), "T": np.array(windows_T)},
+                 omega=a.omega, mode=a.mode, windows_per_period=W, discard_periods=a.discard_periods,
+                 units={"E": "dump energy", "T": "dump energy^2"},
+                 attributes={"width_d": width / d, "height": (z_hi - z_lo) / width,
+                             "origin": "lammps dump"})
+    periods = len(window_index) / W
+    print(f"wrote {a.out}: {len(window_index)} windows ({periods:g} periods) of {full} frames, "
+          f"{nx} x {nz} cells over L = {width:g} ({width / d:g} d) and z in [{z_lo:g}, {z_hi:g})")
+
+
+if __name__ == "__main__":
+    main()
