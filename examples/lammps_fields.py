@@ -23,8 +23,10 @@ only ratios of lengths enter: the dump's units need not be the letter's. Usage:
 The cells span [0, L) x [z_lo, z_hi): the inner envelopes of the two wall rows in the first
 frame (the bottom row's mean centre height plus its mean radius, the top row's minus), which
 the drive should show at rest (phase zero, as granwave's DEM starts). Time zero is the first
-frame's step, or --start-step. Bad input (a dump that is not one, a period not divisible into
-windows, frames missing inside a window, no wall rows) exits with code 2 and says why.
+frame's step, or --start-step. The period need not be a whole number of steps, nor a window
+a whole number of dump intervals (windows then hold one frame more or fewer). Bad input (a
+dump that is not one, a dump interval longer than a window, frames missing inside a window,
+no wall rows) exits with code 2 and says why.
 """
 import argparse
 import itertools
@@ -42,7 +44,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("dumps", nargs="+", metavar="DUMP", help="LAMMPS text dump(s), frames in time order")
     ap.add_argument("--out", required=True, help="the fields file to write")
-    ap.add_argument("--period-steps", type=int, required=True, help="the drive's period in time steps")
+    ap.add_argument("--period-steps", type=float, required=True,
+                    help="the drive's period in time steps (need not be whole: 1 / (f dt))")
     ap.add_argument("--omega", type=float, default=1.0, help="the drive's angular frequency in units of omega_p")
     ap.add_argument("--mode", type=int, default=1, help="the drive's x mode m: sin(2 pi m x / L); 0 = flat piston")
     ap.add_argument("--windows-per-period", type=int, default=16)
@@ -55,10 +58,10 @@ def main():
                     help="atom types of the mobile disks and of the bottom and top wall rows")
     a = ap.parse_args()
     P, W = a.period_steps, a.windows_per_period
-    if P < 1:
-        ap.error(f"--period-steps {P}: must be >= 1")
-    if W < 3 or P % W:
-        ap.error(f"--windows-per-period {W}: must be >= 3 and divide --period-steps {P} (whole steps per window)")
+    if not P > 0:
+        ap.error(f"--period-steps {P:g}: must be > 0")
+    if W < 3:
+        ap.error(f"--windows-per-period {W}: must be >= 3")
     if not a.omega > 0 or not a.kn > 0:
         ap.error("--omega and --kn must be > 0")
     for name in ("nx", "nz"):
@@ -68,7 +71,7 @@ def main():
         ap.error(f"--mode {a.mode}: must be >= 0 and below nx / 2 = {a.nx / 2:g} (the cells must resolve it)")
     if a.discard_periods < 0:
         ap.error(f"--discard-periods {a.discard_periods}: must be >= 0")
-    steps_per_window = P // W
+    steps_per_window = P / W
     mobile_t, bottom_t, top_t = a.types
     try:
         frames = itertools.chain.from_iterable(read_lammps_dump(f) for f in a.dumps)
@@ -92,25 +95,54 @@ def main():
         d = 2.0 * radius[mob].mean()
         nx, nz = a.nx, a.nz
         windows_E, windows_T, window_index = [], [], []
-        acc = None  # the current window: its index, sums of cell means, samples with a disk
+        # Each frame stands for the dump interval after it, [s, s + interval), and adds to the
+        # windows it overlaps in proportion (a constant shift of half an interval, which only
+        # turns the profile's phase): a window is the time mean of its frames, even when the
+        # interval does not divide it. Open windows: index -> sums of E and T weighted by time,
+        # the time the cell held a disk, the time covered.
+        open_w = {}
 
-        def finish(acc):
-            w, sE, sT, cnt, samples = acc
-            with np.errstate(invalid="ignore", divide="ignore"):
-                windows_E.append(np.where(cnt > 0, sE / np.maximum(cnt, 1), np.nan).reshape(nz, nx))
-                windows_T.append(np.where(cnt > 0, sT / np.maximum(cnt, 1), np.nan).reshape(nz, nx))
-            window_index.append((w, samples))
+        def close_up_to(t):
+            for w in sorted(open_w):
+                if (w + 1) * steps_per_window > t + 1e-9:
+                    break
+                sE, sT, held_t, covered = open_w.pop(w)
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    windows_E.append(np.where(held_t > 0, sE / np.maximum(held_t, 1e-300), np.nan).reshape(nz, nx))
+                    windows_T.append(np.where(held_t > 0, sT / np.maximum(held_t, 1e-300), np.nan).reshape(nz, nx))
+                window_index.append(w)
 
+        def add(s, interval, mean, var, held):
+            w = math.floor(s / steps_per_window + 1e-9)
+            while w * steps_per_window < s + interval - 1e-9:
+                wt = min(s + interval, (w + 1) * steps_per_window) - max(s, w * steps_per_window)
+                if wt > 1e-9:
+                    acc = open_w.setdefault(w, [np.zeros(nx * nz), np.zeros(nx * nz), np.zeros(nx * nz), 0.0])
+                    acc[0] += wt * mean
+                    acc[1] += wt * var
+                    acc[2] += wt * held
+                    acc[3] += wt
+                w += 1
+            close_up_to(s + interval)
+
+        pending, interval = None, None  # a frame waits for the next one's step
         for step, box, c in itertools.chain([first], frames):
-            s = step - start
-            if s < 0:
+            if pending is not None:
+                gap = step - pending[0]
+                if interval is None:
+                    if gap <= 0:
+                        ap.error(f"{a.dumps[0]}: frames at steps {pending[0]} and {step}: the steps must increase")
+                    interval = gap
+                    if interval > steps_per_window + 1e-9:
+                        ap.error(f"the dump interval of {interval} steps is longer than a window "
+                                 f"({steps_per_window:g} steps): dump more often or use fewer --windows-per-period")
+                if gap != interval:
+                    ap.error(f"frames at steps {pending[0]} and {step}: {gap} steps apart where the dump's interval "
+                             f"is {interval}: frames are missing (or repeated)")
+                add(pending[0] - start, interval, *pending[1:])
+                pending = None
+            if step < start:
                 continue  # before the drive's phase zero
-            w = s // steps_per_window
-            if acc is not None and w != acc[0]:
-                finish(acc)
-                acc = None
-            if acc is None:
-                acc = [w, np.zeros(nx * nz), np.zeros(nx * nz), np.zeros(nx * nz), 0]
             radius = c["radius"] if "radius" in c else 0.5 * c["diameter"]
             e = elastic_energy(c["x"] - box[0][0], c["y"], radius, a.kn, width)
             m = c["type"] == mobile_t
@@ -124,28 +156,18 @@ def main():
             s2 = np.bincount(cell, weights=e[inside] ** 2, minlength=nx * nz)
             held = n_c > 0
             mean = np.where(held, s1 / np.maximum(n_c, 1), 0.0)
-            acc[1] += mean
-            acc[2] += np.where(held, s2 / np.maximum(n_c, 1) - mean**2, 0.0)
-            acc[3] += held
-            acc[4] += 1
-        if acc is not None:
-            finish(acc)
+            pending = (step, mean, np.where(held, s2 / np.maximum(n_c, 1) - mean**2, 0.0), held.astype(float))
+        if pending is not None and interval is not None:
+            add(pending[0] - start, interval, *pending[1:])  # the last frame: one interval as the others
     except (ValueError, OSError) as err:
         ap.error(str(err))
+    if interval is None:
+        ap.error(f"{a.dumps[0]}: needs at least two frames at or after the start step")
     if not window_index:
-        ap.error("no frame at or after the start step")
-    full = max(n for _, n in window_index)
-    if window_index[-1][1] < full:  # the last window cut short by the run's end
-        window_index.pop()
-        windows_E.pop()
-        windows_T.pop()
-    for k, (w, n) in enumerate(window_index):
-        if w != window_index[0][0] + k or n != full:
-            ap.error(f"window {w} (steps {start + w * steps_per_window} to {start + (w + 1) * steps_per_window}) has "
-                     f"{n} frames where the others have {full}: frames are missing (the dump interval must divide "
-                     f"the {steps_per_window} steps of a window)")
+        ap.error(f"no whole window ({steps_per_window:g} steps) in the frames")
+    lo, hi = math.floor(steps_per_window / interval + 1e-9), math.ceil(steps_per_window / interval - 1e-9)
     wl = 2.0 * math.pi / (a.omega * W)
-    t0 = np.array([w for w, _ in window_index], dtype=float) * wl
+    t0 = np.array(window_index, dtype=float) * wl
     xc = (np.arange(nx) + 0.5) / nx
     zc = (np.arange(nz) + 0.5) / nz * (z_hi - z_lo) / width
     write_fields(a.out, xc, zc, t0, t0 + wl, {"E": np.array(windows_E), "T": np.array(windows_T)},
@@ -154,7 +176,8 @@ def main():
                  attributes={"width_d": width / d, "height": (z_hi - z_lo) / width,
                              "origin": "lammps dump"})
     periods = len(window_index) / W
-    print(f"wrote {a.out}: {len(window_index)} windows ({periods:g} periods) of {full} frames, "
+    per = f"{lo}" if lo == hi else f"{lo}-{hi}"
+    print(f"wrote {a.out}: {len(window_index)} windows ({periods:g} periods) of {per} frames, "
           f"{nx} x {nz} cells over L = {width:g} ({width / d:g} d) and z in [{z_lo:g}, {z_hi:g})")
 
 

@@ -64,11 +64,24 @@ import json, sys
 j = json.load(open('$tmp/wave.json'))
 print('c %.12g, D %.12g' % (j['c'], j['D']))
 sys.exit(0 if abs(j['c'] / 0.05 - 1) < 1e-9 and abs(j['D'] / 0.05 - 1) < 1e-9 else 1)"
+# A period of 317.3 steps: windows of 19.8 steps hold three or four frames, each weighted by the
+# time it stands for (unweighted means gave D 0.5 % off).
+"$py" "$src/tests/synthetic_dump.py" "$tmp/frac.dump" 0.05 0.05 --period 317.3
+"$py" "$lf" "$tmp/frac.dump" --out "$tmp/frac.nc" --period-steps 317.3 --discard-periods 1 --nx 8 --nz 12 > /dev/null
+"$gw" analyse "$tmp/frac.nc" --out "$tmp/frac" > /dev/null 2>&1
+"$gw" fit "$tmp/frac/profile_E.csv" --model plane --json > "$tmp/frac.json" 2> /dev/null
+check "a period of a fractional number of steps: c and D to 1e-4" "$py" -c "
+import json, sys
+j = json.load(open('$tmp/frac.json'))
+print('c %.12g, D %.12g' % (j['c'], j['D']))
+sys.exit(0 if abs(j['c'] / 0.05 - 1) < 1e-4 and abs(j['D'] / 0.05 - 1) < 1e-4 else 1)"
 "$py" "$src/tests/synthetic_dump.py" "$tmp/gap.dump" 0.05 0.05 --gap
-check_rejects "a frame missing inside a window" "window 49 (steps 1980 to 2000) has 3 frames" \
+check_rejects "a frame missing" "frames at steps 1990 and 2000: 10 steps apart where the dump's interval is 5" \
   "$py" "$lf" "$tmp/gap.dump" --out "$tmp/gap.nc" --period-steps 320 --nx 8 --nz 12
-check_rejects "a period not divisible into windows" "must be >= 3 and divide --period-steps 330" \
-  "$py" "$lf" "$tmp/wave.dump" --out "$tmp/x.nc" --period-steps 330
+check_rejects "too few windows per period" "--windows-per-period 2: must be >= 3" \
+  "$py" "$lf" "$tmp/wave.dump" --out "$tmp/x.nc" --period-steps 320 --windows-per-period 2
+check_rejects "a dump interval longer than a window" "the dump interval of 5 steps is longer than a window" \
+  "$py" "$lf" "$tmp/wave.dump" --out "$tmp/x.nc" --period-steps 64
 check_rejects "a file that is no dump" "expected 'ITEM: TIMESTEP'" \
   "$py" "$lf" "$src/tests/data/tiny_run.toml" --out "$tmp/x.nc" --period-steps 320
 check_rejects "no wall rows of the types given" "wall rows of types 5 (bottom)" \

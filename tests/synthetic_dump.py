@@ -1,12 +1,13 @@
 """A LAMMPS text dump whose disks carry a known field (for tests/own_fields_test.sh):
-usage: synthetic_dump.py OUT C D [--gap]
+usage: synthetic_dump.py OUT C D [--gap] [--period P]
 
 Wall rows of diameter 1 at z = 0 (type 2) and z = 30 (type 3), L = 40 in x; in each of the
 8 x 12 cells between the walls' inner envelopes, at its centre, one pair of touching disks
 (type 1, diameter 1), whose overlap delta gives each of the two the elastic energy
 e = kn delta^2 / 4 = E(x, z, t) = 2 + sin(k x) Re[exp(i (q z + omega t))] with k = 2 pi / L,
 omega = 1 and q the damped wave equation's root for the given c and D (lengths in L, time in
-1/omega_p: step s at t = 2 pi s / P for a period of P = 320 steps). Nothing else touches.
+1/omega_p: step s at t = 2 pi s / P for a period of P = 320 steps, or --period P, which need
+not be whole). Nothing else touches.
 Frames every 5 steps for 6 periods (4 per window of 20 steps), starting at step 1000; with
 --gap one frame in the fourth period is left out."""
 import math
@@ -16,7 +17,8 @@ import numpy as np
 
 out, c, D = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
 gap = "--gap" in sys.argv
-L, H, nx, nz, kn, P, every, periods, start = 40.0, 30.0, 8, 12, 4000.0, 320, 5, 6, 1000
+P = float(sys.argv[sys.argv.index("--period") + 1]) if "--period" in sys.argv else 320.0
+L, H, nx, nz, kn, every, periods, start = 40.0, 30.0, 8, 12, 4000.0, 5, 6, 1000
 omega, k = 1.0, 2 * math.pi
 q = np.sqrt(complex(omega**2 / c**2 - k**2, -omega / D))
 q = q if q.imag > 0 else -q
@@ -25,8 +27,8 @@ xs = (np.arange(nx) + 0.5) * L / nx
 zs = z_lo + (np.arange(nz) + 0.5) * (z_hi - z_lo) / nz
 walls_x = np.arange(0.0, L, 1.0)
 with open(out, "w") as f:
-    for s in range(0, periods * P + 1, every):
-        if gap and s == 3 * P + 7 * every:
+    for s in range(0, int(periods * P) + 1, every):
+        if gap and s == 3 * 320 + 7 * every:
             continue
         t = 2 * math.pi * s / P
         rows = []
