@@ -107,9 +107,9 @@ def main():
                 if (w + 1) * steps_per_window > t + 1e-9:
                     break
                 sE, sT, held_t, covered = open_w.pop(w)
-                with np.errstate(invalid="ignore", divide="ignore"):
-                    windows_E.append(np.where(held_t > 0, sE / np.maximum(held_t, 1e-300), np.nan).reshape(nz, nx))
-                    windows_T.append(np.where(held_t > 0, sT / np.maximum(held_t, 1e-300), np.nan).reshape(nz, nx))
+                # A cell no disk visited in the window: 0, as granwave's DEM writes it.
+                windows_E.append(np.where(held_t > 0, sE / np.maximum(held_t, 1e-300), 0.0).reshape(nz, nx))
+                windows_T.append(np.where(held_t > 0, sT / np.maximum(held_t, 1e-300), 0.0).reshape(nz, nx))
                 window_index.append(w)
 
         def add(s, interval, mean, var, held):

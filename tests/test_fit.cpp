@@ -337,6 +337,37 @@ TEST(Analyse, AttributesThatDisagreeWithTheTimeAxisAreBadInput) {
   EXPECT_NE(both.find("attribute window_length"), std::string::npos) << both;
 }
 
+TEST(Analyse, ANonFiniteValueIsBadInputNamingWindowAndCell) {
+  // A cell no particle visited in a window, written as NaN by another program: the profile
+  // and spectrum would be NaN throughout.
+  const std::size_t nx = 8, nz = 3, W = 8, M = 2;
+  const double omega = 1.0, window = kTwoPi / static_cast<double>(W);
+  FieldsLayout lay;
+  for (std::size_t i = 0; i < nx; ++i) lay.x.push_back((static_cast<double>(i) + 0.5) / static_cast<double>(nx));
+  lay.z = {0.0, 0.1, 0.2};
+  lay.fields.push_back({"E", "test", "1"});
+  lay.attributes = {{"omega", omega}, {"k", kTwoPi}, {"mode", std::int64_t{1}}, {"windows_per_period", std::int64_t{W}},
+                    {"window_length", window}, {"discard_periods", std::int64_t{0}}};
+  const auto dir = fs::temp_directory_path() / "granwave_test_nan";
+  fs::create_directories(dir);
+  {
+    FieldsWriter out(dir / "fields.nc", lay);
+    std::vector<double> f(nz * nx, 1.0);
+    for (std::size_t w = 0; w < M * W; ++w) {
+      f[2 * nx + 5] = w == 11 ? std::nan("") : 1.0;
+      out.append(static_cast<double>(w) * window, static_cast<double>(w + 1) * window, {f.data()});
+    }
+    out.close();
+  }
+  try {
+    analyse_fields(dir / "fields.nc", dir / "out");
+    ADD_FAILURE() << "a NaN was analysed";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("in window 11, cell (z 2, x 5): must be finite"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(dir / "out" / "profile_E.csv"));
+}
+
 TEST(EndToEnd, ContinuumOutputFitsBackToItsSpeedAndDiffusivity) {
   // granwave continuum -> analyse -> fit returns the c, D it was given within 0.5 %.
   for (auto method : {ContinuumMethod::time, ContinuumMethod::frequency}) {

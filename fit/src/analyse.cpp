@@ -191,7 +191,20 @@ Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem
     PhaseLock lock(nz, a.omega, window, W, M, static_cast<std::size_t>(a.blocks));
     constexpr std::size_t kChunk = 128;  // frames per read: few HDF5 calls, bounded memory
     for (std::size_t t = 0; t < nt; ++t) {
-      if (t % kChunk == 0) in.read_frames(field.name, first + t, std::min(kChunk, nt - t), raw);
+      if (t % kChunk == 0) {
+        in.read_frames(field.name, first + t, std::min(kChunk, nt - t), raw);
+        // A NaN (a cell no particle visited in a window, in a file from another program) would
+        // turn the whole profile and spectrum into NaN without a word.
+        for (std::size_t v = 0; v < raw.size(); ++v)
+          if (!std::isfinite(raw[v])) {
+            const std::size_t w = first + t + v / (nz * nx), j = (v / nx) % nz, i = v % nx;
+            throw InputError({{where, "variable " + field.name,
+                               format_number(raw[v]) + " in window " + std::to_string(w) + ", cell (z " +
+                                   std::to_string(j) + ", x " + std::to_string(i) + ")",
+                               "must be finite (a cell that held no particle in a window: write 0 there, as "
+                               "granwave's DEM does)"}});
+          }
+      }
       const auto* src = raw.data() + (t % kChunk) * nz * nx;
       std::copy(src, src + nz * nx, frame.get());
       fftw_execute(xplan.get());
