@@ -230,7 +230,7 @@ const std::vector<Entry>& schema() {
                        "clipped: F_n >= 0, calibrated gamma_n; textbook: LAMMPS' unclipped law"));
     // [dem]
     e.push_back(real("dem", "dt", GW_REF(dem.dt), at_least(0.0),
-                     "time step [tau]; 0 = t_col / steps_per_collision, fitted to the windows"));
+                     "time step [tau]; 0 = t_col / steps_per_collision; either moved to fit whole sampling intervals in a window"));
     e.push_back(real("dem", "steps_per_collision", GW_REF(dem.steps_per_collision), {10.0, 1e6, false, false},
                      "auto dt: steps per shortest textbook contact time"));
     e.push_back(real("dem", "skin_d", GW_REF(dem.skin_d), positive(),

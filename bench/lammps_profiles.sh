@@ -1,0 +1,107 @@
+#!/usr/bin/env bash
+# LAMMPS and granwave on the same driven packing, compared where the study looks: the elastic
+# energy's dominant-mode profile P(z). LAMMPS runs the shared deck (../shared/anchors/lammps,
+# the 10,000-disk packing, its law and drive: f = 0.3 / tau, lambda = L), with its dump made
+# exact (`dump_modify ... format float %.17g`: the deck's default 6 digits would lose the
+# overlaps) every DUMP steps; examples/lammps_fields.py coarse-grains the dump on granwave's
+# grid and windows; granwave drives the same packing with the deck's law
+# (bench/lammps_N10000.toml) twice, with Verlet skins of 0.5 and 0.4 d: two round-off
+# realisations, whose difference is the scale any two runs of this chaotic system differ by.
+# `granwave analyse` makes each profile, and table.md sets each pair against their block
+# errors (chi^2 per degree of freedom of the difference, and |P| next to the driven wall).
+# At this drive the profile does not fit a decaying wave (neither model gives a c and D), so
+# the profiles themselves are compared.
+#   bench/lammps_profiles.sh [PERIODS] [DISCARD]     defaults 30 and 10; DUMP=148 (steps)
+# Writes bench/results/lammps-profiles-<stamp>/ (table.md, the three profiles, the LAMMPS
+# log, the granwave summaries); about 4 minutes on two cores (LAMMPS on two ranks ~105 s).
+# Needs LAMMPS and MPI: bash scripts/install-deps.sh --bench.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+periods=${1:-30}
+discard=${2:-10}
+every=${DUMP:-148}
+for v in "$periods" "$discard" "$every"; do
+  [[ $v =~ ^[0-9]+$ ]] || { echo "bench/lammps_profiles.sh: '$v' (PERIODS, DISCARD, DUMP): must be a whole number" >&2; exit 2; }
+done
+[ "$discard" -lt "$periods" ] || { echo "bench/lammps_profiles.sh: DISCARD $discard must be below PERIODS $periods" >&2; exit 2; }
+deck=../shared/anchors/lammps
+[ -f "$deck/run_driven.in" ] || { echo "bench/lammps_profiles.sh: no LAMMPS deck at $deck" >&2; exit 2; }
+command -v lmp > /dev/null && command -v mpirun > /dev/null ||
+  { echo "bench/lammps_profiles.sh: lmp or mpirun missing: bash scripts/install-deps.sh --bench" >&2; exit 2; }
+cmake --preset release > /dev/null && cmake --build --preset release --target granwave > /dev/null
+gw=$PWD/build/release/granwave
+py=/usr/bin/python3
+dest=bench/results/lammps-profiles-$(date +%Y%m%d-%H%M)
+k=2
+while [ -e "$dest" ] || [ -e "$dest.part" ]; do
+  dest=bench/results/lammps-profiles-$(date +%Y%m%d-%H%M)-$k
+  k=$((k + 1))
+done
+work=$(mktemp -d)
+trap 'rm -rf "$work" "$dest.part"' EXIT  # a failed or interrupted comparison leaves nothing behind
+source bench/waited.sh
+mkdir -p "$dest.part" "$work/deck/data"
+cp "$deck/run_driven.in" "$deck/params.in" "$work/deck/"
+cp "$deck/data/packed_N10000.data" "$work/deck/data/"
+# The deck's dump line, with only the columns needed and every digit.
+sed -i 's|^if "${DUMP} > 0" then "dump d1 all custom ${DUMP} dump_${tag}_N${N}.lammpstrj id type radius x y vx vy omegaz fx fy"$|if "${DUMP} > 0" then "dump d1 all custom ${DUMP} dump_${tag}_N${N}.lammpstrj id type radius x y" "dump_modify d1 format float %.17g"|' \
+  "$work/deck/run_driven.in"
+grep -q 'format float %.17g' "$work/deck/run_driven.in" ||
+  { echo "bench/lammps_profiles.sh: the deck's dump line has changed; cannot make its dump exact" >&2; exit 1; }
+# The deck's dt (params.in: t_col / 50 of its disk pair, kn 4000, e_n 0.9, m_eff 0.5; checked
+# against the log below) and its period 1 / f in steps (not a whole number).
+dt=$($py -c "import math; print(repr(math.sqrt(math.pi**2 + math.log(0.9)**2) / math.sqrt(4000 / 0.5) / 50))")
+period_steps=$($py -c "print(repr(1 / (0.3 * $dt)))")
+nsteps=$($py -c "import math; print(math.ceil($periods * $period_steps) + 1)")
+echo "LAMMPS: $periods periods ($nsteps steps of $dt tau, $period_steps per period), dump every $every steps"
+(cd "$work/deck" && waited mpirun --allow-run-as-root --oversubscribe -np 2 lmp -in run_driven.in -var N 10000 -var L 125 \
+  -var nsteps "$nsteps" -var DUMP "$every" -var tag cmp -log log.lammps -screen none > /dev/null)
+cp "$work/deck/log.lammps" "$dest.part/lammps.log"
+logged=$(sed -n 's/^RUN: .* f=\([^ ]*\) .* dt=\([^ ]*\) .*/\1 \2/p' "$work/deck/log.lammps")
+$py -c "import sys; f, dt = map(float, sys.argv[1].split()); sys.exit(0 if f == 0.3 and abs(dt / $dt - 1) < 1e-12 else 1)" "$logged" ||
+  { echo "bench/lammps_profiles.sh: the deck ran f, dt = $logged, not 0.3 and $dt" >&2; exit 1; }
+# granwave: the deck's case with these periods, skins 0.5 (its default) and 0.4 d.
+for skin in 0.5 0.4; do
+  sed -e "s/^\[drive\]\$/[drive]\nperiods = $periods\ndiscard_periods = $discard/" -e "s/^\[dem\]\$/[dem]\nskin_d = $skin/" \
+    bench/lammps_N10000.toml > "$work/case_$skin.toml"
+  echo "granwave: skin $skin d"
+  waited "$gw" dem "$work/case_$skin.toml" --out "$work/gw_$skin" --packing "$deck/data/packed_N10000.data" --threads 2 \
+    --json > "$dest.part/granwave_skin$skin.json" 2> /dev/null
+  waited "$gw" analyse "$work/gw_$skin/fields.nc" --out "$work/gw_$skin/a" > /dev/null
+  cp "$work/gw_$skin/a/profile_E.csv" "$dest.part/profile_E_granwave_skin$skin.csv"
+done
+omega=$($py -c "import netCDF4; print(repr(float(netCDF4.Dataset('$work/gw_0.5/fields.nc').getncattr('omega'))))")
+read -r nx nz < <($py -c "import netCDF4; d = netCDF4.Dataset('$work/gw_0.5/fields.nc'); print(len(d.dimensions['x']), len(d.dimensions['z']))")
+echo "coarse-graining the LAMMPS dump on granwave's $nx x $nz cells"
+waited $py examples/lammps_fields.py "$work/deck/dump_cmp_N10000.lammpstrj" --out "$work/lammps.nc" \
+  --period-steps "$period_steps" --omega "$omega" --discard-periods "$discard" --nx "$nx" --nz "$nz"
+rm -f "$work/deck/dump_cmp_N10000.lammpstrj"
+waited "$gw" analyse "$work/lammps.nc" --out "$work/lammps" > /dev/null
+cp "$work/lammps/profile_E.csv" "$dest.part/profile_E_lammps.csv"
+$py - "$dest.part" "$periods" "$discard" "$every" "$(git describe --always --dirty)" > "$dest.part/table.md" <<'PY'
+import sys
+import numpy as np
+d, periods, discard, every, rev = sys.argv[1:6]
+
+def read(name):
+    rows = [l for l in open(f"{d}/profile_E_{name}.csv") if not l.startswith("#")]
+    return np.array([[float(v) for v in r.strip().split(",")] for r in rows[1:]])
+
+p = {n: read(n) for n in ("granwave_skin0.5", "granwave_skin0.4", "lammps")}
+width_d = 125.0
+print(f"# LAMMPS and granwave: the E profile of the shared 10,000-disk packing, {periods} periods, "
+      f"{discard} discarded (bench/lammps_profiles.sh, revision {rev}; LAMMPS dumped every {every} steps)\n")
+print("| pair | chi^2 / dof, all z | chi^2 / dof, 5 d from the walls | dof | mean \\|P\\| of the first 8 rows |")
+print("|---|---|---|---|---|")
+for a, b in (("granwave_skin0.5", "granwave_skin0.4"), ("granwave_skin0.5", "lammps"), ("granwave_skin0.4", "lammps")):
+    g, l = p[a], p[b]
+    assert np.abs(g[:, 0] - l[:, 0]).max() < 1e-9, "the profiles' z differ"
+    chi = (g[:, 1] - l[:, 1]) ** 2 / (g[:, 3] ** 2 + l[:, 3] ** 2) + (g[:, 2] - l[:, 2]) ** 2 / (g[:, 4] ** 2 + l[:, 4] ** 2)
+    m = (g[:, 0] > 5 / width_d) & (g[:, 0] < g[-1, 0] - 5 / width_d)
+    amp = lambda q: np.hypot(q[:8, 1], q[:8, 2]).mean()
+    print(f"| {a} / {b} | {chi.sum() / (2 * len(g)):.2f} | {chi[m].sum() / (2 * m.sum()):.2f} | {2 * len(g)} | "
+          f"{amp(g):.3f} / {amp(l):.3f} |")
+PY
+mv "$dest.part" "$dest"
+cat "$dest/table.md"
+echo "recorded in $dest"
