@@ -31,10 +31,10 @@ command -v lmp > /dev/null && command -v mpirun > /dev/null ||
 cmake --preset release > /dev/null && cmake --build --preset release --target granwave > /dev/null
 gw=$PWD/build/release/granwave
 py=/usr/bin/python3
-dest=bench/results/lammps-profiles-$(date +%Y%m%d-%H%M)
+dest=$PWD/bench/results/lammps-profiles-$(date +%Y%m%d-%H%M)  # absolute: the trap may run in the deck's folder
 k=2
 while [ -e "$dest" ] || [ -e "$dest.part" ]; do
-  dest=bench/results/lammps-profiles-$(date +%Y%m%d-%H%M)-$k
+  dest=$PWD/bench/results/lammps-profiles-$(date +%Y%m%d-%H%M)-$k
   k=$((k + 1))
 done
 work=$(mktemp -d)
@@ -54,8 +54,11 @@ dt=$($py -c "import math; print(repr(math.sqrt(math.pi**2 + math.log(0.9)**2) / 
 period_steps=$($py -c "print(repr(1 / (0.3 * $dt)))")
 nsteps=$($py -c "import math; print(math.ceil($periods * $period_steps) + 1)")
 echo "LAMMPS: $periods periods ($nsteps steps of $dt tau, $period_steps per period), dump every $every steps"
-(cd "$work/deck" && waited mpirun --allow-run-as-root --oversubscribe -np 2 lmp -in run_driven.in -var N 10000 -var L 125 \
-  -var nsteps "$nsteps" -var DUMP "$every" -var tag cmp -log log.lammps -screen none > /dev/null)
+here=$PWD
+cd "$work/deck"  # (not a subshell: the script's trap would wait for it, and not stop LAMMPS)
+waited mpirun --allow-run-as-root --oversubscribe -np 2 lmp -in run_driven.in -var N 10000 -var L 125 \
+  -var nsteps "$nsteps" -var DUMP "$every" -var tag cmp -log log.lammps -screen none > /dev/null
+cd "$here"
 cp "$work/deck/log.lammps" "$dest.part/lammps.log"
 logged=$(sed -n 's/^RUN: .* f=\([^ ]*\) .* dt=\([^ ]*\) .*/\1 \2/p' "$work/deck/log.lammps")
 $py -c "import sys; f, dt = map(float, sys.argv[1].split()); sys.exit(0 if f == 0.3 and abs(dt / $dt - 1) < 1e-12 else 1)" "$logged" ||
