@@ -161,6 +161,8 @@ def main():
             add(pending[0] - start, interval, *pending[1:])  # the last frame: one interval as the others
     except (ValueError, OSError) as err:
         ap.error(str(err))
+    except KeyError as err:  # a later frame without a column the first one had
+        ap.error(f"a frame of the dump has no column {err} (the first one had it)")
     if interval is None:
         ap.error(f"{a.dumps[0]}: needs at least two frames at or after the start step")
     if not window_index:
