@@ -6,14 +6,16 @@
 # overlaps) every DUMP steps; examples/lammps_fields.py coarse-grains the dump on granwave's
 # grid and windows; granwave drives the same packing with the deck's law
 # (bench/lammps_N10000.toml) twice, with Verlet skins of 0.5 and 0.4 d: two round-off
-# realisations, whose difference is the scale any two runs of this chaotic system differ by.
+# realisations, whose difference is the scale any two runs of this chaotic system differ by;
+# LAMMPS runs on two ranks and on one, two realisations of its own.
 # `granwave analyse` makes each profile, and table.md sets each pair against their block
 # errors (chi^2 per degree of freedom of the difference, and |P| next to the driven wall).
 # At this drive the profile does not fit a decaying wave (neither model gives a c and D), so
 # the profiles themselves are compared.
 #   bench/lammps_profiles.sh [PERIODS] [DISCARD]     defaults 30 and 10; DUMP=148 (steps)
-# Writes bench/results/lammps-profiles-<stamp>/ (table.md, the three profiles, the LAMMPS
-# log, the granwave summaries); about 4 minutes on two cores (LAMMPS on two ranks ~105 s).
+# Writes bench/results/lammps-profiles-<stamp>/ (table.md, the four profiles, the LAMMPS
+# logs, the granwave summaries); about 7 minutes on two cores (LAMMPS ~105 s on two ranks,
+# ~190 s on one; each dump ~0.7 GB while it lasts).
 # Needs LAMMPS and MPI: bash scripts/install-deps.sh --bench.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -54,15 +56,7 @@ dt=$($py -c "import math; print(repr(math.sqrt(math.pi**2 + math.log(0.9)**2) / 
 period_steps=$($py -c "print(repr(1 / (0.3 * $dt)))")
 nsteps=$($py -c "import math; print(math.ceil($periods * $period_steps) + 1)")
 echo "LAMMPS: $periods periods ($nsteps steps of $dt tau, $period_steps per period), dump every $every steps"
-here=$PWD
-cd "$work/deck"  # (not a subshell: the script's trap would wait for it, and not stop LAMMPS)
-waited mpirun --allow-run-as-root --oversubscribe -np 2 lmp -in run_driven.in -var N 10000 -var L 125 \
-  -var nsteps "$nsteps" -var DUMP "$every" -var tag cmp -log log.lammps -screen none > /dev/null
-cd "$here"
-cp "$work/deck/log.lammps" "$dest.part/lammps.log"
-logged=$(sed -n 's/^RUN: .* f=\([^ ]*\) .* dt=\([^ ]*\) .*/\1 \2/p' "$work/deck/log.lammps")
-$py -c "import sys; f, dt = map(float, sys.argv[1].split()); sys.exit(0 if f == 0.3 and abs(dt / $dt - 1) < 1e-12 else 1)" "$logged" ||
-  { echo "bench/lammps_profiles.sh: the deck ran f, dt = $logged, not 0.3 and $dt" >&2; exit 1; }
+# The granwave runs first: the coarse-graining of each LAMMPS dump takes their grid.
 # granwave: the deck's case with these periods, skins 0.5 (its default) and 0.4 d.
 for skin in 0.5 0.4; do
   sed -e "s/^\[drive\]\$/[drive]\nperiods = $periods\ndiscard_periods = $discard/" -e "s/^\[dem\]\$/[dem]\nskin_d = $skin/" \
@@ -73,14 +67,28 @@ for skin in 0.5 0.4; do
   waited "$gw" analyse "$work/gw_$skin/fields.nc" --out "$work/gw_$skin/a" > /dev/null
   cp "$work/gw_$skin/a/profile_E.csv" "$dest.part/profile_E_granwave_skin$skin.csv"
 done
+# LAMMPS on two ranks and on one: two realisations of its run (the ranks' decomposition
+# changes the order of its force sums), each dump coarse-grained and removed.
 omega=$($py -c "import netCDF4; print(repr(float(netCDF4.Dataset('$work/gw_0.5/fields.nc').getncattr('omega'))))")
 read -r nx nz < <($py -c "import netCDF4; d = netCDF4.Dataset('$work/gw_0.5/fields.nc'); print(len(d.dimensions['x']), len(d.dimensions['z']))")
-echo "coarse-graining the LAMMPS dump on granwave's $nx x $nz cells"
-waited $py examples/lammps_fields.py "$work/deck/dump_cmp_N10000.lammpstrj" --out "$work/lammps.nc" \
-  --period-steps "$period_steps" --omega "$omega" --discard-periods "$discard" --nx "$nx" --nz "$nz"
-rm -f "$work/deck/dump_cmp_N10000.lammpstrj"
-waited "$gw" analyse "$work/lammps.nc" --out "$work/lammps" > /dev/null
-cp "$work/lammps/profile_E.csv" "$dest.part/profile_E_lammps.csv"
+here=$PWD
+for ranks in 2 1; do
+  echo "LAMMPS on $ranks rank(s)"
+  cd "$work/deck"  # (not a subshell: the script's trap would wait for it, and not stop LAMMPS)
+  waited mpirun --allow-run-as-root --oversubscribe -np "$ranks" lmp -in run_driven.in -var N 10000 -var L 125 \
+    -var nsteps "$nsteps" -var DUMP "$every" -var tag cmp -log log.lammps -screen none > /dev/null
+  cd "$here"
+  cp "$work/deck/log.lammps" "$dest.part/lammps_${ranks}rank.log"
+  logged=$(sed -n 's/^RUN: .* f=\([^ ]*\) .* dt=\([^ ]*\) .*/\1 \2/p' "$work/deck/log.lammps")
+  $py -c "import sys; f, dt = map(float, sys.argv[1].split()); sys.exit(0 if f == 0.3 and abs(dt / $dt - 1) < 1e-12 else 1)" "$logged" ||
+    { echo "bench/lammps_profiles.sh: the deck ran f, dt = $logged, not 0.3 and $dt" >&2; exit 1; }
+  echo "coarse-graining the LAMMPS dump on granwave's $nx x $nz cells"
+  waited $py examples/lammps_fields.py "$work/deck/dump_cmp_N10000.lammpstrj" --out "$work/lammps_$ranks.nc" \
+    --period-steps "$period_steps" --omega "$omega" --discard-periods "$discard" --nx "$nx" --nz "$nz"
+  rm -f "$work/deck/dump_cmp_N10000.lammpstrj"
+  waited "$gw" analyse "$work/lammps_$ranks.nc" --out "$work/lammps_$ranks" > /dev/null
+  cp "$work/lammps_$ranks/profile_E.csv" "$dest.part/profile_E_lammps_${ranks}rank.csv"
+done
 $py - "$dest.part" "$periods" "$discard" "$every" "$(git describe --always --dirty)" > "$dest.part/table.md" <<'PY'
 import sys
 import numpy as np
@@ -90,13 +98,14 @@ def read(name):
     rows = [l for l in open(f"{d}/profile_E_{name}.csv") if not l.startswith("#")]
     return np.array([[float(v) for v in r.strip().split(",")] for r in rows[1:]])
 
-p = {n: read(n) for n in ("granwave_skin0.5", "granwave_skin0.4", "lammps")}
+names = ("granwave_skin0.5", "granwave_skin0.4", "lammps_2rank", "lammps_1rank")
+p = {n: read(n) for n in names}
 width_d = 125.0
 print(f"# LAMMPS and granwave: the E profile of the shared 10,000-disk packing, {periods} periods, "
       f"{discard} discarded (bench/lammps_profiles.sh, revision {rev}; LAMMPS dumped every {every} steps)\n")
 print("| pair | chi^2 / dof, all z | chi^2 / dof, 5 d from the walls | dof | mean \\|P\\| of the first 8 rows |")
 print("|---|---|---|---|---|")
-for a, b in (("granwave_skin0.5", "granwave_skin0.4"), ("granwave_skin0.5", "lammps"), ("granwave_skin0.4", "lammps")):
+for a, b in [(names[i], names[j]) for i in range(4) for j in range(i + 1, 4)]:
     g, l = p[a], p[b]
     assert np.abs(g[:, 0] - l[:, 0]).max() < 1e-9, "the profiles' z differ"
     chi = (g[:, 1] - l[:, 1]) ** 2 / (g[:, 3] ** 2 + l[:, 3] ** 2) + (g[:, 2] - l[:, 2]) ** 2 / (g[:, 4] ** 2 + l[:, 4] ** 2)
