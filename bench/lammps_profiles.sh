@@ -1,30 +1,43 @@
 #!/usr/bin/env bash
 # LAMMPS and granwave on the same driven packing, compared where the study looks: the elastic
-# energy's dominant-mode profile P(z). LAMMPS runs the shared deck (../shared/anchors/lammps,
-# the 10,000-disk packing, its law and drive: f = 0.3 / tau, lambda = L), with its dump made
+# energy's dominant-mode profile P(z), and c and D where it fits a decaying wave. LAMMPS runs
+# the shared deck (../shared/anchors/lammps: its N-disk packing, its law and drive, lambda = L,
+# f = F / tau: 0.3 by default, 0.74193 is the letter's 30 Hz at d = 6 mm), with its dump made
 # exact (`dump_modify ... format float %.17g`: the deck's default 6 digits would lose the
 # overlaps) every DUMP steps; examples/lammps_fields.py coarse-grains the dump on granwave's
 # grid and windows; granwave drives the same packing with the deck's law
-# (bench/lammps_N10000.toml) twice, with Verlet skins of 0.5 and 0.4 d: two round-off
+# (bench/lammps_N<N>.toml, its frequency set to F) twice, with Verlet skins of 0.5 and 0.4 d: two round-off
 # realisations, whose difference is the scale any two runs of this chaotic system differ by;
-# LAMMPS runs on two ranks and on one, two realisations of its own.
+# LAMMPS runs on each number of ranks in RANKS, realisations of its own.
 # `granwave analyse` makes each profile, and table.md sets each pair against their block
-# errors (chi^2 per degree of freedom of the difference, and |P| next to the driven wall).
-# At this drive the profile does not fit a decaying wave (neither model gives a c and D), so
-# the profiles themselves are compared.
-#   bench/lammps_profiles.sh [PERIODS] [DISCARD]     defaults 30 and 10; DUMP=148 (steps)
-# Writes bench/results/lammps-profiles-<stamp>/ (table.md, the four profiles, the LAMMPS
-# logs, the granwave summaries); about 7 minutes on two cores (LAMMPS ~105 s on two ranks,
-# ~190 s on one; each dump ~0.7 GB while it lasts).
+# errors (chi^2 per degree of freedom of the difference, and |P| next to the driven wall),
+# and gives each profile's two-wave c and D (`granwave fit`) where it has them: at the deck's
+# 0.3 / tau the profile does not fit a decaying wave, so there the profiles themselves are
+# compared.
+#   bench/lammps_profiles.sh [PERIODS] [DISCARD]     defaults 30 and 10
+#       N=10000 or 40000 (the deck's packings), F=0.3 (the drive's frequency in 1/tau),
+#       RANKS="2 1" (LAMMPS runs), DUMP=148 (steps between LAMMPS frames: two or three per
+#       window at F = 0.3; at 0.74193, 60)
+# Writes bench/results/lammps-profiles-<stamp>/ (table.md, the profiles and fits, the LAMMPS
+# logs, the granwave summaries); with the defaults about 7 minutes on two cores (LAMMPS ~105 s
+# on two ranks, ~190 s on one; each dump ~0.7 GB while it lasts).
 # Needs LAMMPS and MPI: bash scripts/install-deps.sh --bench.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 periods=${1:-30}
 discard=${2:-10}
 every=${DUMP:-148}
-for v in "$periods" "$discard" "$every"; do
-  [[ $v =~ ^[0-9]+$ ]] || { echo "bench/lammps_profiles.sh: '$v' (PERIODS, DISCARD, DUMP): must be a whole number" >&2; exit 2; }
+n=${N:-10000}
+f=${F:-0.3}
+ranks_list=${RANKS:-2 1}
+for v in "$periods" "$every" $ranks_list; do
+  [[ $v =~ ^[1-9][0-9]*$ ]] ||
+    { echo "bench/lammps_profiles.sh: '$v' (PERIODS, DUMP, RANKS): must be a whole number > 0" >&2; exit 2; }
 done
+[[ $discard =~ ^[0-9]+$ ]] || { echo "bench/lammps_profiles.sh: DISCARD '$discard': must be a whole number" >&2; exit 2; }
+case $n in 10000) width=125 ;; 40000) width=250 ;; *) echo "bench/lammps_profiles.sh: N=$n: the deck has packings of 10000 and 40000 disks" >&2; exit 2 ;; esac
+[[ $f =~ ^[0-9]*\.?[0-9]+$ ]] && awk -v v="$f" 'BEGIN { exit !(v > 0) }' ||
+  { echo "bench/lammps_profiles.sh: F=$f: must be a positive number (the drive's frequency in 1/tau)" >&2; exit 2; }
 [ "$discard" -lt "$periods" ] || { echo "bench/lammps_profiles.sh: DISCARD $discard must be below PERIODS $periods" >&2; exit 2; }
 deck=../shared/anchors/lammps
 [ -f "$deck/run_driven.in" ] || { echo "bench/lammps_profiles.sh: no LAMMPS deck at $deck" >&2; exit 2; }
@@ -44,7 +57,7 @@ trap 'rm -rf "$work" "$dest.part"' EXIT  # a failed or interrupted comparison le
 source bench/waited.sh
 mkdir -p "$dest.part" "$work/deck/data"
 cp "$deck/run_driven.in" "$deck/params.in" "$work/deck/"
-cp "$deck/data/packed_N10000.data" "$work/deck/data/"
+cp "$deck/data/packed_N$n.data" "$work/deck/data/"
 # The deck's dump line, with only the columns needed and every digit.
 sed -i 's|^if "${DUMP} > 0" then "dump d1 all custom ${DUMP} dump_${tag}_N${N}.lammpstrj id type radius x y vx vy omegaz fx fy"$|if "${DUMP} > 0" then "dump d1 all custom ${DUMP} dump_${tag}_N${N}.lammpstrj id type radius x y" "dump_modify d1 format float %.17g"|' \
   "$work/deck/run_driven.in"
@@ -53,59 +66,79 @@ grep -q 'format float %.17g' "$work/deck/run_driven.in" ||
 # The deck's dt (params.in: t_col / 50 of its disk pair, kn 4000, e_n 0.9, m_eff 0.5; checked
 # against the log below) and its period 1 / f in steps (not a whole number).
 dt=$($py -c "import math; print(repr(math.sqrt(math.pi**2 + math.log(0.9)**2) / math.sqrt(4000 / 0.5) / 50))")
-period_steps=$($py -c "print(repr(1 / (0.3 * $dt)))")
+period_steps=$($py -c "print(repr(1 / ($f * $dt)))")
 nsteps=$($py -c "import math; print(math.ceil($periods * $period_steps) + 1)")
 echo "LAMMPS: $periods periods ($nsteps steps of $dt tau, $period_steps per period), dump every $every steps"
 # The granwave runs first: the coarse-graining of each LAMMPS dump takes their grid.
-# granwave: the deck's case with these periods, skins 0.5 (its default) and 0.4 d.
+# granwave: the deck's case with these periods and this frequency (in Hz at the case's 6 mm:
+# f sqrt(g / d)), skins 0.5 (its default) and 0.4 d.
+hz=$($py -c "import math; print(repr($f * math.sqrt(9.81 / 0.006)))")
+# Each profile's two-wave c and D, where it has them (a profile that fits no decaying wave: none).
+fit_of() { "$gw" fit "$1" --json > "$2" 2> /dev/null || echo '{}' > "$2"; }
 for skin in 0.5 0.4; do
   sed -e "s/^\[drive\]\$/[drive]\nperiods = $periods\ndiscard_periods = $discard/" -e "s/^\[dem\]\$/[dem]\nskin_d = $skin/" \
-    bench/lammps_N10000.toml > "$work/case_$skin.toml"
+    -e "s/^frequency_hz = .*/frequency_hz = $hz/" bench/lammps_N$n.toml > "$work/case_$skin.toml"
+  grep -q "^frequency_hz = $hz" "$work/case_$skin.toml" || { echo "bench/lammps_profiles.sh: bench/lammps_N$n.toml has no frequency_hz line" >&2; exit 1; }
   echo "granwave: skin $skin d"
-  waited "$gw" dem "$work/case_$skin.toml" --out "$work/gw_$skin" --packing "$deck/data/packed_N10000.data" --threads 2 \
+  waited "$gw" dem "$work/case_$skin.toml" --out "$work/gw_$skin" --packing "$deck/data/packed_N$n.data" --threads 2 \
     --json > "$dest.part/granwave_skin$skin.json" 2> /dev/null
   waited "$gw" analyse "$work/gw_$skin/fields.nc" --out "$work/gw_$skin/a" > /dev/null
   cp "$work/gw_$skin/a/profile_E.csv" "$dest.part/profile_E_granwave_skin$skin.csv"
+  fit_of "$dest.part/profile_E_granwave_skin$skin.csv" "$dest.part/fit_E_granwave_skin$skin.json"
 done
 # LAMMPS on two ranks and on one: two realisations of its run (the ranks' decomposition
 # changes the order of its force sums), each dump coarse-grained and removed.
 omega=$($py -c "import netCDF4; print(repr(float(netCDF4.Dataset('$work/gw_0.5/fields.nc').getncattr('omega'))))")
 read -r nx nz < <($py -c "import netCDF4; d = netCDF4.Dataset('$work/gw_0.5/fields.nc'); print(len(d.dimensions['x']), len(d.dimensions['z']))")
 here=$PWD
-for ranks in 2 1; do
+for ranks in $ranks_list; do
   echo "LAMMPS on $ranks rank(s)"
   cd "$work/deck"  # (not a subshell: the script's trap would wait for it, and not stop LAMMPS)
-  waited mpirun --allow-run-as-root --oversubscribe -np "$ranks" lmp -in run_driven.in -var N 10000 -var L 125 \
+  waited mpirun --allow-run-as-root --oversubscribe -np "$ranks" lmp -in run_driven.in -var N "$n" -var L "$width" -var f "$f" \
     -var nsteps "$nsteps" -var DUMP "$every" -var tag cmp -log log.lammps -screen none > /dev/null
   cd "$here"
   cp "$work/deck/log.lammps" "$dest.part/lammps_${ranks}rank.log"
   logged=$(sed -n 's/^RUN: .* f=\([^ ]*\) .* dt=\([^ ]*\) .*/\1 \2/p' "$work/deck/log.lammps")
-  $py -c "import sys; f, dt = map(float, sys.argv[1].split()); sys.exit(0 if f == 0.3 and abs(dt / $dt - 1) < 1e-12 else 1)" "$logged" ||
-    { echo "bench/lammps_profiles.sh: the deck ran f, dt = $logged, not 0.3 and $dt" >&2; exit 1; }
+  $py -c "import sys; f, dt = map(float, sys.argv[1].split()); sys.exit(0 if abs(f / $f - 1) < 1e-12 and abs(dt / $dt - 1) < 1e-12 else 1)" "$logged" ||
+    { echo "bench/lammps_profiles.sh: the deck ran f, dt = $logged, not $f and $dt" >&2; exit 1; }
   echo "coarse-graining the LAMMPS dump on granwave's $nx x $nz cells"
-  waited $py examples/lammps_fields.py "$work/deck/dump_cmp_N10000.lammpstrj" --out "$work/lammps_$ranks.nc" \
+  waited $py examples/lammps_fields.py "$work/deck/dump_cmp_N$n.lammpstrj" --out "$work/lammps_$ranks.nc" \
     --period-steps "$period_steps" --omega "$omega" --discard-periods "$discard" --nx "$nx" --nz "$nz"
-  rm -f "$work/deck/dump_cmp_N10000.lammpstrj"
+  rm -f "$work/deck/dump_cmp_N$n.lammpstrj"
   waited "$gw" analyse "$work/lammps_$ranks.nc" --out "$work/lammps_$ranks" > /dev/null
   cp "$work/lammps_$ranks/profile_E.csv" "$dest.part/profile_E_lammps_${ranks}rank.csv"
+  fit_of "$dest.part/profile_E_lammps_${ranks}rank.csv" "$dest.part/fit_E_lammps_${ranks}rank.json"
 done
-$py - "$dest.part" "$periods" "$discard" "$every" "$(git describe --always --dirty)" > "$dest.part/table.md" <<'PY'
+$py - "$dest.part" "$periods" "$discard" "$every" "$(git describe --always --dirty)" "$n" "$width" "$f" $ranks_list \
+  > "$dest.part/table.md" <<'PY'
+import json
 import sys
 import numpy as np
-d, periods, discard, every, rev = sys.argv[1:6]
+d, periods, discard, every, rev, n, width, f = sys.argv[1:9]
+ranks = sys.argv[9:]
 
 def read(name):
     rows = [l for l in open(f"{d}/profile_E_{name}.csv") if not l.startswith("#")]
     return np.array([[float(v) for v in r.strip().split(",")] for r in rows[1:]])
 
-names = ("granwave_skin0.5", "granwave_skin0.4", "lammps_2rank", "lammps_1rank")
-p = {n: read(n) for n in names}
-width_d = 125.0
-print(f"# LAMMPS and granwave: the E profile of the shared 10,000-disk packing, {periods} periods, "
-      f"{discard} discarded (bench/lammps_profiles.sh, revision {rev}; LAMMPS dumped every {every} steps)\n")
+names = ["granwave_skin0.5", "granwave_skin0.4"] + [f"lammps_{r}rank" for r in ranks]
+p = {k: read(k) for k in names}
+width_d = float(width)
+print(f"# LAMMPS and granwave: the E profile of the shared {int(n):,}-disk packing driven at f = {f} / tau, "
+      f"{periods} periods, {discard} discarded (bench/lammps_profiles.sh, revision {rev}; LAMMPS dumped every "
+      f"{every} steps)\n")
+print("| run | two-wave c | two-wave D |")
+print("|---|---|---|")
+for k in names:
+    j = json.load(open(f"{d}/fit_E_{k}.json"))
+    if "c" in j:
+        print(f"| {k} | {j['c']:.5f} ± {j['c_err']:.5f} | {j['D']:.5f} ± {j['D_err']:.5f} |")
+    else:
+        print(f"| {k} | (no decaying wave fits) | |")
+print()
 print("| pair | chi^2 / dof, all z | chi^2 / dof, 5 d from the walls | dof | mean \\|P\\| of the first 8 rows |")
 print("|---|---|---|---|---|")
-for a, b in [(names[i], names[j]) for i in range(4) for j in range(i + 1, 4)]:
+for a, b in [(names[i], names[j]) for i in range(len(names)) for j in range(i + 1, len(names))]:
     g, l = p[a], p[b]
     assert np.abs(g[:, 0] - l[:, 0]).max() < 1e-9, "the profiles' z differ"
     chi = (g[:, 1] - l[:, 1]) ** 2 / (g[:, 3] ** 2 + l[:, 3] ** 2) + (g[:, 2] - l[:, 2]) ** 2 / (g[:, 4] ** 2 + l[:, 4] ** 2)
