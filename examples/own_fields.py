@@ -7,11 +7,11 @@ analysed (docs/fit.md, "Fields from your own simulation"). This module is that w
 the coarse-graining granwave's DEM uses (PHYSICS.md section 5), in numpy and netCDF4 (the
 Debian packages python3-numpy and python3-netcdf4):
 
-    from own_fields import cell_means, write_fields
+    from own_fields import cell_means, window_mean, write_fields
     # per sample: each particle's value (e.g. its elastic energy) and position
     E_cells = cell_means(x, z, e, nx, nz, width, z_lo, z_hi)       # (nz, nx), NaN where empty
-    # per window: the mean over its samples of the cells that held a particle
-    E_window = np.nanmean(np.stack(samples_of_this_window), axis=0)
+    # per window: the mean over its samples of the cells that held a particle (0 for none)
+    E_window = window_mean(samples_of_this_window)
     write_fields("fields.nc", x_cells, z_cells, t0, t1, {"E": E_windows},
                  omega=..., mode=..., windows_per_period=..., discard_periods=...)
 
@@ -152,6 +152,16 @@ def read_lammps_dump(path):
             yield step, box, {name: rows[:, k] for k, name in enumerate(names)}
 
 
+def window_mean(samples):
+    """A window's value per cell: the mean over the window's samples (cell_means arrays) in
+    which the cell held a particle, and 0 where it held none in any (as granwave's DEM writes
+    it; `granwave analyse` refuses a NaN)."""
+    stack = np.stack(samples)
+    held = ~np.isnan(stack)
+    count = held.sum(axis=0)
+    return np.where(count > 0, np.where(held, stack, 0.0).sum(axis=0) / np.maximum(count, 1), 0.0)
+
+
 def write_fields(path, x, z, t0, t1, fields, omega, mode, windows_per_period, discard_periods,
                  blocks=None, k=None, units=None, attributes=None):
     """Writes the fields file `granwave analyse` reads.
@@ -284,7 +294,7 @@ def main():
             e = 2.0 + np.sin(k * x) * np.real(np.exp(1j * (q * z + a.omega * t)))
             e += a.noise * rng.standard_normal(a.particles)
             samples.append(cell_means(x, z, e, a.nx, a.nz, 1.0, 0.0, a.height))
-        E[w] = np.nanmean(np.stack(samples), axis=0)
+        E[w] = window_mean(samples)
     t0 = np.arange(nwin) * window
     write_fields(a.out, xc, zc, t0, t0 + window, {"E": E}, omega=a.omega, mode=a.mode, k=a.k,
                  windows_per_period=W, discard_periods=a.discard_periods,

@@ -32,17 +32,20 @@ check "nothing written for the bad file" test ! -e "$tmp/bad/profile_E.csv"
 check_rejects "the example's bad input" "--D 0.0: must be > 0" "$py" "$ex" --out "$tmp/x.nc" --D 0
 check "the example's bad input writes nothing" test ! -e "$tmp/x.nc"
 # cell_means on a known configuration: means per cell, x wrapped, z outside left out, empty NaN.
-check "cell_means is the mean over the particles whose centre lies in the cell" "$py" -c "
+check "cell_means is the mean over the particles whose centre lies in the cell, window_mean over samples" "$py" -c "
 import sys, math
 sys.path.insert(0, '$src/examples')
 import numpy as np
+import own_fields
 from own_fields import cell_means
 x = [0.1, 0.2, 1.3, 0.7, 0.6, 0.6]   # width 1: 1.3 wraps to 0.3; 2 columns
 z = [0.1, 0.2, 0.3, 0.9, 1.5, -0.1]  # z in [0, 1): the last two outside; 2 rows
 v = [1.0, 2.0, 6.0, 5.0, 100.0, 100.0]
 m = cell_means(x, z, v, 2, 2, 1.0, 0.0, 1.0)
 ok = m.shape == (2, 2) and m[0, 0] == 3.0 and math.isnan(m[0, 1]) and math.isnan(m[1, 0]) and m[1, 1] == 5.0
-print(m); sys.exit(0 if ok else 1)"
+w = own_fields.window_mean([m, np.array([[1.0, np.nan], [np.nan, 7.0]])])
+ok = ok and w[0, 0] == 2.0 and w[0, 1] == 0.0 and w[1, 0] == 0.0 and w[1, 1] == 6.0  # 0 where never held
+print(m, w); sys.exit(0 if ok else 1)"
 # The particle-level helpers: contacts against a brute-force search, and through a LAMMPS dump
 # of a granwave snapshot (the tiny case, 600 steps), each disk's elastic energy against granwave's.
 "$gw" prepare "$src/tests/data/tiny_run.toml" --out "$tmp/p" --threads 2 > /dev/null 2>&1
