@@ -37,7 +37,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from own_fields import elastic_energy, read_lammps_dump, write_fields  # noqa: E402
+from own_fields import cell_stats, elastic_energy, read_lammps_dump, write_fields  # noqa: E402
 
 
 def main():
@@ -146,17 +146,11 @@ def main():
             radius = c["radius"] if "radius" in c else 0.5 * c["diameter"]
             e = elastic_energy(c["x"] - box[0][0], c["y"], radius, a.kn, width)
             m = c["type"] == mobile_t
-            x, z, e = np.mod(c["x"][m] - box[0][0], width), c["y"][m], e[m]
-            ix = np.minimum((x / width * nx).astype(np.int64), nx - 1)
-            iz = np.floor((z - z_lo) / (z_hi - z_lo) * nz).astype(np.int64)
-            inside = (iz >= 0) & (iz < nz)
-            cell = iz[inside] * nx + ix[inside]
-            n_c = np.bincount(cell, minlength=nx * nz)
-            s1 = np.bincount(cell, weights=e[inside], minlength=nx * nz)
-            s2 = np.bincount(cell, weights=e[inside] ** 2, minlength=nx * nz)
+            n_c, mean, var = (q.ravel() for q in cell_stats(c["x"][m] - box[0][0], c["y"][m], e[m], nx, nz, width,
+                                                             z_lo, z_hi))
             held = n_c > 0
-            mean = np.where(held, s1 / np.maximum(n_c, 1), 0.0)
-            pending = (step, mean, np.where(held, s2 / np.maximum(n_c, 1) - mean**2, 0.0), held.astype(float))
+            mean, var = np.where(held, mean, 0.0), np.where(held, var, 0.0)
+            pending = (step, mean, var, held.astype(float))
         if pending is not None and interval is not None:
             add(pending[0] - start, interval, *pending[1:])  # the last frame: one interval as the others
     except (ValueError, OSError) as err:

@@ -40,10 +40,11 @@ import numpy as np
 import netCDF4
 
 
-def cell_means(x, z, values, nx, nz, width, z_lo, z_hi):
-    """Per cell, the mean of `values` over the particles whose centre lies in it (NaN where a
-    cell holds none): x is periodic over [0, width), z spans [z_lo, z_hi) (particles outside,
-    e.g. wall particles, are left out). Returns an (nz, nx) array."""
+def cell_stats(x, z, values, nx, nz, width, z_lo, z_hi):
+    """Per cell, over the particles whose centre lies in it: their number, the mean of `values`
+    and its variance <v^2> - <v>^2 (granwave's T of the elastic energy), the last two NaN
+    where a cell holds none. x is periodic over [0, width), z spans [z_lo, z_hi) (particles
+    outside, e.g. wall particles, are left out). Returns three (nz, nx) arrays."""
     x = np.asarray(x, dtype=float)
     z = np.asarray(z, dtype=float)
     v = np.asarray(values, dtype=float)
@@ -52,11 +53,19 @@ def cell_means(x, z, values, nx, nz, width, z_lo, z_hi):
     iz = np.floor((z - z_lo) / (z_hi - z_lo) * nz).astype(np.int64)
     inside = (iz >= 0) & (iz < nz)
     cell = iz[inside] * nx + ix[inside]
-    sums = np.bincount(cell, weights=v[inside], minlength=nx * nz)
     counts = np.bincount(cell, minlength=nx * nz)
+    sums = np.bincount(cell, weights=v[inside], minlength=nx * nz)
+    squares = np.bincount(cell, weights=v[inside] ** 2, minlength=nx * nz)
     with np.errstate(invalid="ignore", divide="ignore"):
         means = np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
-    return means.reshape(nz, nx)
+        variances = np.where(counts > 0, squares / np.maximum(counts, 1) - means**2, np.nan)
+    return counts.reshape(nz, nx), means.reshape(nz, nx), variances.reshape(nz, nx)
+
+
+def cell_means(x, z, values, nx, nz, width, z_lo, z_hi):
+    """Per cell, the mean of `values` over the particles whose centre lies in it (NaN where a
+    cell holds none), as cell_stats. Returns an (nz, nx) array."""
+    return cell_stats(x, z, values, nx, nz, width, z_lo, z_hi)[1]
 
 
 def contacts(x, z, radius, width):

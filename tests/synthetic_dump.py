@@ -11,17 +11,20 @@ not be whole). Nothing else touches.
 Frames every 5 steps for 6 periods (4 per window of 20 steps), starting at step 1000; with
 --gap one frame in the fourth period is left out."""
 import math
+import os
 import sys
 
 import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "examples"))
+from own_fields import plane_wave_q  # noqa: E402
 
 out, c, D = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
 gap = "--gap" in sys.argv
 P = float(sys.argv[sys.argv.index("--period") + 1]) if "--period" in sys.argv else 320.0
 L, H, nx, nz, kn, every, periods, start = 40.0, 30.0, 8, 12, 4000.0, 5, 6, 1000
 omega, k = 1.0, 2 * math.pi
-q = np.sqrt(complex(omega**2 / c**2 - k**2, -omega / D))
-q = q if q.imag > 0 else -q
+q = plane_wave_q(c, D, omega, k)
 z_lo, z_hi = 0.5, H - 0.5
 xs = (np.arange(nx) + 0.5) * L / nx
 zs = z_lo + (np.arange(nz) + 0.5) * (z_hi - z_lo) / nz
