@@ -57,27 +57,25 @@ check "contacts, read_lammps_dump and elastic_energy" "$py" "$src/tests/own_fiel
 # their overlaps (tests/synthetic_dump.py, c = D = 0.05, noise-free) coarse-grained into fields
 # that analyse and fit give c and D back to round-off.
 lf=$src/examples/lammps_fields.py
-"$py" "$src/tests/synthetic_dump.py" "$tmp/wave.dump" 0.05 0.05
-check "lammps_fields coarse-grains the dump" "$py" "$lf" "$tmp/wave.dump" --out "$tmp/wave.nc" --period-steps 320 \
-  --discard-periods 1 --nx 8 --nz 12
-"$gw" analyse "$tmp/wave.nc" --out "$tmp/wave" > /dev/null 2>&1
-"$gw" fit "$tmp/wave/profile_E.csv" --model plane --json > "$tmp/wave.json" 2> /dev/null
-check "the dump's c and D come back to 1e-9" "$py" -c "
+# fits_back NAME TOL [--period P]: a synthetic dump (c = D = 0.05) through lammps_fields,
+# analyse and fit --model plane; c and D within TOL of 0.05.
+fits_back() {
+  local name=$1 tol=$2 period=${4:-320}
+  "$py" "$src/tests/synthetic_dump.py" "$tmp/$name.dump" 0.05 0.05 "${@:3}"
+  check "$name: lammps_fields coarse-grains the dump" "$py" "$lf" "$tmp/$name.dump" --out "$tmp/$name.nc" \
+    --period-steps "$period" --discard-periods 1 --nx 8 --nz 12
+  "$gw" analyse "$tmp/$name.nc" --out "$tmp/$name" > /dev/null 2>&1
+  "$gw" fit "$tmp/$name/profile_E.csv" --model plane --json > "$tmp/$name.json" 2> /dev/null
+  check "$name: the dump's c and D come back to $tol" "$py" -c "
 import json, sys
-j = json.load(open('$tmp/wave.json'))
+j = json.load(open('$tmp/$name.json'))
 print('c %.12g, D %.12g' % (j['c'], j['D']))
-sys.exit(0 if abs(j['c'] / 0.05 - 1) < 1e-9 and abs(j['D'] / 0.05 - 1) < 1e-9 else 1)"
+sys.exit(0 if abs(j['c'] / 0.05 - 1) < $tol and abs(j['D'] / 0.05 - 1) < $tol else 1)"
+}
+fits_back wave 1e-9
 # A period of 317.3 steps: windows of 19.8 steps hold three or four frames, each weighted by the
 # time it stands for (unweighted means gave D 0.5 % off).
-"$py" "$src/tests/synthetic_dump.py" "$tmp/frac.dump" 0.05 0.05 --period 317.3
-"$py" "$lf" "$tmp/frac.dump" --out "$tmp/frac.nc" --period-steps 317.3 --discard-periods 1 --nx 8 --nz 12 > /dev/null
-"$gw" analyse "$tmp/frac.nc" --out "$tmp/frac" > /dev/null 2>&1
-"$gw" fit "$tmp/frac/profile_E.csv" --model plane --json > "$tmp/frac.json" 2> /dev/null
-check "a period of a fractional number of steps: c and D to 1e-4" "$py" -c "
-import json, sys
-j = json.load(open('$tmp/frac.json'))
-print('c %.12g, D %.12g' % (j['c'], j['D']))
-sys.exit(0 if abs(j['c'] / 0.05 - 1) < 1e-4 and abs(j['D'] / 0.05 - 1) < 1e-4 else 1)"
+fits_back frac 1e-4 --period 317.3
 "$py" "$src/tests/synthetic_dump.py" "$tmp/gap.dump" 0.05 0.05 --gap
 check_rejects "a frame missing" "frames at steps 1990 and 2000: 10 steps apart where the dump's interval is 5" \
   "$py" "$lf" "$tmp/gap.dump" --out "$tmp/gap.nc" --period-steps 320 --nx 8 --nz 12
