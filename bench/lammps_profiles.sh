@@ -73,8 +73,13 @@ echo "LAMMPS: $periods periods ($nsteps steps of $dt tau, $period_steps per peri
 # granwave: the deck's case with these periods and this frequency (in Hz at the case's 6 mm:
 # f sqrt(g / d)), skins 0.5 (its default) and 0.4 d.
 hz=$($py -c "import math; print(repr($f * math.sqrt(9.81 / 0.006)))")
-# Each profile's two-wave c and D, where it has them (a profile that fits no decaying wave: none).
-fit_of() { "$gw" fit "$1" --json > "$2" 2> /dev/null || echo '{}' > "$2"; }
+# profile_of FIELDS NAME: its E profile into the record as profile_E_NAME.csv, with its two-wave
+# c and D as fit_E_NAME.json where it has them (a profile that fits no decaying wave: {}).
+profile_of() {
+  waited "$gw" analyse "$1" --out "$work/analysis_$2" > /dev/null
+  cp "$work/analysis_$2/profile_E.csv" "$dest.part/profile_E_$2.csv"
+  "$gw" fit "$dest.part/profile_E_$2.csv" --json > "$dest.part/fit_E_$2.json" 2> /dev/null || echo '{}' > "$dest.part/fit_E_$2.json"
+}
 for skin in 0.5 0.4; do
   sed -e "s/^\[drive\]\$/[drive]\nperiods = $periods\ndiscard_periods = $discard/" -e "s/^\[dem\]\$/[dem]\nskin_d = $skin/" \
     -e "s/^frequency_hz = .*/frequency_hz = $hz/" bench/lammps_N$n.toml > "$work/case_$skin.toml"
@@ -82,14 +87,12 @@ for skin in 0.5 0.4; do
   echo "granwave: skin $skin d"
   waited "$gw" dem "$work/case_$skin.toml" --out "$work/gw_$skin" --packing "$deck/data/packed_N$n.data" --threads 2 \
     --json > "$dest.part/granwave_skin$skin.json" 2> /dev/null
-  waited "$gw" analyse "$work/gw_$skin/fields.nc" --out "$work/gw_$skin/a" > /dev/null
-  cp "$work/gw_$skin/a/profile_E.csv" "$dest.part/profile_E_granwave_skin$skin.csv"
-  fit_of "$dest.part/profile_E_granwave_skin$skin.csv" "$dest.part/fit_E_granwave_skin$skin.json"
+  profile_of "$work/gw_$skin/fields.nc" "granwave_skin$skin"
 done
 # LAMMPS on two ranks and on one: two realisations of its run (the ranks' decomposition
 # changes the order of its force sums), each dump coarse-grained and removed.
-omega=$($py -c "import netCDF4; print(repr(float(netCDF4.Dataset('$work/gw_0.5/fields.nc').getncattr('omega'))))")
-read -r nx nz < <($py -c "import netCDF4; d = netCDF4.Dataset('$work/gw_0.5/fields.nc'); print(len(d.dimensions['x']), len(d.dimensions['z']))")
+read -r omega nx nz < <($py -c "import netCDF4; d = netCDF4.Dataset('$work/gw_0.5/fields.nc')
+print(repr(float(d.getncattr('omega'))), len(d.dimensions['x']), len(d.dimensions['z']))")
 here=$PWD
 for ranks in $ranks_list; do
   echo "LAMMPS on $ranks rank(s)"
@@ -105,9 +108,7 @@ for ranks in $ranks_list; do
   waited $py examples/lammps_fields.py "$work/deck/dump_cmp_N$n.lammpstrj" --out "$work/lammps_$ranks.nc" \
     --period-steps "$period_steps" --omega "$omega" --discard-periods "$discard" --nx "$nx" --nz "$nz"
   rm -f "$work/deck/dump_cmp_N$n.lammpstrj"
-  waited "$gw" analyse "$work/lammps_$ranks.nc" --out "$work/lammps_$ranks" > /dev/null
-  cp "$work/lammps_$ranks/profile_E.csv" "$dest.part/profile_E_lammps_${ranks}rank.csv"
-  fit_of "$dest.part/profile_E_lammps_${ranks}rank.csv" "$dest.part/fit_E_lammps_${ranks}rank.json"
+  profile_of "$work/lammps_$ranks.nc" "lammps_${ranks}rank"
 done
 $py - "$dest.part" "$periods" "$discard" "$every" "$(git describe --always --dirty)" "$n" "$width" "$f" $ranks_list \
   > "$dest.part/table.md" <<'PY'
