@@ -6,9 +6,11 @@
 # exact (`dump_modify ... format float %.17g`: the deck's default 6 digits would lose the
 # overlaps) every DUMP steps; examples/lammps_fields.py coarse-grains the dump on granwave's
 # grid and windows; granwave drives the same packing with the deck's law
-# (bench/lammps_N<N>.toml, its frequency set to F) twice, with Verlet skins of 0.5 and 0.4 d: two round-off
-# realisations, whose difference is the scale any two runs of this chaotic system differ by;
-# LAMMPS runs on each number of ranks in RANKS, realisations of its own.
+# (bench/lammps_N<N>.toml, its frequency set to F) once per Verlet skin in GW_SKINS (0.5 and
+# 0.4 d): round-off realisations, whose differences are the scale any two runs of this chaotic
+# system differ by; LAMMPS runs on each number of ranks in RANKS and with each neighbour skin in
+# LAMMPS_SKINS (the deck's 0.2 d), realisations of its own (the decomposition and the list's
+# rebuild steps change the order of its force sums).
 # `granwave analyse` makes each profile, and table.md sets each pair against their block
 # errors (chi^2 per degree of freedom of the difference, and |P| next to the driven wall),
 # and gives each profile's two-wave c and D (`granwave fit`) where it has them: at the deck's
@@ -16,8 +18,10 @@
 # compared.
 #   bench/lammps_profiles.sh [PERIODS] [DISCARD]     defaults 30 and 10
 #       N=10000 or 40000 (the deck's packings), F=0.3 (the drive's frequency in 1/tau),
-#       RANKS="2 1" (LAMMPS runs), DUMP=148 (steps between LAMMPS frames: two or three per
-#       window at F = 0.3; at 0.74193, 60)
+#       RANKS="2 1" (LAMMPS runs), LAMMPS_SKINS="0.2" (its `neighbor` skin in d, each run on
+#       every RANKS), GW_SKINS="0.5 0.4" (granwave's dem.skin_d, the first is the grid's and
+#       omega's source), DUMP=148 (steps between LAMMPS frames: two or three per window at
+#       F = 0.3; at 0.74193, 60)
 # Writes bench/results/lammps-profiles-<stamp>/ (table.md, the profiles and fits, the LAMMPS
 # logs, the granwave summaries); with the defaults about 7 minutes on two cores (LAMMPS ~105 s
 # on two ranks, ~190 s on one; each dump ~0.7 GB while it lasts).
@@ -30,6 +34,8 @@ every=${DUMP:-148}
 n=${N:-10000}
 f=${F:-0.3}
 ranks_list=${RANKS:-2 1}
+lammps_skins=${LAMMPS_SKINS:-0.2}
+gw_skins=${GW_SKINS:-0.5 0.4}
 for v in "$periods" "$every" $ranks_list; do
   [[ $v =~ ^[1-9][0-9]*$ ]] ||
     { echo "bench/lammps_profiles.sh: '$v' (PERIODS, DUMP, RANKS): must be a whole number > 0" >&2; exit 2; }
@@ -38,6 +44,12 @@ done
 case $n in 10000) width=125 ;; 40000) width=250 ;; *) echo "bench/lammps_profiles.sh: N=$n: the deck has packings of 10000 and 40000 disks" >&2; exit 2 ;; esac
 [[ $f =~ ^[0-9]*\.?[0-9]+$ ]] && awk -v v="$f" 'BEGIN { exit !(v > 0) }' ||
   { echo "bench/lammps_profiles.sh: F=$f: must be a positive number (the drive's frequency in 1/tau)" >&2; exit 2; }
+for v in $lammps_skins $gw_skins; do
+  [[ $v =~ ^[0-9]*\.?[0-9]+$ ]] && awk -v v="$v" 'BEGIN { exit !(v > 0 && v < 1) }' ||
+    { echo "bench/lammps_profiles.sh: skin '$v' (LAMMPS_SKINS, GW_SKINS): must be a number in (0, 1) [d]" >&2; exit 2; }
+done
+[ -n "$gw_skins" ] && [ -n "$lammps_skins" ] && [ -n "$ranks_list" ] ||
+  { echo "bench/lammps_profiles.sh: RANKS, LAMMPS_SKINS and GW_SKINS must each name at least one run" >&2; exit 2; }
 [ "$discard" -lt "$periods" ] || { echo "bench/lammps_profiles.sh: DISCARD $discard must be below PERIODS $periods" >&2; exit 2; }
 deck=../shared/anchors/lammps
 [ -f "$deck/run_driven.in" ] || { echo "bench/lammps_profiles.sh: no LAMMPS deck at $deck" >&2; exit 2; }
@@ -71,7 +83,7 @@ nsteps=$($py -c "import math; print(math.ceil($periods * $period_steps) + 1)")
 echo "LAMMPS: $periods periods ($nsteps steps of $dt tau, $period_steps per period), dump every $every steps"
 # The granwave runs first: the coarse-graining of each LAMMPS dump takes their grid.
 # granwave: the deck's case with these periods and this frequency (in Hz at the case's 6 mm:
-# f sqrt(g / d)), skins 0.5 (its default) and 0.4 d.
+# f sqrt(g / d)), with each skin of GW_SKINS (0.5 is its default).
 hz=$($py -c "import math; print(repr($f * math.sqrt(9.81 / 0.006)))")
 # profile_of FIELDS NAME: its E profile into the record as profile_E_NAME.csv, with its two-wave
 # c and D as fit_E_NAME.json where it has them (a profile that fits no decaying wave: {}).
@@ -80,7 +92,7 @@ profile_of() {
   cp "$work/analysis_$2/profile_E.csv" "$dest.part/profile_E_$2.csv"
   "$gw" fit "$dest.part/profile_E_$2.csv" --json > "$dest.part/fit_E_$2.json" 2> /dev/null || echo '{}' > "$dest.part/fit_E_$2.json"
 }
-for skin in 0.5 0.4; do
+for skin in $gw_skins; do
   sed -e "s/^\[drive\]\$/[drive]\nperiods = $periods\ndiscard_periods = $discard/" -e "s/^\[dem\]\$/[dem]\nskin_d = $skin/" \
     -e "s/^frequency_hz = .*/frequency_hz = $hz/" bench/lammps_N$n.toml > "$work/case_$skin.toml"
   grep -q "^frequency_hz = $hz" "$work/case_$skin.toml" || { echo "bench/lammps_profiles.sh: bench/lammps_N$n.toml has no frequency_hz line" >&2; exit 1; }
@@ -89,40 +101,51 @@ for skin in 0.5 0.4; do
     --json > "$dest.part/granwave_skin$skin.json" 2> /dev/null
   profile_of "$work/gw_$skin/fields.nc" "granwave_skin$skin"
 done
-# LAMMPS on two ranks and on one: two realisations of its run (the ranks' decomposition
-# changes the order of its force sums), each dump coarse-grained and removed.
-read -r omega nx nz < <($py -c "import netCDF4; d = netCDF4.Dataset('$work/gw_0.5/fields.nc')
+# LAMMPS on each number of ranks and with each neighbour skin: realisations of its run (the
+# ranks' decomposition and the list's rebuild steps change the order of its force sums), each
+# dump coarse-grained and removed.
+read -r gw_first _ <<< "$gw_skins"
+read -r omega nx nz < <($py -c "import netCDF4; d = netCDF4.Dataset('$work/gw_$gw_first/fields.nc')
 print(repr(float(d.getncattr('omega'))), len(d.dimensions['x']), len(d.dimensions['z']))")
 here=$PWD
+names=()
+for skin in $gw_skins; do names+=("granwave_skin$skin"); done
 for ranks in $ranks_list; do
-  echo "LAMMPS on $ranks rank(s)"
-  cd "$work/deck"  # (not a subshell: the script's trap would wait for it, and not stop LAMMPS)
-  waited mpirun --allow-run-as-root --oversubscribe -np "$ranks" lmp -in run_driven.in -var N "$n" -var L "$width" -var f "$f" \
-    -var nsteps "$nsteps" -var DUMP "$every" -var tag cmp -log log.lammps -screen none > /dev/null
-  cd "$here"
-  cp "$work/deck/log.lammps" "$dest.part/lammps_${ranks}rank.log"
-  logged=$(sed -n 's/^RUN: .* f=\([^ ]*\) .* dt=\([^ ]*\) .*/\1 \2/p' "$work/deck/log.lammps")
-  $py -c "import sys; f, dt = map(float, sys.argv[1].split()); sys.exit(0 if abs(f / $f - 1) < 1e-12 and abs(dt / $dt - 1) < 1e-12 else 1)" "$logged" ||
-    { echo "bench/lammps_profiles.sh: the deck ran f, dt = $logged, not $f and $dt" >&2; exit 1; }
-  echo "coarse-graining the LAMMPS dump on granwave's $nx x $nz cells"
-  waited $py examples/lammps_fields.py "$work/deck/dump_cmp_N$n.lammpstrj" --out "$work/lammps_$ranks.nc" \
-    --period-steps "$period_steps" --omega "$omega" --discard-periods "$discard" --nx "$nx" --nz "$nz"
-  rm -f "$work/deck/dump_cmp_N$n.lammpstrj"
-  profile_of "$work/lammps_$ranks.nc" "lammps_${ranks}rank"
+  for lskin in $lammps_skins; do
+    name=lammps_${ranks}rank
+    [ "$lskin" = 0.2 ] || name=${name}_skin$lskin
+    names+=("$name")
+    echo "LAMMPS on $ranks rank(s), neighbour skin $lskin d"
+    sed "s/^neighbor 0.2 bin\$/neighbor $lskin bin/" "$deck/params.in" > "$work/deck/params.in"
+    grep -q "^neighbor $lskin bin\$" "$work/deck/params.in" ||
+      { echo "bench/lammps_profiles.sh: the deck's params.in has no 'neighbor 0.2 bin' line; cannot set its skin" >&2; exit 1; }
+    cd "$work/deck"  # (not a subshell: the script's trap would wait for it, and not stop LAMMPS)
+    waited mpirun --allow-run-as-root --oversubscribe -np "$ranks" lmp -in run_driven.in -var N "$n" -var L "$width" -var f "$f" \
+      -var nsteps "$nsteps" -var DUMP "$every" -var tag cmp -log log.lammps -screen none > /dev/null
+    cd "$here"
+    cp "$work/deck/log.lammps" "$dest.part/$name.log"
+    logged=$(sed -n 's/^RUN: .* f=\([^ ]*\) .* dt=\([^ ]*\) .*/\1 \2/p' "$work/deck/log.lammps")
+    $py -c "import sys; f, dt = map(float, sys.argv[1].split()); sys.exit(0 if abs(f / $f - 1) < 1e-12 and abs(dt / $dt - 1) < 1e-12 else 1)" "$logged" ||
+      { echo "bench/lammps_profiles.sh: the deck ran f, dt = $logged, not $f and $dt" >&2; exit 1; }
+    echo "coarse-graining the LAMMPS dump on granwave's $nx x $nz cells"
+    waited $py examples/lammps_fields.py "$work/deck/dump_cmp_N$n.lammpstrj" --out "$work/$name.nc" \
+      --period-steps "$period_steps" --omega "$omega" --discard-periods "$discard" --nx "$nx" --nz "$nz"
+    rm -f "$work/deck/dump_cmp_N$n.lammpstrj"
+    profile_of "$work/$name.nc" "$name"
+  done
 done
-$py - "$dest.part" "$periods" "$discard" "$every" "$(git describe --always --dirty)" "$n" "$width" "$f" $ranks_list \
+$py - "$dest.part" "$periods" "$discard" "$every" "$(git describe --always --dirty)" "$n" "$width" "$f" "${names[@]}" \
   > "$dest.part/table.md" <<'PY'
 import json
 import sys
 import numpy as np
 d, periods, discard, every, rev, n, width, f = sys.argv[1:9]
-ranks = sys.argv[9:]
+names = sys.argv[9:]
 
 def read(name):
     rows = [l for l in open(f"{d}/profile_E_{name}.csv") if not l.startswith("#")]
     return np.array([[float(v) for v in r.strip().split(",")] for r in rows[1:]])
 
-names = ["granwave_skin0.5", "granwave_skin0.4"] + [f"lammps_{r}rank" for r in ranks]
 p = {k: read(k) for k in names}
 width_d = float(width)
 print(f"# LAMMPS and granwave: the E profile of the shared {int(n):,}-disk packing driven at f = {f} / tau, "
