@@ -7,7 +7,10 @@ a fixed top wall row, dumped every few steps with `dump custom ... id type radiu
 `diameter` for `radius`). Per dump frame, each disk's elastic energy from the overlaps with
 its neighbours (own_fields.elastic_energy: e_i = sum_j (1/2)(1/2) kn delta_ij^2), then per cell
 its mean E and its variance T over the mobile disks whose centre lies in the cell; per window
-(P / W steps), the mean over the window's frames. Then
+(P / W steps), the mean over the window's frames. Where the dump also has `vx vy omegaz` and
+the masses (a `mass` column, or --density: m = rho pi R^2), the cell mean K of each disk's
+kinetic energy m v^2 / 2 + I omega^2 / 2 as well, with a disk's I = m R^2 / 2 (as LAMMPS'
+`fix nve/sphere disc` integrates it; `compute erotate/sphere` takes a sphere's 2/5). Then
 
     granwave analyse fields.nc --out DIR && granwave fit DIR/profile_E.csv
 
@@ -18,7 +21,7 @@ only ratios of lengths enter: the dump's units need not be the letter's. Usage:
 
     /usr/bin/python3 examples/lammps_fields.py DUMP [DUMP ...] --out fields.nc \\
         --period-steps P [--omega 1] [--mode 1] [--windows-per-period 16] [--discard-periods 10]
-        [--nx 64] [--nz 64] [--kn 4000] [--start-step S] [--types 1 2 3]
+        [--nx 64] [--nz 64] [--kn 4000] [--density RHO] [--start-step S] [--types 1 2 3]
 
 The cells span [0, L) x [z_lo, z_hi): the inner envelopes of the two wall rows in the first
 frame (the bottom row's mean centre height plus its mean radius, the top row's minus), which
@@ -26,7 +29,7 @@ the drive should show at rest (phase zero, as granwave's DEM starts). Time zero 
 frame's step, or --start-step. The period need not be a whole number of steps, nor a window
 a whole number of dump intervals (windows then hold one frame more or fewer). Bad input (a
 dump that is not one, a dump interval longer than a window, frames missing inside a window,
-no wall rows) exits with code 2 and says why.
+no wall rows, --density for a dump without velocities) exits with code 2 and says why.
 """
 import argparse
 import itertools
@@ -53,6 +56,8 @@ def main():
     ap.add_argument("--nx", type=int, default=64)
     ap.add_argument("--nz", type=int, default=64)
     ap.add_argument("--kn", type=float, default=4000.0, help="normal stiffness, in the dump's force/length units")
+    ap.add_argument("--density", type=float, default=None,
+                    help="the disks' area density, for K where the dump has no mass column (m = rho pi R^2)")
     ap.add_argument("--start-step", type=int, default=None, help="the step of the drive's phase zero")
     ap.add_argument("--types", type=int, nargs=3, default=[1, 2, 3], metavar=("DISKS", "BOTTOM", "TOP"),
                     help="atom types of the mobile disks and of the bottom and top wall rows")
@@ -64,6 +69,8 @@ def main():
         ap.error(f"--windows-per-period {W}: must be >= 3")
     if not a.omega > 0 or not a.kn > 0:
         ap.error("--omega and --kn must be > 0")
+    if a.density is not None and not a.density > 0:
+        ap.error(f"--density {a.density:g}: must be > 0")
     for name in ("nx", "nz"):
         if getattr(a, name) < 1:
             ap.error(f"--{name} {getattr(a, name)}: must be >= 1")
@@ -82,6 +89,18 @@ def main():
         need = [k for k in ("type", "x", "y") if k not in c] + ([] if "radius" in c or "diameter" in c else ["radius"])
         if need:
             ap.error(f"{a.dumps[0]}: the dump has no column(s) {', '.join(need)} (dump custom ... id type radius x y)")
+        velocities = [k for k in ("vx", "vy", "omegaz") if k not in c]
+        if a.density is not None and velocities:
+            ap.error(f"{a.dumps[0]}: --density is for the kinetic energy, and the dump has no column(s) "
+                     f"{', '.join(velocities)}")
+        kinetic = not velocities and ("mass" in c or a.density is not None)
+        if not velocities and not kinetic:
+            k_note = "K left out: the dump has velocities but no mass column (give --density)"
+        elif not kinetic:
+            k_note = "K left out: the dump has no column(s) " + ", ".join(velocities)
+        else:
+            k_note = "K from " + ("the mass column" if "mass" in c else f"--density {a.density:g}")
+        names = ["E", "T"] + (["K"] if kinetic else [])
         start = step0 if a.start_step is None else a.start_step
         width = box[0][1] - box[0][0]
         radius = c["radius"] if "radius" in c else 0.5 * c["diameter"]
@@ -94,34 +113,34 @@ def main():
         z_hi = c["y"][top].mean() - radius[top].mean()
         d = 2.0 * radius[mob].mean()
         nx, nz = a.nx, a.nz
-        windows_E, windows_T, window_index = [], [], []
+        windows = {name: [] for name in names}
+        window_index = []
         # Each frame stands for the dump interval after it, [s, s + interval), and adds to the
         # windows it overlaps in proportion (a constant shift of half an interval, which only
         # turns the profile's phase): a window is the time mean of its frames, even when the
-        # interval does not divide it. Open windows: index -> sums of E and T weighted by time,
-        # the time the cell held a disk, the time covered.
+        # interval does not divide it. Open windows: index -> (the fields' cell values weighted
+        # by time, the time each cell held a disk).
         open_w = {}
 
         def close_up_to(t):
             for w in sorted(open_w):
                 if (w + 1) * steps_per_window > t + 1e-9:
                     break
-                sE, sT, held_t, covered = open_w.pop(w)
+                sums, held_t = open_w.pop(w)
                 # A cell no disk visited in the window: 0, as granwave's DEM writes it.
-                windows_E.append(np.where(held_t > 0, sE / np.maximum(held_t, 1e-300), 0.0).reshape(nz, nx))
-                windows_T.append(np.where(held_t > 0, sT / np.maximum(held_t, 1e-300), 0.0).reshape(nz, nx))
+                for name, v in zip(names, sums):
+                    windows[name].append(np.where(held_t > 0, v / np.maximum(held_t, 1e-300), 0.0).reshape(nz, nx))
                 window_index.append(w)
 
-        def add(s, interval, mean, var, held):
+        def add(s, interval, values, held):
             w = math.floor(s / steps_per_window + 1e-9)
             while w * steps_per_window < s + interval - 1e-9:
                 wt = min(s + interval, (w + 1) * steps_per_window) - max(s, w * steps_per_window)
                 if wt > 1e-9:
-                    acc = open_w.setdefault(w, [np.zeros(nx * nz), np.zeros(nx * nz), np.zeros(nx * nz), 0.0])
-                    acc[0] += wt * mean
-                    acc[1] += wt * var
-                    acc[2] += wt * held
-                    acc[3] += wt
+                    sums, held_t = open_w.setdefault(w, ([np.zeros(nx * nz) for _ in names], np.zeros(nx * nz)))
+                    for acc, v in zip(sums, values):
+                        acc += wt * v
+                    held_t += wt * held
                 w += 1
             close_up_to(s + interval)
 
@@ -146,11 +165,16 @@ def main():
             radius = c["radius"] if "radius" in c else 0.5 * c["diameter"]
             e = elastic_energy(c["x"] - box[0][0], c["y"], radius, a.kn, width)
             m = c["type"] == mobile_t
-            n_c, mean, var = (q.ravel() for q in cell_stats(c["x"][m] - box[0][0], c["y"][m], e[m], nx, nz, width,
-                                                             z_lo, z_hi))
+            xm, zm = c["x"][m] - box[0][0], c["y"][m]
+            n_c, mean, var = (q.ravel() for q in cell_stats(xm, zm, e[m], nx, nz, width, z_lo, z_hi))
             held = n_c > 0
-            mean, var = np.where(held, mean, 0.0), np.where(held, var, 0.0)
-            pending = (step, mean, var, held.astype(float))
+            values = [mean, var]
+            if kinetic:
+                r_m = radius[m]
+                mass = c["mass"][m] if "mass" in c else a.density * math.pi * r_m ** 2
+                k_i = 0.5 * mass * (c["vx"][m] ** 2 + c["vy"][m] ** 2) + 0.25 * mass * r_m ** 2 * c["omegaz"][m] ** 2
+                values.append(cell_stats(xm, zm, k_i, nx, nz, width, z_lo, z_hi)[1].ravel())
+            pending = (step, [np.where(held, v, 0.0) for v in values], held.astype(float))
         if pending is not None and interval is not None:
             add(pending[0] - start, interval, *pending[1:])  # the last frame: one interval as the others
     except (ValueError, OSError) as err:
@@ -166,15 +190,17 @@ def main():
     t0 = np.array(window_index, dtype=float) * wl
     xc = (np.arange(nx) + 0.5) / nx
     zc = (np.arange(nz) + 0.5) / nz * (z_hi - z_lo) / width
-    write_fields(a.out, xc, zc, t0, t0 + wl, {"E": np.array(windows_E), "T": np.array(windows_T)},
+    units = {"E": "dump energy", "T": "dump energy^2", "K": "dump energy"}
+    write_fields(a.out, xc, zc, t0, t0 + wl, {name: np.array(windows[name]) for name in names},
                  omega=a.omega, mode=a.mode, windows_per_period=W, discard_periods=a.discard_periods,
-                 units={"E": "dump energy", "T": "dump energy^2"},
+                 units={name: units[name] for name in names},
                  attributes={"width_d": width / d, "height": (z_hi - z_lo) / width,
                              "origin": "lammps dump"})
     periods = len(window_index) / W
     per = f"{lo}" if lo == hi else f"{lo}-{hi}"
     print(f"wrote {a.out}: {len(window_index)} windows ({periods:g} periods) of {per} frames, "
-          f"{nx} x {nz} cells over L = {width:g} ({width / d:g} d) and z in [{z_lo:g}, {z_hi:g})")
+          f"{nx} x {nz} cells over L = {width:g} ({width / d:g} d) and z in [{z_lo:g}, {z_hi:g}); "
+          f"fields {', '.join(names)} ({k_note})")
 
 
 if __name__ == "__main__":

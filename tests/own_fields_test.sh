@@ -4,7 +4,8 @@
 # coarse-grained by its cell_means) is analysed and fitted by granwave back to c and D; its
 # cell means are the definition's; a file whose k disagrees with its mode is bad input (exit 2);
 # its contact search, LAMMPS dump reader and per-disk elastic energy (tests/own_fields_check.py);
-# examples/lammps_fields.py from a dump carrying a known wave to c and D, and its bad input.
+# examples/lammps_fields.py from a dump carrying a known wave to c and D, its K from velocities
+# and masses, and its bad input.
 set -u
 gw=$1
 src=$2
@@ -76,6 +77,29 @@ fits_back wave 1e-9
 # A period of 317.3 steps: windows of 19.8 steps hold three or four frames, each weighted by the
 # time it stands for (unweighted means gave D 0.5 % off).
 fits_back frac 1e-4 --period 317.3
+# K: the disks of these dumps move and spin with a kinetic energy equal to their elastic energy
+# (half of it in rotation, I = m R^2 / 2), so the K field is the E field, to the overlaps'
+# round-off in the dump's 17 digits (~2e-13; a sphere's I = 2 m R^2 / 5 would put K 10 % low).
+for how in mass density; do
+  "$py" "$src/tests/synthetic_dump.py" "$tmp/k_$how.dump" 0.05 0.05 --velocities "$how"
+  rho=(); [ "$how" = density ] && rho=(--density 1.2732395447351628)  # 4 / pi: m = 1 for R = 1/2
+  check "K from the $how: lammps_fields writes it" "$py" "$lf" "$tmp/k_$how.dump" --out "$tmp/k_$how.nc" \
+    --period-steps 320 --discard-periods 1 --nx 8 --nz 12 "${rho[@]}"
+  check "K from the $how is the disks' kinetic energy, cell by cell and window by window" "$py" -c "
+import sys, netCDF4, numpy as np
+d = netCDF4.Dataset('$tmp/k_$how.nc')
+E, K = d['E'][:], d['K'][:]
+print('max |K - E| / max E: %.3g' % (np.abs(K - E).max() / E.max()))
+sys.exit(0 if E.shape == K.shape == (96, 12, 8) and np.abs(K - E).max() < 1e-11 * E.max() else 1)"
+done
+"$py" "$lf" "$tmp/k_density.dump" --out "$tmp/k_none.nc" --period-steps 320 --nx 8 --nz 12 > "$tmp/k_none.out"
+check "without masses K is left out, and the summary says why" grep -q "K left out: the dump has velocities but no mass column" \
+  "$tmp/k_none.out"
+check "... and the file has E and T only" "$py" -c "
+import sys, netCDF4
+sys.exit(0 if sorted(netCDF4.Dataset('$tmp/k_none.nc').variables) == ['E', 'T', 'time', 'time_bnds', 'x', 'z'] else 1)"
+check_rejects "--density for a dump without velocities" "--density is for the kinetic energy, and the dump has no column(s) vx" \
+  "$py" "$lf" "$tmp/wave.dump" --out "$tmp/x.nc" --period-steps 320 --density 1
 "$py" "$src/tests/synthetic_dump.py" "$tmp/gap.dump" 0.05 0.05 --gap
 check_rejects "a frame missing" "frames at steps 1990 and 2000: 10 steps apart where the dump's interval is 5" \
   "$py" "$lf" "$tmp/gap.dump" --out "$tmp/gap.nc" --period-steps 320 --nx 8 --nz 12

@@ -1,5 +1,5 @@
 """A LAMMPS text dump whose disks carry a known field (for tests/own_fields_test.sh):
-usage: synthetic_dump.py OUT C D [--gap] [--period P]
+usage: synthetic_dump.py OUT C D [--gap] [--period P] [--velocities mass|density]
 
 Wall rows of diameter 1 at z = 0 (type 2) and z = 30 (type 3), L = 40 in x; in each of the
 8 x 12 cells between the walls' inner envelopes, at its centre, one pair of touching disks
@@ -9,7 +9,11 @@ omega = 1 and q the damped wave equation's root for the given c and D (lengths i
 1/omega_p: step s at t = 2 pi s / P for a period of P = 320 steps, or --period P, which need
 not be whole). Nothing else touches.
 Frames every 5 steps for 6 periods (4 per window of 20 steps), starting at step 1000; with
---gap one frame in the fourth period is left out."""
+--gap one frame in the fourth period is left out. With --velocities, the disks also move and
+spin so that each one's kinetic energy m v^2 / 2 + I omega^2 / 2 (I = m R^2 / 2) equals its
+elastic energy, half of it in rotation, and the dump has columns vx vy omegaz and, with
+`mass`, a mass column of masses 1, 1.5 and 2 in turn (with `density`, none: the masses are
+the area density 4 / pi's, m = 1)."""
 import math
 import os
 import sys
@@ -22,6 +26,8 @@ from own_fields import plane_wave_q  # noqa: E402
 out, c, D = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
 gap = "--gap" in sys.argv
 P = float(sys.argv[sys.argv.index("--period") + 1]) if "--period" in sys.argv else 320.0
+velocities = sys.argv[sys.argv.index("--velocities") + 1] if "--velocities" in sys.argv else None
+assert velocities in (None, "mass", "density"), velocities
 L, H, nx, nz, kn, every, periods, start = 40.0, 30.0, 8, 12, 4000.0, 5, 6, 1000
 omega, k = 1.0, 2 * math.pi
 q = plane_wave_q(c, D, omega, k)
@@ -36,15 +42,23 @@ with open(out, "w") as f:
         t = 2 * math.pi * s / P
         rows = []
         for x0 in walls_x:
-            rows.append((2, x0, 0.0))
-            rows.append((3, x0, H))
+            rows.append((2, x0, 0.0, 0.0))
+            rows.append((3, x0, H, 0.0))
         for z0 in zs:
             for x0 in xs:
                 E = 2 + math.sin(k * x0 / L) * (np.exp(1j * (q * (z0 - z_lo) / L + omega * t))).real
                 delta = math.sqrt(4 * E / kn)
-                rows.append((1, x0 - 0.5 + delta / 2, z0))
-                rows.append((1, x0 + 0.5 - delta / 2, z0))
+                rows.append((1, x0 - 0.5 + delta / 2, z0, E))
+                rows.append((1, x0 + 0.5 - delta / 2, z0, E))
+        columns = "id type radius x y" + ("" if velocities is None else " vx vy omegaz") + \
+            (" mass" if velocities == "mass" else "")
         f.write(f"ITEM: TIMESTEP\n{start + s}\nITEM: NUMBER OF ATOMS\n{len(rows)}\n"
-                f"ITEM: BOX BOUNDS pp ff pp\n0 {L}\n-1 {H + 1}\n-0.5 0.5\nITEM: ATOMS id type radius x y\n")
-        for n, (typ, x, z) in enumerate(rows):
-            f.write(f"{n + 1} {typ} 0.5 {x:.17g} {z:.17g}\n")
+                f"ITEM: BOX BOUNDS pp ff pp\n0 {L}\n-1 {H + 1}\n-0.5 0.5\nITEM: ATOMS {columns}\n")
+        for n, (typ, x, z, E) in enumerate(rows):
+            line = f"{n + 1} {typ} 0.5 {x:.17g} {z:.17g}"
+            if velocities is not None:
+                m = 1.0 + 0.5 * (n % 3) if velocities == "mass" else 1.0
+                v = math.sqrt(E / (2 * m))  # m (vx^2 + vy^2) / 2 = E / 2
+                w = math.sqrt(2 * E / (m * 0.25))  # (m R^2 / 2) w^2 / 2 = E / 2, R = 1/2
+                line += f" {v:.17g} {-v:.17g} {w:.17g}" + (f" {m:.17g}" if velocities == "mass" else "")
+            f.write(line + "\n")
