@@ -115,11 +115,13 @@ def main():
         nx, nz = a.nx, a.nz
         windows = {name: [] for name in names}
         window_index = []
-        # Each frame stands for the dump interval after it, [s, s + interval), and adds to the
-        # windows it overlaps in proportion (a constant shift of half an interval, which only
-        # turns the profile's phase): a window is the time mean of its frames, even when the
-        # interval does not divide it. Open windows: index -> (the fields' cell values weighted
-        # by time, the time each cell held a disk).
+        # Each frame stands for the dump interval around it, [s - interval / 2, s + interval / 2),
+        # and adds to the windows it overlaps in proportion: a window is the time mean of its
+        # frames (the midpoint rule), even when the interval does not divide it. (The interval
+        # after the frame, [s, s + interval), would delay every window by half an interval and
+        # turn the profile's phase by omega interval / 2: 0.1 rad for a frame every 1/32 period.)
+        # Time before the start step (window -1) is left out. Open windows: index -> (the fields'
+        # cell values weighted by time, the time each cell held a disk).
         open_w = {}
 
         def close_up_to(t):
@@ -133,16 +135,17 @@ def main():
                 window_index.append(w)
 
         def add(s, interval, values, held):
-            w = math.floor(s / steps_per_window + 1e-9)
-            while w * steps_per_window < s + interval - 1e-9:
-                wt = min(s + interval, (w + 1) * steps_per_window) - max(s, w * steps_per_window)
+            lo, hi = s - 0.5 * interval, s + 0.5 * interval
+            w = max(0, math.floor(lo / steps_per_window + 1e-9))
+            while w * steps_per_window < hi - 1e-9:
+                wt = min(hi, (w + 1) * steps_per_window) - max(lo, w * steps_per_window)
                 if wt > 1e-9:
                     sums, held_t = open_w.setdefault(w, ([np.zeros(nx * nz) for _ in names], np.zeros(nx * nz)))
                     for acc, v in zip(sums, values):
                         acc += wt * v
                     held_t += wt * held
                 w += 1
-            close_up_to(s + interval)
+            close_up_to(hi)
 
         pending, interval = None, None  # a frame waits for the next one's step
         for step, box, c in itertools.chain([first], frames):

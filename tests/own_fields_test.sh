@@ -74,6 +74,21 @@ print('c %.12g, D %.12g' % (j['c'], j['D']))
 sys.exit(0 if abs(j['c'] / 0.05 - 1) < $tol and abs(j['D'] / 0.05 - 1) < $tol else 1)"
 }
 fits_back wave 1e-9
+# The profile itself, not only its q: the dump's wave is sin(kx) Re[e^{i(qz + omega t)}], so
+# P(z) = e^{iqz} at the cells' centres, phase and all. Each frame stands for the dump interval
+# around it; the interval after it would turn the phase by omega * 5 / 2 steps = -0.049 rad.
+# The amplitude is 1 to the window's four-frame mean (8e-4 here).
+check "wave: the profile is e^{iqz}, phase to 1e-9 and amplitude to 2e-3" "$py" -c "
+import sys
+sys.path.insert(0, '$src/examples')
+import numpy as np
+from own_fields import plane_wave_q
+q = plane_wave_q(0.05, 0.05, 1.0, 2 * np.pi)
+rows = [l for l in open('$tmp/wave/profile_E.csv') if not l.startswith('#')][1:]
+z, re, im = np.array([[float(v) for v in r.split(',')[:3]] for r in rows]).T
+r = (re + 1j * im) / np.exp(1j * q * z)
+print('|P| / 1: %.6f-%.6f, phase %.2e-%.2e rad' % (abs(r).min(), abs(r).max(), np.angle(r).min(), np.angle(r).max()))
+sys.exit(0 if len(z) == 12 and np.abs(np.angle(r)).max() < 1e-9 and np.abs(abs(r) - 1).max() < 2e-3 else 1)"
 # A period of 317.3 steps: windows of 19.8 steps hold three or four frames, each weighted by the
 # time it stands for (unweighted means gave D 0.5 % off).
 fits_back frac 1e-4 --period 317.3
