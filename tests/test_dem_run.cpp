@@ -1,7 +1,9 @@
 // DEM preparation, packing files, the driven run and its guards.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <complex>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -11,6 +13,7 @@
 #include "granwave/core/fields.hpp"
 #include "granwave/dem/packing_io.hpp"
 #include "granwave/dem/run.hpp"
+#include "granwave/fit/analyse.hpp"
 
 using namespace granwave;
 using namespace granwave::dem;
@@ -248,6 +251,64 @@ TEST(DemRun, DrivenRunWritesFieldsAndIsThreadIndependent) {
   EXPECT_NEAR(a.number("omega"), 1.0, 1e-12);
   EXPECT_TRUE(fs::exists(dir1 / "dem.json"));
   EXPECT_TRUE(fs::exists(dir1 / "case.resolved.toml"));
+}
+
+// The fields' time coordinate, checked where the answer is exact: one disk (R = 0.49) in each
+// pocket between two rows of wall disks, touching only the four wall disks around it (overlap
+// delta0 each), the bottom row driven as u = A sin(omega t) sin(k x). To first order in u each
+// contact's overlap changes by n_c . (its two disks' displacements), and over the disk's four
+// contacts its own displacement cancels: its elastic energy kn sum_c delta_c^2 / 4 has the part
+// kn delta0 cos(theta) (u_i + u_{i+1}) / 2 at omega, in phase with the drive whatever the disk
+// does. In the cells (one disk each, at x = i + 1/2) that is sin(k x) Re[P e^{i omega t}] with
+// P = -i kn delta0 cos(theta) cos(k / 2) A. A window's samples are the states after steps
+// wS + si, ..., wS + S; with the time coordinate at the window's centre, not at their mean
+// time, a sampling interval of 128 steps turned P by -omega si dt / 2 = -0.033 rad.
+TEST(DemRun, TheEnergyProfileHasTheDrivesPhaseWhereItIsExact) {
+  const double R = 0.49, delta0 = 0.005, A = 0.001, L = 8;
+  const double contact = 0.5 + R - delta0, h = std::sqrt(contact * contact - 0.25), cos_theta = h / contact;
+  Packing p;
+  p.width = L;
+  p.z_bot = 0;
+  p.z_top = 2 * h;
+  auto add = [&](double x, double z, double r, std::uint8_t s) {
+    p.x.push_back(x);
+    p.z.push_back(z);
+    p.vx.push_back(0);
+    p.vz.push_back(0);
+    p.w.push_back(0);
+    p.radius.push_back(r);
+    p.species.push_back(s);
+  };
+  for (int i = 0; i < 8; ++i) {
+    add(i, 0, 0.5, kBottomWall);
+    add(i, 2 * h, 0.5, kTopWall);
+    add(i + 0.5, h, R, kMobile);
+  }
+  for (const std::int64_t si : {std::int64_t{1}, std::int64_t{128}}) {
+    SCOPED_TRACE(si);
+    Case c = parse_case(
+        "[system]\nparticles = 8\nwidth_d = 8\n[drive]\nwavelength_d = 8\nfrequency_hz = 5\namplitude_d = 0.001\n"
+        "periods = 5\ndiscard_periods = 1\n[contact]\nwall_en = 0.9\nwall_mu = 0.1\n[sampling]\nnx = 8\nnz = 5\n"
+        "blocks = 2\n[dem]\ncheckpoint_periods = 0\nsnapshot_period = -1\nsample_interval = " + std::to_string(si) + "\n",
+        "pockets.toml");
+    const auto dir = fs::temp_directory_path() / ("granwave_dem_pockets_" + std::to_string(si));
+    fs::remove_all(dir);
+    DemRunOptions o;
+    o.threads = 1;
+    run_dem(c, p, dir, o);
+    const auto a = fit::analyse_fields(dir / "fields.nc", dir / "analysis");
+    const auto e = std::find_if(a.fields.begin(), a.fields.end(), [](const auto& f) { return f.field == "E"; });
+    ASSERT_NE(e, a.fields.end());
+    ASSERT_EQ(e->profile.p.size(), 5u);
+    const std::complex<double> expected(0.0, -c.contact.kn * delta0 * cos_theta * std::cos(M_PI / L) * A);
+    const auto P = e->profile.p[2];  // the middle row holds the disks
+    // (measured: 4e-13 rad at both intervals; the modulus 6e-6 and, with six samples a window
+    // instead of the time mean that the phase lock's sinc correction assumes, 1.7e-4 off)
+    EXPECT_NEAR(std::arg(P / expected), 0.0, 1e-6) << "P = " << P << ", expected " << expected;
+    EXPECT_NEAR(std::abs(P) / std::abs(expected), 1.0, 5e-4) << "P = " << P << ", expected " << expected;
+    for (const std::size_t j : {0, 1, 3, 4}) EXPECT_EQ(std::abs(e->profile.p[j]), 0.0) << "row " << j;  // no disks there
+    fs::remove_all(dir);
+  }
 }
 
 TEST(DemRun, TooLargeATimeStepIsRejectedWithItsBound) {

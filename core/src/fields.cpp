@@ -46,7 +46,8 @@ std::string read_text_att(int ncid, int var, const char* name) {
 }  // namespace
 
 FieldsWriter::FieldsWriter(const std::filesystem::path& file, const FieldsLayout& layout)
-    : target_(file), tmp_(temporary_path_for(file)), nx_(layout.x.size()), nz_(layout.z.size()) {
+    : target_(file), tmp_(temporary_path_for(file)), nx_(layout.x.size()), nz_(layout.z.size()),
+      time_offset_(layout.time_offset) {
   check_write(nc_create(tmp_.c_str(), NC_NETCDF4 | NC_CLOBBER, &ncid_), tmp_, "create");
   try {
     int dt = -1, dz = -1, dx = -1, db = -1;
@@ -54,8 +55,14 @@ FieldsWriter::FieldsWriter(const std::filesystem::path& file, const FieldsLayout
     check_write(nc_def_dim(ncid_, "z", nz_, &dz), tmp_, "def_dim z");
     check_write(nc_def_dim(ncid_, "x", nx_, &dx), tmp_, "def_dim x");
     check_write(nc_def_dim(ncid_, "nv", 2, &db), tmp_, "def_dim nv");
-    time_var_ = def_coord(ncid_, dt, "time", "time at the window centre, in units of 1/omega_p",
+    time_var_ = def_coord(ncid_, dt, "time",
+                          time_offset_ == 0.0 ? "time at the window centre, in units of 1/omega_p"
+                                              : "mean time of the window's samples (its centre + time_offset), "
+                                                "in units of 1/omega_p",
                           "1", tmp_);
+    if (time_offset_ != 0.0)
+      check_write(nc_put_att_double(ncid_, time_var_, "time_offset", NC_DOUBLE, 1, &time_offset_), tmp_,
+                  "time_offset");
     put_text_att(ncid_, time_var_, "bounds", "time_bnds", tmp_);
     put_text_att(ncid_, time_var_, "axis", "T", tmp_);
     const int bdims[2] = {dt, db};
@@ -115,7 +122,7 @@ FieldsWriter::~FieldsWriter() {
 
 void FieldsWriter::append(double t0, double t1, const std::vector<const double*>& frames) {
   if (frames.size() != vars_.size()) throw RunError("FieldsWriter: wrong number of fields");
-  const double tc = 0.5 * (t0 + t1);
+  const double tc = 0.5 * (t0 + t1) + time_offset_;
   const double bnds[2] = {t0, t1};
   const std::size_t start1[1] = {nt_}, count1[1] = {1};
   check_write(nc_put_vara_double(ncid_, time_var_, start1, count1, &tc), tmp_, "put time");

@@ -32,6 +32,11 @@ struct FieldsLayout {
   std::vector<double> z;  // [L], size nz
   std::vector<FieldSpec> fields;
   std::map<std::string, Attribute> attributes;  // global attributes
+  // The time coordinate's offset from the window's centre [1/omega_p]: 0 for a time mean over
+  // the window; a mean of samples whose mean time is not the centre gives that time (the DEM's
+  // samples, at the ends of steps wS + si, ..., wS + S, lie half an interval si past it), so
+  // that the analysis' phase lock e^{-i omega t} sees when the window was sampled.
+  double time_offset = 0.0;
 };
 
 // Streams frames to DIR/fields.nc through a temporary file; memory stays one frame.
@@ -43,7 +48,8 @@ class FieldsWriter {
   FieldsWriter(const FieldsWriter&) = delete;
   FieldsWriter& operator=(const FieldsWriter&) = delete;
 
-  // One window: its bounds [t0, t1] and, per field in layout order, nz*nx values (z-major).
+  // One window: its bounds [t0, t1] (its time: the centre plus the layout's time_offset) and,
+  // per field in layout order, nz*nx values (z-major).
   void append(double t0, double t1, const std::vector<const double*>& frames);
   // Finishes the file and renames it into place.
   void close();
@@ -55,6 +61,7 @@ class FieldsWriter {
   int time_var_ = -1, bnds_var_ = -1;
   std::vector<int> vars_;
   std::size_t nx_, nz_, nt_ = 0;
+  double time_offset_ = 0.0;
 };
 
 // Read access for the analysis; throws InputError naming the file for anything malformed.
