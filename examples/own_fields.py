@@ -172,13 +172,17 @@ def window_mean(samples):
 
 
 def write_fields(path, x, z, t0, t1, fields, omega, mode, windows_per_period, discard_periods,
-                 blocks=None, k=None, units=None, attributes=None):
+                 blocks=None, k=None, units=None, attributes=None, t=None):
     """Writes the fields file `granwave analyse` reads.
 
     x: cell centres across the strip in units of L, evenly spaced over [0, 1) (nx values);
     z: cell centres above the driven wall's inner envelope, in L (nz values);
     t0, t1: each window's start and end, in 1/omega_p; evenly spaced, whole windows of one
         period 2 pi / omega over windows_per_period;
+    t: each window's time, from which the analysis measures the profile's phase: by default
+        its centre, right for a time mean over the window; for a mean of samples that are not
+        centred in it, their mean time (e.g. samples at the ends of steps s + si, ..., s + S:
+        the centre + si dt / 2, as granwave's DEM gives it);
     fields: name -> array (windows, nz, nx) of window means;
     omega: the drive's angular frequency (1/omega_p); mode: its x wavenumber index
         (sin(2 pi mode x); 0 for a flat piston); k defaults to 2 pi mode;
@@ -206,12 +210,13 @@ def write_fields(path, x, z, t0, t1, fields, omega, mode, windows_per_period, di
             nc.createDimension("x", len(x))
             nc.createDimension("nv", 2)
             tv = nc.createVariable("time", "f8", ("time",))
-            tv.long_name = "time at the window centre, in units of 1/omega_p"
+            tv.long_name = ("time at the window centre, in units of 1/omega_p" if t is None else
+                            "mean time of the window's samples, in units of 1/omega_p")
             tv.units = "1"
             tv.axis = "T"
             tv.bounds = "time_bnds"
             nc.createVariable("time_bnds", "f8", ("time", "nv"))[:] = np.stack([t0, t1], axis=1)
-            tv[:] = 0.5 * (t0 + t1)
+            tv[:] = 0.5 * (t0 + t1) if t is None else np.asarray(t, dtype=float)
             zv = nc.createVariable("z", "f8", ("z",))
             zv.long_name = "height above the driven wall's inner envelope, in units of L"
             zv.units = "1"

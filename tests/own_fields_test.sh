@@ -47,6 +47,28 @@ ok = m.shape == (2, 2) and m[0, 0] == 3.0 and math.isnan(m[0, 1]) and math.isnan
 w = own_fields.window_mean([m, np.array([[1.0, np.nan], [np.nan, 7.0]])])
 ok = ok and w[0, 0] == 2.0 and w[0, 1] == 0.0 and w[1, 0] == 0.0 and w[1, 1] == 6.0  # 0 where never held
 print(m, w); sys.exit(0 if ok else 1)"
+# write_fields' time: the analysis measures P's phase from it. Exact window means of
+# sin(kx) cos(omega t) give P = 1 with the windows' centres, and e^{-i omega delta} when the file
+# says the windows were sampled delta later (t = centre + delta, e.g. granwave's si dt / 2).
+check "write_fields' t: the profile's phase is measured from it" "$py" -c "
+import sys, subprocess, json
+sys.path.insert(0, '$src/examples')
+import numpy as np
+import own_fields
+W, periods, nx, nz, delta = 16, 3, 8, 4, 0.05
+t0 = np.arange(W * periods) * 2 * np.pi / W
+t1, tc = t0 + 2 * np.pi / W, t0 + np.pi / W
+x, z = (np.arange(nx) + 0.5) / nx, (np.arange(nz) + 0.5) / nz
+mean = np.sinc(1 / W) * np.cos(tc)[:, None, None] * np.sin(2 * np.pi * x)[None, None, :] * np.ones((1, nz, 1))
+got = []
+for name, t in (('centre', None), ('late', tc + delta)):
+    own_fields.write_fields('$tmp/t_%s.nc' % name, x, z, t0, t1, {'E': mean}, 1.0, 1, W, 0, blocks=3, t=t)
+    subprocess.run(['$gw', 'analyse', '$tmp/t_%s.nc' % name, '--out', '$tmp/t_%s' % name], check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rows = [l for l in open('$tmp/t_%s/profile_E.csv' % name) if not l.startswith('#')][1:]
+    got.append(np.array([complex(float(r.split(',')[1]), float(r.split(',')[2])) for r in rows]))
+print('centre: P - 1 %.1e; late: P e^{i omega delta} - 1 %.1e' % (abs(got[0] - 1).max(), abs(got[1] * np.exp(1j * delta) - 1).max()))
+sys.exit(0 if abs(got[0] - 1).max() < 1e-12 and abs(got[1] * np.exp(1j * delta) - 1).max() < 1e-12 else 1)"
 # The particle-level helpers: contacts against a brute-force search, and through a LAMMPS dump
 # of a granwave snapshot (the tiny case, 600 steps), each disk's elastic energy against granwave's.
 "$gw" prepare "$src/tests/data/tiny_run.toml" --out "$tmp/p" --threads 2 > /dev/null 2>&1
