@@ -262,7 +262,7 @@ TEST(DemRun, DrivenRunWritesFieldsAndIsThreadIndependent) {
 // does. In the cells (one disk each, at x = i + 1/2) that is sin(k x) Re[P e^{i omega t}] with
 // P = -i kn delta0 cos(theta) cos(k / 2) A. A window's samples are the states after steps
 // wS + si, ..., wS + S; with the time coordinate at the window's centre, not at their mean
-// time, a sampling interval of 128 steps turned P by -omega si dt / 2 = -0.033 rad.
+// time, a sampling interval of 128 steps put P's phase ahead by omega si dt / 2 = 0.033 rad.
 TEST(DemRun, TheEnergyProfileHasTheDrivesPhaseWhereItIsExact) {
   const double R = 0.49, delta0 = 0.005, A = 0.001, L = 8;
   const double contact = 0.5 + R - delta0, h = std::sqrt(contact * contact - 0.25), cos_theta = h / contact;

@@ -117,8 +117,8 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
   const double tm = u.model_time_per_tau();
   // A window's samples are the states after steps wS + si, wS + 2 si, ..., wS + S: their mean
   // time is the window's centre plus half a sampling interval, and the time coordinate says so
-  // (as the window's centre it turned every profile's phase by -omega si dt / 2: -0.006 rad at
-  // the letter's 30 Hz, -0.05 at si = 32).
+  // (as the window's centre it put every profile's phase ahead by omega si dt / 2: 0.006 rad at
+  // the letter's 30 Hz, 0.05 at si = 32).
   lay.time_offset = 0.5 * static_cast<double>(c.dem.sample_interval) * settings.params.dt * tm;
   const std::int64_t W = c.sampling.windows_per_period;
   const std::int64_t total_steps = opt.steps >= 0 ? opt.steps : c.drive.periods * settings.steps_per_period;
