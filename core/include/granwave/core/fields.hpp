@@ -74,7 +74,7 @@ class FieldsReader {
 
   [[nodiscard]] const std::vector<double>& x() const { return x_; }
   [[nodiscard]] const std::vector<double>& z() const { return z_; }
-  [[nodiscard]] const std::vector<double>& time() const { return t_; }  // window centres
+  [[nodiscard]] const std::vector<double>& time() const { return t_; }  // each window's time (its centre + time_offset)
   [[nodiscard]] const std::vector<FieldSpec>& fields() const { return fields_; }
   [[nodiscard]] bool has_attribute(const std::string& name) const;
   [[nodiscard]] double number(const std::string& name) const;  // a numeric global attribute
