@@ -57,6 +57,7 @@ command -v lmp > /dev/null && command -v mpirun > /dev/null ||
   { echo "bench/lammps_profiles.sh: lmp or mpirun missing: bash scripts/install-deps.sh --bench" >&2; exit 2; }
 cmake --preset release > /dev/null && cmake --build --preset release --target granwave > /dev/null
 gw=$PWD/build/release/granwave
+rev=$(git describe --always --dirty)  # the revision built, for the record (not the one at its end)
 py=/usr/bin/python3
 dest=$PWD/bench/results/lammps-profiles-$(date +%Y%m%d-%H%M)  # absolute: the trap may run in the deck's folder
 k=2
@@ -134,7 +135,7 @@ for ranks in $ranks_list; do
     profile_of "$work/$name.nc" "$name"
   done
 done
-$py - "$dest.part" "$periods" "$discard" "$every" "$(git describe --always --dirty)" "$n" "$width" "$f" "${names[@]}" \
+$py - "$dest.part" "$periods" "$discard" "$every" "$rev" "$n" "$width" "$f" "${names[@]}" \
   > "$dest.part/table.md" <<'PY'
 import json
 import sys
