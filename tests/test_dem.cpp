@@ -18,6 +18,7 @@
 #include "granwave/dem/contact.hpp"
 #include "granwave/dem/engine.hpp"
 #include "granwave/dem/measure.hpp"
+#include "test_packings.hpp"
 
 using namespace granwave::dem;
 
@@ -34,16 +35,6 @@ Packing empty_box(double width = 50) {
   p.z_bot = -100;
   p.z_top = 100;
   return p;
-}
-void add(Packing& p, double x, double z, double vx, double vz, double r, Species s = kMobile,
-         double w = 0) {
-  p.x.push_back(x);
-  p.z.push_back(z);
-  p.vx.push_back(vx);
-  p.vz.push_back(vz);
-  p.w.push_back(w);
-  p.radius.push_back(r);
-  p.species.push_back(s);
 }
 
 // A jittered block of rows x cols disks (radii 0.5 +- 2.5 %, random velocities) between two

@@ -14,6 +14,7 @@
 #include "granwave/dem/packing_io.hpp"
 #include "granwave/dem/run.hpp"
 #include "granwave/fit/analyse.hpp"
+#include "test_packings.hpp"
 
 using namespace granwave;
 using namespace granwave::dem;
@@ -270,19 +271,10 @@ TEST(DemRun, TheEnergyProfileHasTheDrivesPhaseWhereItIsExact) {
   p.width = L;
   p.z_bot = 0;
   p.z_top = 2 * h;
-  auto add = [&](double x, double z, double r, std::uint8_t s) {
-    p.x.push_back(x);
-    p.z.push_back(z);
-    p.vx.push_back(0);
-    p.vz.push_back(0);
-    p.w.push_back(0);
-    p.radius.push_back(r);
-    p.species.push_back(s);
-  };
   for (int i = 0; i < 8; ++i) {
-    add(i, 0, 0.5, kBottomWall);
-    add(i, 2 * h, 0.5, kTopWall);
-    add(i + 0.5, h, R, kMobile);
+    add(p, i, 0, 0, 0, 0.5, kBottomWall);
+    add(p, i, 2 * h, 0, 0, 0.5, kTopWall);
+    add(p, i + 0.5, h, 0, 0, R, kMobile);
   }
   for (const std::int64_t si : {std::int64_t{1}, std::int64_t{128}}) {
     SCOPED_TRACE(si);
