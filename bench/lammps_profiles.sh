@@ -140,14 +140,11 @@ $py - "$dest.part" "$periods" "$discard" "$every" "$rev" "$n" "$width" "$f" "${n
 import json
 import sys
 import numpy as np
+sys.path.insert(0, "examples")
+from own_fields import read_profile
 d, periods, discard, every, rev, n, width, f = sys.argv[1:9]
 names = sys.argv[9:]
-
-def read(name):
-    rows = [l for l in open(f"{d}/profile_E_{name}.csv") if not l.startswith("#")]
-    return np.array([[float(v) for v in r.strip().split(",")] for r in rows[1:]])
-
-p = {k: read(k) for k in names}
+p = {k: read_profile(f"{d}/profile_E_{k}.csv")[1] for k in names}
 width_d = float(width)
 print(f"# LAMMPS and granwave: the E profile of the shared {int(n):,}-disk packing driven at f = {f} / tau, "
       f"{periods} periods, {discard} discarded (bench/lammps_profiles.sh, revision {rev}; LAMMPS dumped every "

@@ -255,6 +255,22 @@ def write_fields(path, x, z, t0, t1, fields, omega, mode, windows_per_period, di
         raise
 
 
+def read_profile(path):
+    """A profile CSV as `granwave analyse` and `granwave continuum` write it (INTERFACE.md: lines
+    `# key = value`, a header row, then columns z,re,im,re_err,im_err, the errors empty for a
+    noise-free source). Returns (the header as a dict of strings, an array (nz, 5) with NaN for
+    an empty error)."""
+    meta, rows = {}, []
+    with open(path) as f:
+        for line in f:
+            if line.startswith("#"):
+                key, _, value = line[1:].partition("=")
+                meta[key.strip()] = value.strip()
+            else:
+                rows.append(line.strip().split(","))
+    return meta, np.array([[float(v) if v else np.nan for v in r] for r in rows[1:]])
+
+
 def plane_wave_q(c, D, omega, k):
     """The root of q^2 = omega^2/c^2 - k^2 - i omega/D that decays away from the driven wall
     (Im q > 0), for E = sin(kx) Re[a e^{i(qz + omega t)}]."""

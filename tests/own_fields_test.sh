@@ -65,8 +65,8 @@ for name, t in (('centre', None), ('late', tc + delta)):
     own_fields.write_fields('$tmp/t_%s.nc' % name, x, z, t0, t1, {'E': mean}, 1.0, 1, W, 0, blocks=3, t=t)
     subprocess.run(['$gw', 'analyse', '$tmp/t_%s.nc' % name, '--out', '$tmp/t_%s' % name], check=True,
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    rows = [l for l in open('$tmp/t_%s/profile_E.csv' % name) if not l.startswith('#')][1:]
-    got.append(np.array([complex(float(r.split(',')[1]), float(r.split(',')[2])) for r in rows]))
+    prof = own_fields.read_profile('$tmp/t_%s/profile_E.csv' % name)[1]
+    got.append(prof[:, 1] + 1j * prof[:, 2])
 print('centre: P - 1 %.1e; late: P e^{i omega delta} - 1 %.1e' % (abs(got[0] - 1).max(), abs(got[1] * np.exp(1j * delta) - 1).max()))
 sys.exit(0 if abs(got[0] - 1).max() < 1e-12 and abs(got[1] * np.exp(1j * delta) - 1).max() < 1e-12 else 1)"
 # The particle-level helpers: contacts against a brute-force search, and through a LAMMPS dump
@@ -104,10 +104,10 @@ check "wave: the profile is e^{iqz}, phase to 1e-9 and amplitude to 2e-3" "$py" 
 import sys
 sys.path.insert(0, '$src/examples')
 import numpy as np
-from own_fields import plane_wave_q
+from own_fields import plane_wave_q, read_profile
 q = plane_wave_q(0.05, 0.05, 1.0, 2 * np.pi)
-rows = [l for l in open('$tmp/wave/profile_E.csv') if not l.startswith('#')][1:]
-z, re, im = np.array([[float(v) for v in r.split(',')[:3]] for r in rows]).T
+meta, prof = read_profile('$tmp/wave/profile_E.csv')
+z, re, im = prof[:, :3].T
 r = (re + 1j * im) / np.exp(1j * q * z)
 print('|P| / 1: %.6f-%.6f, phase %.2e-%.2e rad' % (abs(r).min(), abs(r).max(), np.angle(r).min(), np.angle(r).max()))
 sys.exit(0 if len(z) == 12 and np.abs(np.angle(r)).max() < 1e-9 and np.abs(abs(r) - 1).max() < 2e-3 else 1)"
