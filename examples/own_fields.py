@@ -266,7 +266,7 @@ def read_profile(path):
             if line.startswith("#"):
                 key, _, value = line[1:].partition("=")
                 meta[key.strip()] = value.strip()
-            else:
+            elif line.strip():  # (blank lines skipped, as scripts/report.py's reader does)
                 rows.append(line.strip().split(","))
     return meta, np.array([[float(v) if v else np.nan for v in r] for r in rows[1:]])
 
