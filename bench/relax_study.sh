@@ -30,37 +30,16 @@ for v in $thresholds $skins; do
   [[ $v =~ ^[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?$ ]] && awk -v v="$v" 'BEGIN { exit !(v + 0 > 0) }' ||
     { echo "bench/relax_study.sh: '$v' in THRESHOLDS or SKINS: must be a positive number" >&2; exit 2; }
 done
-results=${RESULTS_DIR:-bench/results}
-[ -d "$results" ] || { echo "bench/relax_study.sh: RESULTS_DIR=$results: no such directory" >&2; exit 2; }
-if [ -n "${GRANWAVE:-}" ]; then
-  bin=$GRANWAVE
-  [ -x "$bin" ] || { echo "bench/relax_study.sh: GRANWAVE=$bin: not an executable" >&2; exit 2; }
-else
-  cmake --preset release > /dev/null && cmake --build --preset release --target granwave > /dev/null
-  bin=build/release/granwave
-fi
-name=$(basename "$(dirname "$(realpath "$case_file")")")-$(basename "$case_file" .toml)
-dest=$results/$name-relax-study-$(date +%Y%m%d-%H%M)
-k=2
-while [ -e "$dest" ] || [ -e "$dest.part" ]; do  # a second study in the same minute
-  dest=$results/$name-relax-study-$(date +%Y%m%d-%H%M)-$k
-  k=$((k + 1))
-done
+script=bench/relax_study.sh
+source bench/study_lib.sh
+study_dest "$case_file" relax-study
+study_binary
 work=$(mktemp -d)
 trap 'rm -rf "$work" "$dest.part"' EXIT  # a failed or interrupted study leaves nothing behind
 source bench/waited.sh  # a signal to the study stops the granwave it is running too
 resolved=$work/case.toml
 "$bin" case "$case_file" > "$resolved"  # every key written out (exit 2 on a bad case)
 mkdir -p "$dest.part"
-# KEY in [SECTION] set to VALUE in a resolved case (which writes every key, once per section);
-# exit status 1 if the case has no such key.
-set_key() {
-  awk -v sec="[$2]" -v key="$3" -v val="$4" '
-    /^\[/ { in_sec = ($1 == sec) }
-    in_sec && $1 == key { print key " = " val "  # (relax_study.sh)"; found = 1; next }
-    { print }
-    END { if (!found) exit 1 }' "$1"
-}
 rev=$(git describe --always --dirty 2> /dev/null || echo "(no git)")
 for t in $thresholds; do
   set_key "$resolved" preparation relax_ke "$t" > "$dest.part/relax$t.toml" ||

@@ -1,0 +1,104 @@
+#!/usr/bin/env bash
+# What a preparation protocol does to a case's packing, told from what the seed does
+# (docs/results.md, "Preparation protocols against seeds"): the case prepared under each of
+# several protocols (compression speed and relaxation threshold) for each of several seeds
+# (system.seed: each its own random start). Only the preparation runs (no driven run): the
+# packing's pressure and contact number are what a protocol is judged by here. Writes
+# bench/results/<folder>-<case>-prep-study-<stamp>/ with each variant's case file and its
+# preparation's JSON, and table.md: per protocol the steps, wall time, per-seed pressures,
+# their mean ± sd and the contact number; then each protocol's mean pressure against the
+# first's, unpaired (Welch's t) and paired by seed.
+#   bench/prep_study.sh [CASE] [SEEDS] [PROTOCOLS]
+#       PROTOCOLS: words SPEED:RELAX_KE (preparation.compression_speed_d, preparation.relax_ke)
+#       defaults: cases/letter/fig3.toml, "1 2 3 4", "0.5:1e-5 1.0:1e-3 1.0:1e-5"; THREADS=2;
+#       GRANWAVE=path/to/granwave to use that binary instead of building build/release's;
+#       RESULTS_DIR=dir to write the study's folder there instead of bench/results
+# fig3 with the defaults takes about 30 minutes on two cores; cases/quick.toml about one.
+set -euo pipefail
+# Paths given by the caller are the caller's: made absolute before the study moves to the
+# checkout (whose cases/ and bench/results the defaults name).
+[ -n "${1:-}" ] && set -- "$(realpath -ms -- "$1")" "${@:2}"
+[ -n "${GRANWAVE:-}" ] && GRANWAVE=$(realpath -ms -- "$GRANWAVE")
+[ -n "${RESULTS_DIR:-}" ] && RESULTS_DIR=$(realpath -ms -- "$RESULTS_DIR")
+cd "$(dirname "$0")/.."
+script=bench/prep_study.sh
+case_file=${1:-cases/letter/fig3.toml}
+seeds=${2:-1 2 3 4}
+protocols=${3:-0.5:1e-5 1.0:1e-3 1.0:1e-5}
+threads=${THREADS:-2}
+[ -f "$case_file" ] || { echo "$script: no case file $case_file" >&2; exit 2; }
+num='[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?'
+for s in $seeds; do
+  [[ $s =~ ^[0-9]+$ ]] || { echo "$script: '$s' in SEEDS: must be a non-negative integer" >&2; exit 2; }
+done
+for p in $protocols; do
+  [[ $p =~ ^($num):($num)$ ]] && awk -v a="${BASH_REMATCH[1]}" -v b="${BASH_REMATCH[3]}" 'BEGIN { exit !(a + 0 > 0 && b + 0 > 0) }' ||
+    { echo "$script: '$p' in PROTOCOLS: must be SPEED:RELAX_KE, two positive numbers (e.g. 0.5:1e-5)" >&2; exit 2; }
+done
+[ "$(wc -w <<< "$seeds")" -ge 2 ] || { echo "$script: SEEDS '$seeds': at least two, to tell a protocol from a seed" >&2; exit 2; }
+source bench/study_lib.sh
+study_dest "$case_file" prep-study
+study_binary
+work=$(mktemp -d)
+trap 'rm -rf "$work" "$dest.part"' EXIT  # a failed or interrupted study leaves nothing behind
+source bench/waited.sh  # a signal to the study stops the granwave it is running too
+resolved=$work/case.toml
+"$bin" case "$case_file" > "$resolved"  # every key written out (exit 2 on a bad case)
+mkdir -p "$dest.part"
+rev=$(git describe --always --dirty 2> /dev/null || echo "(no git)")
+echo "# $script $case_file \"$seeds\" \"$protocols\"; THREADS=$threads; revision $rev" > "$dest.part/study.txt"
+for p in $protocols; do
+  v=${p/:/-}
+  set_key "$resolved" preparation compression_speed_d "${p%%:*}" > "$work/a.toml" &&
+    set_key "$work/a.toml" preparation relax_ke "${p#*:}" > "$work/b.toml" ||
+    { echo "$script: $case_file resolved has no preparation.compression_speed_d or relax_ke" >&2; exit 1; }
+  for s in $seeds; do
+    set_key "$work/b.toml" system seed "$s" > "$dest.part/$v-seed$s.toml" ||
+      { echo "$script: $case_file resolved has no system.seed" >&2; exit 1; }
+    echo "$script: compression ${p%%:*} d/tau, relax_ke ${p#*:}, seed $s: preparing" >&2
+    waited "$bin" prepare "$dest.part/$v-seed$s.toml" --out "$work/p" --threads "$threads" --json \
+      > "$dest.part/$v-seed$s.prepare.json" 2> "$work/prepare.log" ||
+      { rc=$?; cat "$work/prepare.log" >&2; exit "$rc"; }  # granwave's status: 2 for bad input
+    rm -rf "$work/p"
+  done
+done
+/usr/bin/python3 - "$dest.part" "$seeds" "$protocols" > "$dest.part/table.md" <<'PY'
+import json, math, os, statistics, sys
+d, seeds, protocols = sys.argv[1], sys.argv[2].split(), sys.argv[3].split()
+runs = {p: [json.load(open(os.path.join(d, f"{p.replace(':', '-')}-seed{s}.prepare.json"))) for s in seeds]
+        for p in protocols}
+pressure = {p: [r["pressure"] for r in runs[p]] for p in protocols}
+mean = lambda v: statistics.mean(v)
+print("| compression [d/τ] | relax_ke | steps (compression + relaxation), mean | wall s, mean | "
+      + " | ".join(f"pressure, seed {s}" for s in seeds) + " | pressure mean ± sd [m g/d] | contacts/disk, mean |")
+print("|---" * (6 + len(seeds)) + "|")
+for p in protocols:
+    r, v = runs[p], pressure[p]
+    print(f"| {p.split(':')[0]} | {p.split(':')[1]} | {mean([x['compression_steps'] for x in r]):,.0f} + "
+          f"{mean([x['relaxation_steps'] for x in r]):,.0f} | {mean([x['wall_seconds'] for x in r]):.1f} | "
+          + " | ".join(f"{x:.3f}" for x in v)
+          + f" | {mean(v):.3f} ± {statistics.stdev(v):.3f} | {mean([x['mean_contacts'] for x in r]):.4f} |")
+base = protocols[0]
+if len(protocols) > 1:
+    print()
+    print(f"Against {base.replace(':', ' d/τ, relax_ke ')} (n = {len(seeds)} seeds each): the mean pressure's "
+          "difference, unpaired (Welch's t, its degrees of freedom) and paired by seed (mean ± standard error, t).")
+    print()
+    print("| protocol | Δ mean [m g/d] | Δ / base mean | Welch t (dof) | paired Δ ± se | paired t |")
+    print("|---|---|---|---|---|---|")
+    a = pressure[base]
+    for p in protocols[1:]:
+        b = pressure[p]
+        va, vb = statistics.variance(a) / len(a), statistics.variance(b) / len(b)
+        diff = mean(b) - mean(a)
+        se = math.sqrt(va + vb)
+        dof = (va + vb) ** 2 / (va ** 2 / (len(a) - 1) + vb ** 2 / (len(b) - 1)) if va + vb > 0 else float("nan")
+        pd = [y - x for x, y in zip(a, b)]
+        pse = statistics.stdev(pd) / math.sqrt(len(pd))
+        t = lambda x, s: f"{x / s:.2f}" if s > 0 else "n/a"
+        print(f"| {p.replace(':', ' d/τ, relax_ke ')} | {diff:+.3f} | {diff / mean(a):+.1%} | {t(diff, se)} ({dof:.1f}) | "
+              f"{mean(pd):+.3f} ± {pse:.3f} | {t(mean(pd), pse)} |")
+PY
+mv "$dest.part" "$dest"
+cat "$dest/table.md"
+echo "recorded in $dest"
