@@ -77,6 +77,12 @@ add_test(NAME cli.relax_study
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/relax_study_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
 set_tests_properties(cli.relax_study PROPERTIES LABELS "cli" TIMEOUT 300)
 
+# bench/prep_study.sh on the tiny case (seconds): its table and comparison recomputed from the
+# preparations, each variant's keys, bad input (exit 2) and interruption leaving nothing behind.
+add_test(NAME cli.prep_study
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/prep_study_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli.prep_study PROPERTIES LABELS "cli" TIMEOUT 300)
+
 # examples/own_fields.py (seconds): a fields file from another program (Python netCDF4, the
 # exact damped plane wave on particles, coarse-grained) analysed and fitted back to its c and D.
 add_test(NAME cli.own_fields
