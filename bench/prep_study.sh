@@ -2,18 +2,21 @@
 # What a preparation protocol does to a case's packing, told from what the seed does
 # (docs/results.md, "Preparation protocols against seeds"): the case prepared under each of
 # several protocols (compression speed and relaxation threshold) for each of several seeds
-# (system.seed: each its own random start). Only the preparation runs (no driven run): the
-# packing's pressure and contact number are what a protocol is judged by here. Writes
-# bench/results/<folder>-<case>-prep-study-<stamp>/ with each variant's case file and its
-# preparation's JSON, and table.md: per protocol the steps, wall time, per-seed pressures,
-# their mean ± sd and the contact number; then each protocol's mean pressure against the
-# first's, unpaired (Welch's t) and paired by seed.
+# (system.seed: each its own random start): the packing's pressure and contact number, and with
+# DRIVE=1 also c and D of the case's driven run on each packing (`granwave run --packing`, the
+# preferred E fit). Writes bench/results/<folder>-<case>-prep-study-<stamp>/ with each variant's
+# case file and its preparation's JSON (and with DRIVE=1 its run's log, run.json and fit.json),
+# and table.md: per protocol the steps, wall time, per-seed pressures, their mean ± sd and the
+# contact number (and the per-seed c and D); then each protocol's means against the first's,
+# unpaired (Welch's t) and paired by seed.
 #   bench/prep_study.sh [CASE] [SEEDS] [PROTOCOLS]
 #       PROTOCOLS: words SPEED:RELAX_KE (preparation.compression_speed_d, preparation.relax_ke)
 #       defaults: cases/letter/fig3.toml, "1 2 3 4", "0.5:1e-5 1.0:1e-3 1.0:1e-5"; THREADS=2;
+#       DRIVE=1 to drive each packing too;
 #       GRANWAVE=path/to/granwave to use that binary instead of building build/release's;
 #       RESULTS_DIR=dir to write the study's folder there instead of bench/results
-# fig3 with the defaults takes about 30 minutes on two cores; cases/quick.toml about one.
+# fig3 with the defaults takes about 30 minutes on two cores (with DRIVE=1 another ~4 minutes
+# per packing); cases/quick.toml about one.
 set -euo pipefail
 # Paths given by the caller are the caller's: made absolute before the study moves to the
 # checkout (whose cases/ and bench/results the defaults name).
@@ -26,6 +29,8 @@ case_file=${1:-cases/letter/fig3.toml}
 seeds=${2:-1 2 3 4}
 protocols=${3:-0.5:1e-5 1.0:1e-3 1.0:1e-5}
 threads=${THREADS:-2}
+drive=${DRIVE:-0}
+[ "$drive" = 0 ] || [ "$drive" = 1 ] || { echo "$script: DRIVE=$drive: must be 0 or 1" >&2; exit 2; }
 [ -f "$case_file" ] || { echo "$script: no case file $case_file" >&2; exit 2; }
 num='[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?'
 for s in $seeds; do
@@ -46,7 +51,7 @@ resolved=$work/case.toml
 "$bin" case "$case_file" > "$resolved"  # every key written out (exit 2 on a bad case)
 mkdir -p "$dest.part"
 rev=$(git describe --always --dirty 2> /dev/null || echo "(no git)")
-echo "# $script $case_file \"$seeds\" \"$protocols\"; THREADS=$threads; revision $rev" > "$dest.part/study.txt"
+echo "# $script $case_file \"$seeds\" \"$protocols\"; THREADS=$threads DRIVE=$drive; revision $rev" > "$dest.part/study.txt"
 for p in $protocols; do
   v=${p/:/-}
   set_key "$resolved" preparation compression_speed_d "${p%%:*}" > "$work/a.toml" &&
@@ -59,45 +64,75 @@ for p in $protocols; do
     waited "$bin" prepare "$dest.part/$v-seed$s.toml" --out "$work/p" --threads "$threads" --json \
       > "$dest.part/$v-seed$s.prepare.json" 2> "$work/prepare.log" ||
       { rc=$?; cat "$work/prepare.log" >&2; exit "$rc"; }  # granwave's status: 2 for bad input
+    if [ "$drive" = 1 ]; then
+      echo "$script: compression ${p%%:*} d/tau, relax_ke ${p#*:}, seed $s: driving" >&2
+      { echo "# granwave run $dest/$v-seed$s.toml --packing (its preparation's) --threads $threads --no-report; revision $rev"
+        waited "$bin" run "$dest.part/$v-seed$s.toml" --packing "$work/p/packing.gwp" --out "$work/o" \
+          --threads "$threads" --no-report 2>&1; } > "$dest.part/$v-seed$s.log" ||
+        { rc=$?; tail -5 "$dest.part/$v-seed$s.log" >&2; exit "$rc"; }
+      cp "$work/o/fit/fit.json" "$dest.part/$v-seed$s.fit.json"
+      cp "$work/o/run.json" "$dest.part/$v-seed$s.run.json"
+      rm -rf "$work/o"
+    fi
     rm -rf "$work/p"
   done
 done
-/usr/bin/python3 - "$dest.part" "$seeds" "$protocols" > "$dest.part/table.md" <<'PY'
+/usr/bin/python3 - "$dest.part" "$seeds" "$protocols" "$drive" > "$dest.part/table.md" <<'PY'
 import json, math, os, statistics, sys
-d, seeds, protocols = sys.argv[1], sys.argv[2].split(), sys.argv[3].split()
-runs = {p: [json.load(open(os.path.join(d, f"{p.replace(':', '-')}-seed{s}.prepare.json"))) for s in seeds]
-        for p in protocols}
-pressure = {p: [r["pressure"] for r in runs[p]] for p in protocols}
-mean = lambda v: statistics.mean(v)
+d, seeds, protocols, drive = sys.argv[1], sys.argv[2].split(), sys.argv[3].split(), sys.argv[4] == "1"
+stem = lambda p, s: os.path.join(d, f"{p.replace(':', '-')}-seed{s}")
+runs = {p: [json.load(open(stem(p, s) + ".prepare.json")) for s in seeds] for p in protocols}
+values = {p: {"pressure": [r["pressure"] for r in runs[p]]} for p in protocols}  # per quantity, per seed
+if drive:
+    for p in protocols:
+        fits = []
+        for s in seeds:
+            e = json.load(open(stem(p, s) + ".fit.json"))["E"]
+            fits.append(e[e["preferred"]])
+        values[p]["c"] = [f["c"] for f in fits]
+        values[p]["D"] = [f["D"] for f in fits]
+mean, sd = statistics.mean, statistics.stdev
+name = lambda p: p.replace(":", " d/τ, relax_ke ")
 print("| compression [d/τ] | relax_ke | steps (compression + relaxation), mean | wall s, mean | "
       + " | ".join(f"pressure, seed {s}" for s in seeds) + " | pressure mean ± sd [m g/d] | contacts/disk, mean |")
 print("|---" * (6 + len(seeds)) + "|")
 for p in protocols:
-    r, v = runs[p], pressure[p]
+    r, v = runs[p], values[p]["pressure"]
     print(f"| {p.split(':')[0]} | {p.split(':')[1]} | {mean([x['compression_steps'] for x in r]):,.0f} + "
           f"{mean([x['relaxation_steps'] for x in r]):,.0f} | {mean([x['wall_seconds'] for x in r]):.1f} | "
-          + " | ".join(f"{x:.3f}" for x in v)
-          + f" | {mean(v):.3f} ± {statistics.stdev(v):.3f} | {mean([x['mean_contacts'] for x in r]):.4f} |")
+          + " | ".join(f"{x:.3f}" for x in v) + f" | {mean(v):.3f} ± {sd(v):.3f} | "
+          f"{mean([x['mean_contacts'] for x in r]):.4f} |")
+if drive:
+    print()
+    print("The driven runs (the case's drive on each packing), the preferred E fit:")
+    print()
+    print("| protocol | " + " | ".join(f"c, D, seed {s}" for s in seeds) + " | c mean ± sd | D mean ± sd |")
+    print("|---" * (3 + len(seeds)) + "|")
+    for p in protocols:
+        c, D = values[p]["c"], values[p]["D"]
+        print(f"| {name(p)} | " + " | ".join(f"{a:.5f}, {b:.5f}" for a, b in zip(c, D))
+              + f" | {mean(c):.5f} ± {sd(c):.5f} | {mean(D):.5f} ± {sd(D):.5f} |")
 base = protocols[0]
 if len(protocols) > 1:
     print()
-    print(f"Against {base.replace(':', ' d/τ, relax_ke ')} (n = {len(seeds)} seeds each): the mean pressure's "
-          "difference, unpaired (Welch's t, its degrees of freedom) and paired by seed (mean ± standard error, t).")
+    print(f"Against {name(base)} (n = {len(seeds)} seeds each): each mean's difference, unpaired (Welch's t, "
+          "its degrees of freedom) and paired by seed (mean ± standard error, t).")
     print()
-    print("| protocol | Δ mean [m g/d] | Δ / base mean | Welch t (dof) | paired Δ ± se | paired t |")
-    print("|---|---|---|---|---|---|")
-    a = pressure[base]
+    print("| protocol | quantity | Δ mean | Δ / base mean | Welch t (dof) | paired Δ ± se | paired t |")
+    print("|---|---|---|---|---|---|---|")
+    digits = {"pressure": 3, "c": 6, "D": 6}
+    t = lambda x, s: f"{x / s:.2f}" if s > 0 else "n/a"
     for p in protocols[1:]:
-        b = pressure[p]
-        va, vb = statistics.variance(a) / len(a), statistics.variance(b) / len(b)
-        diff = mean(b) - mean(a)
-        se = math.sqrt(va + vb)
-        dof = (va + vb) ** 2 / (va ** 2 / (len(a) - 1) + vb ** 2 / (len(b) - 1)) if va + vb > 0 else float("nan")
-        pd = [y - x for x, y in zip(a, b)]
-        pse = statistics.stdev(pd) / math.sqrt(len(pd))
-        t = lambda x, s: f"{x / s:.2f}" if s > 0 else "n/a"
-        print(f"| {p.replace(':', ' d/τ, relax_ke ')} | {diff:+.3f} | {diff / mean(a):+.1%} | {t(diff, se)} ({dof:.1f}) | "
-              f"{mean(pd):+.3f} ± {pse:.3f} | {t(mean(pd), pse)} |")
+        for q, n in digits.items():
+            if q not in values[p]: continue
+            a, b = values[base][q], values[p][q]
+            va, vb = statistics.variance(a) / len(a), statistics.variance(b) / len(b)
+            diff, se = mean(b) - mean(a), math.sqrt(va + vb)
+            dof = (va + vb) ** 2 / (va ** 2 / (len(a) - 1) + vb ** 2 / (len(b) - 1)) if va + vb > 0 else float("nan")
+            pd = [y - x for x, y in zip(a, b)]
+            pse = sd(pd) / math.sqrt(len(pd))
+            print(f"| {name(p)} | {q} | {diff:+.{n}f} | {diff / mean(a):+.1%} | {t(diff, se)} ({dof:.1f}) | "
+                  f"{mean(pd):+.{n}f} ± {pse:.{n}f} | {t(mean(pd), pse)} |")
 PY
 mv "$dest.part" "$dest"
 cat "$dest/table.md"
