@@ -41,6 +41,10 @@ for p in $protocols; do
     { echo "$script: '$p' in PROTOCOLS: must be SPEED:RELAX_KE, two positive numbers (e.g. 0.5:1e-5)" >&2; exit 2; }
 done
 [ "$(wc -w <<< "$seeds")" -ge 2 ] || { echo "$script: SEEDS '$seeds': at least two, to tell a protocol from a seed" >&2; exit 2; }
+for list in "SEEDS:$seeds" "PROTOCOLS:$protocols"; do  # a repeat would overwrite its files
+  again=$(tr -s ' ' '\n' <<< "${list#*:}" | sort | uniq -d | head -1)
+  [ -z "$again" ] || { echo "$script: '$again' twice in ${list%%:*}" >&2; exit 2; }
+done
 source bench/study_lib.sh
 study_dest "$case_file" prep-study
 study_binary

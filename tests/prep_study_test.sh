@@ -99,6 +99,8 @@ check_rejects "a protocol without its threshold" "'0.5' in PROTOCOLS: must be SP
 check_rejects "a zero speed" "'0:1e-4' in PROTOCOLS" study_from_tmp "$case_file" "3 4" "0:1e-4"
 check_rejects "a seed that is not an integer" "'x' in SEEDS: must be a non-negative integer" study_from_tmp "$case_file" "3 x" "0.5:1e-4"
 DRIVE=yes check_rejects "DRIVE neither 0 nor 1" "DRIVE=yes: must be 0 or 1" study_from_tmp "$case_file" "3 4" "0.5:1e-4"
+check_rejects "a seed twice" "'4' twice in SEEDS" study_from_tmp "$case_file" "3 4 4" "0.5:1e-4"
+check_rejects "a protocol twice" "'0.5:1e-4' twice in PROTOCOLS" study_from_tmp "$case_file" "3 4" "0.5:1e-4 0.5:1e-4"
 check_rejects "a single seed" "at least two, to tell a protocol from a seed" study_from_tmp "$case_file" "3" "0.5:1e-4"
 check_rejects "a missing case" "no case file $tmp/nosuch.toml" study_from_tmp nosuch.toml
 printf '[system]\nparticles = -5\n' > "$tmp/bad_case.toml"
