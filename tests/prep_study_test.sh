@@ -11,8 +11,9 @@ src=$2
 source "$(dirname "$0")/check_lib.sh"
 py=/usr/bin/python3
 study=$src/bench/prep_study.sh
-# The tiny case's 0.6 d piston overlaps its disks by more than dem.max_overlap_d on some other
-# packings (seeds 4 and 5): half of it, for 8 periods.
+# The tiny case's 0.6 d piston overlaps its disks by more than dem.max_overlap_d (0.2 d) on some
+# other packings (seed 5's under the case's protocol, seed 3's under 1.0 d/tau and 1e-3, by
+# 0.20004 and 0.20032 d): half of it, for 8 periods.
 mkdir -p "$tmp/data"
 case_file=$tmp/data/tiny_soft.toml
 sed 's/^\[drive\]$/[drive]\namplitude_d = 0.3/; s/^periods = 16$/periods = 8/; s/^discard_periods = 4$/discard_periods = 2/' \
