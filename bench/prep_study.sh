@@ -25,6 +25,7 @@ set -euo pipefail
 [ -n "${RESULTS_DIR:-}" ] && RESULTS_DIR=$(realpath -ms -- "$RESULTS_DIR")
 cd "$(dirname "$0")/.."
 script=bench/prep_study.sh
+source bench/study_lib.sh
 case_file=${1:-cases/letter/fig3.toml}
 seeds=${2:-1 2 3 4}
 protocols=${3:-0.5:1e-5 1.0:1e-3 1.0:1e-5}
@@ -32,12 +33,11 @@ threads=${THREADS:-2}
 drive=${DRIVE:-0}
 [ "$drive" = 0 ] || [ "$drive" = 1 ] || { echo "$script: DRIVE=$drive: must be 0 or 1" >&2; exit 2; }
 [ -f "$case_file" ] || { echo "$script: no case file $case_file" >&2; exit 2; }
-num='[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?'
 for s in $seeds; do
   [[ $s =~ ^[0-9]+$ ]] || { echo "$script: '$s' in SEEDS: must be a non-negative integer" >&2; exit 2; }
 done
 for p in $protocols; do
-  [[ $p =~ ^($num):($num)$ ]] && awk -v a="${BASH_REMATCH[1]}" -v b="${BASH_REMATCH[3]}" 'BEGIN { exit !(a + 0 > 0 && b + 0 > 0) }' ||
+  [[ $p == *:* ]] && study_positive "${p%%:*}" && study_positive "${p#*:}" ||
     { echo "$script: '$p' in PROTOCOLS: must be SPEED:RELAX_KE, two positive numbers (e.g. 0.5:1e-5)" >&2; exit 2; }
 done
 [ "$(wc -w <<< "$seeds")" -ge 2 ] || { echo "$script: SEEDS '$seeds': at least two, to tell a protocol from a seed" >&2; exit 2; }
@@ -45,16 +45,7 @@ for list in "SEEDS:$seeds" "PROTOCOLS:$protocols"; do  # a repeat would overwrit
   again=$(tr -s ' ' '\n' <<< "${list#*:}" | sort | uniq -d | head -1)
   [ -z "$again" ] || { echo "$script: '$again' twice in ${list%%:*}" >&2; exit 2; }
 done
-source bench/study_lib.sh
-study_dest "$case_file" prep-study
-study_binary
-work=$(mktemp -d)
-trap 'rm -rf "$work" "$dest.part"' EXIT  # a failed or interrupted study leaves nothing behind
-source bench/waited.sh  # a signal to the study stops the granwave it is running too
-resolved=$work/case.toml
-"$bin" case "$case_file" > "$resolved"  # every key written out (exit 2 on a bad case)
-mkdir -p "$dest.part"
-rev=$(git describe --always --dirty 2> /dev/null || echo "(no git)")
+study_start "$case_file" prep-study
 echo "# $script $case_file \"$seeds\" \"$protocols\"; THREADS=$threads DRIVE=$drive; revision $rev" > "$dest.part/study.txt"
 for p in $protocols; do
   v=${p/:/-}
@@ -138,6 +129,4 @@ if len(protocols) > 1:
             print(f"| {name(p)} | {q} | {diff:+.{n}f} | {diff / mean(a):+.1%} | {t(diff, se)} ({dof:.1f}) | "
                   f"{mean(pd):+.{n}f} ± {pse:.{n}f} | {t(mean(pd), pse)} |")
 PY
-mv "$dest.part" "$dest"
-cat "$dest/table.md"
-echo "recorded in $dest"
+study_finish

@@ -21,26 +21,18 @@ set -euo pipefail
 [ -n "${GRANWAVE:-}" ] && GRANWAVE=$(realpath -ms -- "$GRANWAVE")
 [ -n "${RESULTS_DIR:-}" ] && RESULTS_DIR=$(realpath -ms -- "$RESULTS_DIR")
 cd "$(dirname "$0")/.."
+script=bench/relax_study.sh
+source bench/study_lib.sh
 case_file=${1:-cases/letter/fig3.toml}
 thresholds=${2:-1e-3 1e-4 1e-5 1e-6}
 skins=${3:-0.25 0.4 0.5}
 threads=${THREADS:-2}
 [ -f "$case_file" ] || { echo "bench/relax_study.sh: no case file $case_file" >&2; exit 2; }
 for v in $thresholds $skins; do
-  [[ $v =~ ^[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?$ ]] && awk -v v="$v" 'BEGIN { exit !(v + 0 > 0) }' ||
+  study_positive "$v" ||
     { echo "bench/relax_study.sh: '$v' in THRESHOLDS or SKINS: must be a positive number" >&2; exit 2; }
 done
-script=bench/relax_study.sh
-source bench/study_lib.sh
-study_dest "$case_file" relax-study
-study_binary
-work=$(mktemp -d)
-trap 'rm -rf "$work" "$dest.part"' EXIT  # a failed or interrupted study leaves nothing behind
-source bench/waited.sh  # a signal to the study stops the granwave it is running too
-resolved=$work/case.toml
-"$bin" case "$case_file" > "$resolved"  # every key written out (exit 2 on a bad case)
-mkdir -p "$dest.part"
-rev=$(git describe --always --dirty 2> /dev/null || echo "(no git)")
+study_start "$case_file" relax-study
 for t in $thresholds; do
   set_key "$resolved" preparation relax_ke "$t" > "$dest.part/relax$t.toml" ||
     { echo "bench/relax_study.sh: $case_file resolved has no preparation.relax_ke" >&2; exit 1; }
@@ -81,6 +73,4 @@ for t in thresholds:
           + " | ".join(f"{a:.5f}, {b:.5f}" for a, b in cd)
           + f" | {statistics.mean(c):.5f} ± {sd(c):.5f} | {statistics.mean(D):.5f} ± {sd(D):.5f} |")
 PY
-mv "$dest.part" "$dest"
-cat "$dest/table.md"
-echo "recorded in $dest"
+study_finish

@@ -1,6 +1,11 @@
-# Sourced by the bench studies (relax_study.sh, prep_study.sh): the binary, the study's folder
-# and its case files. The caller sets `script` (its name, for messages) and has already cd'd to
+# Sourced by the bench studies (relax_study.sh, prep_study.sh): their inputs' checks, the
+# binary, the study's folder, its start and finish, and its case files. The caller sets `script` (its name, for messages) and has already cd'd to
 # the checkout, with the caller's paths made absolute.
+
+# study_positive V: whether V is a positive number (decimal or exponent notation).
+study_positive() {
+  [[ $1 =~ ^[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?$ ]] && awk -v v="$1" 'BEGIN { exit !(v + 0 > 0) }'
+}
 
 # study_binary: bin = $GRANWAVE if set (exit 2 if it is not an executable), else
 # build/release/granwave, built first.
@@ -25,6 +30,30 @@ study_dest() {
     dest=$results/$name-$2-$(date +%Y%m%d-%H%M)-$k
     k=$((k + 1))
   done
+}
+
+# study_start CASE KIND: the study's folder (study_dest; KIND names it) and binary
+# (study_binary); a scratch folder `work` and `$dest.part`, both removed at any exit before
+# study_finish (a failed or interrupted study leaves nothing behind); a signal to the study
+# stopping the granwave it runs too (waited.sh); `resolved`, CASE with every key written out
+# (exit 2 on a bad case); `rev`, the checkout's revision.
+study_start() {
+  study_dest "$1" "$2"
+  study_binary
+  work=$(mktemp -d)
+  trap 'rm -rf "$work" "$dest.part"' EXIT
+  source bench/waited.sh
+  resolved=$work/case.toml
+  "$bin" case "$1" > "$resolved"
+  mkdir -p "$dest.part"
+  rev=$(git describe --always --dirty 2> /dev/null || echo "(no git)")
+}
+
+# study_finish: the finished study moved into its folder, and its table shown.
+study_finish() {
+  mv "$dest.part" "$dest"
+  cat "$dest/table.md"
+  echo "recorded in $dest"
 }
 
 # set_key FILE SECTION KEY VALUE: FILE, a resolved case (which writes every key, once per
