@@ -1,6 +1,6 @@
 # Shared by the shell tests: a scratch directory removed on exit, `check NAME COMMAND...`
-# counting passes and failures, `check_rejects` for bad input, and `finish` printing the
-# closing line ctest's log shows.
+# counting passes and failures, `check_rejects` for bad input, `check_study_run` for the bench
+# studies' runs, and `finish` printing the closing line ctest's log shows.
 # Usage: source tests/check_lib.sh  (after setting gw and src)
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
@@ -16,6 +16,16 @@ check_rejects() {  # check_rejects NAME MESSAGE COMMAND...: exit 2, and MESSAGE 
   "$@" > /dev/null 2> "$tmp/rejects.err"
   check "$name: exit 2" test $? -eq 2
   check "$name: the message says why" grep -qF -- "$message" "$tmp/rejects.err"
+}
+check_study_run() {  # check_study_run RC PREFIX: a bench study (relax_study.sh, prep_study.sh) run into
+  # $res, its stderr in $tmp/study.err, exited with RC 0 and left one folder $res/PREFIX-<stamp>
+  # (set as d) and no .part
+  check "the study exits 0" test "$1" -eq 0
+  [ "$1" -eq 0 ] || tail -20 "$tmp/study.err"
+  local dirs=("$res"/"$2"-*)
+  check "one study folder, named $2-<stamp>" test ${#dirs[@]} -eq 1 -a -d "${dirs[0]}"
+  d=${dirs[0]}
+  check "no .part folder left" bash -c "! ls -d '$res'/*.part 2>/dev/null"
 }
 finish() {
   echo "$passes passed, $fails failed"

@@ -23,13 +23,7 @@ mkdir -p "$res"
 export GRANWAVE=$gw RESULTS_DIR=$res THREADS=2
 
 (cd "$tmp" && DRIVE=1 bash "$study" "$case_file" "3 4 5" "0.5:1e-4 1.0:1e-3") > "$tmp/study.out" 2> "$tmp/study.err"
-rc=$?
-check "the study exits 0" test $rc -eq 0
-[ $rc -eq 0 ] || tail -20 "$tmp/study.err"
-dirs=("$res"/data-tiny_soft-prep-study-*)
-check "one study folder, named <folder>-<case>-prep-study-<stamp>" test ${#dirs[@]} -eq 1 -a -d "${dirs[0]}"
-d=${dirs[0]}
-check "no .part folder left" bash -c "! ls -d '$res'/*.part 2>/dev/null"
+check_study_run $? data-tiny_soft-prep-study
 check "study.txt names the command and the revision" grep -q "prep_study.sh .*tiny_soft.toml \"3 4 5\" \"0.5:1e-4 1.0:1e-3\"; THREADS=2 DRIVE=1; revision" "$d/study.txt"
 for v in 0.5-1e-4 1.0-1e-3; do
   speed=${v%%-*} ke=${v#*-}

@@ -16,13 +16,7 @@ mkdir -p "$res"
 export GRANWAVE=$gw RESULTS_DIR=$res THREADS=2
 
 (cd "$tmp" && bash "$study" "$case_file" "1e-3 1e-4" "0.25 0.4") > "$tmp/study.out" 2> "$tmp/study.err"
-rc=$?
-check "the study exits 0" test $rc -eq 0
-[ $rc -eq 0 ] || tail -20 "$tmp/study.err"
-dirs=("$res"/data-tiny_run-relax-study-*)
-check "one study folder, named <folder>-<case>-relax-study-<stamp>" test ${#dirs[@]} -eq 1 -a -d "${dirs[0]}"
-d=${dirs[0]}
-check "no .part folder left" bash -c "! ls -d '$res'/*.part 2>/dev/null"
+check_study_run $? data-tiny_run-relax-study
 for v in relax1e-3 relax1e-4; do
   check "$v: case file and the preparation's JSON" test -s "$d/$v.toml" -a -s "$d/$v.prepare.json"
   check "$v.toml sets relax_ke" grep -q "^relax_ke = ${v#relax}  # (relax_study.sh)" "$d/$v.toml"
