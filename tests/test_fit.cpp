@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <random>
+#include <tuple>
 #include <unsupported/Eigen/NumericalDiff>
 #include <unsupported/Eigen/LevenbergMarquardt>
 
@@ -43,8 +44,7 @@ ProfileData synthetic(double c, double D, TopBoundary top, double sigma, std::mt
     if (sigma > 0) p += cplx(noise(rng), noise(rng));
     d.z.push_back(z);
     d.p.push_back(p);
-    d.w_re.push_back(sigma > 0 ? 1.0 / sigma : 1.0);
-    d.w_im.push_back(sigma > 0 ? 1.0 / sigma : 1.0);
+    d.w.push_back(sigma > 0 ? 1.0 / sigma : 1.0);
   }
   d.z_min = d.z.front();
   d.z_max = d.z.back();
@@ -95,8 +95,8 @@ struct BruteForce {
     const std::size_t n = d->z.size();
     for (std::size_t i = 0; i < n; ++i) {
       const cplx r = d->p[i] - a * std::exp(cplx(0, 1) * q * d->z[i]);
-      f(static_cast<Eigen::Index>(i)) = d->w_re[i] * r.real();
-      f(static_cast<Eigen::Index>(n + i)) = d->w_im[i] * r.imag();
+      f(static_cast<Eigen::Index>(i)) = d->w[i] * r.real();
+      f(static_cast<Eigen::Index>(n + i)) = d->w[i] * r.imag();
     }
     return 0;
   }
@@ -176,6 +176,84 @@ TEST(Fit, NonDecayingProfileIsNotASilentNumber) {
   const auto f = fit_profile(d, Model::plane);  // grows with z: Im q < 0, no D > 0
   EXPECT_FALSE(f.summary.converged);
   EXPECT_NE(f.summary.message.find("no (c, D)"), std::string::npos) << f.summary.message;
+}
+
+namespace {
+// A profile as analyse makes it: the mean of `blocks` block profiles and their standard errors,
+// the blocks being the exact strip mode turned by e^{i phi} plus noise whose part along the
+// local signal (amplitude) is `aniso` times the part across it (phase), as in fig3's fields
+// (2.2 pooled over z, 8 blocks). The same noise draws for every phi.
+Profile block_profile(double phi, double aniso, std::uint64_t seed, double omega = 1.0, double k = kTwoPi,
+                      int blocks = 8, std::size_t n = 60) {
+  const double h = 0.559, sigma = 0.05;
+  const auto m = continuum::exact_strip_mode(omega, k, 0.025, 0.01, h, TopBoundary::dirichlet, {0.0, -1.0});
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, sigma);
+  const cplx turn = std::polar(1.0, phi);
+  Profile prof;
+  prof.set("omega", omega);
+  prof.set("k", k);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double z = 0.02 + (h - 0.04) * static_cast<double>(i) / static_cast<double>(n - 1);
+    const cplx mz = m(z) * turn, u = mz / std::abs(mz);
+    std::vector<cplx> b(static_cast<std::size_t>(blocks));
+    cplx mean = 0;
+    for (auto& v : b) {
+      const double along = aniso * noise(rng), across = noise(rng);
+      v = mz + u * cplx(along, across);
+      mean += v;
+    }
+    mean /= static_cast<double>(blocks);
+    double vr = 0, vi = 0;
+    for (const auto& v : b) {
+      vr += std::norm(v.real() - mean.real());
+      vi += std::norm(v.imag() - mean.imag());
+    }
+    const double scale = 1.0 / (static_cast<double>(blocks - 1) * static_cast<double>(blocks));
+    prof.z.push_back(z);
+    prof.p.push_back(mean);
+    prof.err.emplace_back(std::sqrt(vr * scale), std::sqrt(vi * scale));
+  }
+  return prof;
+}
+}  // namespace
+
+// The phase reference of P is a convention (the drive's phase, the time coordinate's origin;
+// DEM and continuum fields differ in it by omega si dt / 2): a turned profile is the same wave
+// and must fit the same q, c and D, with its amplitudes turned. With anisotropic block errors
+// a turn changes each point's re_err and im_err; weighting Re and Im by their own errors (as
+// granwave did before) fails this test: c moved by 1.5e-5 to 5.7e-4 and D by 0.7 % to 2 %
+// relative, where the stated error of D is ~1.6 %.
+TEST(Fit, ATurnedProfileFitsTheSameWave) {
+  for (std::uint64_t seed : {11u, 12u, 13u}) {
+    const auto d0 = select_points(block_profile(0.0, 2.2, seed), "p0", 0.0, 1.0, Model::two_wave);
+    const auto f0 = fit_profile(d0, Model::two_wave);
+    ASSERT_TRUE(f0.summary.converged) << f0.summary.message;
+    for (double phi : {0.3, 1.1, -2.0}) {
+      const auto d = select_points(block_profile(phi, 2.2, seed), "p", 0.0, 1.0, Model::two_wave);
+      const auto f = fit_profile(d, Model::two_wave);
+      ASSERT_TRUE(f.summary.converged) << f.summary.message;
+      EXPECT_NEAR(f.c, f0.c, 1e-10 * f0.c) << "seed " << seed << " phi " << phi;
+      EXPECT_NEAR(f.D, f0.D, 1e-9 * f0.D) << "seed " << seed << " phi " << phi;
+      EXPECT_NEAR(f.c_err, f0.c_err, 1e-8 * f0.c_err);
+      EXPECT_NEAR(f.D_err, f0.D_err, 1e-8 * f0.D_err);
+      EXPECT_NEAR(f.summary.chi2, f0.summary.chi2, 1e-8 * f0.summary.chi2);
+      for (std::size_t j = 0; j < f.amplitudes.size(); ++j)
+        EXPECT_LT(std::abs(f.amplitudes[j] - f0.amplitudes[j] * std::polar(1.0, phi)), 1e-8 * std::abs(f0.amplitudes[j]));
+    }
+  }
+  // The joint fit likewise, each profile turned by its own angle.
+  std::vector<ProfileData> a, b;
+  for (auto [omega, k, phi] : {std::tuple{1.0, kTwoPi, 0.7}, std::tuple{1.5, kTwoPi, -1.3}}) {
+    a.push_back(select_points(block_profile(0.0, 2.2, 21, omega, k), "a", 0.0, 1.0, Model::two_wave));
+    b.push_back(select_points(block_profile(phi, 2.2, 21, omega, k), "b", 0.0, 1.0, Model::two_wave));
+  }
+  const auto ja = fit_joint(a, Model::two_wave, false), jb = fit_joint(b, Model::two_wave, false);
+  ASSERT_TRUE(ja.summary.converged && jb.summary.converged);
+  EXPECT_NEAR(jb.c, ja.c, 1e-10 * ja.c);
+  EXPECT_NEAR(jb.D, ja.D, 1e-9 * ja.D);
+  EXPECT_NEAR(jb.c_err, ja.c_err, 1e-8 * ja.c_err);
+  EXPECT_NEAR(jb.D_err, ja.D_err, 1e-8 * ja.D_err);
 }
 
 TEST(Fit, TooFewPointsIsBadInput) {

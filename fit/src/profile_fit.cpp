@@ -2,8 +2,9 @@
 //
 // Real form: with complex basis functions f_j(z) (e^{iqz}, e^{-iqz}) and complex amplitudes
 // alpha_j = a_j + i b_j, the model's real and imaginary parts are linear in (a_j, b_j) with
-// design columns [Re f_j; Im f_j] and [-Im f_j; Re f_j], rows weighted by 1/sigma of their
-// component. For fixed nonlinear parameters theta the amplitudes solve the linear least-squares
+// design columns [Re f_j; Im f_j] and [-Im f_j; Re f_j], both rows of a point weighted by its
+// 1/sigma (one sigma for Re and Im, so that the misfit |P - model|^2 / sigma^2 does not depend
+// on the phase reference: see select_points). For fixed nonlinear parameters theta the amplitudes solve the linear least-squares
 // problem; the projected residual r = P_perp y has the Jacobian (Golub & Pereyra 1973)
 //   dr/dtheta_t = -( P_perp (dA/dtheta_t) alpha + A (A^T A)^{-1} (dA/dtheta_t)^T r ),
 // with df_j/dtheta_t = f_j'(q) dq/dtheta_t, f' = +-i z f. The Gauss-Newton covariance of theta
@@ -61,19 +62,19 @@ void vp_evaluate(const std::vector<Block>& blocks, Model model, VectorXd& r, Mat
     std::vector<cplx> f(static_cast<std::size_t>(n * p)), fp(static_cast<std::size_t>(n * p));
     for (Eigen::Index i = 0; i < n; ++i) {
       const double z = d.z[static_cast<std::size_t>(i)];
-      const double wr = d.w_re[static_cast<std::size_t>(i)], wi = d.w_im[static_cast<std::size_t>(i)];
+      const double w = d.w[static_cast<std::size_t>(i)];
       for (int j = 0; j < p; ++j) {
         const double sgn = j == 0 ? 1.0 : -1.0;
         const cplx fj = std::exp(sgn * I * b.q * z);
         f[static_cast<std::size_t>(i * p + j)] = fj;
         fp[static_cast<std::size_t>(i * p + j)] = sgn * I * z * fj;
-        A(i, 2 * j) = wr * fj.real();
-        A(n + i, 2 * j) = wi * fj.imag();
-        A(i, 2 * j + 1) = -wr * fj.imag();
-        A(n + i, 2 * j + 1) = wi * fj.real();
+        A(i, 2 * j) = w * fj.real();
+        A(n + i, 2 * j) = w * fj.imag();
+        A(i, 2 * j + 1) = -w * fj.imag();
+        A(n + i, 2 * j + 1) = w * fj.real();
       }
-      y(i) = wr * d.p[static_cast<std::size_t>(i)].real();
-      y(n + i) = wi * d.p[static_cast<std::size_t>(i)].imag();
+      y(i) = w * d.p[static_cast<std::size_t>(i)].real();
+      y(n + i) = w * d.p[static_cast<std::size_t>(i)].imag();
     }
     const MatrixXd AtA = A.transpose() * A;
     const Eigen::LDLT<MatrixXd> G(AtA);
@@ -90,13 +91,13 @@ void vp_evaluate(const std::vector<Block>& blocks, Model model, VectorXd& r, Mat
         MatrixXd dA(2 * n, 2 * p);
         const cplx dqt = b.dq[static_cast<std::size_t>(t)];
         for (Eigen::Index i = 0; i < n; ++i) {
-          const double wr = d.w_re[static_cast<std::size_t>(i)], wi = d.w_im[static_cast<std::size_t>(i)];
+          const double w = d.w[static_cast<std::size_t>(i)];
           for (int j = 0; j < p; ++j) {
             const cplx df = fp[static_cast<std::size_t>(i * p + j)] * dqt;
-            dA(i, 2 * j) = wr * df.real();
-            dA(n + i, 2 * j) = wi * df.imag();
-            dA(i, 2 * j + 1) = -wr * df.imag();
-            dA(n + i, 2 * j + 1) = wi * df.real();
+            dA(i, 2 * j) = w * df.real();
+            dA(n + i, 2 * j) = w * df.imag();
+            dA(i, 2 * j + 1) = -w * df.imag();
+            dA(n + i, 2 * j + 1) = w * df.real();
           }
         }
         const VectorXd v = dA * alpha;
@@ -284,11 +285,12 @@ ProfileData select_points(const Profile& prof, const std::string& where, double 
         throw InputError({{where, "re_err/im_err at z = " + format_number(prof.z[i]),
                            format_number(e.real()) + "," + format_number(e.imag()),
                            "errors must be > 0 to weight a fit (or omit the error columns)"}});
-      d.w_re.push_back(1.0 / e.real());
-      d.w_im.push_back(1.0 / e.imag());
+      // One sigma for both parts, sigma^2 = (re_err^2 + im_err^2) / 2: the trace of the
+      // point's covariance, which a turn of the phase reference leaves as it is (separate Re
+      // and Im weights made the fit depend on that reference; docs/fit.md).
+      d.w.push_back(1.0 / std::sqrt(0.5 * (e.real() * e.real() + e.imag() * e.imag())));
     } else {
-      d.w_re.push_back(1.0);
-      d.w_im.push_back(1.0);
+      d.w.push_back(1.0);
     }
   }
   const std::size_t params = 2 + 2 * static_cast<std::size_t>(basis_count(model));

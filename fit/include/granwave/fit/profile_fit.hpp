@@ -25,13 +25,14 @@ using cplx = std::complex<double>;
 enum class Model { plane, two_wave };
 std::string_view to_string(Model m);
 
-// The points of one profile that enter a fit, with weights (1/sigma per real component).
+// The points of one profile that enter a fit, with weights (1/sigma of each point, the same
+// for its real and imaginary parts).
 struct ProfileData {
   std::string name;
   double omega = 0, k = 0;
   std::vector<double> z;
   std::vector<cplx> p;
-  std::vector<double> w_re, w_im;  // 1/sigma; all 1 when the profile has no error columns
+  std::vector<double> w;           // 1/sigma; all 1 when the profile has no error columns
   bool weighted = false;           // the profile carried error columns
   double z_min = 0, z_max = 0;     // the range actually used [L]
 };
