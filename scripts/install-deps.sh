@@ -4,7 +4,8 @@
 #   scripts/install-deps.sh            build, test, run, plot (Google Benchmark included)
 #   scripts/install-deps.sh --bench    also what bench/ compares and profiles with: LAMMPS
 #                                      (bench/dem_vs_lammps.sh, the `lammps` test label), MPI
-#                                      for its two ranks, perf and valgrind
+#                                      for its two ranks, perf and valgrind, and SciPy
+#                                      (bench/fit_weighting_mc.py)
 set -euo pipefail
 packages=(
   build-essential cmake pkg-config git
@@ -15,7 +16,7 @@ packages=(
 )
 for arg in "$@"; do
   case $arg in
-    --bench) packages+=(lammps openmpi-bin linux-perf valgrind) ;;
+    --bench) packages+=(lammps openmpi-bin linux-perf valgrind python3-scipy) ;;
     *) echo "scripts/install-deps.sh: unknown option '$arg' (the one option is --bench)" >&2; exit 2 ;;
   esac
 done

@@ -95,6 +95,12 @@ add_test(NAME bench.waited
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/waited_test.sh ${CMAKE_SOURCE_DIR})
 set_tests_properties(bench.waited PROPERTIES LABELS "bench" TIMEOUT 60)
 
+# bench/fit_weighting_mc.py (seconds): --fields reads a made file's known noise anisotropy;
+# the Monte Carlo's frame-invariant weightings are (SciPy only: skipped without it, and says so).
+add_test(NAME bench.fit_weighting
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fit_weighting_test.sh ${CMAKE_SOURCE_DIR})
+set_tests_properties(bench.fit_weighting PROPERTIES LABELS "bench" TIMEOUT 120)
+
 # The speed tables of README.md and docs/results.md are those of the recorded runs
 # (bench/results/dem-vs-lammps-*.csv, bench/speed_table.py; letter-fig3-run-*/, bench/letter_table.py).
 add_test(NAME docs.speed_tables_current
