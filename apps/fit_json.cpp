@@ -25,6 +25,9 @@ nlohmann::json fit_json(const fit::ProfileFit& f, const fit::ProfileData& d, con
   j["points"] = d.z.size();
   j["weighted"] = d.weighted;
   j["error_scale"] = f.error_scale;
+  j["misfit_scale"] = f.misfit_scale;
+  j["c_err_scaled"] = num(f.c_err_scaled);
+  j["D_err_scaled"] = num(f.D_err_scaled);
   j["residual"] = {{"chi2", f.summary.chi2}, {"dof", f.summary.dof},
                    {"reduced_chi2", f.summary.reduced_chi2}, {"aic", f.summary.aic}};
   j["iterations"] = f.summary.iterations;

@@ -225,6 +225,9 @@ int cmd_fit(const FitArgs& args) {
                  f.q.real(), f.q.imag(), f.q_re_err, f.q_im_err, f.c, f.c_err, f.D, f.D_err,
                  f.summary.chi2, f.summary.dof, plane.summary.aic, two.summary.aic,
                  two.summary.aic < plane.summary.aic ? "two-wave preferred" : "plane preferred");
+    if (f.misfit_scale > 1)
+      std::fprintf(stderr, "  errors scaled by sqrt(chi2/dof) = %.3g: c +- %.2g   D +- %.2g\n", f.misfit_scale,
+                   f.c_err_scaled, f.D_err_scaled);
   } else {
     const auto jf = gf::fit_joint(data, model, args.d_power);
     out["model"] = gf::to_string(model);
@@ -234,10 +237,14 @@ int cmd_fit(const FitArgs& args) {
     out["D"] = jf.D;
     out["c_err"] = jf.c_err;
     out["D_err"] = jf.D_err;
+    out["misfit_scale"] = jf.misfit_scale;
+    out["c_err_scaled"] = jf.c_err_scaled;
+    out["D_err_scaled"] = jf.D_err_scaled;
     if (args.d_power) {
       out["D_model"] = "D(omega) = D0 omega^beta, D = D0";
       out["beta"] = jf.beta;
       out["beta_err"] = jf.beta_err;
+      out["beta_err_scaled"] = jf.beta_err_scaled;
     }
     out["residual"] = {{"chi2", jf.summary.chi2}, {"dof", jf.summary.dof}, {"reduced_chi2", jf.summary.reduced_chi2}};
     json each = json::array();
@@ -252,6 +259,9 @@ int cmd_fit(const FitArgs& args) {
     std::fprintf(stderr, "joint %s fit of %zu profiles: %s\n  c = %.6g +- %.2g   D = %.6g +- %.2g\n",
                  std::string(gf::to_string(model)).c_str(), data.size(), jf.summary.message.c_str(),
                  jf.c, jf.c_err, jf.D, jf.D_err);
+    if (jf.misfit_scale > 1)
+      std::fprintf(stderr, "  errors scaled by sqrt(chi2/dof) = %.3g: c +- %.2g   D +- %.2g\n", jf.misfit_scale,
+                   jf.c_err_scaled, jf.D_err_scaled);
   }
   out["version"] = gw::version_string();
   if (!args.out.empty()) {

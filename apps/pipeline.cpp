@@ -369,7 +369,8 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     const auto jf = fit::fit_joint(data, model, false);
     st["joint"] = {{"model", std::string(fit::to_string(model))}, {"status", jf.summary.status},
                    {"message", jf.summary.message}, {"c", jf.c}, {"D", jf.D}, {"c_err", jf.c_err},
-                   {"D_err", jf.D_err}, {"reduced_chi2", jf.summary.reduced_chi2}};
+                   {"D_err", jf.D_err}, {"reduced_chi2", jf.summary.reduced_chi2},
+                   {"misfit_scale", jf.misfit_scale}, {"c_err_scaled", jf.c_err_scaled}, {"D_err_scaled", jf.D_err_scaled}};
     for (std::size_t i = 0; i < jf.q.size(); ++i)
       st["cases"][i]["q_joint"] = {{"re", jf.q[i].real()}, {"im", jf.q[i].imag()}};
     // The letter suggests a frequency-dependent D: the same joint fit with D = D0 omega^beta
@@ -378,7 +379,9 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     st["joint_d_power"] = {{"model", std::string(fit::to_string(model))}, {"D_model", "D(omega) = D0 omega^beta"},
                            {"status", jp.summary.status}, {"message", jp.summary.message}, {"c", jp.c},
                            {"D0", jp.D}, {"beta", jp.beta}, {"c_err", jp.c_err}, {"D0_err", jp.D_err},
-                           {"beta_err", jp.beta_err}, {"reduced_chi2", jp.summary.reduced_chi2}};
+                           {"beta_err", jp.beta_err}, {"reduced_chi2", jp.summary.reduced_chi2},
+                           {"misfit_scale", jp.misfit_scale}, {"c_err_scaled", jp.c_err_scaled},
+                           {"D0_err_scaled", jp.D_err_scaled}, {"beta_err_scaled", jp.beta_err_scaled}};
     fs::create_directories(out);
     write_file_atomic(out / "study.json", st.dump(2) + "\n");
     std::fprintf(stderr, "granwave run: joint %s fit over %zu cases: %s; c = %.5g +- %.2g, D = %.5g +- %.2g\n",

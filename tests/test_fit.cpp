@@ -152,6 +152,56 @@ TEST_P(FitTops, NoisyRecoveryWithinStatedErrorsAndHonestCoverage) {
   EXPECT_LE(covered_D, 152);
 }
 
+// Error columns three times too small (as a profile's misfit or correlated noise makes them
+// in effect): reduced chi2 ~ 9, and the errors scaled by its square root cover the truth as
+// honest ones do, where the unscaled ones cover it in a third of the trials or fewer.
+TEST_P(FitTops, ErrorsScaledByTheMisfitCoverWhenTheErrorColumnsUnderstate) {
+  std::mt19937_64 rng(7);
+  int covered_c = 0, covered_D = 0, covered_c_raw = 0, covered_D_raw = 0;
+  const int trials = 200;
+  for (int t = 0; t < trials; ++t) {
+    auto d = synthetic(0.025, 0.01, GetParam(), 0.03, rng);
+    for (auto& w : d.w) w *= 3.0;
+    const auto f = fit_profile(d, model_for(GetParam()));
+    ASSERT_TRUE(f.summary.converged) << f.summary.message;
+    EXPECT_GT(f.misfit_scale, 2.4);
+    EXPECT_LT(f.misfit_scale, 3.6);
+    EXPECT_DOUBLE_EQ(f.c_err_scaled, f.c_err * f.misfit_scale);
+    EXPECT_DOUBLE_EQ(f.D_err_scaled, f.D_err * f.misfit_scale);
+    covered_c += std::abs(f.c - 0.025) <= f.c_err_scaled;
+    covered_D += std::abs(f.D - 0.01) <= f.D_err_scaled;
+    covered_c_raw += std::abs(f.c - 0.025) <= f.c_err;
+    covered_D_raw += std::abs(f.D - 0.01) <= f.D_err;
+  }
+  EXPECT_GE(covered_c, 120);
+  EXPECT_LE(covered_c, 152);
+  EXPECT_GE(covered_D, 120);
+  EXPECT_LE(covered_D, 152);
+  EXPECT_LE(covered_c_raw, 67);
+  EXPECT_LE(covered_D_raw, 67);
+}
+
+// Honest errors: the scale stays near 1 and never below it; unweighted data are scaled by the
+// misfit already, and get no second scale.
+TEST_P(FitTops, HonestOrUnweightedErrorsAreNotScaledAgain) {
+  std::mt19937_64 rng(8);
+  for (int t = 0; t < 20; ++t) {
+    const auto d = synthetic(0.025, 0.01, GetParam(), 0.03, rng);
+    const auto f = fit_profile(d, model_for(GetParam()));
+    ASSERT_TRUE(f.summary.converged) << f.summary.message;
+    EXPECT_GE(f.misfit_scale, 1.0);
+    EXPECT_LT(f.misfit_scale, 1.25);
+    EXPECT_EQ(f.misfit_scale, f.summary.reduced_chi2 > 1 ? std::sqrt(f.summary.reduced_chi2) : 1.0);
+    auto u = d;
+    u.weighted = false;
+    for (auto& w : u.w) w = 1.0;
+    const auto g = fit_profile(u, model_for(GetParam()));
+    EXPECT_EQ(g.misfit_scale, 1.0);
+    EXPECT_EQ(g.c_err_scaled, g.c_err);
+    EXPECT_EQ(g.D_err_scaled, g.D_err);
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(TopBoundaries, FitTops,
                          ::testing::Values(TopBoundary::dirichlet, TopBoundary::neumann,
                                            TopBoundary::absorbing),
@@ -167,6 +217,24 @@ TEST(Fit, JointFitRecoversSharedSpeedAndDiffusivity) {
   EXPECT_NEAR(jf.c, 0.025, 1e-8 * 0.025);
   EXPECT_NEAR(jf.D, 0.01, 1e-8 * 0.01);
   EXPECT_EQ(jf.each.size(), 3u);
+}
+
+TEST(Fit, JointErrorsScaledByTheMisfit) {
+  std::mt19937_64 rng(9);
+  std::vector<ProfileData> data;
+  for (auto [omega, k] : {std::pair{1.0, kTwoPi}, std::pair{1.5, kTwoPi}}) {
+    data.push_back(synthetic(0.025, 0.01, TopBoundary::dirichlet, 0.03, rng, 60, omega, k));
+    for (auto& w : data.back().w) w *= 3.0;  // errors three times too small
+  }
+  for (bool d_power : {false, true}) {
+    const auto jf = fit_joint(data, Model::two_wave, d_power);
+    ASSERT_TRUE(jf.summary.converged) << jf.summary.message;
+    EXPECT_NEAR(jf.misfit_scale, 3.0, 0.6);
+    EXPECT_DOUBLE_EQ(jf.misfit_scale, std::sqrt(jf.summary.reduced_chi2));
+    EXPECT_DOUBLE_EQ(jf.c_err_scaled, jf.c_err * jf.misfit_scale);
+    EXPECT_DOUBLE_EQ(jf.D_err_scaled, jf.D_err * jf.misfit_scale);
+    EXPECT_DOUBLE_EQ(jf.beta_err_scaled, jf.beta_err * jf.misfit_scale);
+  }
 }
 
 TEST(Fit, NonDecayingProfileIsNotASilentNumber) {

@@ -30,6 +30,12 @@ using Eigen::VectorXd;
 
 int basis_count(Model m) { return m == Model::plane ? 1 : 2; }
 
+// The Birge ratio sqrt(reduced chi2) where weighted data misfit beyond their errors, else 1
+// (unweighted fits have their errors scaled by it already).
+double misfit_scale(bool weighted, double reduced_chi2) {
+  return weighted && reduced_chi2 > 1 ? std::sqrt(reduced_chi2) : 1.0;
+}
+
 // A profile with its current q and dq/dtheta_t for every nonlinear parameter.
 struct Block {
   const ProfileData* d;
@@ -342,6 +348,9 @@ ProfileFit fit_profile(const ProfileData& d, Model model) {
   f.q_im_err = std::sqrt(cov(1, 1));
   f.q_corr = cov(0, 1) / (f.q_re_err * f.q_im_err);
   fill_inversion(f, d.omega, d.k, cov);
+  f.misfit_scale = misfit_scale(d.weighted, f.summary.reduced_chi2);
+  f.c_err_scaled = f.c_err * f.misfit_scale;
+  f.D_err_scaled = f.D_err * f.misfit_scale;
   if (f.summary.converged && !f.inversion_ok) {
     f.summary.converged = false;
     f.summary.status = "invalid";
@@ -427,6 +436,10 @@ JointFit fit_joint(const std::vector<ProfileData>& data, Model model, bool d_pow
     jf.beta = o.x(2);
     jf.beta_err = std::sqrt(cov(2, 2));
   }
+  jf.misfit_scale = misfit_scale(weighted, o.summary.reduced_chi2);
+  jf.c_err_scaled = jf.c_err * jf.misfit_scale;
+  jf.D_err_scaled = jf.D_err * jf.misfit_scale;
+  jf.beta_err_scaled = jf.beta_err * jf.misfit_scale;
   for (const auto& b : o.blocks) jf.q.push_back(b.q);
   return jf;
 }

@@ -63,6 +63,11 @@ struct ProfileFit {
   std::string inversion_message;
   double c = 0, D = 0, c_err = 0, D_err = 0;  // model units
   double error_scale = 1;  // sqrt(reduced chi2) applied to the errors (1 for weighted data)
+  // Weighted data whose misfit exceeds its errors (reduced chi2 > 1: the model misses the
+  // profile, or the block errors understate its noise): the errors once more scaled by
+  // misfit_scale = sqrt(reduced chi2) (the Birge ratio); otherwise misfit_scale = 1 and these
+  // equal c_err and D_err. For DEM profiles they are the closer to the realisation scatter.
+  double misfit_scale = 1, c_err_scaled = 0, D_err_scaled = 0;
 };
 
 ProfileFit fit_profile(const ProfileData& data, Model model);
@@ -72,6 +77,7 @@ struct JointFit {
   bool d_power = false;  // D(omega) = D0 omega^beta fitted
   FitSummary summary;
   double c = 0, D = 0, beta = 0, c_err = 0, D_err = 0, beta_err = 0;
+  double misfit_scale = 1, c_err_scaled = 0, D_err_scaled = 0, beta_err_scaled = 0;  // as ProfileFit's
   std::vector<ProfileFit> each;  // per-profile fits, beside the joint one
   std::vector<cplx> q;           // the joint model's q for each profile
 };
