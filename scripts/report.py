@@ -104,6 +104,22 @@ def fmt(v, err=None, digits=4):
     return s
 
 
+def fmt_scaled(f, key, err_key=None):
+    """f[key] ± its error, and in parentheses the error scaled by sqrt(chi2/dof) where the fit's
+    misfit exceeds its errors (fit.json's misfit_scale > 1; absent from fits before it)."""
+    err_key = err_key or key + "_err"
+    s = fmt(f[key], f[err_key])
+    scaled = f.get(err_key + "_scaled")
+    if f.get("misfit_scale", 1) > 1 and isinstance(scaled, (int, float)) and math.isfinite(scaled):
+        s += f" (± {scaled:.2g})"
+    return s
+
+
+SCALED_NOTE = ("<p>An error in parentheses is the fit's error scaled by sqrt(χ²/dof), where the profile misfits "
+               "the model beyond its block errors: closer to what separates two realisations of a case "
+               "(docs/fit.md).</p>")
+
+
 # ---------------------------------------------------------------------------------------------
 # Fig. 1: the packing snapshot (legacy VTK polydata written by granwave dem)
 
@@ -328,7 +344,7 @@ def value_rows(name, fits, width_d=250.0):
                 continue
             d = f.get("derived")
             q = f"{f['q']['re']:.4g} {f['q']['im']:+.4g}i"
-            c, D = (fmt(f["c"], f["c_err"]), fmt(f["D"], f["D_err"])) if d else ("–", "–")  # no (c, D) for this q
+            c, D = (fmt_scaled(f, "c"), fmt_scaled(f, "D")) if d else ("–", "–")  # no (c, D) for this q
             c250, D250 = (fmt(f["c"] * s), fmt(f["D"] * s * s)) if d else ("–", "–")
             d = d or {}
             rows.append([name, field, model, f["status"], q, c, D, c250, D250,
@@ -391,6 +407,7 @@ def case_section(case_dir, figdir, rel):
     parts.append(table(None, facts))
     parts.append("<h3>Fitted values</h3>")
     parts.append(table(HEADER, value_rows(os.path.basename(os.path.abspath(case_dir)), fits, case_width(case_dir)) + [LETTER_ROW]))
+    parts.append(SCALED_NOTE)
     parts.append('<p class="note">c_L: longitudinal speed of the triangular spring network, '
                  'd·sqrt(9 k_n / 8 m) (the DEM reference for the letter\'s c*); l = 3D / c_L. '
                  'Model units: length L (this strip\'s width), time 1/ω_p (PHYSICS.md §2); the '
@@ -419,17 +436,18 @@ def main(argv):
         title = f"granwave study: {os.path.basename(os.path.abspath(d))}"
         body.append(f"<h1>{html.escape(title)}</h1>")
         body.append(f"<p>Joint {j['model']} fit of the E profiles of {len(st['cases'])} cases: {html.escape(j['message'])}; "
-                    f"c = {fmt(j['c'], j['c_err'])}, D = {fmt(j['D'], j['D_err'])} (letter: c ≈ {LETTER['c']}, "
+                    f"c = {fmt_scaled(j, 'c')}, D = {fmt_scaled(j, 'D')} (letter: c ≈ {LETTER['c']}, "
                     f"D ≈ {LETTER['D']}); χ²/dof {fmt(j.get('reduced_chi2'), digits=3)}.</p>")
         jp = st.get("joint_d_power")
         if jp:
-            body.append(f"<p>With D = D0 ω^β (ω in ω_p): {html.escape(jp['message'])}; c = {fmt(jp['c'], jp['c_err'])}, "
-                        f"D0 = {fmt(jp['D0'], jp['D0_err'])}, β = {fmt(jp['beta'], jp['beta_err'])}; "
+            body.append(f"<p>With D = D0 ω^β (ω in ω_p): {html.escape(jp['message'])}; c = {fmt_scaled(jp, 'c')}, "
+                        f"D0 = {fmt_scaled(jp, 'D0')}, β = {fmt_scaled(jp, 'beta')}; "
                         f"χ²/dof {fmt(jp.get('reduced_chi2'), digits=3)}.</p>")
         rows = []
         for c in st["cases"]:
             rows += value_rows(c["name"], read_json(os.path.join(c["dir"], "fit", "fit.json")), case_width(c["dir"]))
         body.append(table(HEADER, rows + [LETTER_ROW]))
+        body.append(SCALED_NOTE)
         body.append(f'<img src="figures/{os.path.basename(fig_cases(d, st["cases"], figdir))}" alt="fig4">')
         for c in st["cases"]:
             sub = os.path.join(figdir, c["name"])
