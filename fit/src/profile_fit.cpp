@@ -4,8 +4,9 @@
 // alpha_j = a_j + i b_j, the model's real and imaginary parts are linear in (a_j, b_j) with
 // design columns [Re f_j; Im f_j] and [-Im f_j; Re f_j], both rows of a point weighted by its
 // 1/sigma (one sigma for Re and Im, so that the misfit |P - model|^2 / sigma^2 does not depend
-// on the phase reference: see select_points). For fixed nonlinear parameters theta the amplitudes solve the linear least-squares
-// problem; the projected residual r = P_perp y has the Jacobian (Golub & Pereyra 1973)
+// on the phase reference: see select_points). For fixed nonlinear parameters theta the
+// amplitudes solve the linear least-squares problem; the projected residual r = P_perp y has
+// the Jacobian (Golub & Pereyra 1973)
 //   dr/dtheta_t = -( P_perp (dA/dtheta_t) alpha + A (A^T A)^{-1} (dA/dtheta_t)^T r ),
 // with df_j/dtheta_t = f_j'(q) dq/dtheta_t, f' = +-i z f. The Gauss-Newton covariance of theta
 // from this Jacobian equals that of the full problem's nonlinear block.
