@@ -1,7 +1,9 @@
 // Profile CSV: exact round trip and a clear error for each malformed input. fields.nc: neither
-// writing nor reading it grows the resident size with the number of frames.
+// writing nor reading it grows the resident size with the number of frames. release_free_memory
+// hands freed heap pages back.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -10,6 +12,7 @@
 
 #include "granwave/core/errors.hpp"
 #include "granwave/core/fields.hpp"
+#include "granwave/core/memory.hpp"
 #include "granwave/core/profile.hpp"
 
 using namespace granwave;
@@ -150,4 +153,28 @@ TEST(FieldsFile, NeitherWritingNorReadingKeepsFramesInMemory) {
   after = resident_bytes();
   EXPECT_LT(after - before, 8.0 * 1024 * 1024) << "reading: resident size grew by " << (after - before) / 1048576 << " MB";
   fs::remove_all(dir);
+}
+
+// 128 MB in 64 KB blocks (below glibc's mmap threshold: from the heap), all freed but the last,
+// which pins the heap's top so that free() alone cannot shrink it: the freed pages stay
+// resident until release_free_memory, which must return most of them. (It did nothing when its
+// file tested __GLIBC__ before any libc header had defined it.)
+TEST(Memory, ReleaseFreeMemoryHandsFreedHeapPagesBack) {
+#ifdef __GLIBC__
+  constexpr std::size_t block = 64 * 1024, count = 2048;
+  std::vector<char*> blocks;
+  for (std::size_t i = 0; i < count; ++i) {
+    blocks.push_back(static_cast<char*>(std::malloc(block)));
+    ASSERT_NE(blocks.back(), nullptr);
+    for (std::size_t b = 0; b < block; b += 4096) blocks.back()[b] = 1;  // resident
+  }
+  for (std::size_t i = 0; i + 1 < count; ++i) std::free(blocks[i]);
+  const double before = resident_bytes();
+  release_free_memory();
+  const double after = resident_bytes();
+  std::free(blocks.back());
+  EXPECT_GT(before - after, 100e6) << "resident " << before / 1e6 << " MB before, " << after / 1e6 << " after";
+#else
+  GTEST_SKIP() << "not glibc: release_free_memory is a no-op";
+#endif
 }

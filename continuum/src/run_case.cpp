@@ -8,6 +8,7 @@
 
 #include "granwave/core/atomic_file.hpp"
 #include "granwave/core/fields.hpp"
+#include "granwave/core/memory.hpp"
 #include "granwave/core/profile.hpp"
 #include "granwave/core/version.hpp"
 #include "granwave/continuum/exact.hpp"
@@ -150,9 +151,11 @@ RunResult run_continuum_case(const Case& c, const std::filesystem::path& out, co
       writer->append(t0, t1, {sub->take(frame, static_cast<std::size_t>(r.problem.nx))});
     };
     r.solution = solve_time_domain(r.problem, opt, Communicator::world, sink, progress);
+    release_free_memory();  // the integrator's and the grid's (the next stage runs beside nothing)
     if (rank == 0 && writer) writer->close();
   } else {
     r.solution = solve_frequency_domain(r.problem, Communicator::world);
+    release_free_memory();  // the LU's: ~600 MB at 256 x 960 (docs/results.md)
     if (rank == 0) {
       // Window means of Re[P(x,z) e^{i omega t}] over the kept periods, exactly.
       const std::int64_t periods = c.continuum.periods - c.continuum.discard_periods;

@@ -9,6 +9,7 @@
 #include "granwave/core/atomic_file.hpp"
 #include "granwave/core/errors.hpp"
 #include "granwave/core/fields.hpp"
+#include "granwave/core/memory.hpp"
 #include "granwave/core/units.hpp"
 #include "granwave/core/version.hpp"
 #include "granwave/dem/measure.hpp"
@@ -16,23 +17,8 @@
 #include "checkpoint.hpp"
 
 #include <fstream>
-#ifdef __GLIBC__
-#include <malloc.h>
-#endif
 
 namespace granwave::dem {
-
-namespace {
-
-// Hands the heap's free pages back to the system (glibc keeps them, so a process's resident
-// size would not fall when a large object goes).
-void release_free_memory() {
-#ifdef __GLIBC__
-  malloc_trim(0);
-#endif
-}
-
-}  // namespace
 
 DemSettings dem_settings(const Case& c, const Packing& p) {
   const auto& k = c.contact;
