@@ -18,15 +18,10 @@
 # fig3 with the defaults takes about 30 minutes on two cores (with DRIVE=1 another ~4 minutes
 # per packing); cases/quick.toml about one.
 set -euo pipefail
-# Paths given by the caller are the caller's: made absolute before the study moves to the
-# checkout (whose cases/ and bench/results the defaults name).
-[ -n "${1:-}" ] && set -- "$(realpath -ms -- "$1")" "${@:2}"
-[ -n "${GRANWAVE:-}" ] && GRANWAVE=$(realpath -ms -- "$GRANWAVE")
-[ -n "${RESULTS_DIR:-}" ] && RESULTS_DIR=$(realpath -ms -- "$RESULTS_DIR")
-cd "$(dirname "$0")/.."
 script=bench/prep_study.sh
-source bench/study_lib.sh
-case_file=${1:-cases/letter/fig3.toml}
+source "$(dirname "$0")/study_lib.sh"
+study_paths "${1:-}"  # and to the checkout
+case_file=${case_arg:-cases/letter/fig3.toml}
 seeds=${2:-1 2 3 4}
 protocols=${3:-0.5:1e-5 1.0:1e-3 1.0:1e-5}
 threads=${THREADS:-2}

@@ -15,15 +15,10 @@
 #       RESULTS_DIR=dir to write the study's folder there instead of bench/results
 # fig3 with the defaults takes about an hour on two cores; cases/quick.toml a few minutes.
 set -euo pipefail
-# Paths given by the caller are the caller's: made absolute before the study moves to the
-# checkout (whose cases/ and bench/results the defaults name).
-[ -n "${1:-}" ] && set -- "$(realpath -ms -- "$1")" "${@:2}"
-[ -n "${GRANWAVE:-}" ] && GRANWAVE=$(realpath -ms -- "$GRANWAVE")
-[ -n "${RESULTS_DIR:-}" ] && RESULTS_DIR=$(realpath -ms -- "$RESULTS_DIR")
-cd "$(dirname "$0")/.."
 script=bench/relax_study.sh
-source bench/study_lib.sh
-case_file=${1:-cases/letter/fig3.toml}
+source "$(dirname "$0")/study_lib.sh"
+study_paths "${1:-}"  # and to the checkout
+case_file=${case_arg:-cases/letter/fig3.toml}
 thresholds=${2:-1e-3 1e-4 1e-5 1e-6}
 skins=${3:-0.25 0.4 0.5}
 threads=${THREADS:-2}

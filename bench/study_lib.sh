@@ -1,6 +1,16 @@
-# Sourced by the bench studies (relax_study.sh, prep_study.sh): their inputs' checks, the
-# binary, the study's folder, its start and finish, and its case files. The caller sets `script` (its name, for messages) and has already cd'd to
-# the checkout, with the caller's paths made absolute.
+# Sourced by the bench studies (relax_study.sh, prep_study.sh): the caller's paths, their
+# inputs' checks, the binary, the study's folder, its start and finish, and its case files.
+# The caller sets `script` (its name, for messages) and calls study_paths first.
+
+# study_paths [CASE]: the caller's paths are the caller's, so they are made absolute (the case
+# into case_arg, empty if none was given; GRANWAVE and RESULTS_DIR in place) before the study
+# moves to the checkout, whose cases/ and bench/results the defaults name.
+study_paths() {
+  case_arg=${1:+$(realpath -ms -- "$1")}
+  if [ -n "${GRANWAVE:-}" ]; then GRANWAVE=$(realpath -ms -- "$GRANWAVE"); fi
+  if [ -n "${RESULTS_DIR:-}" ]; then RESULTS_DIR=$(realpath -ms -- "$RESULTS_DIR"); fi
+  cd "$(dirname "${BASH_SOURCE[0]}")/.."
+}
 
 # study_positive V: whether V is a positive number (decimal or exponent notation).
 study_positive() {
