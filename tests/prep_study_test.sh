@@ -105,13 +105,6 @@ RESULTS_DIR=$tmp/nosuch check_rejects "a missing results directory" "RESULTS_DIR
 check "bad input left nothing" test -z "$(ls -A "$res")"
 
 # Interrupted (SIGTERM during the first preparation): nothing left behind, nothing left running.
-(cd "$tmp" && exec bash "$study" "$case_file" "3 4" "0.5:1e-8") > /dev/null 2>&1 &
-pid=$!
-sleep 1.5
-kill -TERM $pid
-wait $pid
-check "an interrupted study exits non-zero" test $? -ne 0
-check "an interrupted study stops its granwave too" bash -c "! pgrep -f -- '[g]ranwave .*prep-study' > /dev/null"
-check "an interrupted study leaves no folder" test -z "$(ls -A "$res")"
+check_study_interrupted 0 '[g]ranwave .*prep-study' "$case_file" "3 4" "0.5:1e-8"
 
 finish

@@ -81,13 +81,6 @@ RESULTS_DIR=$tmp/nosuch check_rejects "a missing results directory" "RESULTS_DIR
 check "bad input left one study folder and no .part" test "$(ls "$res" | wc -l)" -eq 1
 
 # Interrupted (SIGTERM during the first preparation): nothing left behind, nothing left running.
-(cd "$tmp" && exec bash "$study" "$case_file" "1e-6" "0.25") > /dev/null 2>&1 &
-pid=$!
-sleep 1.5
-kill -TERM $pid
-wait $pid
-check "an interrupted study exits non-zero" test $? -ne 0
-check "an interrupted study stops its granwave too" bash -c "! pgrep -f -- '[g]ranwave .*$res/' > /dev/null"
-check "an interrupted study leaves no folder" test "$(ls "$res" | wc -l)" -eq 1
+check_study_interrupted 1 "[g]ranwave .*$res/" "$case_file" "1e-6" "0.25"
 
 finish
