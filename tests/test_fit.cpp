@@ -51,6 +51,13 @@ ProfileData synthetic(double c, double D, TopBoundary top, double sigma, std::mt
   return d;
 }
 Model model_for(TopBoundary top) { return top == TopBoundary::absorbing ? Model::plane : Model::two_wave; }
+// The window for an honest 1-sigma interval over 200 realisations: covered in 120-152.
+void expect_honest_coverage(int covered_c, int covered_D) {
+  EXPECT_GE(covered_c, 120);
+  EXPECT_LE(covered_c, 152);
+  EXPECT_GE(covered_D, 120);
+  EXPECT_LE(covered_D, 152);
+}
 }  // namespace
 
 TEST(Fit, JacobianMatchesFiniteDifferences) {
@@ -145,11 +152,7 @@ TEST_P(FitTops, NoisyRecoveryWithinStatedErrorsAndHonestCoverage) {
     covered_c += std::abs(f.c - 0.025) <= f.c_err;
     covered_D += std::abs(f.D - 0.01) <= f.D_err;
   }
-  // The window for an honest 1-sigma interval over 200 realisations.
-  EXPECT_GE(covered_c, 120);
-  EXPECT_LE(covered_c, 152);
-  EXPECT_GE(covered_D, 120);
-  EXPECT_LE(covered_D, 152);
+  expect_honest_coverage(covered_c, covered_D);
 }
 
 // Error columns three times too small (as a profile's misfit or correlated noise makes them
@@ -173,10 +176,7 @@ TEST_P(FitTops, ErrorsScaledByTheMisfitCoverWhenTheErrorColumnsUnderstate) {
     covered_c_raw += std::abs(f.c - 0.025) <= f.c_err;
     covered_D_raw += std::abs(f.D - 0.01) <= f.D_err;
   }
-  EXPECT_GE(covered_c, 120);
-  EXPECT_LE(covered_c, 152);
-  EXPECT_GE(covered_D, 120);
-  EXPECT_LE(covered_D, 152);
+  expect_honest_coverage(covered_c, covered_D);
   EXPECT_LE(covered_c_raw, 67);
   EXPECT_LE(covered_D_raw, 67);
 }
