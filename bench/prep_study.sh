@@ -51,18 +51,10 @@ for p in $protocols; do
     set_key "$work/b.toml" system seed "$s" > "$dest.part/$v-seed$s.toml" ||
       { echo "$script: $case_file resolved has no system.seed" >&2; exit 1; }
     echo "$script: compression ${p%%:*} d/tau, relax_ke ${p#*:}, seed $s: preparing" >&2
-    waited "$bin" prepare "$dest.part/$v-seed$s.toml" --out "$work/p" --threads "$threads" --json \
-      > "$dest.part/$v-seed$s.prepare.json" 2> "$work/prepare.log" ||
-      { rc=$?; cat "$work/prepare.log" >&2; exit "$rc"; }  # granwave's status: 2 for bad input
+    study_prepare "$v-seed$s" "$work/p"
     if [ "$drive" = 1 ]; then
       echo "$script: compression ${p%%:*} d/tau, relax_ke ${p#*:}, seed $s: driving" >&2
-      { echo "# granwave run $dest/$v-seed$s.toml --packing (its preparation's) --threads $threads --no-report; revision $rev"
-        waited "$bin" run "$dest.part/$v-seed$s.toml" --packing "$work/p/packing.gwp" --out "$work/o" \
-          --threads "$threads" --no-report 2>&1; } > "$dest.part/$v-seed$s.log" ||
-        { rc=$?; tail -5 "$dest.part/$v-seed$s.log" >&2; exit "$rc"; }
-      cp "$work/o/fit/fit.json" "$dest.part/$v-seed$s.fit.json"
-      cp "$work/o/run.json" "$dest.part/$v-seed$s.run.json"
-      rm -rf "$work/o"
+      study_drive "$v-seed$s" "$work/p/packing.gwp" "its preparation's"
     fi
     rm -rf "$work/p"
   done

@@ -32,21 +32,13 @@ for t in $thresholds; do
   set_key "$resolved" preparation relax_ke "$t" > "$dest.part/relax$t.toml" ||
     { echo "bench/relax_study.sh: $case_file resolved has no preparation.relax_ke" >&2; exit 1; }
   echo "bench/relax_study.sh: relax_ke = $t: preparing" >&2
-  waited "$bin" prepare "$dest.part/relax$t.toml" --out "$work/p$t" --threads "$threads" --json \
-    > "$dest.part/relax$t.prepare.json" 2> "$work/prepare.log" ||
-    { rc=$?; cat "$work/prepare.log" >&2; exit "$rc"; }  # granwave's status: 2 for bad input
+  study_prepare "relax$t" "$work/p$t"
   for s in $skins; do
     v=relax$t-skin$s
     set_key "$dest.part/relax$t.toml" dem skin_d "$s" > "$dest.part/$v.toml" ||
       { echo "bench/relax_study.sh: $case_file resolved has no dem.skin_d" >&2; exit 1; }
     echo "bench/relax_study.sh: relax_ke = $t, skin $s d: driving" >&2
-    { echo "# granwave run $dest/$v.toml --packing (relax$t's) --threads $threads --no-report; revision $rev"
-      waited "$bin" run "$dest.part/$v.toml" --packing "$work/p$t/packing.gwp" --out "$work/o" \
-        --threads "$threads" --no-report 2>&1; } > "$dest.part/$v.log" ||
-      { rc=$?; tail -5 "$dest.part/$v.log" >&2; exit "$rc"; }
-    cp "$work/o/fit/fit.json" "$dest.part/$v.fit.json"
-    cp "$work/o/run.json" "$dest.part/$v.run.json"
-    rm -rf "$work/o"
+    study_drive "$v" "$work/p$t/packing.gwp" "relax$t's"
   done
 done
 /usr/bin/python3 - "$dest.part" "$thresholds" "$skins" > "$dest.part/table.md" <<'PY'

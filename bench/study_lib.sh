@@ -59,6 +59,28 @@ study_start() {
   rev=$(git describe --always --dirty 2> /dev/null || echo "(no git)")
 }
 
+# study_prepare V OUT: granwave prepare $dest.part/V.toml into OUT on $threads threads, its
+# summary kept as V.prepare.json; on failure its log shown and granwave's status the study's
+# (2 for bad input).
+study_prepare() {
+  waited "$bin" prepare "$dest.part/$1.toml" --out "$2" --threads "$threads" --json \
+    > "$dest.part/$1.prepare.json" 2> "$work/prepare.log" ||
+    { rc=$?; cat "$work/prepare.log" >&2; exit "$rc"; }
+}
+
+# study_drive V PACKING WHOSE: granwave run $dest.part/V.toml from PACKING (WHOSE names it in
+# the log's first line) with no report; its output in V.log, its fit.json and run.json kept as
+# V.fit.json and V.run.json; on failure the log's tail shown and granwave's status the study's.
+study_drive() {
+  { echo "# granwave run $dest/$1.toml --packing ($3) --threads $threads --no-report; revision $rev"
+    waited "$bin" run "$dest.part/$1.toml" --packing "$2" --out "$work/o" \
+      --threads "$threads" --no-report 2>&1; } > "$dest.part/$1.log" ||
+    { rc=$?; tail -5 "$dest.part/$1.log" >&2; exit "$rc"; }
+  cp "$work/o/fit/fit.json" "$dest.part/$1.fit.json"
+  cp "$work/o/run.json" "$dest.part/$1.run.json"
+  rm -rf "$work/o"
+}
+
 # study_finish: the finished study moved into its folder, and its table shown.
 study_finish() {
   mv "$dest.part" "$dest"
