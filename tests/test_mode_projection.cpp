@@ -56,6 +56,45 @@ TEST(ModeProjection, RecoversTheDriveModeExactly) {
     EXPECT_NEAR(se[j].real(), 0.0, 1e-13);
     EXPECT_NEAR(se[j].imag(), 0.0, 1e-13);
   }
+  // Each block alone returns P too (two periods of 16 windows each).
+  for (std::size_t b = 0; b < 3; ++b) {
+    EXPECT_EQ(lock.block_windows(b), 2 * W);
+    const auto pb = lock.block_profile(b);
+    for (std::size_t j = 0; j < nz; ++j) EXPECT_NEAR(std::abs(pb[j] - P[j]), 0.0, 1e-13) << "block " << b;
+  }
+  EXPECT_THROW((void)lock.block_profile(3), std::out_of_range);
+}
+
+// Unequal blocks (7 periods in 3 blocks: 3, 2, 2) of noisy windows: the profile is the
+// blocks' mean weighted by their windows (what the block profiles file's block_periods are
+// for), and the block standard error is the spread of the block profiles.
+TEST(ModeProjection, TheProfileIsTheWindowWeightedMeanOfItsBlocks) {
+  const std::size_t nz = 4, W = 8, M = 7, B = 3;
+  const double omega = 0.9, dt = 2 * kPi / omega / static_cast<double>(W);
+  PhaseLock lock(nz, omega, dt, W, M, B);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  std::vector<double> a(nz);
+  for (std::size_t w = 0; w < W * M; ++w) {
+    for (auto& v : a) v = noise(rng);
+    lock.add(w, (static_cast<double>(w) + 0.5) * dt, a.data());
+  }
+  const std::size_t periods[B] = {3, 2, 2};
+  std::vector<cplx> mean(nz, 0.0);
+  std::vector<std::vector<cplx>> blocks;
+  for (std::size_t b = 0; b < B; ++b) {
+    EXPECT_EQ(lock.block_windows(b), periods[b] * W);
+    blocks.push_back(lock.block_profile(b));
+    for (std::size_t j = 0; j < nz; ++j) mean[j] += blocks[b][j] * (static_cast<double>(periods[b]) / static_cast<double>(M));
+  }
+  const auto p = lock.profile();
+  const auto se = lock.standard_error();
+  for (std::size_t j = 0; j < nz; ++j) {
+    EXPECT_NEAR(std::abs(mean[j] - p[j]), 0.0, 1e-14 * std::abs(p[j]) + 1e-15);
+    double vr = 0;
+    for (std::size_t b = 0; b < B; ++b) vr += std::pow(blocks[b][j].real() - p[j].real(), 2);
+    EXPECT_NEAR(se[j].real(), std::sqrt(vr / (B * (B - 1.0))), 1e-13);
+  }
 }
 
 TEST(ModeProjection, FlatPistonModeIsTheRowMean) {

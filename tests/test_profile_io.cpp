@@ -17,6 +17,7 @@
 
 using namespace granwave;
 namespace fs = std::filesystem;
+using cplx = std::complex<double>;
 
 namespace {
 fs::path write_text(const std::string& name, const std::string& text) {
@@ -24,13 +25,18 @@ fs::path write_text(const std::string& name, const std::string& text) {
   std::ofstream(p) << text;
   return p;
 }
-std::string error_of(const fs::path& p) {
+// The InputError message f throws, or "" if it throws none.
+template <class F>
+std::string message_of(F&& f) {
   try {
-    read_profile_csv(p);
+    f();
   } catch (const InputError& e) {
     return e.what();
   }
   return "";
+}
+std::string error_of(const fs::path& p) {
+  return message_of([&] { read_profile_csv(p); });
 }
 // This process's resident set size now, in bytes (Linux: /proc/self/status).
 double resident_bytes() {
@@ -100,6 +106,92 @@ TEST(ProfileCsv, MissingHeaderNumberIsAnInputError) {
   EXPECT_THROW((void)q.number("k", f.string()), InputError);
   const auto g = write_text("badk.csv", "# k = abc\nz,re,im,re_err,im_err\n0,1,0,,\n");
   EXPECT_THROW((void)read_profile_csv(g).number("k", g.string()), InputError);
+}
+
+namespace {
+std::string blocks_error_of(const fs::path& p) {
+  return message_of([&] { read_profile_blocks_csv(p); });
+}
+const std::string kBlocksHead = "# omega = 1\n# block_periods = 2 3\nblock,z,re,im\n";
+}  // namespace
+
+TEST(ProfileBlocksCsv, RoundTripIsExactAndTheMeanIsPeriodWeighted) {
+  ProfileBlocks b;
+  b.meta = {{"field", "E"}, {"omega", "1"}, {"k", "6.283185307179586"}};
+  b.z = {0.0, 0.1 / 3.0, 0.2};
+  b.periods = {24, 23, 24};
+  for (int k = 0; k < 3; ++k) {
+    b.p.emplace_back();
+    for (int j = 0; j < 3; ++j) b.p.back().emplace_back(std::sin(j + 0.3 * k) / 7.0, std::cos(j * k) * 1e-9);
+  }
+  const auto f = fs::temp_directory_path() / "granwave_test_blocks.csv";
+  write_profile_blocks_csv(f, b);
+  const auto q = read_profile_blocks_csv(f);
+  ASSERT_EQ(q.blocks(), 3u);
+  EXPECT_EQ(q.z, b.z);
+  EXPECT_EQ(q.periods, b.periods);
+  EXPECT_EQ(q.p, b.p);
+  Profile h;
+  h.meta = q.meta;
+  EXPECT_EQ(*h.get("field"), "E");
+  EXPECT_EQ(*h.get("blocks"), "3");
+  EXPECT_EQ(*h.get("block_periods"), "24 23 24");
+  // The mean without block 1 weighs blocks 0 and 2 equally; the full mean by 24 : 23 : 24.
+  const auto m1 = q.mean_without(1), m = q.mean_without(3);
+  for (int j = 0; j < 3; ++j) {
+    EXPECT_NEAR(std::abs(m1[j] - 0.5 * (b.p[0][j] + b.p[2][j])), 0.0, 1e-16);
+    EXPECT_NEAR(std::abs(m[j] - (24.0 * b.p[0][j] + 23.0 * b.p[1][j] + 24.0 * b.p[2][j]) / 71.0), 0.0, 1e-16);
+  }
+  EXPECT_EQ(blocks_file_for("/a/b/profile_E.csv"), fs::path("/a/b/profile_E_blocks.csv"));
+}
+
+TEST(ProfileBlocksCsv, MalformedInputsNameFileLineAndRule) {
+  EXPECT_NE(blocks_error_of("/nonexistent_blocks.csv").find("cannot open"), std::string::npos);
+  const struct {
+    const char* name;
+    std::string text, message;
+  } cases[] = {
+      {"b_cols.csv", "# block_periods = 1 1\nz,re,im\n", "expected the column row 'block,z,re,im'"},
+      {"b_one.csv", kBlocksHead + "0,0,1,0\n0,0.1,1,0\n", "at least 2 blocks"},
+      {"b_skip.csv", kBlocksHead + "0,0,1,0\n2,0,1,0\n", "b_skip.csv:5: block = 2: blocks are numbered 0, 1, ..."},
+      {"b_short.csv", kBlocksHead + "0,0,1,0\n0,0.1,1,0\n1,0,1,0\n", "the last block has 1 heights, block 0 has 2"},
+      {"b_z.csv", kBlocksHead + "0,0,1,0\n0,0.1,1,0\n1,0,1,0\n1,0.2,1,0\n", "block 0's heights"},
+      {"b_order.csv", kBlocksHead + "0,0.1,1,0\n0,0,1,0\n1,0.1,1,0\n1,0,1,0\n", "z must increase"},
+      {"b_nan.csv", kBlocksHead + "0,0,nan,0\n1,0,1,0\n", "finite number"},
+      {"b_cells.csv", kBlocksHead + "0,0,1\n1,0,1,0\n", "4 columns"},
+      {"b_noper.csv", "block,z,re,im\n0,0,1,0\n1,0,1,0\n", "block_periods"},
+      {"b_count.csv", "# block_periods = 2 3 4\nblock,z,re,im\n0,0,1,0\n1,0,1,0\n", "one number per block (2 blocks"},
+      {"b_zero.csv", "# block_periods = 2 0\nblock,z,re,im\n0,0,1,0\n1,0,1,0\n", "> 0"},
+  };
+  for (const auto& c : cases) {
+    const auto f = write_text(c.name, c.text);
+    const auto m = blocks_error_of(f);
+    EXPECT_NE(m.find(c.message), std::string::npos) << c.name << ": " << m;
+    EXPECT_NE(m.find(f.string()), std::string::npos) << c.name << ": " << m;
+  }
+}
+
+TEST(ProfileBlocksCsv, BlocksOfAnotherProfileAreRefused) {
+  ProfileBlocks b;
+  b.z = {0.0, 0.1};
+  b.periods = {1, 3};
+  b.p = {{{1.0, 0.0}, {0.0, 1.0}}, {{3.0, 0.0}, {0.0, -1.0}}};
+  Profile p;
+  p.z = b.z;
+  p.p = {{2.5, 0.0}, {0.0, -0.5}};  // (1 b0 + 3 b1) / 4
+  EXPECT_NO_THROW(check_blocks_match(b, "blocks.csv", p, "profile.csv"));
+  auto message = [&](const Profile& q) { return message_of([&] { check_blocks_match(b, "blocks.csv", q, "profile.csv"); }); };
+  Profile other = p;
+  other.p[1] += cplx(0.0, 1e-6);  // another run's profile
+  EXPECT_NE(message(other).find("another run's or another field's blocks"), std::string::npos);
+  EXPECT_NE(message(other).find("blocks.csv"), std::string::npos);
+  Profile moved = p;
+  moved.z[1] = 0.11;
+  EXPECT_NE(message(moved).find("heights of profile.csv"), std::string::npos);
+  Profile longer = p;
+  longer.z.push_back(0.2);
+  longer.p.emplace_back(0.0, 0.0);
+  EXPECT_NE(message(longer).find("heights of profile.csv"), std::string::npos);
 }
 
 TEST(FieldsFile, NeitherWritingNorReadingKeepsFramesInMemory) {

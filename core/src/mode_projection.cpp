@@ -51,6 +51,15 @@ std::vector<std::complex<double>> PhaseLock::profile() const {
   return p;
 }
 
+std::vector<std::complex<double>> PhaseLock::block_profile(std::size_t b) const {
+  if (b >= blocks_) throw std::out_of_range("PhaseLock::block_profile: no such block");
+  std::vector<std::complex<double>> p(sums_.begin() + static_cast<std::ptrdiff_t>(b * nz_),
+                                      sums_.begin() + static_cast<std::ptrdiff_t>((b + 1) * nz_));
+  const double norm = block_windows_[b] == 0 ? 0.0 : 2.0 * inv_sinc_ / static_cast<double>(block_windows_[b]);
+  for (auto& v : p) v *= norm;
+  return p;
+}
+
 std::vector<std::complex<double>> PhaseLock::standard_error() const {
   std::vector<std::complex<double>> se(nz_, {0.0, 0.0});
   if (blocks_ < 2) return se;

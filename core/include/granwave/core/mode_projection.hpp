@@ -36,6 +36,10 @@ class PhaseLock {
   // Block standard error of Re P and Im P separately (as a complex number re_err + i im_err).
   [[nodiscard]] std::vector<std::complex<double>> standard_error() const;
   [[nodiscard]] std::size_t blocks() const { return blocks_; }
+  // P(z) of block b alone (its windows' mean, normalised as profile()); profile() is the
+  // mean of these weighted by their windows.
+  [[nodiscard]] std::vector<std::complex<double>> block_profile(std::size_t b) const;
+  [[nodiscard]] std::size_t block_windows(std::size_t b) const { return block_windows_.at(b); }
 
  private:
   std::size_t nz_, wpp_, periods_, blocks_, windows_total_, added_ = 0;
