@@ -267,7 +267,25 @@ Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem
     if (origin != "continuum") prof.err = lock.standard_error();  // noise-free sources: none
     fa.profile_file = out / ("profile_" + field.name + ".csv");
     write_profile_csv(fa.profile_file, prof);
+    // The blocks behind the errors, for block errors of what is fitted from P (granwave fit's
+    // jackknife); a stale file of an earlier analysis would not match the new profile.
+    const auto bfile = blocks_file_for(fa.profile_file);
+    if (prof.has_errors() && lock.blocks() >= 2) {
+      ProfileBlocks pb;
+      pb.meta = prof.meta;
+      pb.z = z;
+      for (std::size_t b = 0; b < lock.blocks(); ++b) {
+        pb.p.push_back(lock.block_profile(b));
+        pb.periods.push_back(static_cast<double>(lock.block_windows(b) / W));
+      }
+      write_profile_blocks_csv(bfile, pb);
+      fa.blocks_file = bfile;
+    } else {
+      std::error_code ec;
+      std::filesystem::remove(bfile, ec);
+    }
     summary["fields"][field.name] = {{"profile", fa.profile_file.string()},
+                                     {"blocks", fa.blocks_file.string()},
                                      {"mode_power_fraction", fa.mode_power_fraction},
                                      {"k2_power_fraction", fa.k2_power_fraction},
                                      {"omega2_power_fraction", fa.omega2_power_fraction}};

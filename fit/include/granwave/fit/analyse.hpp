@@ -24,6 +24,7 @@ struct FieldAnalysis {
   double k2_power_fraction = 0;     // (2k, omega); 0 if 2k is beyond the grid
   double omega2_power_fraction = 0; // (k, 2 omega)
   std::filesystem::path profile_file;
+  std::filesystem::path blocks_file;  // profile_<field>_blocks.csv; empty for noise-free sources
 };
 
 struct Analysis {
