@@ -48,4 +48,31 @@ nlohmann::json fit_json(const fit::ProfileFit& f, const fit::ProfileData& d, con
   return j;
 }
 
+nlohmann::json block_errors_json(const fit::BlockErrors& b, const std::string& file) {
+  using nlohmann::json;
+  auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  auto nums = [&](const std::vector<double>& v) {
+    json a = json::array();
+    for (const double x : v) a.push_back(num(x));
+    return a;
+  };
+  auto t = [](double slope, double err) { return std::isfinite(slope) && err > 0 ? json(slope / err) : json(nullptr); };
+  return {{"method", "delete-one-block jackknife"},
+          {"file", file},
+          {"blocks", b.blocks},
+          {"failed", b.failed},
+          {"c_err", num(b.c_err)},
+          {"D_err", num(b.D_err)},
+          {"q_err", {{"re", num(b.q_re_err)}, {"im", num(b.q_im_err)}}},
+          {"block_period", nums(b.block_period)},
+          {"block_c", nums(b.block_c)},
+          {"block_D", nums(b.block_D)},
+          {"c_trend_per_period", num(b.c_trend)},
+          {"c_trend_err", num(b.c_trend_err)},
+          {"c_trend_t", t(b.c_trend, b.c_trend_err)},
+          {"D_trend_per_period", num(b.D_trend)},
+          {"D_trend_err", num(b.D_trend_err)},
+          {"D_trend_t", t(b.D_trend, b.D_trend_err)}};
+}
+
 }  // namespace granwave::app

@@ -166,7 +166,8 @@ struct FitArgs {
   std::vector<std::string> files;
   std::string model = "two-wave", out;
   std::vector<double> z_range;
-  bool json = false, d_power = false;
+  std::string blocks;  // block profiles for the jackknife; default: the profile's sibling
+  bool json = false, d_power = false, no_blocks = false;
   double youngs = 0, poisson = 0, density = 0, kn = 4000;
 };
 
@@ -181,9 +182,14 @@ int cmd_fit(const FitArgs& args) {
     problems.push_back({"command line", "--z-range", "", "takes two numbers A < B (in L)"});
   if (args.youngs > 0 && !(args.density > 0 && args.poisson >= 0 && args.poisson < 0.5))
     problems.push_back({"command line", "--density/--poisson", "", "give --density > 0 and 0 <= --poisson < 0.5 with --youngs-modulus"});
+  if (!args.blocks.empty() && args.files.size() != 1)
+    problems.push_back({"command line", "--blocks", args.blocks, "takes the block profiles of one profile: give one PROFILE"});
+  if (!args.blocks.empty() && args.no_blocks)
+    problems.push_back({"command line", "--blocks/--no-blocks", "", "give one or the other"});
   if (!problems.empty()) throw gw::InputError(problems);
 
   std::vector<gw::Profile> profiles;
+  std::vector<std::pair<double, double>> ranges;
   std::vector<gf::ProfileData> data;
   gf::Reference ref;
   ref.kn = args.kn;
@@ -199,6 +205,7 @@ int cmd_fit(const FitArgs& args) {
     const double lo = args.z_range.empty() ? p.z.front() + margin : args.z_range[0];
     const double hi = args.z_range.empty() ? p.z.back() - margin : args.z_range[1];
     data.push_back(gf::select_points(p, file, lo, hi, model));
+    ranges.emplace_back(lo, hi);
   }
   const double c_star = args.youngs > 0 ? gf::material_speed(ref, args.youngs, args.poisson, args.density) : 0.0;
   json out;
@@ -228,6 +235,24 @@ int cmd_fit(const FitArgs& args) {
     if (f.misfit_scale > 1)
       std::fprintf(stderr, "  errors scaled by sqrt(chi2/dof) = %.3g: c +- %.2g   D +- %.2g\n", f.misfit_scale,
                    f.c_err_scaled, f.D_err_scaled);
+    // The jackknife over the profile's blocks: given with --blocks, or the file granwave
+    // analyse writes beside the profile.
+    const std::string bfile = !args.blocks.empty() ? args.blocks
+                              : args.no_blocks   ? std::string()
+                                                 : gw::blocks_file_for(args.files[0]).string();
+    if (!bfile.empty() && (!args.blocks.empty() || std::filesystem::exists(bfile)) && ok) {
+      const auto blocks = gw::read_profile_blocks_csv(bfile);
+      gw::check_blocks_match(blocks, bfile, profiles[0], args.files[0]);
+      const auto be = gf::block_errors(profiles[0], blocks, args.files[0], ranges[0].first, ranges[0].second, model);
+      out["block_errors"] = gw::app::block_errors_json(be, bfile);
+      std::fprintf(stderr, "  jackknife over %zu blocks: c +- %.2g   D +- %.2g", be.blocks, be.c_err, be.D_err);
+      if (be.failed > 0) std::fprintf(stderr, " (%zu leave-one-out fits failed)", be.failed);
+      const auto& bj = out["block_errors"];
+      if (!bj["c_trend_t"].is_null() && !bj["D_trend_t"].is_null())
+        std::fprintf(stderr, "; drift over the run: c %.2g per period (t = %.2g), D %.2g per period (t = %.2g)",
+                     be.c_trend, bj["c_trend_t"].get<double>(), be.D_trend, bj["D_trend_t"].get<double>());
+      std::fprintf(stderr, "\n");
+    }
   } else {
     const auto jf = gf::fit_joint(data, model, args.d_power);
     out["model"] = gf::to_string(model);
@@ -431,6 +456,9 @@ int main(int argc, char** argv) {
   fit->add_option("--poisson", fa.poisson, "material Poisson ratio for c*");
   fit->add_option("--density", fa.density, "material density [kg/m^3] for c*");
   fit->add_option("--kn", fa.kn, "DEM stiffness [m g/d] for the spring-network speed (if the profile lacks it)")->capture_default_str();
+  fit->add_option("--blocks", fa.blocks,
+                  "block profiles for the jackknife errors (one PROFILE); default: PROFILE's _blocks.csv beside it, if there");
+  fit->add_flag("--no-blocks", fa.no_blocks, "no jackknife, even where the block profiles are beside PROFILE");
   fit->add_flag("--json", fa.json, "print one JSON object on stdout");
 
   int threads = 1;

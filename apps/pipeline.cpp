@@ -213,10 +213,20 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
     t0 = clock_type::now();
     json fits;
     for (const std::string field : {"E", "T"}) {
+      const auto pfile = an_dir / ("profile_" + field + ".csv");
+      const auto bfile = blocks_file_for(pfile);
+      const bool with_blocks = fs::exists(bfile);  // the DEM's analysis writes them
       for (const auto m : {fit::Model::plane, fit::Model::two_wave}) {
-        const auto d = fit_points(c, an_dir / ("profile_" + field + ".csv"), m);
+        const auto d = fit_points(c, pfile, m);
         const auto f = fit::fit_profile(d, m);
-        fits[field][std::string(fit::to_string(m))] = fit_json(f, d, ref);
+        auto& j = fits[field][std::string(fit::to_string(m))];
+        j = fit_json(f, d, ref);
+        if (with_blocks && f.summary.converged) {
+          const auto prof = read_profile_csv(pfile);
+          const auto blocks = read_profile_blocks_csv(bfile);
+          check_blocks_match(blocks, bfile.string(), prof, pfile.string());
+          j["block_errors"] = block_errors_json(fit::block_errors(prof, blocks, pfile.string(), d.z_min, d.z_max, m), bfile.string());
+        }
       }
       const auto& pl = fits[field]["plane"]["residual"];
       const auto& tw = fits[field]["two-wave"]["residual"];

@@ -112,12 +112,16 @@ def fmt_scaled(f, key, err_key=None):
     scaled = f.get(err_key + "_scaled")
     if f.get("misfit_scale", 1) > 1 and isinstance(scaled, (int, float)) and math.isfinite(scaled):
         s += f" (± {scaled:.2g})"
+    jk = (f.get("block_errors") or {}).get(err_key)
+    if isinstance(jk, (int, float)) and math.isfinite(jk):
+        s += f" [± {jk:.2g}]"
     return s
 
 
 SCALED_NOTE = ("<p>An error in parentheses is the fit's error scaled by sqrt(χ²/dof), where the profile misfits "
-               "the model beyond its block errors: closer to what separates two realisations of a case "
-               "(docs/fit.md).</p>")
+               "the model beyond its block errors: closer to what separates two realisations of a case. "
+               "An error in brackets is the jackknife over the run's blocks of periods: what the time noise of "
+               "this run alone leaves uncertain, model misfit or not (docs/fit.md).</p>")
 
 
 # ---------------------------------------------------------------------------------------------

@@ -26,6 +26,24 @@ pc, pd = (j['c'] - 0.025) / j['c_err'], (j['D'] - 0.01) / j['D_err']
 print('pulls: c %.2f, D %.2f' % (pc, pd))
 sys.exit(0 if abs(pc) < 4 and abs(pd) < 4 and j['c_err'] < 1e-3 * 0.025 and j['D_err'] < 1e-2 * 0.01 else 1)"
 check "the profile records its source" grep -q '^# source = own_fields.py' "$tmp/a/profile_E.csv"
+# The blocks behind the errors, and the jackknife over them (docs/fit.md, "Block errors").
+check "analyse writes the block profiles beside the profile" grep -q '^# block_periods = ' "$tmp/a/profile_E_blocks.csv"
+check "fit's jackknife: finite errors over the file's blocks, c and D within 4 of them" "$py" -c "
+import json, sys
+j = json.load(open('$tmp/fit.json')); b = j['block_errors']
+blocks = int([l for l in open('$tmp/a/profile_E.csv') if l.startswith('# blocks = ')][0].split('=')[1])
+pc, pd = (j['c'] - 0.025) / b['c_err'], (j['D'] - 0.01) / b['D_err']
+print('jackknife pulls: c %.2f, D %.2f over %d blocks' % (pc, pd, b['blocks']))
+sys.exit(0 if b['blocks'] == blocks and b['failed'] == 0 and len(b['block_D']) == blocks and abs(pc) < 4 and abs(pd) < 4 else 1)"
+check "fit prints the jackknife" grep -q "jackknife over" "$tmp/fit.err"
+"$gw" fit "$tmp/a/profile_E.csv" --model plane --no-blocks --json > "$tmp/nob.json" 2> /dev/null
+check "--no-blocks: no jackknife" "$py" -c "import json,sys; sys.exit('block_errors' in json.load(open('$tmp/nob.json')))"
+"$py" "$ex" --out "$tmp/seed2.nc" --c 0.025 --D 0.01 --seed 2 > /dev/null && "$gw" analyse "$tmp/seed2.nc" --out "$tmp/a2" > /dev/null 2>&1
+check_rejects "another run's blocks" "another run's or another field's blocks" \
+  "$gw" fit "$tmp/a/profile_E.csv" --blocks "$tmp/a2/profile_E_blocks.csv"
+head -n -3 "$tmp/a/profile_E_blocks.csv" > "$tmp/cut_blocks.csv"
+check_rejects "a cut blocks file" "cut_blocks.csv: block = " "$gw" fit "$tmp/a/profile_E.csv" --blocks "$tmp/cut_blocks.csv"
+check_rejects "--blocks with two profiles" "--blocks" "$gw" fit "$tmp/a/profile_E.csv" "$tmp/a/profile_K.csv" --blocks "$tmp/a/profile_E_blocks.csv"
 # A file that says k = 2 (per d, say) for mode 1: the analysis would read the wrong mode's phase.
 "$py" "$ex" --out "$tmp/bad.nc" --k 2.0 --periods 3 --discard-periods 0 > /dev/null
 check_rejects "k not 2 pi mode" "attribute k" "$gw" analyse "$tmp/bad.nc" --out "$tmp/bad"

@@ -36,6 +36,11 @@ import json,sys; j=json.load(open('$out/fit/fit.json'))
 p=j['E'][j['primary']['model']]
 ok=all(m in j[f] for f in ('E','T') for m in ('plane','two-wave')) and p['status']=='converged' and p['c']>0 and p['D']>0 and p['c_err']>0 and p['D_err']>0
 sys.exit(0 if ok else 1)"
+check "fit.json: the DEM profiles' fits carry their jackknife block errors" "$py" -c "
+import json,sys; j=json.load(open('$out/fit/fit.json'))
+b=[j[f][m]['block_errors'] for f in ('E','T') for m in ('plane','two-wave') if j[f][m]['status']=='converged']
+p=j['E'][j['primary']['model']]['block_errors']
+sys.exit(0 if b and p['c_err']>0 and p['D_err']>0 and p['blocks']>=3 and p['file'].endswith('analysis/profile_E_blocks.csv') else 1)"
 check "the continuum loop returns its input c, D within 0.5 %" "$py" -c "
 import json,sys; l=json.load(open('$out/loop.json'))
 sys.exit(0 if l['ok'] and l['relative_difference_c']<5e-3 and l['relative_difference_D']<5e-3 and l['c_in']>0 else 1)"

@@ -6,6 +6,7 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <random>
 #include <tuple>
 #include <unsupported/Eigen/NumericalDiff>
@@ -17,6 +18,7 @@
 #include "granwave/core/errors.hpp"
 #include "test_names.hpp"
 #include "granwave/core/fields.hpp"
+#include "granwave/core/profile.hpp"
 #include "granwave/fit/analyse.hpp"
 #include "granwave/fit/profile_fit.hpp"
 
@@ -250,39 +252,53 @@ namespace {
 // A profile as analyse makes it: the mean of `blocks` block profiles and their standard errors,
 // the blocks being the exact strip mode turned by e^{i phi} plus noise whose part along the
 // local signal (amplitude) is `aniso` times the part across it (phase), as in fig3's fields
-// (2.2 pooled over z, 8 blocks). The same noise draws for every phi.
-Profile block_profile(double phi, double aniso, std::uint64_t seed, double omega = 1.0, double k = kTwoPi,
-                      int blocks = 8, std::size_t n = 60) {
-  const double h = 0.559, sigma = 0.05;
-  const auto m = continuum::exact_strip_mode(omega, k, 0.025, 0.01, h, TopBoundary::dirichlet, {0.0, -1.0});
+// (2.2 pooled over z, 8 blocks). The same noise draws for every phi. Block b's mode has
+// diffusivity D_of(b) (one period per block).
+struct MadeBlocks {
+  Profile profile;
+  ProfileBlocks blocks;
+};
+MadeBlocks made_blocks(double phi, double aniso, std::uint64_t seed, double omega = 1.0, double k = kTwoPi,
+                       int blocks = 8, std::size_t n = 60, const std::function<double(int)>& D_of = [](int) { return 0.01; },
+                       double sigma = 0.05) {
+  const double h = 0.559;
+  std::vector<continuum::StripMode> modes;
+  for (int b = 0; b < blocks; ++b)
+    modes.push_back(continuum::exact_strip_mode(omega, k, 0.025, D_of(b), h, TopBoundary::dirichlet, {0.0, -1.0}));
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0.0, sigma);
   const cplx turn = std::polar(1.0, phi);
-  Profile prof;
+  MadeBlocks out;
+  Profile& prof = out.profile;
   prof.set("omega", omega);
   prof.set("k", k);
+  out.blocks.p.resize(static_cast<std::size_t>(blocks));
+  out.blocks.periods.assign(static_cast<std::size_t>(blocks), 1.0);
   for (std::size_t i = 0; i < n; ++i) {
     const double z = 0.02 + (h - 0.04) * static_cast<double>(i) / static_cast<double>(n - 1);
-    const cplx mz = m(z) * turn, u = mz / std::abs(mz);
-    std::vector<cplx> b(static_cast<std::size_t>(blocks));
     cplx mean = 0;
-    for (auto& v : b) {
+    for (int bi = 0; bi < blocks; ++bi) {
+      const cplx mz = modes[static_cast<std::size_t>(bi)](z) * turn, u = mz / std::abs(mz);
       const double along = aniso * noise(rng), across = noise(rng);
-      v = mz + u * cplx(along, across);
-      mean += v;
+      out.blocks.p[static_cast<std::size_t>(bi)].push_back(mz + u * cplx(along, across));
+      mean += out.blocks.p[static_cast<std::size_t>(bi)].back();
     }
     mean /= static_cast<double>(blocks);
     double vr = 0, vi = 0;
-    for (const auto& v : b) {
-      vr += std::norm(v.real() - mean.real());
-      vi += std::norm(v.imag() - mean.imag());
+    for (const auto& b : out.blocks.p) {
+      vr += std::norm(b.back().real() - mean.real());
+      vi += std::norm(b.back().imag() - mean.imag());
     }
     const double scale = 1.0 / (static_cast<double>(blocks - 1) * static_cast<double>(blocks));
     prof.z.push_back(z);
     prof.p.push_back(mean);
     prof.err.emplace_back(std::sqrt(vr * scale), std::sqrt(vi * scale));
   }
-  return prof;
+  out.blocks.z = prof.z;
+  return out;
+}
+Profile block_profile(double phi, double aniso, std::uint64_t seed, double omega = 1.0, double k = kTwoPi) {
+  return made_blocks(phi, aniso, seed, omega, k).profile;
 }
 }  // namespace
 
@@ -322,6 +338,67 @@ TEST(Fit, ATurnedProfileFitsTheSameWave) {
   EXPECT_NEAR(jb.D, ja.D, 1e-9 * ja.D);
   EXPECT_NEAR(jb.c_err, ja.c_err, 1e-8 * ja.c_err);
   EXPECT_NEAR(jb.D_err, ja.D_err, 1e-8 * ja.D_err);
+}
+
+// The jackknife over the blocks behind a profile: its errors of c and D cover the truth at the
+// nominal rate (fig3's anisotropic block noise, 8 blocks: the error has 7 degrees of freedom,
+// so ~65 % is expected, inside the window), with or without a turn of the phase
+// reference; the blocks are the profile's (check_blocks_match); and in a stationary run the
+// trend's standard error is honest too.
+TEST(Fit, JackknifeErrorsCoverTheTruth) {
+  int covered_c = 0, covered_D = 0, trend_c = 0, trend_D = 0;
+  const int trials = 200;
+  for (int t = 0; t < trials; ++t) {
+    const auto mb = made_blocks(t % 2 == 0 ? 0.0 : 1.1, 2.2, 1000 + static_cast<std::uint64_t>(t));
+    check_blocks_match(mb.blocks, "blocks", mb.profile, "profile");
+    const auto d = select_points(mb.profile, "profile", 0.0, 1.0, Model::two_wave);
+    const auto f = fit_profile(d, Model::two_wave);
+    ASSERT_TRUE(f.summary.converged) << f.summary.message;
+    const auto be = block_errors(mb.profile, mb.blocks, "profile", d.z_min, d.z_max, Model::two_wave);
+    ASSERT_EQ(be.blocks, 8u);
+    ASSERT_EQ(be.failed, 0u);
+    ASSERT_TRUE(std::isfinite(be.c_err) && std::isfinite(be.D_err));
+    EXPECT_LT(std::abs(f.c - 0.025), 8 * be.c_err);  // never wildly off
+    covered_c += std::abs(f.c - 0.025) <= be.c_err;
+    covered_D += std::abs(f.D - 0.01) <= be.D_err;
+    trend_c += std::abs(be.c_trend) <= be.c_trend_err;
+    trend_D += std::abs(be.D_trend) <= be.D_trend_err;
+    ASSERT_EQ(be.block_period.size(), 8u);
+    EXPECT_EQ(be.block_period[3], 3.5);
+  }
+  expect_honest_coverage(covered_c, covered_D);
+  // |t| <= 1 for Student's t on 6 degrees of freedom: 64 % (129 of 200). Over 1,000 trials
+  // of this test (its first 200 are these) the trend's t stayed within 1 in 65 % for c and
+  // 59 % for D: the trend's error of D is a little optimistic (docs/fit.md). The window
+  // fails an error wrong by a factor 1.3 either way.
+  EXPECT_GE(trend_c, 105);
+  EXPECT_LE(trend_c, 150);
+  EXPECT_GE(trend_D, 105);
+  EXPECT_LE(trend_D, 150);
+}
+
+// D drifting by 5 % of itself per period (block; 0.0082 to 0.0118 over the run): the
+// single-block fits find the drift, its slope within reach of its standard error; c, which
+// does not drift, shows none.
+TEST(Fit, JackknifeTrendFindsADriftingDiffusivity) {
+  // Noise-free blocks: each block's linearised estimate is its own D, the slope exact.
+  const auto exact = made_blocks(0.0, 2.2, 1, 1.0, kTwoPi, 8, 60, [](int b) { return 0.01 * (1.0 + 0.05 * (b - 3.5)); }, 1e-9);
+  const auto de = select_points(exact.profile, "profile", 0.0, 1.0, Model::two_wave);
+  const auto bx = block_errors(exact.profile, exact.blocks, "profile", de.z_min, de.z_max, Model::two_wave);
+  for (int b = 0; b < 8; ++b) EXPECT_NEAR(bx.block_D[static_cast<std::size_t>(b)], 0.01 * (1.0 + 0.05 * (b - 3.5)), 1e-3 * 0.01);
+  EXPECT_NEAR(bx.D_trend, 5e-4, 1e-3 * 5e-4);
+  EXPECT_NEAR(bx.c_trend, 0.0, 1e-3 * 0.025 / 8);
+  int found = 0;
+  for (std::uint64_t seed = 40; seed < 50; ++seed) {
+    const auto mb = made_blocks(0.0, 2.2, seed, 1.0, kTwoPi, 8, 60, [](int b) { return 0.01 * (1.0 + 0.05 * (b - 3.5)); });
+    const auto d = select_points(mb.profile, "profile", 0.0, 1.0, Model::two_wave);
+    const auto be = block_errors(mb.profile, mb.blocks, "profile", d.z_min, d.z_max, Model::two_wave);
+    ASSERT_EQ(be.failed, 0u);
+    EXPECT_NEAR(be.D_trend, 5e-4, 4 * be.D_trend_err) << "seed " << seed;
+    found += be.D_trend / be.D_trend_err > 3;
+    EXPECT_LT(std::abs(be.c_trend / be.c_trend_err), 4.5) << "seed " << seed;
+  }
+  EXPECT_GE(found, 8);
 }
 
 TEST(Fit, TooFewPointsIsBadInput) {

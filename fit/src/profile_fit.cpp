@@ -445,4 +445,106 @@ JointFit fit_joint(const std::vector<ProfileData>& data, Model model, bool d_pow
   return jf;
 }
 
+namespace {
+// Slope of y against x (least squares) and its standard error, over the finite y.
+void trend(const std::vector<double>& x, const std::vector<double>& y, double& slope, double& err) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> xs, ys;
+  for (std::size_t i = 0; i < y.size(); ++i)
+    if (std::isfinite(y[i])) {
+      xs.push_back(x[i]);
+      ys.push_back(y[i]);
+    }
+  const auto n = static_cast<double>(xs.size());
+  slope = err = nan;
+  if (xs.size() < 3) return;
+  double mx = 0, my = 0;
+  for (std::size_t i = 0; i < xs.size(); ++i) {
+    mx += xs[i] / n;
+    my += ys[i] / n;
+  }
+  double sxx = 0, sxy = 0;
+  for (std::size_t i = 0; i < xs.size(); ++i) {
+    sxx += (xs[i] - mx) * (xs[i] - mx);
+    sxy += (xs[i] - mx) * (ys[i] - my);
+  }
+  if (!(sxx > 0)) return;
+  slope = sxy / sxx;
+  double rss = 0;
+  for (std::size_t i = 0; i < xs.size(); ++i) rss += std::pow(ys[i] - my - slope * (xs[i] - mx), 2);
+  err = std::sqrt(rss / (n - 2.0) / sxx);
+}
+}  // namespace
+
+BlockErrors block_errors(const Profile& profile, const ProfileBlocks& blocks, const std::string& where, double z_min,
+                         double z_max, Model model) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  BlockErrors be;
+  const std::size_t B = blocks.blocks();
+  be.blocks = B;
+  // A profile of blocks' P and, for a weighted profile, errors as analyse makes them from
+  // those blocks alone (the spread about their mean over sqrt(n (n - 1))): the leave-one-out
+  // fits redo the whole estimate, weights included (with the full profile's weights held
+  // fixed, the jackknife missed the weights' own scatter: 55 % coverage where 65 % is due).
+  auto fit_of = [&](std::vector<cplx> p, std::size_t left_out, double& c, double& D, cplx& q) {
+    Profile pb = profile;
+    if (profile.has_errors() && left_out < B) {
+      const double n = static_cast<double>(B - 1);
+      for (std::size_t j = 0; j < p.size(); ++j) {
+        double vr = 0, vi = 0;
+        for (std::size_t b = 0; b < B; ++b) {
+          if (b == left_out) continue;
+          vr += std::norm(blocks.p[b][j].real() - p[j].real());
+          vi += std::norm(blocks.p[b][j].imag() - p[j].imag());
+        }
+        pb.err[j] = {std::sqrt(vr / (n * (n - 1.0))), std::sqrt(vi / (n * (n - 1.0)))};
+      }
+    }
+    pb.p = std::move(p);
+    const auto f = fit_profile(select_points(pb, where, z_min, z_max, model), model);
+    const bool ok = f.summary.converged && f.inversion_ok && std::isfinite(f.c) && std::isfinite(f.D);
+    c = ok ? f.c : nan;
+    D = ok ? f.D : nan;
+    q = ok ? f.q : cplx(nan, nan);
+    return ok;
+  };
+  std::vector<double> jc(B), jD(B), jqr(B), jqi(B);
+  double c_all = nan, D_all = nan;
+  cplx q;
+  const bool all_ok = fit_of(profile.p, B, c_all, D_all, q);  // the profile's own fit
+  double period = 0;
+  for (std::size_t b = 0; b < B; ++b) {
+    const auto without = blocks.mean_without(b);
+    if (!fit_of(without, b, jc[b], jD[b], q)) ++be.failed;
+    jqr[b] = q.real();
+    jqi[b] = q.imag();
+    // Block b's own estimate, linearised: the pseudo-value B theta - (B - 1) theta_(b), with
+    // theta_(b) fitted with the profile's weights (weights from the other blocks pull a
+    // drifting block's pseudo-value towards the rest: the slope came out 45 % low; and a fit
+    // of one block alone is B times noisier, its D through -omega / Im q^2 skewed: a line
+    // through such fits gave trend errors 10 % too small for D).
+    double cw = nan, Dw = nan;
+    fit_of(without, B, cw, Dw, q);
+    const double Bd = static_cast<double>(B);
+    be.block_c.push_back(all_ok ? Bd * c_all - (Bd - 1.0) * cw : nan);
+    be.block_D.push_back(all_ok ? Bd * D_all - (Bd - 1.0) * Dw : nan);
+    be.block_period.push_back(period + 0.5 * blocks.periods[b]);
+    period += blocks.periods[b];
+  }
+  auto jackknife = [&](const std::vector<double>& t) {
+    if (be.failed > 0 || (profile.has_errors() && B < 3)) return nan;  // (no errors from one block)
+    double m = 0, v = 0;
+    for (const double x : t) m += x / static_cast<double>(B);
+    for (const double x : t) v += (x - m) * (x - m);
+    return std::sqrt(v * static_cast<double>(B - 1) / static_cast<double>(B));
+  };
+  be.c_err = jackknife(jc);
+  be.D_err = jackknife(jD);
+  be.q_re_err = jackknife(jqr);
+  be.q_im_err = jackknife(jqi);
+  trend(be.block_period, be.block_c, be.c_trend, be.c_trend_err);
+  trend(be.block_period, be.block_D, be.D_trend, be.D_trend_err);
+  return be;
+}
+
 }  // namespace granwave::fit

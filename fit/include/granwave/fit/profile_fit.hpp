@@ -72,6 +72,32 @@ struct ProfileFit {
 
 ProfileFit fit_profile(const ProfileData& data, Model model);
 
+// Block errors of a profile fit (PHYSICS.md §6: the block standard error "of everything
+// derived from" P): the delete-one-block jackknife over the block profiles behind the
+// profile's errors. Profile b leaves block b out (the other blocks' period-weighted mean, its
+// errors made from those blocks as analyse makes them) and is fitted on the same points; the
+// jackknife variance of theta is (B - 1)/B sum_b (theta_b - mean)^2. It needs no assumption
+// that the model fits or that the block errors are right, only that the blocks are
+// independent; the weighted fit's own errors need both. Each block's own estimate, linearised
+// (the pseudo-value B theta - (B - 1) theta_(b), theta_(b) with the profile's weights), and a
+// straight line through those over the run (their block's middle period) tell whether c and
+// D drift while the run goes on (docs/fit.md, "Block errors").
+struct BlockErrors {
+  std::size_t blocks = 0;
+  std::size_t failed = 0;  // leave-one-out fits that gave no (c, D): the errors are then NaN
+  double q_re_err = 0, q_im_err = 0, c_err = 0, D_err = 0;  // jackknife standard errors
+  std::vector<double> block_c, block_D;                     // pseudo-values; NaN where a fit failed
+  std::vector<double> block_period;                         // the block's middle, in periods from the first analysed
+  // Least-squares line of the pseudo-values against block_period: slope per period and its
+  // standard error (NaN with fewer than 3 finite values).
+  double c_trend = 0, c_trend_err = 0, D_trend = 0, D_trend_err = 0;
+};
+
+// `profile` and `blocks` must match (check_blocks_match); points and weights as
+// select_points(profile, where, z_min, z_max, model) gives them.
+BlockErrors block_errors(const Profile& profile, const ProfileBlocks& blocks, const std::string& where, double z_min,
+                         double z_max, Model model);
+
 struct JointFit {
   Model model = Model::two_wave;
   bool d_power = false;  // D(omega) = D0 omega^beta fitted
