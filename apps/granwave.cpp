@@ -136,8 +136,9 @@ int cmd_continuum(const std::string& case_file, const std::string& out, const st
   return 0;
 }
 
-int cmd_analyse(const std::string& fields, const std::string& out, std::int64_t blocks, bool as_json) {
-  const auto a = granwave::fit::analyse_fields(fields, out, blocks);
+int cmd_analyse(const std::string& fields, const std::string& out, std::int64_t blocks, std::int64_t discard,
+                bool as_json) {
+  const auto a = granwave::fit::analyse_fields(fields, out, blocks, discard);
   json j;
   for (const auto& f : a.fields) {
     std::fprintf(stderr, "%-6s drive mode holds %.4f of the power (2k: %.2e, 2 omega: %.2e) -> %s\n",
@@ -438,11 +439,17 @@ int main(int argc, char** argv) {
   cont_cmd->add_flag("--json", json_out, "print a JSON summary on stdout");
 
   std::string fields_file;
-  std::int64_t blocks = 0;
+  std::int64_t blocks = 0, discard = -1;
   auto* an = app.add_subcommand("analyse", "fields.nc -> dominant-mode profiles, spectrum and power fractions");
   an->add_option("FIELDS", fields_file, "NetCDF fields file (granwave dem or continuum output)")->required();
   an->add_option("--out", out_dir, "output directory")->required();
   an->add_option("--blocks", blocks, "blocks of periods for standard errors (default: the file's)");
+  an->add_option("--discard-periods", discard,
+                 "periods to leave out at the start (default: the file's discard_periods), e.g. a transient "
+                 "that fit's drift t shows")
+      ->check(CLI::Validator(
+          [](const std::string& v) { return v.find('-') == std::string::npos ? std::string() : "must be a whole number >= 0"; },
+          "N >= 0"));
   an->add_flag("--json", json_out, "print a JSON summary on stdout");
 
   FitArgs fa;
@@ -522,7 +529,7 @@ int main(int argc, char** argv) {
   return with_exit_codes([&]() -> int {
     if (disp->parsed()) return cmd_dispersion(c, D, omega, k, width_d, json_out);
     if (case_cmd->parsed()) return cmd_case(case_file, keys, want_key);
-    if (an->parsed()) return cmd_analyse(fields_file, out_dir, blocks, json_out);
+    if (an->parsed()) return cmd_analyse(fields_file, out_dir, blocks, discard, json_out);
     if (prep->parsed() || dem->parsed()) gw::app::install_stop_handlers();
     if (prep->parsed()) return cmd_prepare(case_file, out_dir, threads, prep_resume, json_out);
     if (dem->parsed()) return cmd_dem(case_file, out_dir, packing_file, dem_steps, threads, resume, json_out);

@@ -71,6 +71,14 @@ check "bad --method exits 2" test $? -eq 2
 "$gw" analyse "$tmp/time/fields.nc" --out "$tmp/an" > /dev/null 2>&1
 check "analyse exits 0" test $? -eq 0
 for f in profile_E.csv spectrum.nc analysis.json; do check "analyse writes $f" test -s "$tmp/an/$f"; done
+"$gw" analyse "$tmp/time/fields.nc" --out "$tmp/an11" --discard-periods 11 > /dev/null 2>&1
+check "analyse --discard-periods overrides the file's" grep -q "^# discard_periods = 11$" "$tmp/an11/profile_E.csv"
+check "analyse --discard-periods leaves the rest" grep -q "^# periods = 1$" "$tmp/an11/profile_E.csv"
+check_rejects "analyse --discard-periods beyond the run" "with 12 discarded by --discard-periods" \
+  "$gw" analyse "$tmp/time/fields.nc" --out "$tmp/an12" --discard-periods 12
+check "nothing written for it" test ! -e "$tmp/an12"
+check_rejects "analyse --discard-periods -1" "--discard-periods: must be a whole number >= 0" \
+  "$gw" analyse "$tmp/time/fields.nc" --out "$tmp/an12" --discard-periods -1
 "$gw" fit "$tmp/an/profile_E.csv" --json --out "$tmp/fit" > "$tmp/fit.json" 2> /dev/null
 check "fit exits 0" test $? -eq 0
 check "fit JSON has q, c, D, errors, status" "$py" -c "

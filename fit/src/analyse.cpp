@@ -44,13 +44,13 @@ std::int64_t whole(const FieldsReader& r, const std::string& name) {
 }  // namespace
 
 Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem::path& out,
-                        std::int64_t blocks_override) {
+                        std::int64_t blocks_override, std::int64_t discard_override) {
   FieldsReader in(file);
   Analysis a;
   a.omega = in.number("omega");
   a.k = in.number("k");
   a.windows_per_period = whole(in, "windows_per_period");
-  a.discard_periods = whole(in, "discard_periods");
+  a.discard_periods = discard_override >= 0 ? discard_override : whole(in, "discard_periods");
   const double window = in.number("window_length");
   const std::int64_t mode = whole(in, "mode");
   a.blocks = blocks_override > 0 ? blocks_override : (in.has_attribute("blocks") ? whole(in, "blocks") : 8);
@@ -70,7 +70,9 @@ Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem
   const std::size_t nt_all = in.time().size();
   if (nt_all < first + W)
     throw InputError({{where, "time", std::to_string(nt_all) + " windows",
-                       "fewer than discard_periods + 1 whole periods (" + std::to_string(first + W) + " windows)"}});
+                       "fewer than discard_periods + 1 whole periods (" + std::to_string(first + W) + " windows, with " +
+                           std::to_string(a.discard_periods) + " discarded" +
+                           (discard_override >= 0 ? " by --discard-periods" : "") + ")"}});
   // The projection sums e^{-i omega t} over whole periods of evenly spaced windows, and the x
   // transform reads the drive mode at index `mode`: a file whose attributes disagree with its
   // time axis or with each other would give a wrong profile silently (a file written by

@@ -35,8 +35,9 @@ struct Analysis {
 };
 
 // Reads `fields_nc`, writes profiles, spectrum.nc and analysis.json into out_dir.
+// blocks_override > 0 and discard_override >= 0 replace the file's blocks and discard_periods.
 // InputError for a file that lacks the metadata or whole periods; RunError for I/O failure.
 Analysis analyse_fields(const std::filesystem::path& fields_nc, const std::filesystem::path& out_dir,
-                        std::int64_t blocks_override = 0);
+                        std::int64_t blocks_override = 0, std::int64_t discard_override = -1);
 
 }  // namespace granwave::fit
