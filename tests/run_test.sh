@@ -27,9 +27,9 @@ check "the packing went to the cache" test "$(ls "$cache"/*.gwp 2>/dev/null | wc
 check "figures are PNG images" "$py" -c "
 import glob,sys
 fs=glob.glob('$out/figures/*.png'); sys.exit(0 if len(fs)==4 and all(open(f,'rb').read(8)==b'\x89PNG\r\n\x1a\n' for f in fs) else 1)"
-check "report.html shows every figure and the letter's values" "$py" -c "
+check "report.html shows every figure, the letter's values and the jackknife errors" "$py" -c "
 import sys; h=open('$out/report.html').read()
-need=['figures/fig1_packing.png','figures/fig2_energy.png','figures/fig3_profiles.png','figures/spectrum.png','0.025','0.01']
+need=['figures/fig1_packing.png','figures/fig2_energy.png','figures/fig3_profiles.png','figures/spectrum.png','0.025','0.01','[± ','jackknife']
 sys.exit(0 if all(n in h for n in need) else 1)"
 check "fit.json: E and T, plane and two-wave, a converged primary with c, D and errors" "$py" -c "
 import json,sys; j=json.load(open('$out/fit/fit.json'))
