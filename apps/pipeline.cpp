@@ -244,6 +244,15 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   say(name, "E profile, " + std::string(to_string(c.fit.model)) + " fit: " + primary["message"].get<std::string>() +
                 "; c = " + (primary["c"].is_number() ? format_number(primary["c"].get<double>()) : "-") +
                 ", D = " + (primary["D"].is_number() ? format_number(primary["D"].get<double>()) : "-"));
+  // A run that is not one steady state: its c and D are averages over what changed (|t| > 3,
+  // as the report's DRIFT_T; docs/fit.md, "Block errors").
+  if (primary.contains("block_errors"))
+    for (const char* q : {"c", "D"}) {
+      const auto& t = primary["block_errors"][std::string(q) + "_trend_t"];
+      if (t.is_number() && std::abs(t.get<double>()) > 3.0)
+        say(name, std::string("warning: ") + q + " drifts over the run (t = " + format_number(std::round(t.get<double>() * 10) / 10) +
+                      " over its blocks); granwave analyse --discard-periods N analyses it after a transient");
+    }
   if (primary["status"] != "converged" || !primary["c"].is_number() || !primary["D"].is_number()) {
     say(name, "the primary fit gave no (c, D): the continuum stage is skipped");
     out.ok = false;

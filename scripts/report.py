@@ -118,6 +118,27 @@ def fmt_scaled(f, key, err_key=None):
     return s
 
 
+DRIFT_T = 3.0  # |t| of a trend over the blocks beyond which the report warns (apps/pipeline.cpp too)
+
+
+def drift_warning(fits):
+    """A sentence when the primary fit's c or D drifts over the run (fit.json's block_errors,
+    |t| > DRIFT_T), else None."""
+    try:
+        p = fits["primary"]
+        b = fits[p["field"]][p["model"]].get("block_errors") or {}
+    except (KeyError, TypeError):
+        return None
+    moving = [f"{q} (by {b[q + '_trend_per_period']:.2g} per period, t = {b[q + '_trend_t']:.1f})"
+              for q in ("c", "D") if isinstance(b.get(q + "_trend_t"), (int, float)) and abs(b[q + "_trend_t"]) > DRIFT_T]
+    if not moving:
+        return None
+    return (f"The primary fit's {' and '.join(moving)} {'drifts' if len(moving) == 1 else 'drift'} over the run's "
+            f"{b['blocks']} blocks: the run is "
+            "not one steady state, and its c and D are averages over what changed. granwave analyse "
+            "--discard-periods N analyses it after a transient (docs/fit.md, \"Block errors\").")
+
+
 SCALED_NOTE = ("<p>An error in parentheses is the fit's error scaled by sqrt(χ²/dof), where the profile misfits "
                "the model beyond its block errors: closer to what separates two realisations of a case. "
                "An error in brackets is the jackknife over the run's blocks of periods: what the time noise of "
@@ -382,7 +403,7 @@ LETTER_ROW = ["the letter (λ = L, 30 Hz)", "E", "plane", "", "", f"≈ {LETTER[
 
 CSS = """body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}
 table{border-collapse:collapse;font-size:0.85em;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 7px}
-th{background:#eee}img{max-width:100%;border:1px solid #ddd;margin:0.5em 0}.note{color:#555;font-size:0.9em}
+th{background:#eee}img{max-width:100%;border:1px solid #ddd;margin:0.5em 0}.note{color:#555;font-size:0.9em}.warn{color:#a40;font-weight:bold}
 code{background:#f4f4f4;padding:0 3px}"""
 
 
@@ -412,6 +433,9 @@ def case_section(case_dir, figdir, rel):
     parts.append("<h3>Fitted values</h3>")
     parts.append(table(HEADER, value_rows(os.path.basename(os.path.abspath(case_dir)), fits, case_width(case_dir)) + [LETTER_ROW]))
     parts.append(SCALED_NOTE)
+    drift = drift_warning(fits)
+    if drift:
+        parts.append(f'<p class="warn">{html.escape(drift)}</p>')
     parts.append('<p class="note">c_L: longitudinal speed of the triangular spring network, '
                  'd·sqrt(9 k_n / 8 m) (the DEM reference for the letter\'s c*); l = 3D / c_L. '
                  'Model units: length L (this strip\'s width), time 1/ω_p (PHYSICS.md §2); the '

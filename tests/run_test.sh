@@ -60,6 +60,22 @@ check "second run runs no DEM" bash -c "! grep -q 'running the DEM' '$tmp/rerun.
 rm -f "$out/report.html"
 "$gw" report "$out" > /dev/null 2>&1
 check "report DIR exits 0 and writes report.html" test $? -eq 0 -a -s "$out/report.html"
+# The drift warning: in the run's own report and log exactly when its primary fit's c or D
+# drifts beyond |t| = 3, and in the report of a copy whose fit.json says D drifts.
+check "the drift warning is in the report and the log exactly when the fit says so" "$py" -c "
+import json,sys; j=json.load(open('$out/fit/fit.json')); b=j[j['primary']['field']][j['primary']['model']]['block_errors']
+drifts=any(abs(b[q+'_trend_t'] or 0)>3 for q in ('c','D'))
+print('drift t: c %s, D %s' % (b['c_trend_t'], b['D_trend_t']))
+sys.exit(0 if drifts==(' over the run&#x27;s ' in open('$out/report.html').read())==('drifts over the run' in open('$tmp/run.err').read()) else 1)"
+cp -r "$out" "$tmp/drifting"
+"$py" -c "
+import json; f='$tmp/drifting/fit/fit.json'; j=json.load(open(f)); b=j[j['primary']['field']][j['primary']['model']]['block_errors']
+b['c_trend_t']=0.5; b['D_trend_t']=-5.0; b['D_trend_per_period']=-2e-5; json.dump(j, open(f, 'w'))"
+"$gw" run "$case_file" --out "$tmp/drifting" --packing-cache "$cache" --no-report > /dev/null 2> "$tmp/drift.err"
+check "a drifting D is named in the run's log" grep -qF "warning: D drifts over the run (t = -5 over its blocks)" "$tmp/drift.err"
+check "and c, which does not drift, is not" bash -c "! grep -q 'warning: c drifts' '$tmp/drift.err'"
+"$gw" report "$tmp/drifting" > /dev/null 2>&1
+check "a drifting D is named in the report" grep -qF "fit&#x27;s D (by -2e-05 per period, t = -5.0) drifts over the run" "$tmp/drifting/report.html"
 "$gw" report "$tmp" > /dev/null 2> "$tmp/rep.err"
 check "report of a non-run directory exits 2" test $? -eq 2
 check "its message names the directory" grep -q "is not a granwave run" "$tmp/rep.err"
