@@ -241,7 +241,7 @@ int cmd_fit(const FitArgs& args) {
     const std::string bfile = !args.blocks.empty() ? args.blocks
                               : args.no_blocks   ? std::string()
                                                  : gw::blocks_file_for(args.files[0]).string();
-    if (!bfile.empty() && (!args.blocks.empty() || std::filesystem::exists(bfile)) && ok) {
+    if (!bfile.empty() && (!args.blocks.empty() || std::filesystem::exists(bfile)) && ok && f.inversion_ok) {
       const auto blocks = gw::read_profile_blocks_csv(bfile);
       gw::check_blocks_match(blocks, bfile, profiles[0], args.files[0]);
       const auto be = gf::block_errors(profiles[0], blocks, args.files[0], ranges[0].first, ranges[0].second, model);

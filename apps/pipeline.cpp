@@ -221,7 +221,7 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
         const auto f = fit::fit_profile(d, m);
         auto& j = fits[field][std::string(fit::to_string(m))];
         j = fit_json(f, d, ref);
-        if (with_blocks && f.summary.converged) {
+        if (with_blocks && f.summary.converged && f.inversion_ok) {
           const auto prof = read_profile_csv(pfile);
           const auto blocks = read_profile_blocks_csv(bfile);
           check_blocks_match(blocks, bfile.string(), prof, pfile.string());

@@ -401,6 +401,30 @@ TEST(Fit, JackknifeTrendFindsADriftingDiffusivity) {
   EXPECT_GE(found, 8);
 }
 
+// Two of three blocks alike at one height: the fit leaving out the third has a zero error
+// there, which select_points refuses; the jackknife counts it as failed and gives no errors,
+// instead of calling the user's files bad input.
+TEST(Fit, JackknifeWithAnUnfittableLeaveOneOutGivesNoErrors) {
+  auto mb = made_blocks(0.0, 2.2, 7, 1.0, kTwoPi, 3);
+  const std::size_t k = 20;
+  mb.blocks.p[1][k] = mb.blocks.p[0][k];
+  const auto m = mb.blocks.mean_without(3);
+  mb.profile.p = m;
+  double vr = 0, vi = 0;
+  for (const auto& b : mb.blocks.p) {
+    vr += std::norm(b[k].real() - m[k].real());
+    vi += std::norm(b[k].imag() - m[k].imag());
+  }
+  mb.profile.err[k] = {std::sqrt(vr / 6.0), std::sqrt(vi / 6.0)};
+  check_blocks_match(mb.blocks, "blocks", mb.profile, "profile");
+  BlockErrors be;
+  ASSERT_NO_THROW(be = block_errors(mb.profile, mb.blocks, "profile", 0.0, 1.0, Model::two_wave));
+  EXPECT_EQ(be.failed, 1u);
+  EXPECT_TRUE(std::isnan(be.c_err) && std::isnan(be.D_err));
+  EXPECT_EQ(be.block_D.size(), 3u);  // the pseudo-values, with the profile's weights, are there
+  EXPECT_TRUE(std::isfinite(be.block_D[2]));
+}
+
 TEST(Fit, TooFewPointsIsBadInput) {
   Profile p;
   p.set("omega", 1.0);

@@ -501,7 +501,12 @@ BlockErrors block_errors(const Profile& profile, const ProfileBlocks& blocks, co
       }
     }
     pb.p = std::move(p);
-    const auto f = fit_profile(select_points(pb, where, z_min, z_max, model), model);
+    ProfileFit f;
+    try {
+      f = fit_profile(select_points(pb, where, z_min, z_max, model), model);
+    } catch (const InputError&) {  // blocks alike at a height (a zero error): no fit, not bad input
+      f.summary.converged = false;
+    }
     const bool ok = f.summary.converged && f.inversion_ok && std::isfinite(f.c) && std::isfinite(f.D);
     c = ok ? f.c : nan;
     D = ok ? f.D : nan;
