@@ -1,6 +1,9 @@
 #include "fit_json.hpp"
 
 #include <cmath>
+#include <filesystem>
+
+#include "granwave/core/profile.hpp"
 
 namespace granwave::app {
 
@@ -73,6 +76,33 @@ nlohmann::json block_errors_json(const fit::BlockErrors& b, const std::string& f
           {"D_trend_per_period", num(b.D_trend)},
           {"D_trend_err", num(b.D_trend_err)},
           {"D_trend_t", t(b.D_trend, b.D_trend_err)}};
+}
+
+nlohmann::json joint_block_errors_json(const std::vector<std::string>& files, const std::vector<fit::ProfileData>& data,
+                                       fit::Model model, bool d_power, const std::string& d_name) {
+  using nlohmann::json;
+  std::vector<Profile> profiles;
+  std::vector<ProfileBlocks> blocks;
+  std::vector<double> lo, hi;
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    const auto bfile = blocks_file_for(files[i]);
+    if (!std::filesystem::exists(bfile)) return nullptr;
+    profiles.push_back(read_profile_csv(files[i]));
+    blocks.push_back(read_profile_blocks_csv(bfile));
+    check_blocks_match(blocks.back(), bfile.string(), profiles.back(), files[i]);
+    lo.push_back(data[i].z_min);
+    hi.push_back(data[i].z_max);
+  }
+  const auto je = fit::joint_block_errors(profiles, blocks, files, lo, hi, model, d_power);
+  auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  json j{{"method", "delete-one-block jackknife, block b of every profile left out together"},
+         {"blocks", je.blocks},
+         {"failed", je.failed},
+         {"c_err", num(je.c_err)},
+         {d_name + "_err", num(je.D_err)}};
+  if (d_power) j["beta_err"] = num(je.beta_err);
+  if (!je.ok) j["message"] = je.message;
+  return j;
 }
 
 }  // namespace granwave::app

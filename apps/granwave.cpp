@@ -272,6 +272,10 @@ int cmd_fit(const FitArgs& args) {
       out["beta_err"] = jf.beta_err;
       out["beta_err_scaled"] = jf.beta_err_scaled;
     }
+    const auto jb = args.no_blocks || !jf.summary.converged
+                        ? json(nullptr)
+                        : gw::app::joint_block_errors_json(args.files, data, model, args.d_power, "D");
+    if (!jb.is_null()) out["block_errors"] = jb;
     out["residual"] = {{"chi2", jf.summary.chi2}, {"dof", jf.summary.dof}, {"reduced_chi2", jf.summary.reduced_chi2}};
     json each = json::array();
     for (std::size_t i = 0; i < data.size(); ++i) {
@@ -288,6 +292,16 @@ int cmd_fit(const FitArgs& args) {
     if (jf.misfit_scale > 1)
       std::fprintf(stderr, "  errors scaled by sqrt(chi2/dof) = %.3g: c +- %.2g   D +- %.2g\n", jf.misfit_scale,
                    jf.c_err_scaled, jf.D_err_scaled);
+    if (!jb.is_null()) {
+      if (jb.contains("message"))
+        std::fprintf(stderr, "  no jackknife: %s\n", jb["message"].get<std::string>().c_str());
+      else {
+        std::fprintf(stderr, "  jackknife over %zu blocks of each profile: c +- %.2g   D +- %.2g",
+                     jb["blocks"].get<std::size_t>(), jb["c_err"].get<double>(), jb["D_err"].get<double>());
+        if (args.d_power) std::fprintf(stderr, "   beta +- %.2g", jb["beta_err"].get<double>());
+        std::fprintf(stderr, "\n");
+      }
+    }
   }
   out["version"] = gw::version_string();
   if (!args.out.empty()) {

@@ -380,16 +380,22 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     // One joint (c, D) over the cases' E profiles, each with its own amplitudes.
     json st{{"cases", json::array()}, {"version", version_string()}};
     std::vector<fit::ProfileData> data;
+    std::vector<std::string> profiles;
     const auto model = model_of(outcomes[0].c.fit.model);
     for (const auto& o : outcomes) {
       st["cases"].push_back({{"name", o.dir.filename().string()}, {"dir", o.dir.string()}, {"ok", o.ok}});
       data.push_back(fit_points(o.c, o.e_profile, model));
+      profiles.push_back(o.e_profile.string());
     }
     const auto jf = fit::fit_joint(data, model, false);
     st["joint"] = {{"model", std::string(fit::to_string(model))}, {"status", jf.summary.status},
                    {"message", jf.summary.message}, {"c", jf.c}, {"D", jf.D}, {"c_err", jf.c_err},
                    {"D_err", jf.D_err}, {"reduced_chi2", jf.summary.reduced_chi2},
                    {"misfit_scale", jf.misfit_scale}, {"c_err_scaled", jf.c_err_scaled}, {"D_err_scaled", jf.D_err_scaled}};
+    if (jf.summary.converged) {
+      const auto jb = joint_block_errors_json(profiles, data, model, false, "D");
+      if (!jb.is_null()) st["joint"]["block_errors"] = jb;
+    }
     for (std::size_t i = 0; i < jf.q.size(); ++i)
       st["cases"][i]["q_joint"] = {{"re", jf.q[i].real()}, {"im", jf.q[i].imag()}};
     // The letter suggests a frequency-dependent D: the same joint fit with D = D0 omega^beta
@@ -401,6 +407,10 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
                            {"beta_err", jp.beta_err}, {"reduced_chi2", jp.summary.reduced_chi2},
                            {"misfit_scale", jp.misfit_scale}, {"c_err_scaled", jp.c_err_scaled},
                            {"D0_err_scaled", jp.D_err_scaled}, {"beta_err_scaled", jp.beta_err_scaled}};
+    if (jp.summary.converged) {
+      const auto jb = joint_block_errors_json(profiles, data, model, true, "D0");
+      if (!jb.is_null()) st["joint_d_power"]["block_errors"] = jb;
+    }
     fs::create_directories(out);
     write_file_atomic(out / "study.json", st.dump(2) + "\n");
     std::fprintf(stderr, "granwave run: joint %s fit over %zu cases: %s; c = %.5g +- %.2g, D = %.5g +- %.2g\n",

@@ -41,6 +41,13 @@ check "--no-blocks: no jackknife" "$py" -c "import json,sys; sys.exit('block_err
 "$py" "$ex" --out "$tmp/seed2.nc" --c 0.025 --D 0.01 --seed 2 > /dev/null && "$gw" analyse "$tmp/seed2.nc" --out "$tmp/a2" > /dev/null 2>&1
 check_rejects "another run's blocks" "another run's or another field's blocks" \
   "$gw" fit "$tmp/a/profile_E.csv" --blocks "$tmp/a2/profile_E_blocks.csv"
+"$gw" fit "$tmp/a/profile_E.csv" "$tmp/a2/profile_E.csv" --model plane --json > "$tmp/joint.json" 2> "$tmp/joint.err"
+check "a joint fit of two runs has their jackknife, a block of each left out together" "$py" -c "
+import json, sys
+j = json.load(open('$tmp/joint.json')); b = j['block_errors']
+print('joint jackknife: c +- %.2g, D +- %.2g (fit: %.2g, %.2g)' % (b['c_err'], b['D_err'], j['c_err'], j['D_err']))
+sys.exit(0 if b['blocks'] == 8 and b['failed'] == 0 and b['c_err'] > 0 and b['D_err'] > 0 and abs(j['c'] - 0.025) < 4 * b['c_err'] else 1)"
+check "and prints it" grep -q "jackknife over 8 blocks of each profile" "$tmp/joint.err"
 head -n -3 "$tmp/a/profile_E_blocks.csv" > "$tmp/cut_blocks.csv"
 check_rejects "a cut blocks file" "cut_blocks.csv: block = " "$gw" fit "$tmp/a/profile_E.csv" --blocks "$tmp/cut_blocks.csv"
 check_rejects "--blocks with two profiles" "--blocks" "$gw" fit "$tmp/a/profile_E.csv" "$tmp/a/profile_K.csv" --blocks "$tmp/a/profile_E_blocks.csv"

@@ -93,6 +93,10 @@ check "still one packing in the cache" test "$(ls "$cache"/*.gwp | wc -l)" -eq 1
 check "study.json holds a converged joint fit over both cases" "$py" -c "
 import json,sys; s=json.load(open('$tmp/study_out/study.json'))
 sys.exit(0 if len(s['cases'])==2 and s['joint']['status']=='converged' and s['joint']['c']>0 else 1)"
+check "study.json: both joint fits carry their jackknife over the cases' blocks" "$py" -c "
+import json,sys; s=json.load(open('$tmp/study_out/study.json')); a=s['joint']['block_errors']; b=s['joint_d_power'].get('block_errors')
+print('joint jackknife:', a, b)
+sys.exit(0 if a['blocks']>=3 and a['c_err']>0 and a['D_err']>0 and (s['joint_d_power']['status']!='converged' or (b is not None and b['D0_err']>0 and b['beta_err']>0)) else 1)"
 check "the study report has the per-case figure" test -s "$tmp/study_out/figures/fig4_cases.png" -a -s "$tmp/study_out/report.html"
 
 # A given packing (--packing): run.json records it with its ν, and its pressure and contacts

@@ -425,6 +425,51 @@ TEST(Fit, JackknifeWithAnUnfittableLeaveOneOutGivesNoErrors) {
   EXPECT_TRUE(std::isfinite(be.block_D[2]));
 }
 
+// The joint fit's jackknife (block b of every profile out together): two profiles at omega =
+// 1 and 1.5 with fig3's anisotropic block noise; its errors of c and D, and of beta with
+// D = D0 omega^beta (beta = 0 here), cover the truth at the nominal rate. Profiles with
+// different block counts get none, and say why.
+TEST(Fit, JointJackknifeErrorsCoverTheTruth) {
+  int covered_c = 0, covered_D = 0, covered_beta = 0;
+  const int trials = 200;
+  for (int t = 0; t < trials; ++t) {
+    std::vector<Profile> profiles;
+    std::vector<ProfileBlocks> blocks;
+    std::vector<ProfileData> data;
+    std::vector<double> lo, hi;
+    for (const double omega : {1.0, 1.5}) {
+      auto mb = made_blocks(0.0, 2.2, 5000 + 2 * static_cast<std::uint64_t>(t) + (omega > 1 ? 1 : 0), omega);
+      data.push_back(select_points(mb.profile, "p", 0.0, 1.0, Model::two_wave));
+      lo.push_back(data.back().z_min);
+      hi.push_back(data.back().z_max);
+      profiles.push_back(std::move(mb.profile));
+      blocks.push_back(std::move(mb.blocks));
+    }
+    const std::vector<std::string> where{"a", "b"};
+    const auto jf = fit_joint(data, Model::two_wave, false);
+    ASSERT_TRUE(jf.summary.converged) << jf.summary.message;
+    const auto je = joint_block_errors(profiles, blocks, where, lo, hi, Model::two_wave, false);
+    ASSERT_TRUE(je.ok) << je.message;
+    ASSERT_EQ(je.blocks, 8u);
+    covered_c += std::abs(jf.c - 0.025) <= je.c_err;
+    covered_D += std::abs(jf.D - 0.01) <= je.D_err;
+    const auto jp = fit_joint(data, Model::two_wave, true);
+    ASSERT_TRUE(jp.summary.converged) << jp.summary.message;
+    const auto jq = joint_block_errors(profiles, blocks, where, lo, hi, Model::two_wave, true);
+    ASSERT_TRUE(jq.ok) << jq.message;
+    covered_beta += std::abs(jp.beta) <= jq.beta_err;
+  }
+  expect_honest_coverage(covered_c, covered_D);
+  EXPECT_GE(covered_beta, 120);
+  EXPECT_LE(covered_beta, 152);
+  // Other block counts: no joint jackknife, and the reason.
+  auto a = made_blocks(0.0, 2.2, 1), b = made_blocks(0.0, 2.2, 2, 1.5, kTwoPi, 4);
+  const auto je = joint_block_errors({a.profile, b.profile}, {a.blocks, b.blocks}, {"a.csv", "b.csv"}, {0.0, 0.0},
+                                     {1.0, 1.0}, Model::two_wave, false);
+  EXPECT_FALSE(je.ok);
+  EXPECT_NE(je.message.find("b.csv has 4 blocks, a.csv 8"), std::string::npos) << je.message;
+}
+
 TEST(Fit, TooFewPointsIsBadInput) {
   Profile p;
   p.set("omega", 1.0);

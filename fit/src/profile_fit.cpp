@@ -474,6 +474,40 @@ void trend(const std::vector<double>& x, const std::vector<double>& y, double& s
   for (std::size_t i = 0; i < xs.size(); ++i) rss += std::pow(ys[i] - my - slope * (xs[i] - mx), 2);
   err = std::sqrt(rss / (n - 2.0) / sxx);
 }
+
+// `profile` without block b: P the other blocks' period-weighted mean and, for a weighted
+// profile, errors as analyse makes them from those blocks alone (their spread about that mean
+// over sqrt(n (n - 1))), so that a leave-one-out fit redoes the whole estimate, weights
+// included (with the full profile's weights held fixed, the jackknife missed the weights' own
+// scatter: 55 % coverage where 65 % is due). b >= B: the profile as it is.
+Profile leave_out(const Profile& profile, const ProfileBlocks& blocks, std::size_t b) {
+  const std::size_t B = blocks.blocks();
+  if (b >= B) return profile;
+  Profile pb = profile;
+  pb.p = blocks.mean_without(b);
+  if (profile.has_errors()) {
+    const double n = static_cast<double>(B - 1);
+    for (std::size_t j = 0; j < pb.p.size(); ++j) {
+      double vr = 0, vi = 0;
+      for (std::size_t o = 0; o < B; ++o) {
+        if (o == b) continue;
+        vr += std::norm(blocks.p[o][j].real() - pb.p[j].real());
+        vi += std::norm(blocks.p[o][j].imag() - pb.p[j].imag());
+      }
+      pb.err[j] = {std::sqrt(vr / (n * (n - 1.0))), std::sqrt(vi / (n * (n - 1.0)))};
+    }
+  }
+  return pb;
+}
+
+// The jackknife standard error of the values t (NaN if any is).
+double jackknife_error(const std::vector<double>& t) {
+  const auto B = static_cast<double>(t.size());
+  double m = 0, v = 0;
+  for (const double x : t) m += x / B;
+  for (const double x : t) v += (x - m) * (x - m);
+  return std::sqrt(v * (B - 1.0) / B);
+}
 }  // namespace
 
 BlockErrors block_errors(const Profile& profile, const ProfileBlocks& blocks, const std::string& where, double z_min,
@@ -482,25 +516,8 @@ BlockErrors block_errors(const Profile& profile, const ProfileBlocks& blocks, co
   BlockErrors be;
   const std::size_t B = blocks.blocks();
   be.blocks = B;
-  // A profile of blocks' P and, for a weighted profile, errors as analyse makes them from
-  // those blocks alone (the spread about their mean over sqrt(n (n - 1))): the leave-one-out
-  // fits redo the whole estimate, weights included (with the full profile's weights held
-  // fixed, the jackknife missed the weights' own scatter: 55 % coverage where 65 % is due).
-  auto fit_of = [&](std::vector<cplx> p, std::size_t left_out, double& c, double& D, cplx& q) {
-    Profile pb = profile;
-    if (profile.has_errors() && left_out < B) {
-      const double n = static_cast<double>(B - 1);
-      for (std::size_t j = 0; j < p.size(); ++j) {
-        double vr = 0, vi = 0;
-        for (std::size_t b = 0; b < B; ++b) {
-          if (b == left_out) continue;
-          vr += std::norm(blocks.p[b][j].real() - p[j].real());
-          vi += std::norm(blocks.p[b][j].imag() - p[j].imag());
-        }
-        pb.err[j] = {std::sqrt(vr / (n * (n - 1.0))), std::sqrt(vi / (n * (n - 1.0)))};
-      }
-    }
-    pb.p = std::move(p);
+  // Fits of `pb`; (c, D, q) NaN where there is none.
+  auto fit_of = [&](const Profile& pb, double& c, double& D, cplx& q) {
     ProfileFit f;
     try {
       f = fit_profile(select_points(pb, where, z_min, z_max, model), model);
@@ -516,11 +533,10 @@ BlockErrors block_errors(const Profile& profile, const ProfileBlocks& blocks, co
   std::vector<double> jc(B), jD(B), jqr(B), jqi(B);
   double c_all = nan, D_all = nan;
   cplx q;
-  const bool all_ok = fit_of(profile.p, B, c_all, D_all, q);  // the profile's own fit
+  const bool all_ok = fit_of(profile, c_all, D_all, q);  // the profile's own fit
   double period = 0;
   for (std::size_t b = 0; b < B; ++b) {
-    const auto without = blocks.mean_without(b);
-    if (!fit_of(without, b, jc[b], jD[b], q)) ++be.failed;
+    if (!fit_of(leave_out(profile, blocks, b), jc[b], jD[b], q)) ++be.failed;
     jqr[b] = q.real();
     jqi[b] = q.imag();
     // Block b's own estimate, linearised: the pseudo-value B theta - (B - 1) theta_(b), with
@@ -529,7 +545,9 @@ BlockErrors block_errors(const Profile& profile, const ProfileBlocks& blocks, co
     // of one block alone is B times noisier, its D through -omega / Im q^2 skewed: a line
     // through such fits gave trend errors 10 % too small for D).
     double cw = nan, Dw = nan;
-    fit_of(without, B, cw, Dw, q);
+    Profile fixed = profile;
+    fixed.p = blocks.mean_without(b);
+    fit_of(fixed, cw, Dw, q);
     const double Bd = static_cast<double>(B);
     be.block_c.push_back(all_ok ? Bd * c_all - (Bd - 1.0) * cw : nan);
     be.block_D.push_back(all_ok ? Bd * D_all - (Bd - 1.0) * Dw : nan);
@@ -537,11 +555,7 @@ BlockErrors block_errors(const Profile& profile, const ProfileBlocks& blocks, co
     period += blocks.periods[b];
   }
   auto jackknife = [&](const std::vector<double>& t) {
-    if (be.failed > 0 || (profile.has_errors() && B < 3)) return nan;  // (no errors from one block)
-    double m = 0, v = 0;
-    for (const double x : t) m += x / static_cast<double>(B);
-    for (const double x : t) v += (x - m) * (x - m);
-    return std::sqrt(v * static_cast<double>(B - 1) / static_cast<double>(B));
+    return be.failed > 0 || (profile.has_errors() && B < 3) ? nan : jackknife_error(t);  // (no errors from one block)
   };
   be.c_err = jackknife(jc);
   be.D_err = jackknife(jD);
@@ -550,6 +564,50 @@ BlockErrors block_errors(const Profile& profile, const ProfileBlocks& blocks, co
   trend(be.block_period, be.block_c, be.c_trend, be.c_trend_err);
   trend(be.block_period, be.block_D, be.D_trend, be.D_trend_err);
   return be;
+}
+
+JointBlockErrors joint_block_errors(const std::vector<Profile>& profiles, const std::vector<ProfileBlocks>& blocks,
+                                    const std::vector<std::string>& where, const std::vector<double>& z_min,
+                                    const std::vector<double>& z_max, Model model, bool d_power) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  JointBlockErrors je;
+  const std::size_t B = blocks.empty() ? 0 : blocks.front().blocks();
+  for (std::size_t i = 0; i < blocks.size(); ++i)
+    if (blocks[i].blocks() != B) {
+      je.message = where[i] + " has " + std::to_string(blocks[i].blocks()) + " blocks, " + where[0] + " " +
+                   std::to_string(B) + ": the joint jackknife leaves one block of each out together";
+      return je;
+    }
+  if (B < 3) {
+    je.message = "fewer than 3 blocks";
+    return je;
+  }
+  je.blocks = B;
+  std::vector<double> jc, jD, jb;
+  for (std::size_t b = 0; b < B; ++b) {
+    std::vector<ProfileData> data;
+    JointFit jf;
+    try {
+      for (std::size_t i = 0; i < profiles.size(); ++i)
+        data.push_back(select_points(leave_out(profiles[i], blocks[i], b), where[i], z_min[i], z_max[i], model));
+      jf = fit_joint(data, model, d_power);
+    } catch (const InputError&) {  // a zero error where blocks are alike: no fit
+      jf.summary.converged = false;
+    }
+    if (!jf.summary.converged) {
+      ++je.failed;
+      continue;
+    }
+    jc.push_back(jf.c);
+    jD.push_back(jf.D);
+    jb.push_back(jf.beta);
+  }
+  je.ok = je.failed == 0;
+  if (!je.ok) je.message = std::to_string(je.failed) + " of " + std::to_string(B) + " leave-one-out joint fits failed";
+  je.c_err = je.ok ? jackknife_error(jc) : nan;
+  je.D_err = je.ok ? jackknife_error(jD) : nan;
+  je.beta_err = je.ok && d_power ? jackknife_error(jb) : nan;
+  return je;
 }
 
 }  // namespace granwave::fit

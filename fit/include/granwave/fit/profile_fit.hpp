@@ -110,6 +110,21 @@ struct JointFit {
 
 JointFit fit_joint(const std::vector<ProfileData>& data, Model model, bool d_power);
 
+// The jackknife of a joint fit: profile i's blocks (profiles[i], blocks[i], each pair matching)
+// leave block b out together, each leave-one-out profile with its errors from its remaining
+// blocks, and the joint fit is redone; (B - 1)/B sum_b (theta_b - mean)^2 as for one profile.
+// The runs are independent, so which blocks go together does not matter, but every profile
+// needs the same number B. Points as select_points(profiles[i], where[i], z_min[i], z_max[i]).
+struct JointBlockErrors {
+  bool ok = false;
+  std::string message;  // why there are none, where !ok
+  std::size_t blocks = 0, failed = 0;
+  double c_err = 0, D_err = 0, beta_err = 0;  // beta_err: with d_power only
+};
+JointBlockErrors joint_block_errors(const std::vector<Profile>& profiles, const std::vector<ProfileBlocks>& blocks,
+                                    const std::vector<std::string>& where, const std::vector<double>& z_min,
+                                    const std::vector<double>& z_max, Model model, bool d_power);
+
 // The projected residual (2N: weighted Re rows, then Im rows) and its Jacobian with respect to
 // (Re q, Im q) at a given q; for tests and diagnostics.
 void projected_residual(const ProfileData& data, Model model, cplx q, std::vector<double>& r,
