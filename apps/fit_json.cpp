@@ -51,6 +51,12 @@ nlohmann::json fit_json(const fit::ProfileFit& f, const fit::ProfileData& d, con
   return j;
 }
 
+ProfileBlocks read_matching_blocks(const std::string& file, const Profile& profile, const std::string& profile_file) {
+  auto blocks = read_profile_blocks_csv(file);
+  check_blocks_match(blocks, file, profile, profile_file);
+  return blocks;
+}
+
 nlohmann::json block_errors_json(const fit::BlockErrors& b, const std::string& file) {
   using nlohmann::json;
   auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
@@ -88,8 +94,7 @@ nlohmann::json joint_block_errors_json(const std::vector<std::string>& files, co
     const auto bfile = blocks_file_for(files[i]);
     if (!std::filesystem::exists(bfile)) return nullptr;
     profiles.push_back(read_profile_csv(files[i]));
-    blocks.push_back(read_profile_blocks_csv(bfile));
-    check_blocks_match(blocks.back(), bfile.string(), profiles.back(), files[i]);
+    blocks.push_back(read_matching_blocks(bfile.string(), profiles.back(), files[i]));
     lo.push_back(data[i].z_min);
     hi.push_back(data[i].z_max);
   }

@@ -3,6 +3,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "granwave/core/profile.hpp"
 #include "granwave/fit/derived.hpp"
 #include "granwave/fit/profile_fit.hpp"
 
@@ -12,6 +13,10 @@ namespace granwave::app {
 // when c_star_material > 0), l.
 nlohmann::json fit_json(const fit::ProfileFit& f, const fit::ProfileData& d, const fit::Reference& ref,
                         double c_star_material = 0);
+
+// The block profiles in `file`, checked to belong to `profile` (read from `profile_file`):
+// InputError naming both otherwise.
+ProfileBlocks read_matching_blocks(const std::string& file, const Profile& profile, const std::string& profile_file);
 
 // The jackknife block errors (fit.json's "block_errors"): c, D and q errors, each block's c
 // and D (pseudo-values), their trends over the run; `file` is the block profiles' file.

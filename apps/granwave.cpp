@@ -190,7 +190,6 @@ int cmd_fit(const FitArgs& args) {
   if (!problems.empty()) throw gw::InputError(problems);
 
   std::vector<gw::Profile> profiles;
-  std::vector<std::pair<double, double>> ranges;
   std::vector<gf::ProfileData> data;
   gf::Reference ref;
   ref.kn = args.kn;
@@ -206,7 +205,6 @@ int cmd_fit(const FitArgs& args) {
     const double lo = args.z_range.empty() ? p.z.front() + margin : args.z_range[0];
     const double hi = args.z_range.empty() ? p.z.back() - margin : args.z_range[1];
     data.push_back(gf::select_points(p, file, lo, hi, model));
-    ranges.emplace_back(lo, hi);
   }
   const double c_star = args.youngs > 0 ? gf::material_speed(ref, args.youngs, args.poisson, args.density) : 0.0;
   json out;
@@ -242,9 +240,8 @@ int cmd_fit(const FitArgs& args) {
                               : args.no_blocks   ? std::string()
                                                  : gw::blocks_file_for(args.files[0]).string();
     if (!bfile.empty() && (!args.blocks.empty() || std::filesystem::exists(bfile)) && ok && f.inversion_ok) {
-      const auto blocks = gw::read_profile_blocks_csv(bfile);
-      gw::check_blocks_match(blocks, bfile, profiles[0], args.files[0]);
-      const auto be = gf::block_errors(profiles[0], blocks, args.files[0], ranges[0].first, ranges[0].second, model);
+      const auto blocks = gw::app::read_matching_blocks(bfile, profiles[0], args.files[0]);
+      const auto be = gf::block_errors(profiles[0], blocks, args.files[0], data[0].z_min, data[0].z_max, model);
       out["block_errors"] = gw::app::block_errors_json(be, bfile);
       std::fprintf(stderr, "  jackknife over %zu blocks: c +- %.2g   D +- %.2g", be.blocks, be.c_err, be.D_err);
       if (be.failed > 0) std::fprintf(stderr, " (%zu leave-one-out fits failed)", be.failed);

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -84,10 +85,12 @@ fit::Reference reference(const Case& c) {
 fit::Model model_of(FitModel m) { return m == FitModel::plane ? fit::Model::plane : fit::Model::two_wave; }
 
 // The points of a profile that enter the fits: z at least wall_margin_d from each wall.
-fit::ProfileData fit_points(const Case& c, const fs::path& file, fit::Model m) {
-  const auto p = read_profile_csv(file);
+fit::ProfileData fit_points(const Case& c, const Profile& p, const fs::path& file, fit::Model m) {
   const double margin = c.fit.wall_margin_d / c.system.width_d;
   return fit::select_points(p, file.string(), p.z.front() + margin, p.z.back() - margin, m);
+}
+fit::ProfileData fit_points(const Case& c, const fs::path& file, fit::Model m) {
+  return fit_points(c, read_profile_csv(file), file, m);
 }
 
 void say(const std::string& name, const std::string& what) {
@@ -215,18 +218,17 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
     for (const std::string field : {"E", "T"}) {
       const auto pfile = an_dir / ("profile_" + field + ".csv");
       const auto bfile = blocks_file_for(pfile);
-      const bool with_blocks = fs::exists(bfile);  // the DEM's analysis writes them
+      const auto prof = read_profile_csv(pfile);
+      // The DEM's analysis writes the blocks beside the profile (the continuum's has none).
+      const auto blocks = fs::exists(bfile) ? std::optional(read_matching_blocks(bfile.string(), prof, pfile.string()))
+                                            : std::nullopt;
       for (const auto m : {fit::Model::plane, fit::Model::two_wave}) {
-        const auto d = fit_points(c, pfile, m);
+        const auto d = fit_points(c, prof, pfile, m);
         const auto f = fit::fit_profile(d, m);
         auto& j = fits[field][std::string(fit::to_string(m))];
         j = fit_json(f, d, ref);
-        if (with_blocks && f.summary.converged && f.inversion_ok) {
-          const auto prof = read_profile_csv(pfile);
-          const auto blocks = read_profile_blocks_csv(bfile);
-          check_blocks_match(blocks, bfile.string(), prof, pfile.string());
-          j["block_errors"] = block_errors_json(fit::block_errors(prof, blocks, pfile.string(), d.z_min, d.z_max, m), bfile.string());
-        }
+        if (blocks && f.summary.converged && f.inversion_ok)
+          j["block_errors"] = block_errors_json(fit::block_errors(prof, *blocks, pfile.string(), d.z_min, d.z_max, m), bfile.string());
       }
       const auto& pl = fits[field]["plane"]["residual"];
       const auto& tw = fits[field]["two-wave"]["residual"];

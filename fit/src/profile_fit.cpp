@@ -536,7 +536,8 @@ BlockErrors block_errors(const Profile& profile, const ProfileBlocks& blocks, co
   const bool all_ok = fit_of(profile, c_all, D_all, q);  // the profile's own fit
   double period = 0;
   for (std::size_t b = 0; b < B; ++b) {
-    if (!fit_of(leave_out(profile, blocks, b), jc[b], jD[b], q)) ++be.failed;
+    const Profile without = leave_out(profile, blocks, b);
+    if (!fit_of(without, jc[b], jD[b], q)) ++be.failed;
     jqr[b] = q.real();
     jqi[b] = q.imag();
     // Block b's own estimate, linearised: the pseudo-value B theta - (B - 1) theta_(b), with
@@ -545,8 +546,8 @@ BlockErrors block_errors(const Profile& profile, const ProfileBlocks& blocks, co
     // of one block alone is B times noisier, its D through -omega / Im q^2 skewed: a line
     // through such fits gave trend errors 10 % too small for D).
     double cw = nan, Dw = nan;
-    Profile fixed = profile;
-    fixed.p = blocks.mean_without(b);
+    Profile fixed = without;
+    fixed.err = profile.err;
     fit_of(fixed, cw, Dw, q);
     const double Bd = static_cast<double>(B);
     be.block_c.push_back(all_ok ? Bd * c_all - (Bd - 1.0) * cw : nan);
