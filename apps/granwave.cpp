@@ -1,5 +1,5 @@
 // The one `granwave` command. Subcommands parse their options, call the libraries, and turn
-// errors into exit codes: 0 success, 1 the run failed, 2 bad input (INTERFACE.md).
+// errors into exit codes: 0 success, 1 the run failed, 2 bad input (docs/cli.md).
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
@@ -37,7 +37,7 @@ namespace {
 constexpr int kExitFailed = 1;
 constexpr int kExitBadInput = 2;
 
-// Runs a subcommand and turns its errors into the exit codes of INTERFACE.md.
+// Runs a subcommand and turns its errors into the exit codes of docs/cli.md.
 template <class F>
 int with_exit_codes(F&& f) {
   try {
@@ -200,7 +200,7 @@ int cmd_fit(const FitArgs& args) {
     if (p.get("diameter_mm")) ref.diameter_mm = p.number("diameter_mm", file);
     if (p.get("reference_frequency_hz")) ref.reference_frequency_hz = p.number("reference_frequency_hz", file);
     if (p.get("kn")) ref.kn = p.number("kn", file);
-    // Default z-range: leave out 5 d next to each wall (PHYSICS.md §8).
+    // Default z-range: leave out 5 d next to each wall (docs/physics.md §8).
     const double margin = 5.0 / ref.width_d;
     const double lo = args.z_range.empty() ? p.z.front() + margin : args.z_range[0];
     const double hi = args.z_range.empty() ? p.z.back() - margin : args.z_range[1];

@@ -1,4 +1,4 @@
-// `granwave run` and `granwave report`: the paired case end to end (PHYSICS.md §1, §9).
+// `granwave run` and `granwave report`: the paired case end to end (docs/physics.md §1, §9).
 //
 // One case, in OUT:
 //   case.resolved.toml   the case as run

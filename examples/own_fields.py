@@ -4,7 +4,7 @@
 granwave's analysis and fit do not need granwave's DEM: any code's particle output, coarse-
 grained on cells and averaged over time windows, can be written as a fields file and
 analysed (docs/fit.md, "Fields from your own simulation"). This module is that writer, and
-the coarse-graining granwave's DEM uses (PHYSICS.md section 5), in numpy and netCDF4 (the
+the coarse-graining granwave's DEM uses (docs/physics.md §5), in numpy and netCDF4 (the
 Debian packages python3-numpy and python3-netcdf4):
 
     from own_fields import cell_means, window_mean, write_fields
@@ -108,7 +108,7 @@ def contacts(x, z, radius, width):
 
 
 def elastic_energy(x, z, radius, kn, width):
-    """Each disk's elastic energy e_i = sum_j (1/2)(1/2) kn overlap_ij^2 (PHYSICS.md section 5:
+    """Each disk's elastic energy e_i = sum_j (1/2)(1/2) kn overlap_ij^2 (docs/physics.md §5:
     half of each contact's spring to each of its disks), x, z and radius in d, kn in m g/d.
     A wall disk holds its walls' halves, as in granwave's snapshots; coarse-graining leaves
     wall disks out (granwave's fields average the mobile disks only)."""
@@ -256,7 +256,7 @@ def write_fields(path, x, z, t0, t1, fields, omega, mode, windows_per_period, di
 
 
 def read_profile(path):
-    """A profile CSV as `granwave analyse` and `granwave continuum` write it (INTERFACE.md: lines
+    """A profile CSV as `granwave analyse` and `granwave continuum` write it (docs/cli.md: lines
     `# key = value`, a header row, then columns z,re,im,re_err,im_err, the errors empty for a
     noise-free source). Returns (the header as a dict of strings, an array (nz, 5) with NaN for
     an empty error)."""

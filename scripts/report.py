@@ -4,7 +4,7 @@ case) or study directory (several cases, study.json). Run by `granwave report DI
 last stage of `granwave run`; needs Debian's python3-matplotlib, python3-numpy and
 python3-netcdf4. Exit codes: 0 written, 2 not a readable run directory, 1 anything else.
 
-Figures (PHYSICS.md section 9):
+Figures (docs/physics.md §9):
   fig1_packing.png   the packing soon after the drive starts, disks coloured by |F| / <|F|>
   fig2_energy.png    the elastic-energy field at four phases of one period (its fluctuation
                      about the period mean, where the wave is)
@@ -438,7 +438,7 @@ def case_section(case_dir, figdir, rel):
         parts.append(f'<p class="warn">{html.escape(drift)}</p>')
     parts.append('<p class="note">c_L: longitudinal speed of the triangular spring network, '
                  'd·sqrt(9 k_n / 8 m) (the DEM reference for the letter\'s c*); l = 3D / c_L. '
-                 'Model units: length L (this strip\'s width), time 1/ω_p (PHYSICS.md §2); the '
+                 'Model units: length L (this strip\'s width), time 1/ω_p (docs/physics.md §2); the '
                  '"at L = 250 d" columns restate c and D with the letter\'s L (c ∝ 1/L, D ∝ 1/L²). '
                  'Errors are statistical (block errors through the fit); a χ²/dof well above 1 '
                  'says the model does not describe the profile within them.</p>')

@@ -45,11 +45,11 @@ TEST(CaseReader, EmptyFileGivesDocumentedDefaults) {
   EXPECT_EQ(c.sampling.windows_per_period, 16);
   EXPECT_EQ(c.continuum.top_boundary, TopBoundary::dirichlet);
   const auto d = derive(c);
-  EXPECT_NEAR(d.gap_d, 139.7, 0.05);  // PHYSICS.md §4
+  EXPECT_NEAR(d.gap_d, 139.7, 0.05);  // docs/physics.md §4
   EXPECT_NEAR(d.omega, 1.0, 1e-15);
   EXPECT_NEAR(d.k, 2 * 3.14159265358979323846, 1e-15);
   EXPECT_EQ(d.mode, 1);
-  // At 6 mm one 30 Hz period is 1.35 tau (PHYSICS.md §2).
+  // At 6 mm one 30 Hz period is 1.35 tau (docs/physics.md §2).
   EXPECT_NEAR(2 * 3.14159265358979323846 / d.omega_tau, 1.35, 0.005);
 }
 

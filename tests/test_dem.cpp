@@ -138,7 +138,7 @@ PhaseSweep collide_over_phases(DampingMode mode, double speed, bool wall, double
 }  // namespace
 
 TEST(DemContact, DampingCoefficientsOfTheLetter) {
-  // PHYSICS.md §3: textbook gamma_n = 5.996 / tau for the mean pair (mbar = 1/2), 74.78 / tau
+  // docs/physics.md §3: textbook gamma_n = 5.996 / tau for the mean pair (mbar = 1/2), 74.78 / tau
   // for a wall contact (mbar = 1); clipped restitution with textbook damping 0.902 and 0.25;
   // clipped calibration puts the wall gamma_n near 155 / tau.
   const double w_pair = std::sqrt(4000 / 0.5), w_wall = std::sqrt(4000.0);
@@ -445,7 +445,7 @@ TEST(DemDeterminism, OneThreadEnginesSideBySideInAnOuterRegionGiveTheirOwnResult
   }
 }
 
-// The field sampler's window means against their definition (measure.hpp, PHYSICS.md §5),
+// The field sampler's window means against their definition (measure.hpp, docs/physics.md §5),
 // computed here from the pairs and disks alone: per sample and cell, the means over the
 // cell's mobile disks of e_i = sum_j k_n delta_ij^2 / 4, the kinetic energy and |F| sums, the
 // variance of e_i, and (1/A_cell) sum_i sum_j r_ij (x) F_ij / 2; per window, the mean over the

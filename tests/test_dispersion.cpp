@@ -14,7 +14,7 @@ constexpr double kTwoPi = 6.283185307179586;
 // Round-off of a few operations on numbers of order 40: well below the 1e-12 the issue asks.
 constexpr double kRoundOff = 1e-12;
 
-// PHYSICS.md §7 in polar form: |q^2| = sqrt(X^2 + (omega/D)^2), phi = atan2(-omega/D, X),
+// docs/physics.md §7 in polar form: |q^2| = sqrt(X^2 + (omega/D)^2), phi = atan2(-omega/D, X),
 // q = -sqrt(|q^2|) e^{i phi / 2}.
 cplx polar_form(double omega, double k, double c, double D) {
   const double X = (omega / c) * (omega / c) - k * k;
@@ -29,7 +29,7 @@ TEST(Dispersion, ReferenceCaseMatchesPolarFormAndPublishedDigits) {
   const auto p = polar_form(1.0, kTwoPi, 0.025, 0.01);
   EXPECT_NEAR(q.real(), p.real(), kRoundOff * std::abs(p));
   EXPECT_NEAR(q.imag(), p.imag(), kRoundOff * std::abs(p));
-  // PHYSICS.md: q = -39.52 + 1.265i, z-wavelength 39.7 d, decay length 198 d (L = 250 d).
+  // docs/physics.md §7: q = -39.52 + 1.265i, z-wavelength 39.7 d, decay length 198 d (L = 250 d).
   EXPECT_NEAR(q.real(), -39.52, 0.005);
   EXPECT_NEAR(q.imag(), 1.265, 0.0005);
   const auto d = dispersion(1.0, kTwoPi, 0.025, 0.01);

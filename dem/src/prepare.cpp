@@ -1,4 +1,4 @@
-// Preparation (PHYSICS.md §4): disks on a jittered square lattice with random vacancies at low
+// Preparation (docs/physics.md §4): disks on a jittered square lattice with random vacancies at low
 // density, the top wall moving down at a constant slow speed until the target volume fraction,
 // then relaxation with both walls fixed until the kinetic energy per disk is below a threshold.
 #include <algorithm>

@@ -1,5 +1,5 @@
 // Plane waves of the damped wave equation  lap E - E_tt / c^2 - E_t / D = 0  (model units,
-// PHYSICS.md §7). With E = E0 e^{i omega t} e^{i k x} e^{i q z}:
+// docs/physics.md §7). With E = E0 e^{i omega t} e^{i k x} e^{i q z}:
 //   q^2 = X - i omega / D,   X = (omega / c)^2 - k^2.
 // The physical root is q = -sqrt(q^2) (principal complex square root): Re q <= 0, so phase
 // moves away from the driven wall at z = 0, and Im q > 0, so the wave decays with z. The
@@ -26,7 +26,7 @@ struct Dispersion {
 };
 Dispersion dispersion(double omega, double k, double c, double D);
 
-// Inversion of one measured q (PHYSICS.md §7): c = omega / sqrt(Re(q^2) + k^2),
+// Inversion of one measured q (docs/physics.md §7): c = omega / sqrt(Re(q^2) + k^2),
 // D = -omega / Im(q^2). Requires Re(q^2) + k^2 > 0 and Im(q^2) < 0; otherwise `ok` is false
 // and `message` says which condition failed.
 struct Inversion {

@@ -1,4 +1,4 @@
-// Exact single-mode solutions in the strip 0 <= z <= h (PHYSICS.md §7). The steady state
+// Exact single-mode solutions in the strip 0 <= z <= h (docs/physics.md §7). The steady state
 // driven as E(x, 0, t) = sin(kx) Re[P0 e^{i omega t}] is E = sin(kx) Re[P(z) e^{i omega t}],
 //   P(z) = a e^{iqz} + b e^{-iqz},   a + b = P0,
 // with, at the top z = h:

@@ -1,5 +1,5 @@
 // Numerical solutions of the damped wave equation in the strip x in [0, 1) (periodic),
-// z in [0, h] (PHYSICS.md §7), driven at z = 0 by E = A sin(kx) sin(omega t).
+// z in [0, h] (docs/physics.md §7), driven at z = 0 by E = A sin(kx) sin(omega t).
 //
 // Both solvers use the same second-order finite differences on a PETSc DMDA of
 // nx x (nz + 1) nodes (x_i = i/nx, z_j = j h/nz), with the top condition at z = h:

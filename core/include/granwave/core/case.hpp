@@ -78,7 +78,7 @@ struct ContactOptions {
   double wall_en = 0.1;        // restitution of any contact with a wall disk
   double wall_mu = 0.9;        // friction of any contact with a wall disk
   double wall_gt_over_gn = 0.5;
-  NormalDamping damping = NormalDamping::clipped;  // PHYSICS.md §3
+  NormalDamping damping = NormalDamping::clipped;  // docs/physics.md §3
 };
 
 struct DemOptions {

@@ -1,4 +1,4 @@
-// Space-time fields in NetCDF-4 (INTERFACE.md "fields.nc"): dimensions (time, z, x), one
+// Space-time fields in NetCDF-4 (docs/cli.md, "fields.nc"): dimensions (time, z, x), one
 // variable per field, each sample the mean over one time window (CF cell_methods
 // "time: mean", bounds in time_bnds). Coordinates are in model units: z in L from the driven
 // wall's inner envelope, x in L, time in 1/omega_p. The DEM and the continuum solver write

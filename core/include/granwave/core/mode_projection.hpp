@@ -1,4 +1,4 @@
-// The phase-locked projection of a sampled field onto the drive mode (PHYSICS.md §6).
+// The phase-locked projection of a sampled field onto the drive mode (docs/physics.md §6).
 //
 // A field f(x, z, t) = sin(k x) Re[P(z) e^{i omega t}] is sampled as window means: each
 // sample is the mean over [t_c - dt/2, t_c + dt/2], which turns Re[P e^{i omega t_c}] into

@@ -1,4 +1,4 @@
-// Dominant-mode profiles P(z) and their CSV format (INTERFACE.md "profile_<field>.csv"):
+// Dominant-mode profiles P(z) and their CSV format (docs/cli.md, "profile_<field>.csv"):
 //   # key = value          header lines; at least omega, k, field, source
 //   z,re,im,re_err,im_err  column row; z in L from the driven wall's inner envelope
 //   ...                    one row per height; the error columns may be empty

@@ -1,4 +1,4 @@
-// The one place where physical and model units meet (PHYSICS.md §2).
+// The one place where physical and model units meet (docs/physics.md §2).
 //
 // DEM units:       length d (mean diameter), mass m (a disk of diameter d), time tau = sqrt(d/g).
 // Model units:     length L (strip width), time 1/omega_p with omega_p = 2 pi f_p.

@@ -1,4 +1,4 @@
-// The contact law of the letter's packing (PHYSICS.md §3), as a stateless function of the
+// The contact law of the letter's packing (docs/physics.md §3), as a stateless function of the
 // contact geometry and coefficients derived once from validated inputs.
 //
 // Disks i, j: n = (r_i - r_j)/|r_i - r_j|, t = (-n_z, n_x), overlap delta = R_i + R_j - |r_ij|.

@@ -1,5 +1,5 @@
 // The DEM engine: state, neighbour lists, contact forces and velocity-Verlet integration of
-// polydisperse disks between two rough walls of attached disks, periodic in x (PHYSICS.md §3-4).
+// polydisperse disks between two rough walls of attached disks, periodic in x (docs/physics.md §3-4).
 //
 // State is structure-of-arrays in *slot* order: at every neighbour rebuild the particles are
 // counting-sorted by cell (ties by particle id), so neighbours sit close in memory; `id[slot]`

@@ -1,4 +1,4 @@
-// Measurement: per-particle quantities -> cells -> time windows (PHYSICS.md §5). Reads the
+// Measurement: per-particle quantities -> cells -> time windows (docs/physics.md §5). Reads the
 // engine's state and its per-disk contact sums (Engine::contact_sums); the engine knows
 // nothing of it.
 //

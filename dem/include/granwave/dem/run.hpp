@@ -1,5 +1,5 @@
 // `granwave prepare` and `granwave dem`: a case file -> a packing, and a packing -> the driven
-// run's fields.nc, snapshots and dem.json (PHYSICS.md §4-5).
+// run's fields.nc, snapshots and dem.json (docs/physics.md §4-5).
 #pragma once
 
 #include <filesystem>

@@ -1,4 +1,4 @@
-// fields.nc -> dominant-mode profiles and the space-time power spectrum (PHYSICS.md §6).
+// fields.nc -> dominant-mode profiles and the space-time power spectrum (docs/physics.md §6).
 //
 // For every field (time, z, x) in the file: drop the transient periods, x-transform each row
 // (FFTW), phase-lock the drive mode at omega over the remaining whole periods (core's

@@ -1,4 +1,4 @@
-// Quantities the letter derives from c and D (PHYSICS.md §8), in model units unless noted.
+// Quantities the letter derives from c and D (docs/physics.md §8), in model units unless noted.
 #pragma once
 
 namespace granwave::fit {

@@ -1,5 +1,5 @@
 // Fitting dominant-mode profiles P(z) with plane waves of the damped wave equation
-// (PHYSICS.md §8).
+// (docs/physics.md §8).
 //
 //   plane     P(z) = a e^{iqz}
 //   two-wave  P(z) = a e^{iqz} + b e^{-iqz}      (a reflection from the top wall)
@@ -72,8 +72,8 @@ struct ProfileFit {
 
 ProfileFit fit_profile(const ProfileData& data, Model model);
 
-// Block errors of a profile fit (PHYSICS.md §6: the block standard error "of everything
-// derived from" P): the delete-one-block jackknife over the block profiles behind the
+// Block errors of a profile fit (docs/physics.md §6: whatever is derived from P gets a block
+// error): the delete-one-block jackknife over the block profiles behind the
 // profile's errors. Profile b leaves block b out (the other blocks' period-weighted mean, its
 // errors made from those blocks as analyse makes them) and is fitted on the same points; the
 // jackknife variance of theta is (B - 1)/B sum_b (theta_b - mean)^2. It needs no assumption
