@@ -1,4 +1,4 @@
-// The engine's team of threads (dem/src/team.cpp, team() in dem/src/kernels.hpp): each member
+// The engine's team of threads (dem/src/team.cpp, team() in dem/src/team.hpp): each member
 // of a section runs once, on its own thread, and sees everything written before the section;
 // where the engine's own team cannot take a section (nested, inside an OpenMP region, busy with
 // another caller's, more threads than CPUs) an OpenMP team runs it instead.
@@ -14,7 +14,7 @@
 #include <thread>
 #include <vector>
 
-#include "kernels.hpp"
+#include "team.hpp"
 
 namespace {
 

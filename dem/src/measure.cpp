@@ -7,7 +7,8 @@
 #include <sstream>
 
 #include "granwave/core/atomic_file.hpp"
-#include "kernels.hpp"
+#include "simd.hpp"
+#include "team.hpp"
 
 namespace granwave::dem {
 
@@ -64,13 +65,11 @@ struct BinDisks {
 
 // Adds, in slot order, each disk whose cell lies in [c0, c1) to its cell's sums, passing over
 // the blocks of slots that hold no such disk (a thread's rows of cells lie in about its own
-// share of the slots, which are ordered by the neighbour grid's rows: the scan of the other
-// threads' slots had been a loop of its own per disk). A cell's sums stay in two vector
+// share of the slots, which are ordered by the neighbour grid's rows). A cell's sums stay in two vector
 // registers while consecutive disks fall in it (2.8 in a row in the letter's packing: slots
 // run along x within each neighbour-list row, which straddles two rows of cells) and go to
 // memory when the cell changes: the same additions in the same order as adding each disk to
-// the sums in memory, with fewer of the store-to-load round trips that chained them (bench/NOTES
-// step 67). Cloned: in the lambda's baseline build g++ kept the two vectors (two SSE halves
+// the sums in memory, with fewer of the store-to-load round trips that chained them. Cloned: in the lambda's baseline build g++ kept the two vectors (two SSE halves
 // each) on the stack, and it was slower than the scalar sums.
 GW_CLONES void bin_disks(const BinDisks& b, std::int64_t c0, std::int64_t c1) {
   const std::int32_t* __restrict cell = b.cell;
@@ -153,9 +152,8 @@ void FieldSampler::sample(const Engine& en) {
     barrier.wait(static_cast<unsigned>(m.T));
     // Cells by rows to threads: each thread adds, in slot order, the disks whose cell it owns,
     // so every cell's sums run in one order whatever the thread count and whatever the split.
-    // The rows split as the engine splits the disks, by the threads' measured speeds (split
-    // equally, the two threads' binning had differed by 2x on the same number of disks;
-    // bench/NOTES step 69).
+    // The rows split as the engine splits the disks, by the threads' measured speeds (the two
+    // cores of a shared machine can differ).
     std::size_t r0 = 0, r1 = 0;
     en.thread_range(true, nz_, m.t, m.T, r0, r1);
     const auto c0 = static_cast<std::int64_t>(r0 * nx_), c1 = static_cast<std::int64_t>(r1 * nx_);
@@ -223,8 +221,8 @@ void write_snapshot_vtk(const std::string& file, const Engine& en) {
       fmean += cs.f[i];
     }
   fmean = m ? fmean / static_cast<double>(m) : 1.0;
-  // Binary (big-endian doubles, exact): the ASCII file had cost ~0.16 s per 40,000-disk
-  // snapshot in number formatting, ~300 two-thread steps, while the other thread waited.
+  // Binary (big-endian doubles, exact): formatting ASCII numbers costs hundreds of steps per
+  // 40,000-disk snapshot, while the other thread waits.
   std::string out;
   out.reserve(en.n * 15 * sizeof(double) + 1024);
   std::ostringstream head;

@@ -24,8 +24,7 @@ Case packing_case(const Case& c) {
   p.dem.steps_per_collision = c.dem.steps_per_collision;
   // The preparation's own skin: its compression starts from loose packings, where a wider
   // skin lists many more pairs; the driven run's dense packing has hardly any pair between
-  // its contacts and its second shell, and a wider skin there mostly saves rebuilds
-  // (bench/NOTES step 88).
+  // its contacts and its second shell, and a wider skin there mostly saves rebuilds.
   p.dem.skin_d = c.preparation.skin_d;
   return p;
 }

@@ -195,9 +195,9 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
   }
   const double wall = std::chrono::duration<double>(clock::now() - t0).count();
   frames_out.close();
-  // The final state and what the summary needs of the engine; then the engine goes: writing
-  // fields.nc (netCDF's and HDF5's buffers) beside it had been the driven stage's peak, ~10 MB
-  // over the loop's (bench/NOTES.md, "Memory").
+  // The final state and what the summary needs of the engine; then the engine goes, so that
+  // fields.nc (netCDF's and HDF5's buffers) is not written beside it: the stage's peak memory
+  // stays the loop's.
   const Packing final_state = e.packing();  // (written after fields.nc, as before: the two
                                            // appear only when the run is complete)
   const std::size_t n_mobile = e.n_mobile, n_slots = e.n;

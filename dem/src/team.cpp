@@ -1,8 +1,7 @@
-// The engine's own team of threads (kernels.hpp, team()): workers that stay between parallel
+// The engine's own team of threads (team.hpp, team()): workers that stay between parallel
 // sections and wait for the next by spinning, so that starting and ending a section makes no
 // system call. libgomp's regions make a futex system call at each start and end (a wake, even
-// when no thread sleeps), ~1.2 us each on the development VM, where a system call is a
-// paravirtualised kernel entry (bench/NOTES step 84).
+// when no thread sleeps), which on a virtual machine is a costly kernel entry.
 #include <omp.h>
 #include <sched.h>
 
@@ -14,7 +13,8 @@
 #include <thread>
 #include <vector>
 
-#include "kernels.hpp"
+#include "simd.hpp"
+#include "team.hpp"
 
 namespace granwave::dem {
 namespace {
@@ -102,8 +102,8 @@ class Pool {
     }
   }
 
-  // ~4,000 pauses are ~90 us on the development VM: longer than the gaps between a run's
-  // sections, so a worker does not leave its spin between steps.
+  // Long enough a spin (tens of microseconds) to span the gaps between a run's sections, so
+  // that a worker does not leave its spin between steps.
   static constexpr unsigned kSpins = 4096;
   static constexpr unsigned kYields = 1024;
   const unsigned cpus_ = usable_cpus();

@@ -25,36 +25,9 @@
 #include <vector>
 
 #include "granwave/dem/contact.hpp"
+#include "granwave/dem/packing.hpp"
 
 namespace granwave::dem {
-
-enum Species : std::uint8_t { kMobile = 0, kBottomWall = 1, kTopWall = 2 };
-
-// Minimum image of an x difference in a strip of width L, for |dx| < L (positions in [0, L)):
-// a compare-and-subtract that vectorises (std::round would be a library call per pair).
-inline double min_image(double dx, double L) {
-  return dx > 0.5 * L ? dx - L : (dx < -0.5 * L ? dx + L : dx);
-}
-
-// A packing: every disk, walls included, in DEM units (d, tau). z is wall-normal.
-struct Packing {
-  double width = 250;         // L [d]
-  double z_bot = 0, z_top = 0;  // wall-row centres [d]
-  std::vector<double> x, z, vx, vz, w, radius;
-  std::vector<std::uint8_t> species;
-  // metadata of a prepared packing
-  double volume_fraction = 0, pressure = 0, mean_contacts = 0, kinetic_per_disk = 0;
-  std::int64_t seed = 0;
-  // how the preparation went (0 for a packing from elsewhere): the steps of its compression
-  // and of its relaxation, and its time step [tau]
-  std::int64_t compression_steps = 0, relaxation_steps = 0;
-  double preparation_dt = 0;
-  [[nodiscard]] std::size_t size() const { return x.size(); }
-  [[nodiscard]] std::size_t mobile_count() const;
-  // Free gap between the walls' inner envelopes (wall disks of diameter 1).
-  [[nodiscard]] double gap() const { return z_top - z_bot - 1.0; }
-  [[nodiscard]] double mobile_area() const;
-};
 
 struct EngineParams {
   ContactType disk, wall;       // coefficients of disk-disk and disk-wall contacts
@@ -65,9 +38,8 @@ struct EngineParams {
   // On one thread, from this size of the pair list's contact-sum shares (40 bytes per pair)
   // on, the sampling steps' contact sums are made within the force kernel from a ring of the
   // last pairs' shares, not in a pass of their own over the whole list's: the same bits, and
-  // the whole list's shares no longer push the plain steps' data out of the cache
-  // (bench/NOTES step 59). On the development machine the ring was 5-7 % faster at 40,000
-  // disks (4.7 MB of shares), 2-4 % slower at 10,000 (1.2 MB) and slower on two threads.
+  // the whole list's shares no longer push the plain steps' data out of the cache. Below
+  // it, and on more threads, the pass of its own is the faster.
   double contact_ring_bytes = 2.5e6;
 };
 
@@ -107,7 +79,7 @@ class Engine {
   //             their own afterwards;
   //   sample:   the contact sums and kinetic energies as contacts (all the field sampler
   //             reads), without the full-step velocities and forces (as dynamics): the force
-  //             sums write one stream per disk for them instead of six (bench/NOTES step 71).
+  //             sums write one stream per disk for them instead of six.
   enum class Output { dynamics, state, contacts, sample };
   void step(Output out = Output::state);
   // `steps` steps, the last one writing the state.
@@ -270,7 +242,7 @@ class Engine {
   double max_half_kick_ = 0;             // largest |v_pred - v_{n+1/2}| of the last force sums
   std::vector<double> kick_max2_;        // the same squared, per group of 64 slots (event margins)
   // The force evaluation's split of pairs and of disks over the threads, by shares that follow
-  // each thread's measured speed (the two cores of a shared machine can differ by 30 %); the
+  // each thread's measured speed (the cores of a shared machine can differ); the
   // results do not depend on the split.
   struct Balance {
     std::vector<double> share, seconds;

@@ -1,44 +1,16 @@
-// Helpers of the hot loops (internal to dem/).
+// Threads of the engine and the sampler (internal to dem/): a team that runs one body per
+// thread, a spinning barrier and static splits of a range.
 #pragma once
 
 #include <omp.h>
 
 #include <algorithm>
 #include <atomic>
-#include <thread>
 #include <cstddef>
+#include <thread>
 #include <type_traits>
 
-// The hot loops are compiled three times, for AVX-512 (x86-64-v4: 512-bit vectors, 32 vector
-// and 8 mask registers), for AVX2 + FMA (x86-64-v3) and for the baseline, and the loader picks
-// one for the machine (GNU ifunc). The lanes are independent and nothing is contracted
-// (-ffp-contract=off), so every clone gives the same bits (the v4 and v3 clones' final states
-// compared bitwise, bench/NOTES step 37); every thread runs the same clone in any case. Loops
-// that use it are functions of their own, called from inside a parallel section (team()): the
-// section's body, a lambda (or an OpenMP region's outlined body), would not inherit the clones.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define GW_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#else
-#define GW_CLONES
-#endif
-
 namespace granwave::dem {
-
-// Four doubles as one vector (GNU vector extension: AVX for the x86-64-v3 clone, two SSE
-// halves for the baseline; the lanes are independent, so both give the same bits). It is read
-// over records of four doubles (Engine::PairForce, the sampler's shares), hence may_alias.
-typedef double V4 __attribute__((vector_size(32), __may_alias__));
-typedef long long V4i __attribute__((vector_size(32)));
-
-// The 4 x 4 transpose of rows r0..r3 into out[0..3] (out[k][u] = r_u[k]), in shuffles.
-[[gnu::always_inline]] inline void transpose4(V4 r0, V4 r1, V4 r2, V4 r3, V4* out) {
-  const V4 t0 = __builtin_shuffle(r0, r1, V4i{0, 4, 2, 6}), t1 = __builtin_shuffle(r0, r1, V4i{1, 5, 3, 7});
-  const V4 t2 = __builtin_shuffle(r2, r3, V4i{0, 4, 2, 6}), t3 = __builtin_shuffle(r2, r3, V4i{1, 5, 3, 7});
-  out[0] = __builtin_shuffle(t0, t2, V4i{0, 1, 4, 5});
-  out[1] = __builtin_shuffle(t1, t3, V4i{0, 1, 4, 5});
-  out[2] = __builtin_shuffle(t0, t2, V4i{2, 3, 6, 7});
-  out[3] = __builtin_shuffle(t1, t3, V4i{2, 3, 6, 7});
-}
 
 // A thread of a team: its number t and the team's size T.
 struct Member {
@@ -56,10 +28,8 @@ bool run_on_pool(unsigned threads, TeamFn fn, void* arg);
 // Runs body(Member) on a team of `threads` threads: the engine's own (run_on_pool), or else an
 // OpenMP team (fewer threads if the runtime gives fewer: OMP_THREAD_LIMIT, nesting); for one
 // thread, directly on the calling one. libgomp makes a futex system call at the start and end
-// of every parallel region and at every barrier, even for a team of one, about 1 us each on
-// the development VM: one-thread runs at 10,000 disks were 9-12 % faster without them
-// (bench/NOTES step 60), two-thread ones 2-4 % faster on the engine's own team (step 84). The
-// body must take its thread number and team size from the Member, not from
+// of every parallel region and at every barrier, even for a team of one, which the engine's
+// own team and the direct call avoid. The body must take its thread number and team size from the Member, not from
 // omp_get_thread_num(): called directly from inside someone else's parallel region (engines
 // run side by side), those are that region's, and on the engine's own team there are none.
 template <class F>
@@ -89,13 +59,12 @@ inline void wait_round(unsigned round, unsigned spins) {
 }
 
 // A barrier for the threads of one parallel region that only spins: libgomp's barrier makes a
-// futex system call each time (a wake, even when no thread sleeps): 1.4 us per barrier on the
-// development VM, where a system call is a paravirtualised kernel entry (bench/NOTES step 61).
+// futex system call each time (a wake, even when no thread sleeps), a costly kernel entry on a
+// virtual machine.
 // wait(T) returns once T threads have called it; everything written before it is visible
 // after it. After kSpins rounds of spinning a waiting thread yields its core at each round:
 // with more threads than cores (--threads above the core count, or other jobs) a thread that
-// only spun would hold the core the last one needs (4 threads on this 2-core VM ran 80 times
-// slower so; yielding after 256 rounds, as fast as with libgomp's barriers).
+// only spun would hold the core the last one needs.
 class alignas(64) SpinBarrier {
  public:
   void wait(unsigned threads) {
