@@ -78,7 +78,7 @@ TEST(CaseReader, RangeRulesNameTheBound) {
                  "must be in (0, 0.95]");
   expect_problem("[system]\npolydispersity = 0.5\n", "system.polydispersity", "0.5",
                  "must be in [0, 0.5)");
-  expect_problem("[sampling]\nnx = 2\n", "sampling.nx", "2", "must be >= 4");
+  expect_problem("[sampling]\nnx = 2\n", "sampling.nx", "2", "must be in [4, 4096]");
   expect_problem("[continuum]\ncfl = 1.5\n", "continuum.cfl", "1.5", "must be in (0, 1]");
   expect_problem("[continuum]\nD = nan\n", "continuum.D", "nan", "must be > 0");
   expect_problem("[continuum]\nc = inf\n", "continuum.c", "inf", "must be > 0");
@@ -121,7 +121,7 @@ TEST(CaseReader, StepsPerPeriodMustFitSimpsonWindows) {
 
 TEST(CaseReader, AmplitudeMustBeBelowTheGap) {
   expect_problem("[system]\nparticles = 100\nwidth_d = 10\n[drive]\nwavelength_d = 10\n"
-                 "amplitude_d = 12\n",
+                 "amplitude_d = 12\n[fit]\nwall_margin_d = 1\n",
                  "drive.amplitude_d", "12", "must be below the free gap");
 }
 
@@ -172,4 +172,66 @@ TEST(CaseReader, ShippedCasesAreValid) {
       ++n;
     }
   EXPECT_GE(n, 4);
+}
+
+// Values that pass their own range but would overflow what the runs derive from them are
+// refused when the case is read, naming the key (the DEM's step plan made in doubles).
+TEST(CaseReader, AFrequencyWithoutAFiniteDrivePeriodIsRefused) {
+  expect_problem("[drive]\nfrequency_hz = 1e308\n", "drive.frequency_hz", "1e+308", "no finite drive period");
+}
+
+TEST(CaseReader, AFrequencyNeedingTooManyStepsPerPeriodIsRefused) {
+  expect_problem("[drive]\nfrequency_hz = 1e-300\n", "drive.frequency_hz", "1e-300", "DEM steps per drive period");
+}
+
+TEST(CaseReader, ATimeStepGivingTooManyStepsPerPeriodIsRefused) {
+  expect_problem("[dem]\ndt = 1e-300\n", "dem.dt", "1e-300", "DEM steps per drive period, more than 1e+08");
+}
+
+TEST(CaseReader, ATimeStepAboveATenthOfTheContactTimeIsRefused) {
+  expect_problem("[dem]\ndt = 0.01\n", "dem.dt", "0.01", "t_col / 10");
+}
+
+TEST(CaseReader, ASamplingIntervalThatStretchesTheStepIsRefused) {
+  // At 150 Hz a period is 0.27 tau, 1.4 sampling intervals of dt = 0.003 tau per window: the
+  // window's whole intervals round to one, so the step would grow to 0.0042 tau, above the
+  // t_col / 10 that dt itself respects.
+  expect_problem("[drive]\nfrequency_hz = 150\n[dem]\ndt = 0.003\n", "dem.sample_interval", "4",
+                 "above t_col / 10");
+}
+
+TEST(CaseReader, ARunOfTooManyStepsIsRefused) {
+  expect_problem("[drive]\nperiods = 1000000\nfrequency_hz = 0.001\n", "drive.periods", "1000000",
+                 "DEM steps, more than 1e+12");
+}
+
+TEST(CaseReader, AWavelengthBeyondTheGridIsRefusedBeforeItsModeNumberIsMade) {
+  expect_problem("[drive]\nwavelength_d = 1e-300\n", "drive.wavelength_d", "1e-300", "beyond what sampling.nx or continuum.nx can resolve");
+}
+
+TEST(CaseReader, CountsHaveUpperBounds) {
+  expect_problem("[system]\nparticles = 1000000000000\n", "system.particles", "1000000000000",
+                 "must be in [1, 100000000]");
+  expect_problem("[sampling]\nnx = 1000000000\n", "sampling.nx", "1000000000", "must be in [4, 4096]");
+  expect_problem("[sampling]\nwindows_per_period = 9223372036854775807\n", "sampling.windows_per_period",
+                 "9223372036854775807", "must be in [4, 4096]");
+  expect_problem("[dem]\nsample_interval = 1000000000000000000\n", "dem.sample_interval",
+                 "1000000000000000000", "must be in [1, 1000000]");
+  expect_problem("[continuum]\nheight = 1e300\n", "continuum.height", "1e+300", "must be in [0, 100]");
+}
+
+TEST(CaseReader, AWallMarginLeavingNoInteriorIsRefusedByTheReader) {
+  expect_problem("[fit]\nwall_margin_d = 1000\n", "fit.wall_margin_d", "1000", "the fit needs an interior");
+}
+
+TEST(CaseReader, ADirectoryIsNotACaseFile) {
+  const auto dir = std::filesystem::temp_directory_path() / "granwave_test_dir.toml";
+  std::filesystem::create_directories(dir);
+  try {
+    read_case(dir);
+    ADD_FAILURE() << "a directory was read as a case";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove(dir);
 }

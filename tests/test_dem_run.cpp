@@ -281,7 +281,8 @@ TEST(DemRun, TheEnergyProfileHasTheDrivesPhaseWhereItIsExact) {
     Case c = parse_case(
         "[system]\nparticles = 8\nwidth_d = 8\n[drive]\nwavelength_d = 8\nfrequency_hz = 5\namplitude_d = 0.001\n"
         "periods = 5\ndiscard_periods = 1\n[contact]\nwall_en = 0.9\nwall_mu = 0.1\n[sampling]\nnx = 8\nnz = 5\n"
-        "blocks = 2\n[dem]\ncheckpoint_periods = 0\nsnapshot_period = -1\nsample_interval = " + std::to_string(si) + "\n",
+        "blocks = 2\n[dem]\ncheckpoint_periods = 0\nsnapshot_period = -1\nsample_interval = " + std::to_string(si) +
+            "\n[fit]\nwall_margin_d = 0\n",  // (its gap of 0.87 d leaves no interior at 5 d)
         "pockets.toml");
     const auto dir = fs::temp_directory_path() / ("granwave_dem_pockets_" + std::to_string(si));
     fs::remove_all(dir);

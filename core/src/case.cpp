@@ -81,6 +81,8 @@ std::string node_text(const toml::node& n) {
   std::ostringstream os;
   if (auto s = n.as_string()) {
     os << '"' << s->get() << '"';
+  } else if (auto d = n.as_floating_point()) {
+    os << format_real(d->get());  // the shortest text that reads back (not 300 digits)
   } else {
     n.visit([&](auto&& v) { os << v; });
   }
@@ -103,13 +105,16 @@ Entry real(std::string section, std::string key, Get ref, Range range, std::stri
           [ref](const Case& c) { return format_real(ref(const_cast<Case&>(c))); }};
 }
 
+// A whole number in [lo, hi]. Every count has an upper bound, so that no product the runs make
+// of them (steps, windows, cells, memory) can overflow.
 template <class Get>
-Entry integer(std::string section, std::string key, Get ref, std::int64_t lo, std::string doc) {
+Entry integer(std::string section, std::string key, Get ref, std::int64_t lo, std::int64_t hi, std::string doc) {
   return {std::move(section), std::move(key), std::move(doc),
-          [ref, lo](Case& c, const toml::node& n) -> std::optional<std::string> {
+          [ref, lo, hi](Case& c, const toml::node& n) -> std::optional<std::string> {
             auto i = n.as_integer();
             if (!i) return "must be a whole number";
-            if (i->get() < lo) return "must be >= " + std::to_string(lo);
+            if (i->get() < lo || i->get() > hi)
+              return "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
             ref(c) = i->get();
             return std::nullopt;
           },
@@ -144,7 +149,7 @@ const std::vector<Entry>& schema() {
   static const std::vector<Entry> entries = [] {
     std::vector<Entry> e;
     // [system]
-    e.push_back(integer("system", "particles", GW_REF(system.particles), 1,
+    e.push_back(integer("system", "particles", GW_REF(system.particles), 1, 100000000,
                         "number of mobile disks"));
     e.push_back(real("system", "width_d", GW_REF(system.width_d), positive(),
                      "strip width L, periodic in x [d]"));
@@ -154,7 +159,7 @@ const std::vector<Entry>& schema() {
     e.push_back(real("system", "polydispersity", GW_REF(system.polydispersity),
                      {0.0, 0.5, false, true},
                      "radii uniform in mean*(1 +- polydispersity)"));
-    e.push_back(integer("system", "seed", GW_REF(system.seed), 0, "random seed of the packing"));
+    e.push_back(integer("system", "seed", GW_REF(system.seed), 0, 4000000000, "random seed of the packing"));
     e.push_back(real("system", "diameter_mm", GW_REF(system.diameter_mm), positive(),
                      "physical mean diameter d_phys; sets tau = sqrt(d_phys/g) [mm]"));
     // [drive]
@@ -166,16 +171,16 @@ const std::vector<Entry>& schema() {
                      "drive wavelength lambda [d]; 0 = flat piston (k = 0)"));
     e.push_back(real("drive", "reference_frequency_hz", GW_REF(drive.reference_frequency_hz),
                      positive(), "f_p of the model time unit 1/(2 pi f_p) [Hz]"));
-    e.push_back(integer("drive", "periods", GW_REF(drive.periods), 1,
+    e.push_back(integer("drive", "periods", GW_REF(drive.periods), 1, 1000000,
                         "drive periods of the DEM run"));
-    e.push_back(integer("drive", "discard_periods", GW_REF(drive.discard_periods), 0,
+    e.push_back(integer("drive", "discard_periods", GW_REF(drive.discard_periods), 0, 1000000,
                         "transient periods left out of the analysis"));
     // [sampling]
-    e.push_back(integer("sampling", "nx", GW_REF(sampling.nx), 4, "cells across the strip"));
-    e.push_back(integer("sampling", "nz", GW_REF(sampling.nz), 4, "cells between the walls"));
-    e.push_back(integer("sampling", "windows_per_period", GW_REF(sampling.windows_per_period), 4,
+    e.push_back(integer("sampling", "nx", GW_REF(sampling.nx), 4, 4096, "cells across the strip"));
+    e.push_back(integer("sampling", "nz", GW_REF(sampling.nz), 4, 4096, "cells between the walls"));
+    e.push_back(integer("sampling", "windows_per_period", GW_REF(sampling.windows_per_period), 4, 4096,
                         "averaging windows per drive period"));
-    e.push_back(integer("sampling", "blocks", GW_REF(sampling.blocks), 2,
+    e.push_back(integer("sampling", "blocks", GW_REF(sampling.blocks), 2, 10000,
                         "blocks of whole periods for the standard errors"));
     // [continuum]
     e.push_back(real("continuum", "c", GW_REF(continuum.c), positive(),
@@ -184,10 +189,10 @@ const std::vector<Entry>& schema() {
                      "diffusivity [L^2 omega_p]"));
     e.push_back(real("continuum", "amplitude", GW_REF(continuum.amplitude), positive(),
                      "drive amplitude at z = 0 (linear model: any scale)"));
-    e.push_back(real("continuum", "height", GW_REF(continuum.height), at_least(0.0),
+    e.push_back(real("continuum", "height", GW_REF(continuum.height), {0.0, 100.0, false, false},
                      "strip height [L]; 0 = the DEM strip's expected free gap"));
-    e.push_back(integer("continuum", "nx", GW_REF(continuum.nx), 4, "grid intervals in x"));
-    e.push_back(integer("continuum", "nz", GW_REF(continuum.nz), 4, "grid intervals in z"));
+    e.push_back(integer("continuum", "nx", GW_REF(continuum.nx), 4, 65536, "grid intervals in x"));
+    e.push_back(integer("continuum", "nz", GW_REF(continuum.nz), 4, 65536, "grid intervals in z"));
     e.push_back(choice("continuum", "top_boundary", GW_REF(continuum.top_boundary),
                        std::vector{TopBoundary::dirichlet, TopBoundary::neumann,
                                    TopBoundary::absorbing},
@@ -195,19 +200,19 @@ const std::vector<Entry>& schema() {
     e.push_back(choice("continuum", "method", GW_REF(continuum.method),
                        std::vector{ContinuumMethod::time, ContinuumMethod::frequency},
                        "time-domain (SUNDIALS) or frequency-domain (PETSc KSP) solve"));
-    e.push_back(integer("continuum", "periods", GW_REF(continuum.periods), 1,
+    e.push_back(integer("continuum", "periods", GW_REF(continuum.periods), 1, 100000,
                         "time domain: periods integrated from rest"));
-    e.push_back(integer("continuum", "discard_periods", GW_REF(continuum.discard_periods), 0,
+    e.push_back(integer("continuum", "discard_periods", GW_REF(continuum.discard_periods), 0, 100000,
                         "time domain: transient periods not projected"));
     e.push_back(choice("continuum", "integrator", GW_REF(continuum.integrator),
                        std::vector{Integrator::fixed, Integrator::adaptive},
                        "fixed-step or adaptive order-4 ERK (ARKODE Zonneveld 5-3-4)"));
-    e.push_back(integer("continuum", "steps_per_period", GW_REF(continuum.steps_per_period), 0,
+    e.push_back(integer("continuum", "steps_per_period", GW_REF(continuum.steps_per_period), 0, 100000000,
                         "fixed: steps per period, a multiple of 2*windows_per_period; 0 = auto"));
     e.push_back(real("continuum", "cfl", GW_REF(continuum.cfl), {0.0, 1.0, true, false},
                      "fixed, auto step: fraction of the ERK stability limit"));
     e.push_back(integer("continuum", "samples_per_window", GW_REF(continuum.samples_per_window),
-                        2, "adaptive: Simpson samples per window (even)"));
+                        2, 10000, "adaptive: Simpson samples per window (even)"));
     e.push_back(real("continuum", "rtol", GW_REF(continuum.rtol), {0.0, 1e-2, true, false},
                      "adaptive: relative tolerance"));
     e.push_back(real("continuum", "atol", GW_REF(continuum.atol), positive(),
@@ -237,13 +242,13 @@ const std::vector<Entry>& schema() {
                      "Verlet skin of the driven run [d] (preparation.skin_d: the preparation's)"));
     e.push_back(real("dem", "max_overlap_d", GW_REF(dem.max_overlap_d), {0.0, 1.0, true, false},
                      "sanity guard: a larger overlap stops the run [d]"));
-    e.push_back(integer("dem", "sample_interval", GW_REF(dem.sample_interval), 1,
+    e.push_back(integer("dem", "sample_interval", GW_REF(dem.sample_interval), 1, 1000000,
                         "steps between field samples"));
-    e.push_back(integer("dem", "checkpoint_periods", GW_REF(dem.checkpoint_periods), 0,
+    e.push_back(integer("dem", "checkpoint_periods", GW_REF(dem.checkpoint_periods), 0, 1000000,
                         "drive periods between checkpoints; 0 = none"));
     e.push_back(real("dem", "snapshot_period", GW_REF(dem.snapshot_period), {-1.0, 1e9, false, false},
                      "first particle snapshot, in drive periods after the start; < 0 = none"));
-    e.push_back(integer("dem", "snapshot_every_periods", GW_REF(dem.snapshot_every_periods), 0,
+    e.push_back(integer("dem", "snapshot_every_periods", GW_REF(dem.snapshot_every_periods), 0, 1000000,
                         "further snapshots every N periods; 0 = none"));
     // [preparation]
     e.push_back(real("preparation", "initial_volume_fraction", GW_REF(preparation.initial_volume_fraction),
@@ -268,6 +273,68 @@ const std::vector<Entry>& schema() {
 
 #undef GW_REF
 
+// The driven run's step plan, as the DEM derives it (dem_settings: the shortest textbook
+// contact time of the lightest disks, t_col / steps_per_collision or dem.dt fitted to whole
+// sampling intervals per window), made in doubles so that no value of the case can overflow
+// the integers derived from it, nor give a step that is not a step. Limits: a period of at
+// most kMaxStepsPerPeriod steps and a run of at most kMaxRunSteps.
+constexpr double kMaxStepsPerPeriod = 1e8, kMaxRunSteps = 1e12;
+void plan_checks(const Case& c, const std::string& src, std::vector<Problem>& problems) {
+  const auto g = [](double v) {  // a derived number, to four digits
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.4g", v);
+    return std::string(buf);
+  };
+  const Units u(c.system.diameter_mm, c.system.width_d, c.drive.reference_frequency_hz);
+  const double omega_tau = u.omega_dem(c.drive.frequency_hz);
+  const double period = 2.0 * kPi / omega_tau;
+  if (!std::isfinite(omega_tau) || !std::isfinite(period) || !(period > 0.0)) {
+    problems.push_back({src, "drive.frequency_hz", format_real(c.drive.frequency_hz),
+                        "gives no finite drive period in DEM units (omega tau = " + g(omega_tau) +
+                            " with system.diameter_mm = " + format_real(c.system.diameter_mm) + ")"});
+    return;
+  }
+  const double rmin = 0.5 * (1.0 - c.system.polydispersity), mmin = 4.0 * rmin * rmin;
+  auto t_col = [&](double e, double mbar) {  // textbook: pi / (omega_0 sqrt(1 - zeta^2))
+    const double l = std::log(e), zeta = -l / std::sqrt(kPi * kPi + l * l);
+    return kPi / std::sqrt(1.0 - zeta * zeta) / std::sqrt(c.contact.kn / mbar);
+  };
+  const double t_min = std::min(t_col(c.contact.en, 0.5 * mmin), t_col(c.contact.wall_en, mmin));
+  const auto W = static_cast<double>(c.sampling.windows_per_period);
+  const auto si = static_cast<double>(c.dem.sample_interval);
+  const bool given = c.dem.dt > 0.0;
+  if (given && c.dem.dt > t_min / 10.0) {
+    problems.push_back({src, "dem.dt", format_real(c.dem.dt),
+                        "must be <= t_col / 10 = " + g(t_min / 10.0) +
+                            " tau for a stable, resolved contact (0 picks t_col / dem.steps_per_collision)"});
+    return;
+  }
+  const double per_window =
+      given ? std::max(si, std::round(period / (c.dem.dt * W) / si) * si)
+            : std::ceil(period / (t_min / c.dem.steps_per_collision * W) / si) * si;
+  const double per_period = per_window * W, dt = period / per_period;
+  const std::string plan = " (drive.frequency_hz = " + format_real(c.drive.frequency_hz) +
+                           ", sampling.windows_per_period = " + std::to_string(c.sampling.windows_per_period) +
+                           ", dem.sample_interval = " + std::to_string(c.dem.sample_interval) +
+                           (given ? ", dem.dt = " + format_real(c.dem.dt) : "") + ")";
+  const std::string key = given ? "dem.dt" : "drive.frequency_hz";
+  const std::string value = given ? format_real(c.dem.dt) : format_real(c.drive.frequency_hz);
+  if (!std::isfinite(per_period) || per_period > kMaxStepsPerPeriod) {
+    problems.push_back({src, key, value,
+                        "gives " + g(per_period) + " DEM steps per drive period, more than " +
+                            g(kMaxStepsPerPeriod) + plan});
+    return;
+  }
+  if (!(dt > 0.0) || dt > t_min / 10.0)
+    problems.push_back({src, "dem.sample_interval", std::to_string(c.dem.sample_interval),
+                        "gives a time step of " + g(dt) + " tau, above t_col / 10 = " +
+                            g(t_min / 10.0) + " tau: a window must hold several samples" + plan});
+  const double run = per_period * static_cast<double>(c.drive.periods);
+  if (run > kMaxRunSteps)
+    problems.push_back({src, "drive.periods", std::to_string(c.drive.periods),
+                        "gives " + g(run) + " DEM steps, more than " + g(kMaxRunSteps) + plan});
+}
+
 void cross_checks(const Case& c, const std::string& src, std::vector<Problem>& problems) {
   const auto& d = c.drive;
   if (d.discard_periods >= d.periods)
@@ -276,7 +343,12 @@ void cross_checks(const Case& c, const std::string& src, std::vector<Problem>& p
                             " (at least one period must remain for the analysis)"});
   if (d.wavelength_d > 0.0) {
     const double m = c.system.width_d / d.wavelength_d;
-    if (std::abs(m - std::round(m)) > 1e-9 * std::max(1.0, m) || std::round(m) < 1.0)
+    // (m beyond both grids' Nyquist index is refused before any integer is made of it)
+    if (!(m <= 0.5 * static_cast<double>(std::max(c.sampling.nx, c.continuum.nx))))
+      problems.push_back({src, "drive.wavelength_d", format_real(d.wavelength_d),
+                          "gives width_d / wavelength_d = " + format_real(m) +
+                              ", beyond what sampling.nx or continuum.nx can resolve"});
+    else if (std::abs(m - std::round(m)) > 1e-9 * std::max(1.0, m) || std::round(m) < 1.0)
       problems.push_back({src, "drive.wavelength_d", format_real(d.wavelength_d),
                           "width_d / wavelength_d must be a whole number >= 1 (the strip is "
                           "periodic in x; width_d = " + format_real(c.system.width_d) + ")"});
@@ -298,14 +370,21 @@ void cross_checks(const Case& c, const std::string& src, std::vector<Problem>& p
   if (k.samples_per_window % 2 != 0)
     problems.push_back({src, "continuum.samples_per_window", std::to_string(k.samples_per_window),
                         "must be even (Simpson's rule)"});
-  if (d.wavelength_d > 0.0 && 2 * std::llround(c.system.width_d / d.wavelength_d) >= k.nx)
+  if (d.wavelength_d > 0.0 &&
+      c.system.width_d / d.wavelength_d <= 0.5 * static_cast<double>(std::max(c.sampling.nx, k.nx)) &&
+      2.0 * std::round(c.system.width_d / d.wavelength_d) >= static_cast<double>(k.nx))
     problems.push_back({src, "continuum.nx", std::to_string(k.nx),
                         "must exceed 2 * width_d / wavelength_d to resolve the drive mode"});
+  if (problems.empty()) plan_checks(c, src, problems);
   if (problems.empty()) {
     const auto der = derive(c);
     if (d.amplitude_d >= der.gap_d)
       problems.push_back({src, "drive.amplitude_d", format_real(d.amplitude_d),
                           "must be below the free gap " + format_real(der.gap_d) + " d"});
+    if (2.0 * c.fit.wall_margin_d >= der.gap_d)
+      problems.push_back({src, "fit.wall_margin_d", format_real(c.fit.wall_margin_d),
+                          "must be below half the free gap " + format_real(der.gap_d) +
+                              " d (the fit needs an interior)"});
   }
 }
 
@@ -377,6 +456,9 @@ Case parse_case(std::string_view text, const std::string& source) {
 }
 
 Case read_case(const std::filesystem::path& file) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(file, ec))
+    throw InputError({{file.string(), "", "", "is a directory, not a case file"}});
   std::ifstream in(file, std::ios::binary);
   if (!in) throw InputError({{file.string(), "", "", "cannot open the case file"}});
   std::ostringstream ss;
