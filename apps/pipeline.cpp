@@ -2,7 +2,12 @@
 #include "pipeline.hpp"
 
 #include <omp.h>
+#include <spawn.h>
+#include <unistd.h>
 #include <sys/wait.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <algorithm>
 #include <chrono>
@@ -313,8 +318,17 @@ int report_script_status(const fs::path& dir) {
   if (script.empty() || !fs::exists(script))
     throw RunError("the report script (report.py) was not found; set GRANWAVE_REPORT_SCRIPT to its path");
   if (!fs::exists("/usr/bin/python3")) throw RunError("/usr/bin/python3 is missing (apt-get install python3-matplotlib)");
-  const std::string cmd = "/usr/bin/python3 '" + script.string() + "' '" + dir.string() + "'";
-  const int st = std::system(cmd.c_str());
+  // Started with an argument vector, no shell: a path is one argument whatever it holds.
+  const std::string python = "/usr/bin/python3", s = script.string(), d = dir.string();
+  std::vector<char*> argv{const_cast<char*>(python.c_str()), const_cast<char*>(s.c_str()),
+                          const_cast<char*>(d.c_str()), nullptr};
+  pid_t pid = 0;
+  if (const int e = posix_spawn(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ); e != 0)
+    throw RunError("could not start " + python + ": " + std::strerror(e));
+  int st = 0;
+  while (waitpid(pid, &st, 0) < 0)
+    if (errno != EINTR) throw RunError(std::string("waiting for the report script: ") + std::strerror(errno));
+  if (WIFSIGNALED(st)) return 128 + WTERMSIG(st);
   return WIFEXITED(st) ? WEXITSTATUS(st) : 1;
 }
 
@@ -336,7 +350,7 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     if (fs::is_directory(in)) {
       std::vector<fs::path> found;
       for (const auto& e : fs::directory_iterator(in))
-        if (e.path().extension() == ".toml") found.push_back(e.path());
+        if (e.path().extension() == ".toml" && e.is_regular_file()) found.push_back(e.path());
       std::sort(found.begin(), found.end());
       if (found.empty()) throw InputError({{in.string(), "", "", "holds no case files (*.toml)"}});
       files.insert(files.end(), found.begin(), found.end());
@@ -353,11 +367,7 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     std::vector<Problem> problems;
     for (const auto& f : files) {
       try {
-        const auto& c = cases.emplace_back(read_case(f));
-        const double gap = derive(c).gap_d;
-        if (2 * c.fit.wall_margin_d >= gap)
-          problems.push_back({c.source, "fit.wall_margin_d", format_number(c.fit.wall_margin_d),
-                              "must be below half the free gap " + format_number(gap) + " d (the fit needs an interior)"});
+        cases.emplace_back(read_case(f));
       } catch (const InputError& e) {
         problems.insert(problems.end(), e.problems().begin(), e.problems().end());
       }

@@ -103,4 +103,29 @@ check "prepare --resume without a checkpoint exits 2" test $? -eq 2
 check "its message names the checkpoint" grep -q "prep-none/prepare.checkpoint: no checkpoint to resume from" "$tmp/e"
 check "and it writes nothing" test ! -e "$tmp/prep-none"
 
+# The report script is started with an argument vector, no shell: a folder whose name would
+# close a quote and run a command is one argument, and a failing script is a failure.
+hostile="$tmp/x'; touch $tmp/INJECTED; echo ' é"
+mkdir -p "$hostile"
+echo '{}' > "$hostile/run.json"
+cat > "$tmp/argv_report.py" <<'PY'
+import sys
+open(sys.argv[1] + "/argv.txt", "w").write(sys.argv[1])
+PY
+GRANWAVE_REPORT_SCRIPT="$tmp/argv_report.py" "$gw" report "$hostile" > /dev/null 2>&1
+check "report into a hostile folder name exits 0" test $? -eq 0
+check "no shell ran the name's command" test ! -e "$tmp/INJECTED"
+check "the script got the path as one argument" bash -c "[ \"\$(cat \"\$1/argv.txt\")\" = \"\$1\" ]" _ "$hostile"
+printf 'import sys\nsys.exit(1)\n' > "$tmp/failing_report.py"
+GRANWAVE_REPORT_SCRIPT="$tmp/failing_report.py" "$gw" report "$hostile" > /dev/null 2> "$tmp/e"
+check "a failing report script makes report exit 1" test $? -eq 1
+check "and granwave does not say it wrote the report" bash -c "! grep -q 'wrote' '$tmp/e'"
+
+# A directory whose name ends in .toml is no case file: not as an argument, not in a study folder.
+mkdir -p "$tmp/dir.toml" "$tmp/studydir/b.toml"
+check_rejects "a directory given as a case" "is a directory, not a case file" "$gw" prepare "$tmp/dir.toml" --out "$tmp/dirprep"
+check "and it writes nothing" test ! -e "$tmp/dirprep"
+check_rejects "a study folder holding only a directory b.toml" "holds no case files" "$gw" run "$tmp/studydir" --out "$tmp/dirstudy"
+check "nor does the study" test ! -e "$tmp/dirstudy"
+
 finish
