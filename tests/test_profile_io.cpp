@@ -100,6 +100,22 @@ TEST(ProfileCsv, MalformedInputsNameFileLineAndRule) {
   EXPECT_NE(error_of(f).find("z, re and im are required"), std::string::npos);
 }
 
+// Columns are matched by their names in order (the error columns swapped would be read as each
+// other), and a header key given twice is an error (a second omega would silently win).
+TEST(ProfileCsv, ColumnsAreMatchedByNameAndAHeaderKeyOnce) {
+  auto f = write_text("swapped.csv", "# omega = 1\nz,re,im,im_err,re_err\n0,1,0,0.1,0.2\n");
+  EXPECT_NE(error_of(f).find(f.string() + ":2"), std::string::npos) << error_of(f);
+  EXPECT_NE(error_of(f).find("these names in this order"), std::string::npos);
+  f = write_text("renamed.csv", "# omega = 1\nz,re,imaginary,foo,bar\n0,1,0,0.1,0.2\n");
+  EXPECT_NE(error_of(f).find("these names in this order"), std::string::npos) << error_of(f);
+  f = write_text("twice.csv", "# omega = 1\n# omega = 2\nz,re,im,re_err,im_err\n0,1,0,,\n");
+  EXPECT_NE(error_of(f).find(f.string() + ":2: omega = 2: the header gives this key twice"), std::string::npos)
+      << error_of(f);
+  f = write_text("spaced.csv", "# omega = 1\nz, re, im\n0,1,0\n");
+  EXPECT_EQ(error_of(f), "");
+  EXPECT_EQ(read_profile_csv(f).p.size(), 1u);
+}
+
 TEST(ProfileCsv, MissingHeaderNumberIsAnInputError) {
   const auto f = write_text("nok.csv", "# omega = 1\nz,re,im,re_err,im_err\n0,1,0,,\n");
   const auto q = read_profile_csv(f);

@@ -91,7 +91,12 @@ bool read_csv_rows(std::istream& in, const std::string& where, Profile& header,
     const std::string at = where + ":" + std::to_string(lineno);
     if (t[0] == '#') {
       const auto eq = t.find('=');
-      if (eq != std::string::npos) header.set(trim(t.substr(1, eq - 1)), trim(t.substr(eq + 1)));
+      if (eq != std::string::npos) {
+        const std::string key = trim(t.substr(1, eq - 1));
+        // (a second line would silently override the first: an omega twice doubles c)
+        if (header.get(key)) throw InputError({{at, key, trim(t.substr(eq + 1)), "the header gives this key twice"}});
+        header.set(key, trim(t.substr(eq + 1)));
+      }
       continue;
     }
     if (!columns_seen) {
@@ -144,8 +149,14 @@ Profile read_profile_csv(const std::filesystem::path& file) {
     if (e == 1) prof.err.emplace_back(v[3], v[4]);
   };
   const bool header_seen = read_csv_rows(
-      in, where, prof, [](const std::string& t) { return t.rfind("z,re,im", 0) == 0; },
-      "expected the column row 'z,re,im,re_err,im_err'", row);
+      in, where, prof,
+      [](const std::string& t) {  // columns matched by name, not by prefix or position
+        std::string names;
+        for (const char ch : t)
+          if (ch != ' ' && ch != '\t') names += ch;
+        return names == "z,re,im,re_err,im_err" || names == "z,re,im";
+      },
+      "expected the column row 'z,re,im,re_err,im_err' (or 'z,re,im' without errors), these names in this order", row);
   if (!header_seen) throw InputError({{where, "", "", "no column row 'z,re,im,re_err,im_err'"}});
   if (prof.z.empty()) throw InputError({{where, "", "", "the profile has no data rows"}});
   return prof;
