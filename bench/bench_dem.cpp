@@ -55,9 +55,9 @@ void BM_DrivenStep(benchmark::State& state) {
     }
   }
   state.counters["particle_steps_per_s"] = benchmark::Counter(
-      static_cast<double>(e.n_mobile) * static_cast<double>(steps) * static_cast<double>(state.iterations()),
+      static_cast<double>(e.mobile_count()) * static_cast<double>(steps) * static_cast<double>(state.iterations()),
       benchmark::Counter::kIsRate);
-  state.counters["rebuilds"] = static_cast<double>(e.profile.rebuilds);
+  state.counters["rebuilds"] = static_cast<double>(e.profile().rebuilds);
 }
 
 }  // namespace

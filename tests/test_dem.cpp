@@ -17,6 +17,7 @@
 #include "granwave/core/case.hpp"
 #include "granwave/dem/contact.hpp"
 #include "granwave/dem/engine.hpp"
+#include "engine_probe.hpp"
 #include "granwave/dem/measure.hpp"
 #include "test_packings.hpp"
 
@@ -80,21 +81,21 @@ Collision collide(DampingMode mode, double speed, bool wall, double r1 = 0.5, do
   const auto prm = params(mode);
   Engine e(p, prm);
   // Slots move at neighbour rebuilds: look the two disks up by id each time.
-  const double v_before = e.vx[e.slot(0)] - e.vx[e.slot(1)];
+  const double v_before = e.vx()[e.slot(0)] - e.vx()[e.slot(1)];
   const auto& ct = wall ? prm.wall : prm.disk;
-  const double m1 = e.mass[e.slot(0)], m2 = e.mass[e.slot(1)];
+  const double m1 = e.mass()[e.slot(0)], m2 = e.mass()[e.slot(1)];
   const double mbar = wall ? m1 : m1 * m2 / (m1 + m2);
   double t_start = -1, t_end = -1, prev_f = 0, prev_t = 0;
   bool in_contact = false;
   for (int s = 0; s < 20000; ++s) {
     e.step();
     const std::size_t a = e.slot(0), b = e.slot(1);
-    const double gap = (e.x[b] - e.x[a]) - (r1 + r2);
+    const double gap = (e.x()[b] - e.x()[a]) - (r1 + r2);
     const double delta = -gap;
     // The damping saw the velocity predicted at the step's end, v_{n+1/2} + (dt/2) a_n, which
     // is the full-step velocity to O(dt^2). With i = 0 on the left, n = (x0 - x1)/r = -x, so
     // v_n = -(v0 - v1).
-    const double v0 = e.vx[a], v1 = e.vx[b];
+    const double v0 = e.vx()[a], v1 = e.vx()[b];
     const double vn = -(v0 - v1);
     const double f = ct.kn * delta - ct.eta(mbar) * vn;
     const double ind = mode == DampingMode::clipped ? std::min(delta, f / ct.kn) : delta;
@@ -113,7 +114,7 @@ Collision collide(DampingMode mode, double speed, bool wall, double r1 = 0.5, do
     prev_f = ind;
     prev_t = e.time();
   }
-  return {-(e.vx[e.slot(0)] - e.vx[e.slot(1)]) / v_before, t_end - t_start};
+  return {-(e.vx()[e.slot(0)] - e.vx()[e.slot(1)]) / v_before, t_end - t_start};
 }
 
 // One collision per phase of the first contact within a step (16 phases). Plain velocity
@@ -207,18 +208,18 @@ TEST(DemContact, SlidingDiskSpinsUpAndRolls) {
   auto prm = params(DampingMode::clipped);
   prm.skin = 0.25;
   Engine e(p, prm);
-  const std::size_t disk = e.n - 1;
+  const std::size_t disk = e.size() - 1;
   bool spun_right_way = true;
   for (int s = 0; s < 4000; ++s) {
     e.step();
     e.add_velocity(e.slot(disk), 0.0, -10.0 * prm.dt);  // a steady push onto the floor (10 m g), as gravity would
-    spun_right_way = spun_right_way && e.w[e.slot(disk)] <= 0.0;
+    spun_right_way = spun_right_way && e.w()[e.slot(disk)] <= 0.0;
   }
   const std::size_t d = e.slot(disk);
   EXPECT_TRUE(spun_right_way);
-  EXPECT_LT(e.w[d], -0.5);
-  EXPECT_GT(e.vx[d], 0.3);
-  EXPECT_NEAR(e.vx[d] + 0.5 * e.w[d], 0.0, 0.02 * e.vx[d]);  // rolling: contact point at rest
+  EXPECT_LT(e.w()[d], -0.5);
+  EXPECT_GT(e.vx()[d], 0.3);
+  EXPECT_NEAR(e.vx()[d] + 0.5 * e.w()[d], 0.0, 0.02 * e.vx()[d]);  // rolling: contact point at rest
 }
 
 double energy_drift(double dt, std::uint64_t seed = 3) {
@@ -299,13 +300,13 @@ TEST(DemNeighbours, TheListHoldsEveryTouchingPairAtEveryStep) {
     for (int s = 0; s < 3000; ++s) {
       e.step();
       std::vector<std::pair<std::uint32_t, std::uint32_t>> listed;
-      for (std::size_t q = 0; q < e.pi.size(); ++q) listed.emplace_back(e.pi[q], e.pj[q]);
+      for (std::size_t q = 0; q < e.pair_i().size(); ++q) listed.emplace_back(e.pair_i()[q], e.pair_j()[q]);
       std::sort(listed.begin(), listed.end());
-      for (std::uint32_t i = 0; i < e.n; ++i)
-        for (std::uint32_t j = i + 1; j < e.n; ++j) {
-          if (e.species[i] != kMobile && e.species[j] != kMobile) continue;
-          const double dx = min_image(e.x[i] - e.x[j], e.width()), dz = e.z[i] - e.z[j];
-          const double rs = e.radius[i] + e.radius[j];
+      for (std::uint32_t i = 0; i < e.size(); ++i)
+        for (std::uint32_t j = i + 1; j < e.size(); ++j) {
+          if (e.species()[i] != kMobile && e.species()[j] != kMobile) continue;
+          const double dx = min_image(e.x()[i] - e.x()[j], e.width()), dz = e.z()[i] - e.z()[j];
+          const double rs = e.radius()[i] + e.radius()[j];
           if (dx * dx + dz * dz >= rs * rs) continue;
           ++touching;
           ASSERT_TRUE(std::binary_search(listed.begin(), listed.end(), std::pair{i, j}))
@@ -313,7 +314,7 @@ TEST(DemNeighbours, TheListHoldsEveryTouchingPairAtEveryStep) {
         }
     }
     EXPECT_GT(touching, 3000u);
-    EXPECT_GT(e.profile.rebuilds, 5);
+    EXPECT_GT(e.profile().rebuilds, 5);
   }
 }
 
@@ -359,8 +360,8 @@ TEST(DemDeterminism, AnySplitOfTheForceWorkGivesTheSameState) {
     a.run(400);
     b.run(400);
   }
-  EXPECT_GT(b.profile.contact_events, 0);
-  EXPECT_GT(b.profile.rebuilds, 3);
+  EXPECT_GT(b.profile().contact_events, 0);
+  EXPECT_GT(b.profile().rebuilds, 3);
   ASSERT_TRUE(same_state(a, b));
 }
 
@@ -376,7 +377,7 @@ TEST(DemDeterminism, ASmallerTeamThanAskedGivesTheSameState) {
 #pragma omp single
   b.run(1000);  // its regions get one thread each
   omp_set_max_active_levels(levels);
-  EXPECT_GT(b.profile.rebuilds, 2);
+  EXPECT_GT(b.profile().rebuilds, 2);
   ASSERT_TRUE(same_state(a, b));
 }
 
@@ -397,7 +398,7 @@ TEST(DemDeterminism, StepsWithoutTheFullStepStateChangeNothing) {
   EXPECT_THROW(sampler.sample(b), std::logic_error);
   b.step();
   ASSERT_TRUE(b.full_state());
-  EXPECT_GT(b.profile.rebuilds, 5);
+  EXPECT_GT(b.profile().rebuilds, 5);
   const DynamicState sa = a.state(), sb = b.state();
   EXPECT_EQ(sa.x, sb.x);
   EXPECT_EQ(sa.z, sb.z);
@@ -427,7 +428,7 @@ TEST(DemDeterminism, OneThreadEnginesSideBySideInAnOuterRegionGiveTheirOwnResult
   Engine ref = driven_gas(31, 1);
   std::vector<std::vector<double>> ref_frames;
   run(ref, ref_frames);
-  ASSERT_GT(ref.profile.rebuilds, 2);
+  ASSERT_GT(ref.profile().rebuilds, 2);
   std::vector<Packing> packings(2);
   std::vector<std::vector<std::vector<double>>> frames(2);
 #pragma omp parallel num_threads(2)
@@ -474,13 +475,13 @@ TEST(DemSampler, WindowMeansAreTheirDefinitionFromThePairsAndDisks) {
       // Per disk, from the pairs: e from the overlap, |F| and the stress moment from the
       // step's force record (r_ij = r_i - r_j, F_ij the force on i: the pair's record is the
       // force on its first disk; zero for a pair apart).
-      std::vector<double> ed(e.n, 0.0), fd(e.n, 0.0), xx(e.n, 0.0), xz(e.n, 0.0), zz(e.n, 0.0);
-      for (std::size_t q = 0; q < e.pi.size(); ++q) {
-        const std::uint32_t i = e.pi[q], j = e.pj[q];
+      std::vector<double> ed(e.size(), 0.0), fd(e.size(), 0.0), xx(e.size(), 0.0), xz(e.size(), 0.0), zz(e.size(), 0.0);
+      for (std::size_t q = 0; q < e.pair_i().size(); ++q) {
+        const std::uint32_t i = e.pair_i()[q], j = e.pair_j()[q];
         const double d = std::max(0.0, e.overlap(q));
         touching += d > 0;
-        const double rx = min_image(e.x[i] - e.x[j], W);
-        const double rz = e.z[i] - e.z[j], fx = e.pf[q].fx, fz = e.pf[q].fz;
+        const double rx = min_image(e.x()[i] - e.x()[j], W);
+        const double rz = e.z()[i] - e.z()[j], fx = e.pair_forces()[q].fx, fz = e.pair_forces()[q].fz;
         for (const std::uint32_t a : {i, j}) {  // r_ji (x) F_ji = r_ij (x) F_ij
           ed[a] += 0.25 * e.params().disk.kn * d * d;
           fd[a] += std::hypot(fx, fz);
@@ -490,14 +491,14 @@ TEST(DemSampler, WindowMeansAreTheirDefinitionFromThePairsAndDisks) {
         }
       }
       std::vector<std::vector<double>> sum(8, std::vector<double>(cells, 0.0));
-      for (std::size_t i = 0; i < e.n; ++i) {
-        if (e.species[i] != kMobile) continue;
+      for (std::size_t i = 0; i < e.size(); ++i) {
+        if (e.species()[i] != kMobile) continue;
         const double sx = dnx / W, sz = dnz / (z_hi - z_lo);
-        const auto cx = static_cast<std::size_t>(std::clamp(std::floor(e.x[i] * sx), 0.0, dnx - 1.0));
-        const auto cz = static_cast<std::size_t>(std::clamp(std::floor((e.z[i] - z_lo) * sz), 0.0, dnz - 1.0));
+        const auto cx = static_cast<std::size_t>(std::clamp(std::floor(e.x()[i] * sx), 0.0, dnx - 1.0));
+        const auto cz = static_cast<std::size_t>(std::clamp(std::floor((e.z()[i] - z_lo) * sz), 0.0, dnz - 1.0));
         const std::size_t c = cz * nx + cx;
-        const double m = e.mass[i], r = e.radius[i];
-        const double kin = 0.5 * m * (e.vx[i] * e.vx[i] + e.vz[i] * e.vz[i]) + 0.5 * (0.5 * m * r * r) * e.w[i] * e.w[i];
+        const double m = e.mass()[i], r = e.radius()[i];
+        const double kin = 0.5 * m * (e.vx()[i] * e.vx()[i] + e.vz()[i] * e.vz()[i]) + 0.5 * (0.5 * m * r * r) * e.w()[i] * e.w()[i];
         const double v[8] = {1, ed[i], ed[i] * ed[i], kin, fd[i], xx[i], xz[i], zz[i]};
         for (int k = 0; k < 8; ++k) sum[k][c] += v[k];
       }
@@ -617,7 +618,7 @@ TEST(DemContactSums, MadeInTheForceEvaluationOrAfterwardsTheyAreTheSame) {
   Engine a = driven_gas(19, 2), b = driven_gas(19, 1);
   a.run(500);
   b.run(500);
-  const std::int64_t events0 = a.profile.contact_events;
+  const std::int64_t events0 = a.profile().contact_events;
   std::size_t touching = 0;
   for (int s = 0; s < 600; ++s) {
     a.step(Engine::Output::contacts);
@@ -626,20 +627,20 @@ TEST(DemContactSums, MadeInTheForceEvaluationOrAfterwardsTheyAreTheSame) {
     ASSERT_TRUE(same_contact_sums(ca, cb)) << "step " << s;
     for (const double e : ca.e) touching += e > 0;
   }
-  EXPECT_GT(a.profile.contact_events - events0, 20);
+  EXPECT_GT(a.profile().contact_events - events0, 20);
   EXPECT_GT(touching, 600u * 100u);
   // And they are what their definition gives, pair by pair, at the last step.
   const Engine::ContactSums& cs = a.contact_sums();
-  std::vector<double> e(a.n, 0.0), f(a.n, 0.0);
-  for (std::size_t q = 0; q < a.pi.size(); ++q) {
+  std::vector<double> e(a.size(), 0.0), f(a.size(), 0.0);
+  for (std::size_t q = 0; q < a.pair_i().size(); ++q) {
     const double d = a.overlap(q);
-    const double fm = std::hypot(a.pf[q].fx, a.pf[q].fz);
-    for (const std::uint32_t i : {a.pi[q], a.pj[q]}) {
+    const double fm = std::hypot(a.pair_forces()[q].fx, a.pair_forces()[q].fz);
+    for (const std::uint32_t i : {a.pair_i()[q], a.pair_j()[q]}) {
       e[i] += 0.25 * a.params().disk.kn * d * d;
       f[i] += fm;
     }
   }
-  for (std::size_t i = 0; i < a.n; ++i) {
+  for (std::size_t i = 0; i < a.size(); ++i) {
     EXPECT_NEAR(cs.e[i], e[i], 1e-12 * (1 + e[i]));
     EXPECT_NEAR(cs.f[i], f[i], 1e-12 * (1 + f[i]));
   }
@@ -663,10 +664,10 @@ TEST(DemContactSums, ASampleWithoutTheFullStepStateReadsTheSame) {
         e->set_wall_motion(gas_drive(0.3));
         e->run(300);
       }
-      ASSERT_EQ(a.contact_ring() > 0, ring_bytes == 0.0);
+      ASSERT_EQ(EngineProbe::contact_ring(a) > 0, ring_bytes == 0.0);
       const double z_lo = a.z_bot() + 0.5, z_hi = a.z_top() - 0.5;
       FieldSampler sa(6, 5, a.width(), z_lo, z_hi), sb(6, 5, b.width(), z_lo, z_hi);
-      const std::int64_t rebuilds0 = a.profile.rebuilds, events0 = a.profile.contact_events;
+      const std::int64_t rebuilds0 = a.profile().rebuilds, events0 = a.profile().contact_events;
       double moving = 0;
       for (int s = 1; s <= 400; ++s) {
         if (s % 4 != 0) {
@@ -679,13 +680,13 @@ TEST(DemContactSums, ASampleWithoutTheFullStepStateReadsTheSame) {
         ASSERT_FALSE(a.full_state());
         ASSERT_TRUE(same_contact_sums(a.contact_sums(), b.contact_sums())) << "step " << s;
         const std::vector<double>&ka = a.kinetic_energies(), &kb = b.kinetic_energies();
-        ASSERT_EQ(ka.size(), b.n);
-        for (std::size_t i = 0; i < b.n; ++i) {
-          const double want = 0.5 * b.mass[i] * (b.vx[i] * b.vx[i] + b.vz[i] * b.vz[i]) +
-                              0.25 * b.mass[i] * b.radius[i] * b.radius[i] * b.w[i] * b.w[i];
+        ASSERT_EQ(ka.size(), b.size());
+        for (std::size_t i = 0; i < b.size(); ++i) {
+          const double want = 0.5 * b.mass()[i] * (b.vx()[i] * b.vx()[i] + b.vz()[i] * b.vz()[i]) +
+                              0.25 * b.mass()[i] * b.radius()[i] * b.radius()[i] * b.w()[i] * b.w()[i];
           ASSERT_EQ(ka[i], want) << "slot " << i << ", step " << s << ", " << threads << " thread(s)";
           ASSERT_EQ(kb[i], want) << "slot " << i << ", step " << s;
-          if (b.species[i] == kMobile) moving += want;
+          if (b.species()[i] == kMobile) moving += want;
         }
         sa.sample(a);
         sb.sample(b);
@@ -701,8 +702,8 @@ TEST(DemContactSums, ASampleWithoutTheFullStepStateReadsTheSame) {
       sb.finish_window(fb);
       EXPECT_EQ(fa, fb);
       EXPECT_GT(moving, 0.0);
-      EXPECT_GT(a.profile.rebuilds - rebuilds0, 2);
-      EXPECT_GT(a.profile.contact_events - events0, 5);
+      EXPECT_GT(a.profile().rebuilds - rebuilds0, 2);
+      EXPECT_GT(a.profile().contact_events - events0, 5);
       a.step();
       b.step();
       EXPECT_TRUE(same_state(a, b));
@@ -744,9 +745,9 @@ TEST(DemSnapshot, BinaryVtkHoldsTheStateExactly) {
   EXPECT_EQ(line().rfind("granwave DEM snapshot t = ", 0), 0u);
   EXPECT_EQ(line(), "BINARY");
   EXPECT_EQ(line(), "DATASET POLYDATA");
-  EXPECT_EQ(line(), "POINTS " + std::to_string(e.n) + " double");
-  const std::vector<double> pts = values(3 * e.n);
-  EXPECT_EQ(line(), "POINT_DATA " + std::to_string(e.n));
+  EXPECT_EQ(line(), "POINTS " + std::to_string(e.size()) + " double");
+  const std::vector<double> pts = values(3 * e.size());
+  EXPECT_EQ(line(), "POINT_DATA " + std::to_string(e.size()));
   std::map<std::string, std::vector<double>> scalars;
   std::vector<double> vel;
   while (pos < data.size()) {
@@ -755,26 +756,26 @@ TEST(DemSnapshot, BinaryVtkHoldsTheStateExactly) {
       const std::string name = l.substr(8, l.find(' ', 8) - 8);
       EXPECT_EQ(l, "SCALARS " + name + " double 1");
       EXPECT_EQ(line(), "LOOKUP_TABLE default");
-      scalars[name] = values(e.n);
+      scalars[name] = values(e.size());
     } else {
       EXPECT_EQ(l, "VECTORS velocity double");
-      vel = values(3 * e.n);
+      vel = values(3 * e.size());
     }
   }
   const Engine::ContactSums& cs = e.contact_sums();
   const std::vector<double>& ke = e.kinetic_energies();
   ASSERT_EQ(scalars.size(), 8u);
-  ASSERT_EQ(vel.size(), 3 * e.n);
+  ASSERT_EQ(vel.size(), 3 * e.size());
   double touching = 0;
-  for (std::size_t i = 0; i < e.n; ++i) {
-    ASSERT_EQ(pts[3 * i], e.x[i]) << i;
-    ASSERT_EQ(pts[3 * i + 1], e.z[i]) << i;
-    ASSERT_EQ(vel[3 * i], e.vx[i]) << i;
-    ASSERT_EQ(vel[3 * i + 1], e.vz[i]) << i;
-    ASSERT_EQ(scalars["spin"][i], e.w[i]) << i;
-    ASSERT_EQ(scalars["radius"][i], e.radius[i]) << i;
-    ASSERT_EQ(scalars["id"][i], static_cast<double>(e.id[i])) << i;
-    ASSERT_EQ(scalars["species"][i], static_cast<double>(e.species[i])) << i;
+  for (std::size_t i = 0; i < e.size(); ++i) {
+    ASSERT_EQ(pts[3 * i], e.x()[i]) << i;
+    ASSERT_EQ(pts[3 * i + 1], e.z()[i]) << i;
+    ASSERT_EQ(vel[3 * i], e.vx()[i]) << i;
+    ASSERT_EQ(vel[3 * i + 1], e.vz()[i]) << i;
+    ASSERT_EQ(scalars["spin"][i], e.w()[i]) << i;
+    ASSERT_EQ(scalars["radius"][i], e.radius()[i]) << i;
+    ASSERT_EQ(scalars["id"][i], static_cast<double>(e.id()[i])) << i;
+    ASSERT_EQ(scalars["species"][i], static_cast<double>(e.species()[i])) << i;
     ASSERT_EQ(scalars["force"][i], cs.f[i]) << i;
     ASSERT_EQ(scalars["elastic_energy"][i], cs.e[i]) << i;
     ASSERT_EQ(scalars["kinetic_energy"][i], ke[i]) << i;
@@ -800,39 +801,39 @@ TEST(DemSums, EveryDiskSumsAllItsPairsPastTheTable) {
   EngineParams ep = params(DampingMode::clipped);
   ep.contact_ring_bytes = ring_bytes;
   Engine e(p, ep, 1);
-  ASSERT_EQ(e.contact_ring() > 0, ring_bytes == 0.0);
+  ASSERT_EQ(EngineProbe::contact_ring(e) > 0, ring_bytes == 0.0);
   std::size_t overflowing = 0;
-  for (const std::uint8_t o : e.sum_overflow()) overflowing += o;
+  for (const std::uint8_t o : EngineProbe::sum_overflow(e)) overflowing += o;
   ASSERT_GE(overflowing, 1u);
   for (int s = 0; s < 20; ++s) {
     e.step(Engine::Output::contacts);
-    std::vector<double> fx(e.n, 0.0), fz(e.n, 0.0), tq(e.n, 0.0), en(e.n, 0.0);
-    for (std::size_t q = 0; q < e.pi.size(); ++q) {
-      const std::uint32_t i = e.pi[q], j = e.pj[q];
-      fx[i] += e.pf[q].fx;
-      fz[i] += e.pf[q].fz;
-      tq[i] += e.pf[q].ti;
-      fx[j] -= e.pf[q].fx;
-      fz[j] -= e.pf[q].fz;
-      tq[j] += e.pf[q].tj;
+    std::vector<double> fx(e.size(), 0.0), fz(e.size(), 0.0), tq(e.size(), 0.0), en(e.size(), 0.0);
+    for (std::size_t q = 0; q < e.pair_i().size(); ++q) {
+      const std::uint32_t i = e.pair_i()[q], j = e.pair_j()[q];
+      fx[i] += e.pair_forces()[q].fx;
+      fz[i] += e.pair_forces()[q].fz;
+      tq[i] += e.pair_forces()[q].ti;
+      fx[j] -= e.pair_forces()[q].fx;
+      fz[j] -= e.pair_forces()[q].fz;
+      tq[j] += e.pair_forces()[q].tj;
       const double d = e.overlap(q);
       en[i] += 0.25 * e.params().disk.kn * d * d;
       en[j] += 0.25 * e.params().disk.kn * d * d;
     }
     const Engine::ContactSums& cs = e.contact_sums();
-    for (std::size_t i = 0; i < e.n; ++i) {
+    for (std::size_t i = 0; i < e.size(); ++i) {
       const double scale = 1e-12 * (1 + std::abs(fx[i]) + std::abs(fz[i]));
-      ASSERT_NEAR(e.fx[i], fx[i], scale) << "slot " << i << ", step " << s;
-      ASSERT_NEAR(e.fz[i], fz[i], scale) << "slot " << i << ", step " << s;
-      ASSERT_NEAR(e.tq[i], tq[i], 1e-12 * (1 + std::abs(tq[i]))) << "slot " << i << ", step " << s;
+      ASSERT_NEAR(e.fx()[i], fx[i], scale) << "slot " << i << ", step " << s;
+      ASSERT_NEAR(e.fz()[i], fz[i], scale) << "slot " << i << ", step " << s;
+      ASSERT_NEAR(e.tq()[i], tq[i], 1e-12 * (1 + std::abs(tq[i]))) << "slot " << i << ", step " << s;
       ASSERT_NEAR(cs.e[i], en[i], 1e-12 * (1 + en[i])) << "slot " << i << ", step " << s;
     }
   }
   // Still all sixteen in contact with the big disk at the end (the sums above were not of
   // zero records).
   std::size_t pressing = 0;
-  for (std::size_t q = 0; q < e.pi.size(); ++q)
-    pressing += (e.radius[e.pi[q]] > 1 || e.radius[e.pj[q]] > 1) && e.overlap(q) > 0;
+  for (std::size_t q = 0; q < e.pair_i().size(); ++q)
+    pressing += (e.radius()[e.pair_i()[q]] > 1 || e.radius()[e.pair_j()[q]] > 1) && e.overlap(q) > 0;
   EXPECT_EQ(pressing, 16u);
   }
 }
@@ -850,20 +851,20 @@ TEST(DemContactSums, MadeWithinTheKernelThroughARingTheyAreTheSame) {
     e->set_wall_motion(gas_drive(0.3));
     e->run(500);
   }
-  ASSERT_EQ(b.contact_ring(), 0u);
-  const std::int64_t events0 = a.profile.contact_events, rebuilds0 = a.profile.rebuilds;
+  ASSERT_EQ(EngineProbe::contact_ring(b), 0u);
+  const std::int64_t events0 = a.profile().contact_events, rebuilds0 = a.profile().rebuilds;
   std::size_t wrapped = 0;
   for (int s = 0; s < 600; ++s) {
     a.step(Engine::Output::contacts);
     b.step(Engine::Output::contacts);
-    ASSERT_GT(a.contact_ring(), 0u);
-    wrapped += a.contact_ring() < a.pi.size();
+    ASSERT_GT(EngineProbe::contact_ring(a), 0u);
+    wrapped += EngineProbe::contact_ring(a) < a.pair_i().size();
     const Engine::ContactSums &ca = a.contact_sums(), &cb = b.contact_sums();
     ASSERT_TRUE(same_contact_sums(ca, cb)) << "step " << s;
   }
-  EXPECT_EQ(wrapped, 600u) << "ring " << a.contact_ring() << ", pairs " << a.pi.size();
-  EXPECT_GT(a.profile.contact_events - events0, 20);
-  EXPECT_GT(a.profile.rebuilds - rebuilds0, 2);
+  EXPECT_EQ(wrapped, 600u) << "ring " << EngineProbe::contact_ring(a) << ", pairs " << a.pair_i().size();
+  EXPECT_GT(a.profile().contact_events - events0, 20);
+  EXPECT_GT(a.profile().rebuilds - rebuilds0, 2);
   EXPECT_TRUE(same_state(a, b));
 }
 

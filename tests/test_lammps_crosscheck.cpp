@@ -98,7 +98,7 @@ TEST(Lammps, DrivenKineticAndElasticEnergiesAgree) {
   m.omega = 2 * M_PI * kFreq;
   m.k = 2 * M_PI / p.width;
   e.set_wall_motion(m);
-  const double N = static_cast<double>(e.n_mobile);
+  const double N = static_cast<double>(e.mobile_count());
   double worst_ke = 0, worst_el = 0;
   for (int s = 0; s <= kSteps; s += kEvery) {
     if (s > 0) e.run(kEvery);

@@ -33,7 +33,7 @@ std::string_view to_string(ContinuumMethod m) {
   return m == ContinuumMethod::time ? "time" : "frequency";
 }
 std::string_view to_string(Integrator i) { return i == Integrator::fixed ? "fixed" : "adaptive"; }
-std::string_view to_string(NormalDamping d) { return d == NormalDamping::clipped ? "clipped" : "textbook"; }
+std::string_view to_string(DampingMode d) { return d == DampingMode::clipped ? "clipped" : "textbook"; }
 std::string_view to_string(FitModel m) { return m == FitModel::plane ? "plane" : "two-wave"; }
 
 namespace {
@@ -231,7 +231,7 @@ const std::vector<Entry>& schema() {
     e.push_back(real("contact", "wall_gt_over_gn", GW_REF(contact.wall_gt_over_gn), at_least(0.0),
                      "gamma_t / gamma_n of wall contacts"));
     e.push_back(choice("contact", "damping", GW_REF(contact.damping),
-                       std::vector{NormalDamping::clipped, NormalDamping::textbook},
+                       std::vector{DampingMode::clipped, DampingMode::textbook},
                        "clipped: F_n >= 0, calibrated gamma_n; textbook: LAMMPS' unclipped law"));
     // [dem]
     e.push_back(real("dem", "dt", GW_REF(dem.dt), at_least(0.0),

@@ -78,7 +78,8 @@ double damping_ratio(double e_n, DampingMode mode) {
 ContactStep contact_step(double x, double v, double vd, double h, double zeta, DampingMode mode) {
   const bool clipped = mode == DampingMode::clipped;
   const double x0 = x - h * v;
-  const double g1 = x + 2 * zeta * vd, g0 = x0 + 2 * zeta * vd;
+  // The law in these units: k_n = 1, eta = 2 zeta, v_n = -vd.
+  const double g1 = normal_force(1.0, x, 2 * zeta, -vd), g0 = normal_force(1.0, x0, 2 * zeta, -vd);
   ContactStep c;
   c.c1 = x > 0 && (!clipped || g1 > 0);
   c.c0 = x0 > 0 && (!clipped || g0 > 0);
@@ -129,7 +130,7 @@ CollisionOutcome discrete_collision_outcome(double zeta, DampingMode mode, doubl
       x += h * v;
       t += h;
       const double vd = v + 0.5 * h * a;  // the damping sees the velocity predicted at the step's end
-      const double unclipped = x > 0 ? x + 2 * zeta * vd : 0.0;
+      const double unclipped = x > 0 ? normal_force(1.0, x, 2 * zeta, -vd) : 0.0;
       a = -contact_step(x, v, vd, h, zeta, mode).kick;
       v += 0.5 * h * a;
       if (x > 0) touched = true;

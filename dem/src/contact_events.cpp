@@ -36,16 +36,15 @@ bool event_kick(const PairKernel& k, std::size_t p) {
   const ContactStep cs = contact_step(dl, -vn_path / w0, -vn / w0, w0 * k.h, zeta, k.mode);
   if (cs.c0 == cs.c1) return false;  // marked as near, no event: the kernel's force stands
   const double kfn = k.kn * cs.kick, f_mean = k.kn * cs.mean, f0 = k.kn * cs.start;
-  const double g1 = k.kn * dl - k.eta[p] * vn;
-  const double f1 = cs.c1 ? g1 : 0.0;  // in contact at the end: g1 > 0 when clipped
+  const double f1 = cs.c1 ? normal_force(k.kn, dl, k.eta[p], vn) : 0.0;  // (> 0 when clipped)
   const bool wc = k.wall[p] != 0.0f;
   const double visc = ((wc ? k.gt_wall : k.gt_disk) * k.eta[p]) * std::abs(vt), m = wc ? k.mu_wall : k.mu_disk;
-  const double sgn = vt > 0 ? -1.0 : (vt < 0 ? 1.0 : 0.0);
-  const double ft0 = cs.c0 ? sgn * std::min(visc, m * std::abs(f0)) : 0.0;
-  const double ft1 = cs.c1 ? sgn * std::min(visc, m * std::abs(f1)) : 0.0;
-  const double ft_mean = sgn * std::min(visc * cs.span, m * std::abs(f_mean));
+  const double ft0 = cs.c0 ? friction(visc, m * std::abs(f0), vt) : 0.0;
+  const double ft1 = cs.c1 ? friction(visc, m * std::abs(f1), vt) : 0.0;
+  const double ft_mean = friction(visc * cs.span, m * std::abs(f_mean), vt);
   const double kft = ft_mean - 0.5 * ft0 + 0.5 * ft1;
-  k.pf[p] = {kfn * nx - kft * nz, kfn * nz + kft * nx, -(ri - 0.5 * dl) * kft, -(rj - 0.5 * dl) * kft};
+  const ContactForce<double> f = contact_force(nx, nz, dl, ri, rj, kfn, kft);
+  k.pf[p] = {f.fx, f.fz, f.ti, f.tj};
   // The shares from the kick force (the kernel's came from the plain one); the overlap as the
   // kernel's (touching: r^2 < (R_i + R_j)^2).
   if (k.q != nullptr)

@@ -16,7 +16,7 @@ namespace granwave::dem {
 
 struct PairKernel {
   const double *x, *z, *vx, *vz, *w, *r;
-  const Engine::Kin* kin;  // velocities predicted at the step's end (damping, friction), radius
+  const detail::Kin* kin;  // velocities predicted at the step's end (damping, friction), radius
   const std::uint32_t *pi, *pj;
   const double *eta, *inv_mbar;
   const float* wall;  // per pair: 1 for a wall contact, 0 between disks (a float, so the kernel stays 8-wide)
@@ -42,7 +42,7 @@ struct PairKernel {
 // branch vector (rx, rz) = r_i - r_j and force (fx, fz) on i, into q[0..3] (e, |F|, xx, xz)
 // and qzz; both disks of the pair get the same (r_ji (x) F_ji = r_ij (x) F_ij).
 inline void pair_share(double d, double rx, double rz, double fx, double fz, double kn, double* q, double& qzz) {
-  q[0] = 0.25 * kn * d * d;  // half of the spring's energy to each disk
+  q[0] = 0.5 * spring_energy(kn, d);  // half of the spring's energy to each disk
   q[1] = std::sqrt(fx * fx + fz * fz);  // hypot is a slow call
   q[2] = 0.5 * rx * fx;
   q[3] = 0.25 * (rx * fz + rz * fx);
@@ -51,6 +51,11 @@ inline void pair_share(double d, double rx, double rz, double fx, double fz, dou
 
 // Pairs per block of the pair kernel.
 constexpr std::size_t kPairBlock = 128;
+// The sums' table (Engine::sum_table_): per slot its first kTableSide pairs as first disk,
+// then its first kTableSide as second disk, each the byte offset of a 32-byte record.
+constexpr std::uint32_t kRecordBytes = 32;
+constexpr std::uint32_t kTableSide = 4;
+constexpr std::size_t kTable = 2 * kTableSide;
 // Slots per group of the sums' largest half kick (the contact-event margin's resolution).
 constexpr std::size_t kKickGroup = 64;
 // Added to every margin: the kernel's start overlap and contact_step's differ in rounding even
@@ -74,18 +79,18 @@ template <class K, class Slot>
   const double* __restrict qzz = k.qzz;
   // u: byte offsets of 32-byte shares (the table's, Engine::sum_table); a share's zz (8 bytes)
   // at a quarter of its offset
-  static_assert(Engine::kRecordBytes == 4 * sizeof(double), "zz's offset is a quarter of the share's");
+  static_assert(kRecordBytes == 4 * sizeof(double), "zz's offset is a quarter of the share's");
   const auto Z = [](std::uint32_t off) { return off >> 2; };
   V4 a = ((*at_bytes(q, u[0]) + *at_bytes(q, u[1])) + (*at_bytes(q, u[2]) + *at_bytes(q, u[3]))) +
          ((*at_bytes(q, u[4]) + *at_bytes(q, u[5])) + (*at_bytes(q, u[6]) + *at_bytes(q, u[7])));
   double zz = ((*at_bytes(qzz, Z(u[0])) + *at_bytes(qzz, Z(u[1]))) + (*at_bytes(qzz, Z(u[2])) + *at_bytes(qzz, Z(u[3])))) +
               ((*at_bytes(qzz, Z(u[4])) + *at_bytes(qzz, Z(u[5]))) + (*at_bytes(qzz, Z(u[6])) + *at_bytes(qzz, Z(u[7]))));
   if (k.overflow[i]) [[unlikely]] {
-    for (std::uint32_t p = k.first_start[i] + Engine::kTableSide; p < k.first_start[i + 1]; ++p) {
+    for (std::uint32_t p = k.first_start[i] + kTableSide; p < k.first_start[i + 1]; ++p) {
       a += q[slot(p)];
       zz += qzz[slot(p)];
     }
-    for (std::uint32_t r = k.second_start[i] + Engine::kTableSide; r < k.second_start[i + 1]; ++r) {
+    for (std::uint32_t r = k.second_start[i] + kTableSide; r < k.second_start[i + 1]; ++r) {
       a += q[slot(k.second_pair[r])];
       zz += qzz[slot(k.second_pair[r])];
     }
@@ -160,7 +165,7 @@ struct SumKernel {
   const double *mass, *radius;
   double* ke;                         // out (kKin): the full-step kinetic energies
   double *vxh, *vzh, *wh;             // half-step velocities (in: v_{n-1/2}; out: v_{n+1/2})
-  Engine::Kin* kin;                   // out: v_{n+1/2} + (dt/2) a_n, for damping and friction
+  detail::Kin* kin;                   // out: v_{n+1/2} + (dt/2) a_n, for damping and friction
   double* group_max2;  // out: per kKickGroup slots the largest |h a|^2 (the event margins)
   double h_end;   // dt/2, or 0 for the first evaluation (the full-step velocities are given)
   double h;       // dt/2

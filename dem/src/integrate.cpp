@@ -37,8 +37,8 @@ GW_CLONES double drift_range(double* __restrict x, double* __restrict z, const d
 void Engine::set_wall_motion(const WallMotion& m) {
   motion_ = m;
   csum_step_ = kin_e_step_ = -1;  // the walls move below: sums made at this step no longer hold
-  for (std::size_t i = 0; i < n; ++i)
-    drive_shape_[i] = species[i] != kBottomWall ? 0.0 : (m.k == 0 ? 1.0 : std::sin(m.k * x0[i]));
+  for (std::size_t i = 0; i < n_; ++i)
+    drive_shape_[i] = species_[i] != kBottomWall ? 0.0 : (m.k == 0 ? 1.0 : std::sin(m.k * x0_[i]));
   place_walls(time_);
 }
 
@@ -59,25 +59,25 @@ Engine::WallPlacement Engine::wall_placement(double t) const {
 void Engine::place_walls(double t) {
   const WallPlacement wp = wall_placement(t);
   z_top_now_ = wp.ztop;
-  place_walls(wp, 0, n);
+  place_walls(wp, 0, n_);
 }
 
 double Engine::place_walls(const WallPlacement& wp, std::size_t b, std::size_t e) {
   double moved = 0;
-  const bool built = xb_.size() == n;  // a neighbour list to have moved from
+  const bool built = xb_.size() == n_;  // a neighbour list to have moved from
   const auto first = std::lower_bound(walls_.begin(), walls_.end(), static_cast<std::uint32_t>(b));
   for (auto it = first; it != walls_.end() && *it < e; ++it) {
     const std::uint32_t i = *it;
-    if (species[i] == kBottomWall) {
-      z[i] = z_bot_ + wp.s * drive_shape_[i];
-      vz[i] = vzh_[i] = kin_[i].vz = wp.c * drive_shape_[i];
+    if (species_[i] == kBottomWall) {
+      z_[i] = z_bot_ + wp.s * drive_shape_[i];
+      vz_[i] = vzh_[i] = kin_[i].vz = wp.c * drive_shape_[i];
     } else {
-      z[i] = wp.ztop;
-      vz[i] = vzh_[i] = kin_[i].vz = wp.vtop;
+      z_[i] = wp.ztop;
+      vz_[i] = vzh_[i] = kin_[i].vz = wp.vtop;
     }
     if (!built) continue;
-    const double dx = min_image(x[i] - xb_[i], width_);
-    const double dz = z[i] - zb_[i];
+    const double dx = min_image(x_[i] - xb_[i], width_);
+    const double dz = z_[i] - zb_[i];
     moved = std::max(moved, dx * dx + dz * dz);
   }
   return moved;
@@ -85,9 +85,9 @@ double Engine::place_walls(const WallPlacement& wp, std::size_t b, std::size_t e
 
 void Engine::add_velocity(std::size_t i, double dvx, double dvz, double dw) {
   require_full_state("Engine::add_velocity");
-  vx[i] += dvx;
-  vz[i] += dvz;
-  w[i] += dw;
+  vx_[i] += dvx;
+  vz_[i] += dvz;
+  w_[i] += dw;
   vxh_[i] += dvx;
   vzh_[i] += dvz;
   wh_[i] += dw;

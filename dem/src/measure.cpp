@@ -124,7 +124,7 @@ FieldSampler::FieldSampler(std::size_t nx, std::size_t nz, double width, double 
       acc_(8 * nx * nz, 0.0) {}
 
 void FieldSampler::sample(const Engine& en) {
-  const std::size_t n = en.n;
+  const std::size_t n = en.size();
   // Per disk: the contact sums and the kinetic energy (the engine's force evaluation makes them
   // on a step that asks, Output::sample or contacts; else the engine computes them, the
   // kinetic energies only from a full-step state: std::logic_error otherwise), and its cell.
@@ -136,7 +136,7 @@ void FieldSampler::sample(const Engine& en) {
   block_lo_.resize(blocks);
   block_hi_.resize(blocks);
   const double sx = static_cast<double>(nx_) / width_, sz = static_cast<double>(nz_) / (z_hi_ - z_lo_);
-  const DiskCells dc{en.x.data(), en.z.data(), en.inv_mass.data(), cell_.data(), block_lo_.data(), block_hi_.data(), sx, sz, z_lo_,
+  const DiskCells dc{en.x().data(), en.z().data(), en.inv_mass().data(), cell_.data(), block_lo_.data(), block_hi_.data(), sx, sz, z_lo_,
                      static_cast<double>(nx_ - 1), static_cast<double>(nz_ - 1), static_cast<std::int32_t>(nx_)};
   const std::size_t cells = nx_ * nz_;
   sums_.resize(8 * cells);  // count, e, e^2, k, f, sxx, sxz, szz per cell
@@ -215,8 +215,8 @@ void write_snapshot_vtk(const std::string& file, const Engine& en) {
   const std::vector<double>& ke = en.kinetic_energies();
   std::size_t m = 0;
   double fmean = 0;
-  for (std::size_t i = 0; i < en.n; ++i)
-    if (en.species[i] == kMobile) {
+  for (std::size_t i = 0; i < en.size(); ++i)
+    if (en.species()[i] == kMobile) {
       ++m;
       fmean += cs.f[i];
     }
@@ -224,36 +224,36 @@ void write_snapshot_vtk(const std::string& file, const Engine& en) {
   // Binary (big-endian doubles, exact): formatting ASCII numbers costs hundreds of steps per
   // 40,000-disk snapshot, while the other thread waits.
   std::string out;
-  out.reserve(en.n * 15 * sizeof(double) + 1024);
+  out.reserve(en.size() * 15 * sizeof(double) + 1024);
   std::ostringstream head;
   head.precision(17);
   head << "# vtk DataFile Version 3.0\ngranwave DEM snapshot t = " << en.time() << " tau\nBINARY\nDATASET POLYDATA\n"
-       << "POINTS " << en.n << " double\n";
+       << "POINTS " << en.size() << " double\n";
   out += head.str();
-  auto in_plane = [&](const std::vector<double>& a, const std::vector<double>& b) {  // (a, b, 0) per disk
-    for (std::size_t i = 0; i < en.n; ++i) {
+  auto in_plane = [&](Engine::View a, Engine::View b) {  // (a, b, 0) per disk
+    for (std::size_t i = 0; i < en.size(); ++i) {
       put_be(out, a[i]);
       put_be(out, b[i]);
       put_be(out, 0.0);
     }
   };
-  in_plane(en.x, en.z);
-  out += "\nPOINT_DATA " + std::to_string(en.n) + "\n";
+  in_plane(en.x(), en.z());
+  out += "\nPOINT_DATA " + std::to_string(en.size()) + "\n";
   auto scalar = [&](const char* name, auto get) {
     out += std::string("SCALARS ") + name + " double 1\nLOOKUP_TABLE default\n";
-    for (std::size_t i = 0; i < en.n; ++i) put_be(out, get(i));
+    for (std::size_t i = 0; i < en.size(); ++i) put_be(out, get(i));
     out += "\n";
   };
-  scalar("id", [&](std::size_t i) { return static_cast<double>(en.id[i]); });
-  scalar("radius", [&](std::size_t i) { return en.radius[i]; });
-  scalar("species", [&](std::size_t i) { return static_cast<double>(en.species[i]); });
+  scalar("id", [&](std::size_t i) { return static_cast<double>(en.id()[i]); });
+  scalar("radius", [&](std::size_t i) { return en.radius()[i]; });
+  scalar("species", [&](std::size_t i) { return static_cast<double>(en.species()[i]); });
   scalar("force", [&](std::size_t i) { return cs.f[i]; });
   scalar("force_over_mean", [&](std::size_t i) { return fmean == 0 ? 0.0 : cs.f[i] / fmean; });
   scalar("elastic_energy", [&](std::size_t i) { return cs.e[i]; });
   scalar("kinetic_energy", [&](std::size_t i) { return ke[i]; });
-  scalar("spin", [&](std::size_t i) { return en.w[i]; });
+  scalar("spin", [&](std::size_t i) { return en.w()[i]; });
   out += "VECTORS velocity double\n";
-  in_plane(en.vx, en.vz);
+  in_plane(en.vx(), en.vz());
   out += "\n";
   write_file_atomic(file, out);
 }

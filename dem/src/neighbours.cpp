@@ -19,7 +19,7 @@ namespace {
 // Per-pair constants over pairs [b, e), after the rebuild's search (vectorised, apart from the
 // search, whose loop would keep the square root and divisions scalar): for a pair of
 // disks mbar = m_i m_j / (m_i + m_j), for a disk and a wall disk (inv_mass 0) the disk's mass;
-// eta = 2 zeta sqrt(k_n mbar) (ContactType::eta, the same operations) of the pair's type.
+// eta (dashpot, contact.hpp) of the pair's type.
 struct PairConstants {
   const double *inv_mass, *mass;
   const std::uint32_t *pi, *pj;
@@ -40,9 +40,9 @@ GW_CLONES void pair_constants(const PairConstants& c, std::size_t b, std::size_t
     const double massi = m[i], massj = m[j];
     const bool mi = im[i] != 0, mj = im[j] != 0;
     const bool wc = !mi | !mj;
-    const double mbar = wc ? (mi ? massi : massj) : massi * massj / (massi + massj);
+    const double mbar = wc ? (mi ? massi : massj) : reduced_mass(massi, massj);
     const double kn = wc ? kn_w : kn_d, zeta = wc ? zeta_w : zeta_d;
-    eta[p] = 2.0 * zeta * std::sqrt(kn * mbar);
+    eta[p] = dashpot(zeta, kn, mbar);
     imb[p] = 1.0 / mbar;
     wall[p] = wc ? 1.0f : 0.0f;
   }
@@ -53,12 +53,12 @@ GW_CLONES void pair_constants(const PairConstants& c, std::size_t b, std::size_t
 // positions, whatever the order before. Leaves cstart_ holding each cell's slot range.
 void Engine::sort_by_cell(const std::vector<int>& cell, int cells) {
   cstart_.assign(static_cast<std::size_t>(cells) + 1, 0);
-  order_.resize(n);
-  for (std::size_t s = 0; s < n; ++s) ++cstart_[static_cast<std::size_t>(cell[s]) + 1];
+  order_.resize(n_);
+  for (std::size_t s = 0; s < n_; ++s) ++cstart_[static_cast<std::size_t>(cell[s]) + 1];
   for (std::size_t c = 0; c < static_cast<std::size_t>(cells); ++c) cstart_[c + 1] += cstart_[c];
   {
     std::vector<std::uint32_t> fill(cstart_.begin(), cstart_.end() - 1);
-    for (std::size_t p = 0; p < n; ++p) {
+    for (std::size_t p = 0; p < n_; ++p) {
       const std::uint32_t s = slot_[p];
       order_[fill[static_cast<std::size_t>(cell[s])]++] = s;
     }
@@ -66,37 +66,37 @@ void Engine::sort_by_cell(const std::vector<int>& cell, int cells) {
   // Permute every per-slot array through one scratch buffer, the arrays split over threads.
   // (The full-step velocities and forces only when they are current: a step that is not full
   // leaves them stale, and the next full one writes them all.)
-  std::vector<std::vector<double>*> dbl{&x, &z, &radius, &mass, &inv_mass, &inv_inertia, &x0, &z0,
+  std::vector<std::vector<double>*> dbl{&x_, &z_, &radius_, &mass_, &inv_mass_, &inv_inertia_, &x0_, &z0_,
                                         &drive_shape_, &vxh_, &vzh_, &wh_};
-  if (full_state_) dbl.insert(dbl.end(), {&vx, &vz, &w, &fx, &fz, &tq});
+  if (full_state_) dbl.insert(dbl.end(), {&vx_, &vz_, &w_, &fx_, &fz_, &tq_});
   scratch_.resize(static_cast<std::size_t>(threads_));
   team(threads_, [&](const Member m) {
     std::vector<double>& tmp = scratch_[m.t];
-    tmp.resize(n);
+    tmp.resize(n_);
     std::size_t b = 0, e = 0;
     thread_share(m.t, m.T, dbl.size() + 3, b, e);
     for (std::size_t a = b; a < e; ++a) {
       if (a < dbl.size()) {
         auto& v = *dbl[a];
-        for (std::size_t k = 0; k < n; ++k) tmp[k] = v[order_[k]];
+        for (std::size_t k = 0; k < n_; ++k) tmp[k] = v[order_[k]];
         v.swap(tmp);
       } else if (a == dbl.size() + 2) {  // the disks' kinematic records (radius included)
-        kin_tmp_.resize(n);
-        for (std::size_t k = 0; k < n; ++k) kin_tmp_[k] = kin_[order_[k]];
+        kin_tmp_.resize(n_);
+        for (std::size_t k = 0; k < n_; ++k) kin_tmp_[k] = kin_[order_[k]];
         kin_.swap(kin_tmp_);
       } else if (a == dbl.size()) {
-        const auto old = species;
-        for (std::size_t k = 0; k < n; ++k) species[k] = old[order_[k]];
+        const auto old = species_;
+        for (std::size_t k = 0; k < n_; ++k) species_[k] = old[order_[k]];
       } else if (a == dbl.size() + 1) {
-        const auto old = id;
-        for (std::size_t k = 0; k < n; ++k) id[k] = old[order_[k]];
+        const auto old = id_;
+        for (std::size_t k = 0; k < n_; ++k) id_[k] = old[order_[k]];
       }
     }
   });
-  for (std::size_t k = 0; k < n; ++k) slot_[id[k]] = static_cast<std::uint32_t>(k);
+  for (std::size_t k = 0; k < n_; ++k) slot_[id_[k]] = static_cast<std::uint32_t>(k);
   walls_.clear();
-  for (std::size_t k = 0; k < n; ++k)
-    if (species[k] != kMobile) walls_.push_back(static_cast<std::uint32_t>(k));
+  for (std::size_t k = 0; k < n_; ++k)
+    if (species_[k] != kMobile) walls_.push_back(static_cast<std::uint32_t>(k));
 }
 
 namespace {
@@ -223,10 +223,10 @@ GW_CLONES void search_cells(const SearchGrid& g, std::size_t cb, std::size_t ce,
 void Engine::build_neighbours() {
   const auto t0 = std::chrono::steady_clock::now();
   double rmax = 0, zmin = std::numeric_limits<double>::infinity(), zmax = -zmin;
-  for (std::size_t i = 0; i < n; ++i) {
-    rmax = std::max(rmax, radius[i]);
-    zmin = std::min(zmin, z[i]);
-    zmax = std::max(zmax, z[i]);
+  for (std::size_t i = 0; i < n_; ++i) {
+    rmax = std::max(rmax, radius_[i]);
+    zmin = std::min(zmin, z_[i]);
+    zmax = std::max(zmax, z_[i]);
   }
   const double reach = 2 * rmax + params_.skin;
   const int ncx = std::max(3, static_cast<int>(std::floor(width_ / reach)));
@@ -235,11 +235,11 @@ void Engine::build_neighbours() {
   const double ch = std::max(reach, (zmax - zmin) / ncz + 1e-12);
   const int cells = ncx * ncz;
   std::vector<int>& cell = cell_;
-  cell.resize(n);
-  const CellGrid grid{x.data(), z.data(), cell.data(), cw, ch, zmin, ncx, ncz};
+  cell.resize(n_);
+  const CellGrid grid{x_.data(), z_.data(), cell.data(), cw, ch, zmin, ncx, ncz};
   team(threads_, [&](const Member m) {
     std::size_t b = 0, e = 0;
-    thread_share(m.t, m.T, n, b, e);
+    thread_share(m.t, m.T, n_, b, e);
     cells_range(grid, b, e);
   });
   sort_by_cell(cell, cells);
@@ -251,13 +251,13 @@ void Engine::build_neighbours() {
   // Per-thread chunks kept between rebuilds (no allocation, no page faults once grown).
   chunks_.resize(static_cast<std::size_t>(threads_));
   for (Chunk& c : chunks_) c.count = 0;  // all of them: a smaller team than asked leaves some unused
-  const SearchGrid sg{x.data(), z.data(), radius.data(), species.data(), cstart.data(), params_.skin, width_, ncx, ncz};
+  const SearchGrid sg{x_.data(), z_.data(), radius_.data(), species_.data(), cstart.data(), params_.skin, width_, ncx, ncz};
   team(threads_, [&](const Member mem) {
     // The cells whose slots start in the thread's share of the disks (balanced by the threads'
     // measured speeds, as the force evaluation): any contiguous split gives the same list.
     std::size_t sb = 0, se = 0;
     const std::size_t tid = mem.t;
-    thread_range(true, n, tid, mem.T, sb, se);
+    thread_range(true, n_, tid, mem.T, sb, se);
     const auto first_cell = [&](std::size_t slot) {
       return static_cast<std::size_t>(std::lower_bound(cstart.begin(), cstart.begin() + cells, slot) - cstart.begin());
     };
@@ -271,38 +271,38 @@ void Engine::build_neighbours() {
   std::vector<std::size_t> offset(chunks_.size() + 1, 0);
   for (std::size_t t = 0; t < chunks_.size(); ++t) offset[t + 1] = offset[t] + chunks_[t].count;
   const std::size_t total = offset.back();
-  pi.resize(total);
-  pj.resize(total);
+  pi_.resize(total);
+  pj_.resize(total);
   p_eta_.resize(total);
   p_wall_.resize(total);
   p_imb_.resize(total);
-  const PairConstants pc{inv_mass.data(), mass.data(), pi.data(), pj.data(), p_eta_.data(), p_imb_.data(),
+  const PairConstants pc{inv_mass_.data(), mass_.data(), pi_.data(), pj_.data(), p_eta_.data(), p_imb_.data(),
                          p_wall_.data(), params_.disk.kn, params_.disk.zeta, params_.wall.kn, params_.wall.zeta};
   team(threads_, [&](const Member m) {
     const Chunk& c = chunks_[m.t];
     const auto o = static_cast<std::ptrdiff_t>(offset[m.t]);
     const auto k = static_cast<std::ptrdiff_t>(c.count);
-    std::copy(c.pi.begin(), c.pi.begin() + k, pi.begin() + o);
-    std::copy(c.pj.begin(), c.pj.begin() + k, pj.begin() + o);
+    std::copy(c.pi.begin(), c.pi.begin() + k, pi_.begin() + o);
+    std::copy(c.pj.begin(), c.pj.begin() + k, pj_.begin() + o);
     pair_constants(pc, offset[m.t], offset[m.t + 1]);
   });
-  const std::size_t np = pi.size();
-  pf.resize(np + 1);  // written in full by every force evaluation
-  pf[np] = Engine::PairForce{0, 0, 0, 0};  // the zero record of absent entries
+  const std::size_t np = pi_.size();
+  pf_.resize(np + 1);  // written in full by every force evaluation
+  pf_[np] = Engine::PairForce{0, 0, 0, 0};  // the zero record of absent entries
   // Pair lists per slot (pairs are ordered by pi): a fixed summation order per particle.
-  first_start_.assign(n + 1, 0);
-  second_start_.assign(n + 1, 0);
+  first_start_.assign(n_ + 1, 0);
+  second_start_.assign(n_ + 1, 0);
   for (std::size_t p = 0; p < np; ++p) {
-    ++first_start_[pi[p] + 1];
-    ++second_start_[pj[p] + 1];
+    ++first_start_[pi_[p] + 1];
+    ++second_start_[pj_[p] + 1];
   }
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i = 0; i < n_; ++i) {
     first_start_[i + 1] += first_start_[i];
     second_start_[i + 1] += second_start_[i];
   }
   second_pair_.assign(np, 0);
   std::vector<std::uint32_t> fill(second_start_.begin(), second_start_.end() - 1);
-  for (std::size_t p = 0; p < np; ++p) second_pair_[fill[pj[p]]++] = static_cast<std::uint32_t>(p);
+  for (std::size_t p = 0; p < np; ++p) second_pair_[fill[pj_[p]]++] = static_cast<std::uint32_t>(p);
   // The sums' table: each slot's first four pairs as first disk, then as second (np: absent),
   // as byte offsets of their 32-byte records (the sums' loads take no index shift), so np + 1
   // records must lie within 4 GiB.
@@ -311,12 +311,12 @@ void Engine::build_neighbours() {
     throw InputError("too many contact pairs for the sums' table: " + std::to_string(np) + " (at most " +
                      std::to_string((std::size_t{1} << 32) / kRecordBytes - 2) + ")");
   // (every entry written in the parallel loop: no serial fill of the 1.3 MB first)
-  sum_table_.resize(kTable * n);
-  sum_overflow_.resize(n);
+  sum_table_.resize(kTable * n_);
+  sum_overflow_.resize(n_);
   const auto absent = static_cast<std::uint32_t>(np);
   team(threads_, [&](const Member m) {
     std::size_t b = 0, e = 0;
-    thread_share(m.t, m.T, n, b, e);
+    thread_share(m.t, m.T, n_, b, e);
     for (std::size_t i = b; i < e; ++i) {
       std::uint32_t* t = sum_table_.data() + kTable * i;
       const std::uint32_t f0 = first_start_[i], nf = first_start_[i + 1] - f0;
@@ -335,20 +335,20 @@ void Engine::build_neighbours() {
   ring_size_ = 0;
   if (threads_ == 1 && static_cast<double>(np) * (sizeof(Share) + sizeof(double)) >= params_.contact_ring_bytes) {
     std::size_t lag = 0;
-    for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t i = 0; i < n_; ++i) {
       const std::size_t oldest = second_start_[i] < second_start_[i + 1] ? second_pair_[second_start_[i]] : first_start_[i];
       lag = std::max<std::size_t>(lag, first_start_[i + 1] - oldest);
     }
     ring_size_ = 2 * kPairBlock;  // a power of two, a whole number of kernel blocks
     while (ring_size_ < lag + 4 * kPairBlock) ring_size_ *= 2;
   }
-  kick_max2_.assign((n + kKickGroup - 1) / kKickGroup, 0.0);
+  kick_max2_.assign((n_ + kKickGroup - 1) / kKickGroup, 0.0);
   kick_groups_valid_ = false;  // slots permuted: the next force evaluation takes the global margin
-  xb_ = x;
-  zb_ = z;
-  ++profile.rebuilds;
-  profile.pairs = np;
-  profile.neighbour_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  xb_ = x_;
+  zb_ = z_;
+  ++profile_.rebuilds;
+  profile_.pairs = np;
+  profile_.neighbour_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 }  // namespace granwave::dem

@@ -139,33 +139,29 @@ template <bool kShares, bool kClipped>
       // t = (-n_z, n_x); v_t includes the surface speeds of both disks.
       const double vt = -dvx * nz + dvz * nx - bsw[q];
       const double et = eta[p];
-      const double g1 = kn * dl - et * vn;
-      const double fn = clipped ? std::max(g1, 0.0) : g1;  // clipping: a floor of 0
+      const double g1 = normal_force(kn, dl, et, vn);
+      const double fn = clip(g1, clipped);
       const bool wc = wall[p] != 0.0f;
-      const double cap = (wc ? mu_w : mu_d) * std::abs(fn);
-      const double visc = ((wc ? gt_w : gt_d) * et) * std::abs(vt);
-      const double mag = std::min(visc, cap);
-      // -sign(v_t) mag, in one bitwise select; where v_t = 0, mag = 0 too
-      const double ft = std::copysign(mag, -vt);
+      const double ft = friction(((wc ? gt_w : gt_d) * et) * std::abs(vt), (wc ? mu_w : mu_d) * std::abs(fn), vt);
       // Contact state at the step's start and end (bitwise & and |: short-circuit operators are
       // control flow to g++). The start's overlap from the predicted velocities is within
       // `margin` of the one on the step's straight path (the half-step velocities, which
       // event_kick uses): pairs that near the boundary are marked too, and event_kick decides.
       const double dl0 = dl + h * vn;
-      const double g0 = kn * dl0 - et * vn;
+      const double g0 = normal_force(kn, dl0, et, vn);
       const bool c1 = touching & (!clipped | (g1 > 0.0));
       const bool c0 = (dl0 > 0.0) & (!clipped | (g0 > 0.0));
       const bool near = (std::abs(dl0) < margin) | (clipped & (std::abs(g0) < kn * margin));
       const double ev = (c0 != c1) | near ? 1.0 : 0.0;
       bev[q] = ev;
       marked = std::max(marked, ev);
-      // Torques: tau = -(R - delta/2) F_t on both disks.
-      const double fx = touching ? fn * nx - ft * nz : 0.0;
-      const double fz = touching ? fn * nz + ft * nx : 0.0;
+      const ContactForce<double> f = contact_force(nx, nz, dl, ri, rj, fn, ft);
+      const double fx = touching ? f.fx : 0.0;
+      const double fz = touching ? f.fz : 0.0;
       opf[p].fx = fx;
       opf[p].fz = fz;
-      opf[p].ti = touching ? -(ri - 0.5 * dl) * ft : 0.0;
-      opf[p].tj = touching ? -(rj - 0.5 * dl) * ft : 0.0;
+      opf[p].ti = touching ? f.ti : 0.0;
+      opf[p].tj = touching ? f.tj : 0.0;
       worst = std::max(worst, touching ? dl : 0.0);
       if constexpr (kShares) pair_share(touching ? dl : 0.0, bdx[q], bdz[q], fx, fz, kn, oq + 4 * p, oqzz[p]);
     }

@@ -22,7 +22,7 @@ namespace granwave::dem {
 
 DemSettings dem_settings(const Case& c, const Packing& p) {
   const auto& k = c.contact;
-  const auto mode = k.damping == NormalDamping::clipped ? DampingMode::clipped : DampingMode::textbook;
+  const auto mode = k.damping;
   const Units u(c.system.diameter_mm, c.system.width_d, c.drive.reference_frequency_hz);
   DemSettings s;
   s.omega = u.omega_dem(c.drive.frequency_hz);
@@ -144,7 +144,7 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
     const auto ck = read_checkpoint(ckpt_file);
     if (!same_case(ck.case_text, case_text))
       throw InputError({{ckpt_file.string(), "", "", "was written for a different case; resume with the same case file"}});
-    if (ck.st.x.size() != e.n) throw InputError({{ckpt_file.string(), "", "", "was written for a different packing"}});
+    if (ck.st.x.size() != e.size()) throw InputError({{ckpt_file.string(), "", "", "was written for a different packing"}});
     e.restore(ck.time, ck.step, ck.st);
     start_step = ck.step;
     written = ck.windows;
@@ -200,8 +200,8 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
   // stays the loop's.
   const Packing final_state = e.packing();  // (written after fields.nc, as before: the two
                                            // appear only when the run is complete)
-  const std::size_t n_mobile = e.n_mobile, n_slots = e.n;
-  const StepProfile profile = e.profile;
+  const std::size_t n_mobile = e.mobile_count(), n_slots = e.size();
+  const StepProfile profile = e.profile();
   const auto pair_shares = e.thread_shares(false), disk_shares = e.thread_shares(true);
   engine.reset();
   release_free_memory();

@@ -19,11 +19,11 @@ GW_CLONES void ring_sums(RingSums& rs, std::size_t done) {
   for (; i < rs.end && rs.first_start[i + 1] <= done; ++i) {
     // The eight entries' ring slots at once, as byte offsets like the table's (an absent
     // entry: the zero share); with B = kRecordBytes, B ((p - base) & mask) = (B p - B base) & B mask.
-    constexpr std::uint32_t B = Engine::kRecordBytes;
+    constexpr std::uint32_t B = kRecordBytes;
     U8 tv;
-    __builtin_memcpy(&tv, rs.table + Engine::kTable * i, sizeof tv);
+    __builtin_memcpy(&tv, rs.table + kTable * i, sizeof tv);
     const U8 uv = tv == B * np ? U8{} + B * zero : (tv - B * base) & (B * mask);
-    std::uint32_t u[Engine::kTable];
+    std::uint32_t u[kTable];
     __builtin_memcpy(u, &uv, sizeof u);
     disk_contact_sum(rs, u, i, slot);
   }
@@ -44,7 +44,7 @@ GW_CLONES void ring_sums(RingSums& rs, std::size_t done) {
 
 // The contact sums alone over slots [b, e) (Engine::contact_sums on demand).
 GW_CLONES void contact_sum_range(const SumKernel& k, std::size_t b, std::size_t e) {
-  for (std::size_t i = b; i < e; ++i) contact_sum(k, k.table + Engine::kTable * i, i);
+  for (std::size_t i = b; i < e; ++i) contact_sum(k, k.table + kTable * i, i);
 }
 
 // The shares alone over pairs [b, e), from the current positions and stored forces (vectorised;
@@ -70,12 +70,12 @@ GW_CLONES void pair_share_range(const PairKernel& k, std::size_t b, std::size_t 
 // its other pairs in pair order): (F_x, F_z, T) = (a_x - c_x, a_z - c_z, a_ti + c_tj), in the
 // first three lanes.
 [[gnu::always_inline]] inline void force_sum(const SumKernel& k, const V4* __restrict pf, std::size_t i, V4& out) {
-  const std::uint32_t* __restrict t = k.table + Engine::kTable * i;  // byte offsets of records
+  const std::uint32_t* __restrict t = k.table + kTable * i;  // byte offsets of records
   V4 a = (*at_bytes(pf, t[0]) + *at_bytes(pf, t[1])) + (*at_bytes(pf, t[2]) + *at_bytes(pf, t[3]));
   V4 c = (*at_bytes(pf, t[4]) + *at_bytes(pf, t[5])) + (*at_bytes(pf, t[6]) + *at_bytes(pf, t[7]));
   if (k.overflow[i]) [[unlikely]] {  // more than four pairs on a side
-    for (std::uint32_t p = k.first_start[i] + Engine::kTableSide; p < k.first_start[i + 1]; ++p) a += pf[p];
-    for (std::uint32_t q = k.second_start[i] + Engine::kTableSide; q < k.second_start[i + 1]; ++q)
+    for (std::uint32_t p = k.first_start[i] + kTableSide; p < k.first_start[i + 1]; ++p) a += pf[p];
+    for (std::uint32_t q = k.second_start[i] + kTableSide; q < k.second_start[i + 1]; ++q)
       c += pf[k.second_pair[q]];
   }
   const V4 d = a - c, u = a + __builtin_shuffle(c, V4i{0, 1, 3, 2});
@@ -98,7 +98,7 @@ template <bool kFull, bool kKin>
   double *__restrict Fx = k.Fx, *__restrict Fz = k.Fz, *__restrict T = k.T, *__restrict vx = k.vx,
                      *__restrict vz = k.vz, *__restrict w = k.w, *__restrict vxh = k.vxh, *__restrict vzh = k.vzh,
                      *__restrict wh = k.wh;
-  Engine::Kin* __restrict kin = k.kin;
+  detail::Kin* __restrict kin = k.kin;
   const double *__restrict mass = k.mass, *__restrict rad = k.radius;
   double* __restrict ke = k.ke;
   const double h_end = k.h_end, h = k.h;
@@ -206,9 +206,9 @@ GW_CLONES double sum_and_kick_kin(const SumKernel& k, std::size_t b, std::size_t
 }
 
 void Engine::prepare_contact_sums(bool shares) const {
-  for (auto* v : {&csum_.e, &csum_.f, &csum_.sxx, &csum_.sxz, &csum_.szz}) v->resize(n);
+  for (auto* v : {&csum_.e, &csum_.f, &csum_.sxx, &csum_.sxz, &csum_.szz}) v->resize(n_);
   if (!shares) return;
-  const std::size_t np = pi.size();
+  const std::size_t np = pi_.size();
   share_.resize(np + 1);
   share_zz_.resize(np + 1);
   share_[np] = Share{0, 0, 0, 0};  // the zero share of absent table entries
@@ -221,12 +221,12 @@ const Engine::ContactSums& Engine::contact_sums() const {
   // a fixed order (independent of the thread count), split as the force evaluation is.
   prepare_contact_sums(true);
   PairKernel k{};
-  k.x = x.data();
-  k.z = z.data();
-  k.r = radius.data();
-  k.pi = pi.data();
-  k.pj = pj.data();
-  k.pf = const_cast<PairForce*>(pf.data());  // read only here
+  k.x = x_.data();
+  k.z = z_.data();
+  k.r = radius_.data();
+  k.pi = pi_.data();
+  k.pj = pj_.data();
+  k.pf = const_cast<PairForce*>(pf_.data());  // read only here
   k.kn = params_.disk.kn;
   k.L = width_;
   k.q = reinterpret_cast<double*>(share_.data());
@@ -244,14 +244,14 @@ const Engine::ContactSums& Engine::contact_sums() const {
   sk.csxx = csum_.sxx.data();
   sk.csxz = csum_.sxz.data();
   sk.cszz = csum_.szz.data();
-  const std::size_t np = pi.size();
+  const std::size_t np = pi_.size();
   SpinBarrier barrier;
   team(threads_, [&](const Member m) {
     std::size_t lo = 0, hi = 0;
     thread_range(false, np, m.t, m.T, lo, hi);
     pair_share_range(k, lo, hi);
     barrier.wait(static_cast<unsigned>(m.T));
-    thread_range(true, n, m.t, m.T, lo, hi);
+    thread_range(true, n_, m.t, m.T, lo, hi);
     contact_sum_range(sk, lo, hi);
   });
   csum_step_ = steps_;
@@ -261,9 +261,9 @@ const Engine::ContactSums& Engine::contact_sums() const {
 const std::vector<double>& Engine::kinetic_energies() const {
   if (kin_e_step_ == steps_) return kin_e_;  // made by this step's force sums
   require_full_state("Engine::kinetic_energies");
-  kin_e_.resize(n);
-  for (std::size_t i = 0; i < n; ++i)
-    kin_e_[i] = disk_kinetic_energy(mass[i], radius[i], vx[i], vz[i], w[i]);
+  kin_e_.resize(n_);
+  for (std::size_t i = 0; i < n_; ++i)
+    kin_e_[i] = disk_kinetic_energy(mass_[i], radius_[i], vx_[i], vz_[i], w_[i]);
   kin_e_step_ = steps_;
   return kin_e_;
 }

@@ -12,19 +12,17 @@
 #include <string_view>
 #include <vector>
 
+#include "granwave/core/models.hpp"
+
 namespace granwave {
 
 enum class TopBoundary { dirichlet, neumann, absorbing };
 enum class ContinuumMethod { time, frequency };
 enum class Integrator { fixed, adaptive };
-enum class NormalDamping { clipped, textbook };
-enum class FitModel { plane, two_wave };
 
 std::string_view to_string(TopBoundary b);
 std::string_view to_string(ContinuumMethod m);
 std::string_view to_string(Integrator i);
-std::string_view to_string(NormalDamping d);
-std::string_view to_string(FitModel m);
 
 struct SystemOptions {
   std::int64_t particles = 40000;  // number of mobile disks, >= 1
@@ -78,7 +76,7 @@ struct ContactOptions {
   double wall_en = 0.1;        // restitution of any contact with a wall disk
   double wall_mu = 0.9;        // friction of any contact with a wall disk
   double wall_gt_over_gn = 0.5;
-  NormalDamping damping = NormalDamping::clipped;  // docs/physics.md §3
+  DampingMode damping = DampingMode::clipped;  // docs/physics.md §3
 };
 
 struct DemOptions {

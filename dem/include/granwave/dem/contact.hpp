@@ -14,11 +14,61 @@
 // Units: DEM (d, m, tau); k_n in m g / d.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
+
+#include "granwave/core/models.hpp"
 
 namespace granwave::dem {
 
-enum class DampingMode { clipped, textbook };
+using granwave::DampingMode;
+
+// The law, written once: the engine's vectorised pair kernel (inside `omp simd` loops, one
+// lane per pair), its scalar contact-event kick, the collision calibration below and the
+// reports of energy all call these. T is the floating type (double here).
+
+// Reduced mass of two disks; a disk against a wall disk (infinite mass) has its own mass.
+template <class T>
+[[gnu::always_inline]] inline T reduced_mass(T m_i, T m_j) {
+  return m_i * m_j / (m_i + m_j);
+}
+// eta = 2 zeta sqrt(k_n mbar): the dashpot coefficient of a pair of reduced mass mbar.
+template <class T>
+[[gnu::always_inline]] inline T dashpot(T zeta, T kn, T mbar) {
+  return T(2) * zeta * std::sqrt(kn * mbar);
+}
+// k_n delta - eta v_n before clipping (v_n = (v_i - v_j).n, negative approaching); the
+// clipped law's force is its max with 0, and its contact lasts while it is positive.
+template <class T>
+[[gnu::always_inline]] inline T normal_force(T kn, T overlap, T eta, T vn) {
+  return kn * overlap - eta * vn;
+}
+template <class T>
+[[gnu::always_inline]] inline T clip(T g, bool clipped) {
+  return clipped ? std::max(g, T(0)) : g;
+}
+// -sign(v_t) min(viscous, cap): dynamic friction, viscous = eta_t |v_t| (times the part of a
+// step over which it acts), cap = mu |F_n|. One bitwise select of the sign; where v_t = 0 the
+// viscous part, and so the force, is 0 too.
+template <class T>
+[[gnu::always_inline]] inline T friction(T viscous, T cap, T vt) {
+  return std::copysign(std::min(viscous, cap), -vt);
+}
+// The force on i, F_n n + F_t t with t = (-n_z, n_x), and the torques -(R - delta/2) F_t on
+// each disk.
+template <class T>
+struct ContactForce {
+  T fx, fz, ti, tj;
+};
+template <class T>
+[[gnu::always_inline]] inline ContactForce<T> contact_force(T nx, T nz, T overlap, T r_i, T r_j, T fn, T ft) {
+  return {fn * nx - ft * nz, fn * nz + ft * nx, -(r_i - T(0.5) * overlap) * ft, -(r_j - T(0.5) * overlap) * ft};
+}
+// The spring's elastic energy k_n delta^2 / 2.
+template <class T>
+[[gnu::always_inline]] inline T spring_energy(T kn, T overlap) {
+  return T(0.5) * kn * overlap * overlap;
+}
 
 // Dimensionless damping ratio zeta = gamma_n / (2 omega_0) that gives restitution e_n.
 double damping_ratio(double e_n, DampingMode mode);
@@ -66,8 +116,8 @@ struct ContactType {
   double zeta = 0;       // damping ratio
   double gt_ratio = 0.5; // gamma_t / gamma_n
   double mu = 0.1;
-  // eta = 2 zeta sqrt(kn mbar) for a pair of reduced mass mbar.
-  [[nodiscard]] double eta(double mbar) const { return 2.0 * zeta * std::sqrt(kn * mbar); }
+  // The dashpot coefficient eta of a pair of reduced mass mbar.
+  [[nodiscard]] double eta(double mbar) const { return dashpot(zeta, kn, mbar); }
 };
 
 }  // namespace granwave::dem

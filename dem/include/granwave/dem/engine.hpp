@@ -21,6 +21,7 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,14 @@
 #include "granwave/dem/packing.hpp"
 
 namespace granwave::dem {
+
+namespace detail {
+// Per disk, v_{n+1/2} + (dt/2) a_n (the velocities damping and friction see) and the radius:
+// one 32-byte record, which the pair kernel loads as one vector per disk.
+struct alignas(32) Kin {
+  double vx, vz, w, r;
+};
+}  // namespace detail
 
 struct EngineParams {
   ContactType disk, wall;       // coefficients of disk-disk and disk-wall contacts
@@ -68,19 +77,21 @@ class Engine {
 
   void set_wall_motion(const WallMotion& m);
   // What a step writes besides the dynamics, which needs none of it (it runs on the half-step
-  // and predicted velocities):
-  //   dynamics: nothing more; the full-step velocities (vx, vz, w) and forces (fx, fz, tq) keep
-  //             their last values (6 of the force sums' 12 written streams saved), and state(),
-  //             packing(), the energies, top_wall_force() and the field sampler refuse to read
-  //             them until a step writes them;
-  //   state:    those full-step velocities and forces;
-  //   contacts: those, and the per-disk contact sums (contact_sums()) and kinetic energies
-  //             (kinetic_energies()) made within the force evaluation instead of by passes of
-  //             their own afterwards;
-  //   sample:   the contact sums and kinetic energies as contacts (all the field sampler
-  //             reads), without the full-step velocities and forces (as dynamics): the force
-  //             sums write one stream per disk for them instead of six.
-  enum class Output { dynamics, state, contacts, sample };
+  // and predicted velocities), as two independent choices:
+  //   full: the full-step velocities (vx, vz, w) and forces (fx, fz, tq). Without them they
+  //         keep their last values (6 of the force sums' 12 written streams saved),
+  //         full_state() is false, and state(), packing(), the energies, top_wall_force() and
+  //         the field sampler refuse to read them until a step writes them;
+  //   sums: the per-disk contact sums (contact_sums()) and kinetic energies
+  //         (kinetic_energies()), made within the force evaluation instead of by passes of
+  //         their own afterwards (without full, the force sums write one stream per disk for
+  //         them instead of six: all the field sampler reads).
+  // The four combinations by name: dynamics (neither), state (full), contacts (both), sample
+  // (sums).
+  struct Output {
+    bool full = true, sums = false;
+    static const Output dynamics, state, contacts, sample;
+  };
   void step(Output out = Output::state);
   // `steps` steps, the last one writing the state.
   void run(std::int64_t steps) {
@@ -145,51 +156,50 @@ class Engine {
   // read-only: writing a velocity there would not reach the next step.
   void add_velocity(std::size_t slot, double dvx, double dvz, double dw = 0);
 
-  // Read access for measurement, in slot order.
-  std::size_t n = 0, n_mobile = 0;
-  std::vector<double> x, z, vx, vz, w, fx, fz, tq;
-  std::vector<double> radius, mass, inv_mass, inv_inertia, x0, z0;
-  std::vector<std::uint8_t> species;
-  std::vector<std::uint32_t> id;  // particle id (packing index) of each slot
-  // Pairs (i < j, slots) within R_i + R_j + skin, ordered by i, and the last forces: on i
+  // Read-only views for measurement, in slot order (the full-step velocities and forces are
+  // those of the last step that wrote them: full_state()).
+  using View = std::span<const double>;
+  [[nodiscard]] std::size_t size() const { return n_; }
+  [[nodiscard]] std::size_t mobile_count() const { return n_mobile_; }
+  [[nodiscard]] View x() const { return x_; }
+  [[nodiscard]] View z() const { return z_; }
+  [[nodiscard]] View vx() const { return vx_; }
+  [[nodiscard]] View vz() const { return vz_; }
+  [[nodiscard]] View w() const { return w_; }
+  [[nodiscard]] View fx() const { return fx_; }
+  [[nodiscard]] View fz() const { return fz_; }
+  [[nodiscard]] View tq() const { return tq_; }
+  [[nodiscard]] View radius() const { return radius_; }
+  [[nodiscard]] View mass() const { return mass_; }
+  [[nodiscard]] View inv_mass() const { return inv_mass_; }
+  [[nodiscard]] View x0() const { return x0_; }  // wall disks' rest positions (mobile: initial)
+  [[nodiscard]] View z0() const { return z0_; }
+  [[nodiscard]] std::span<const std::uint8_t> species() const { return species_; }
+  [[nodiscard]] std::span<const std::uint32_t> id() const { return id_; }  // particle id of each slot
+  // Pairs (i < j, slots) within R_i + R_j + skin, ordered by i, and their last forces: on i
   // (fx, fz) = F_n n + F_t t (on j the opposite), and the torques ti, tj on i and j (zero
-  // apart). One 32-byte record per pair, so that a disk's sum reads one vector per pair; pf
-  // holds np + 1 records, the last one zero (the absent entries of sum_table()).
+  // apart).
   struct alignas(32) PairForce {
     double fx, fz, ti, tj;
   };
-  std::vector<std::uint32_t> pi, pj;
-  std::vector<PairForce> pf;
-  // Per disk, one 32-byte record: v_{n+1/2} + (dt/2) a_n (the velocities damping and friction
-  // see) and the radius, which the pair kernel loads as one vector per disk (internal).
-  struct alignas(32) Kin {
-    double vx, vz, w, r;
-  };
-  StepProfile profile;
+  [[nodiscard]] std::size_t pair_count() const { return pi_.size(); }
+  [[nodiscard]] std::span<const std::uint32_t> pair_i() const { return pi_; }
+  [[nodiscard]] std::span<const std::uint32_t> pair_j() const { return pj_; }
+  [[nodiscard]] std::span<const PairForce> pair_forces() const { return {pf_.data(), pi_.size()}; }
+  [[nodiscard]] const StepProfile& profile() const { return profile_; }
   // Overlap R_i + R_j - |r_ij| of pair p at the current positions (0 when apart).
   [[nodiscard]] double overlap(std::size_t p) const {
-    const double dx = min_image(x[pi[p]] - x[pj[p]], width_);
-    const double dz = z[pi[p]] - z[pj[p]], rs = radius[pi[p]] + radius[pj[p]];
+    const double dx = min_image(x_[pi_[p]] - x_[pj_[p]], width_);
+    const double dz = z_[pi_[p]] - z_[pj_[p]], rs = radius_[pi_[p]] + radius_[pj_[p]];
     const double r2 = dx * dx + dz * dz;
     return r2 < rs * rs ? rs - std::sqrt(r2) : 0.0;
   }
-  // Pair lists per slot: pairs with pi == i are [first_start[i], first_start[i+1]); pairs with
-  // pj == i are second_pair[second_start[i] .. second_start[i+1]), in pair order.
-  [[nodiscard]] const std::vector<std::uint32_t>& first_start() const { return first_start_; }
-  [[nodiscard]] const std::vector<std::uint32_t>& second_start() const { return second_start_; }
-  [[nodiscard]] const std::vector<std::uint32_t>& second_pair() const { return second_pair_; }
-  // The same, as a table of kTable entries per slot: its first four pairs as first disk, then
-  // its first four as second disk, absent entries the pair np (pf[np] is a zero record), each
-  // entry the byte offset of the pair's 32-byte record (kRecordBytes times its index); and a
-  // flag per slot with more than four pairs on a side (the rest are in the lists above).
-  static constexpr std::uint32_t kRecordBytes = 32;
-  static constexpr std::uint32_t kTableSide = 4;          // pairs per side in the table
-  static constexpr std::size_t kTable = 2 * kTableSide;
-  [[nodiscard]] const std::vector<std::uint32_t>& sum_table() const { return sum_table_; }
-  [[nodiscard]] const std::vector<std::uint8_t>& sum_overflow() const { return sum_overflow_; }
-  // Pairs in the ring of shares from which the force kernel makes the contact sums on one
-  // thread (EngineParams::contact_ring_bytes); 0: they are made in a pass of their own.
-  [[nodiscard]] std::size_t contact_ring() const { return ring_size_; }
+  // Pair lists per slot: pairs with pair_i() == i are [first_start[i], first_start[i+1]);
+  // pairs with pair_j() == i are second_pair[second_start[i] .. second_start[i+1]), in pair
+  // order.
+  [[nodiscard]] std::span<const std::uint32_t> first_start() const { return first_start_; }
+  [[nodiscard]] std::span<const std::uint32_t> second_start() const { return second_start_; }
+  [[nodiscard]] std::span<const std::uint32_t> second_pair() const { return second_pair_; }
 
   // Checkpoints: the dynamic state by particle id, and its restoration (the neighbour list
   // and slot order are rebuilt exactly as they were, from the positions of the last rebuild).
@@ -212,11 +222,34 @@ class Engine {
   // Pair forces, per-particle sums, then (if kick) a half kick; the full-step velocities and
   // forces written unless out is dynamics, the contact sums too if it is contacts. drift: first
   // the step's drift and the walls' placement, and false (no forces) if that calls for a
-  // rebuild.
+  // rebuild. Its stages (engine.cpp) share one StepContext.
   bool forces_and_kick(bool kick, Output out = Output::state, bool drift = false);
+  struct StepContext;
+  void plan_stages(StepContext& c, bool kick, Output out, bool drift);
+  void stage_ranges(std::size_t t, std::size_t T, std::size_t& pb, std::size_t& pe, std::size_t& db,
+                    std::size_t& de) const;
+  bool drift_stage(StepContext& c, std::size_t t, std::size_t T);
+  void pair_stage(StepContext& c, std::size_t t, std::size_t T);
+  void sum_stage(StepContext& c, std::size_t t, std::size_t T);
+  bool finish_stage(const StepContext& c);
   void check_sanity(bool pairs) const;  // pairs: also every pair's overlap
   void prepare_contact_sums(bool shares) const;  // sizes the contact sums' arrays (shares: and the list's shares)
 
+  using Kin = detail::Kin;
+  friend struct EngineProbe;  // dem/src/engine_probe.hpp: the tables and ring, for tests
+
+  // Per-disk state in slot order (see the views above).
+  std::size_t n_ = 0, n_mobile_ = 0;
+  std::vector<double> x_, z_, vx_, vz_, w_, fx_, fz_, tq_;
+  std::vector<double> radius_, mass_, inv_mass_, inv_inertia_, x0_, z0_;
+  std::vector<std::uint8_t> species_;
+  std::vector<std::uint32_t> id_;
+  // The pairs and their forces: one 32-byte record per pair, so that a disk's sum reads one
+  // vector per pair; pf_ holds np + 1 records, the last one zero (the absent entries of the
+  // sums' table).
+  std::vector<std::uint32_t> pi_, pj_;
+  std::vector<PairForce> pf_;
+  StepProfile profile_;
   EngineParams params_;
   WallMotion motion_;
   int threads_;
@@ -274,9 +307,18 @@ class Engine {
   mutable std::int64_t csum_step_ = -1;
   mutable std::vector<double> kin_e_;   // kinetic_energies()
   mutable std::int64_t kin_e_step_ = -1;  // the step they are of (-1: none)
+  // The pair lists per slot (first_start() ...), and the sums' table: kTable entries per slot
+  // (engine_kernels.hpp), its first pairs as first disk, then as second disk, each the byte
+  // offset of the pair's force record (absent: the zero record pf_[np]); a flag per slot with
+  // more pairs on a side than the table holds (the rest are in the lists).
   std::vector<std::uint32_t> first_start_, second_start_, second_pair_, sum_table_;
   std::vector<std::uint8_t> sum_overflow_;
 };
+
+inline constexpr Engine::Output Engine::Output::dynamics{false, false};
+inline constexpr Engine::Output Engine::Output::state{true, false};
+inline constexpr Engine::Output Engine::Output::contacts{true, true};
+inline constexpr Engine::Output Engine::Output::sample{false, true};
 
 // Coefficients from the case's restitution and friction (per contact type).
 EngineParams engine_params(double kn, double en, double mu, double gt, double wall_en,
