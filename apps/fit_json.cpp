@@ -13,7 +13,8 @@ nlohmann::json fit_json(const fit::ProfileFit& f, const fit::ProfileData& d, con
   using nlohmann::json;
   json j;
   j["model"] = gf::to_string(f.model);
-  j["status"] = f.summary.status;
+  j["status"] = gf::to_string(f.summary.status);
+  j["summary"] = gf::brief_report(f);
   j["message"] = f.summary.message;
   j["q"] = {{"re", f.q.real()}, {"im", f.q.imag()}};
   j["q_err"] = {{"re", f.q_re_err}, {"im", f.q_im_err}, {"correlation", f.q_corr}};
@@ -65,7 +66,6 @@ nlohmann::json block_errors_json(const fit::BlockErrors& b, const std::string& f
     for (const double x : v) a.push_back(num(x));
     return a;
   };
-  auto t = [](double slope, double err) { return std::isfinite(slope) && err > 0 ? json(slope / err) : json(nullptr); };
   return {{"method", "delete-one-block jackknife"},
           {"file", file},
           {"blocks", b.blocks},
@@ -78,10 +78,10 @@ nlohmann::json block_errors_json(const fit::BlockErrors& b, const std::string& f
           {"block_D", nums(b.block_D)},
           {"c_trend_per_period", num(b.c_trend)},
           {"c_trend_err", num(b.c_trend_err)},
-          {"c_trend_t", t(b.c_trend, b.c_trend_err)},
+          {"c_trend_t", num(b.c_trend_t())},
           {"D_trend_per_period", num(b.D_trend)},
           {"D_trend_err", num(b.D_trend_err)},
-          {"D_trend_t", t(b.D_trend, b.D_trend_err)}};
+          {"D_trend_t", num(b.D_trend_t())}};
 }
 
 nlohmann::json joint_block_errors_json(const std::vector<std::string>& files, const std::vector<fit::ProfileData>& data,

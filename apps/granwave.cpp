@@ -25,6 +25,7 @@
 #include "granwave/fit/derived.hpp"
 #include "granwave/fit/profile_fit.hpp"
 #include "fit_json.hpp"
+#include "fitting.hpp"
 #include "pipeline.hpp"
 #include "progress.hpp"
 
@@ -200,11 +201,11 @@ int cmd_fit(const FitArgs& args) {
     if (p.get("diameter_mm")) ref.diameter_mm = p.number("diameter_mm", file);
     if (p.get("reference_frequency_hz")) ref.reference_frequency_hz = p.number("reference_frequency_hz", file);
     if (p.get("kn")) ref.kn = p.number("kn", file);
-    // Default z-range: leave out 5 d next to each wall (docs/physics.md §8).
-    const double margin = 5.0 / ref.width_d;
-    const double lo = args.z_range.empty() ? p.z.front() + margin : args.z_range[0];
-    const double hi = args.z_range.empty() ? p.z.back() - margin : args.z_range[1];
-    data.push_back(gf::select_points(p, file, lo, hi, model));
+    // Default z-range: leave out the case files' default wall margin next to each wall
+    // (docs/physics.md §8).
+    data.push_back(args.z_range.empty()
+                       ? gw::app::fit_points(p, file, gw::FitOptions{}.wall_margin_d, ref.width_d, model)
+                       : gf::select_points(p, file, args.z_range[0], args.z_range[1], model));
   }
   const double c_star = args.youngs > 0 ? gf::material_speed(ref, args.youngs, args.poisson, args.density) : 0.0;
   json out;
@@ -219,42 +220,41 @@ int cmd_fit(const FitArgs& args) {
     out["file"] = args.files[0];
     const auto& plane = model == gf::Model::plane ? f : g;
     const auto& two = model == gf::Model::plane ? g : f;
-    out["comparison"] = {{"plane", {{"chi2", plane.summary.chi2}, {"aic", plane.summary.aic}, {"status", plane.summary.status}}},
-                         {"two-wave", {{"chi2", two.summary.chi2}, {"aic", two.summary.aic}, {"status", two.summary.status}}},
-                         {"preferred", !comparable ? std::string(gf::to_string(model))
-                                       : two.summary.aic < plane.summary.aic ? "two-wave" : "plane"},
+    const auto cmp = [](const gf::ProfileFit& x) {
+      return json{{"chi2", x.summary.chi2}, {"aic", x.summary.aic}, {"status", gf::to_string(x.summary.status)}};
+    };
+    const auto preferred = comparable ? gw::app::preferred_model(plane, two) : model;
+    out["comparison"] = {{"plane", cmp(plane)},
+                         {"two-wave", cmp(two)},
+                         {"preferred", std::string(gf::to_string(preferred))},
                          {"delta_aic", plane.summary.aic - two.summary.aic}};
-    ok = f.summary.converged;
-    std::fprintf(stderr, "%s fit of %s: %s\n  q = %.8g %+.8gi  (+- %.2g, %.2g)\n  c = %.6g +- %.2g   D = %.6g +- %.2g\n"
-                 "  chi2 = %.4g, dof = %d; AIC plane %.4g vs two-wave %.4g -> %s\n",
-                 std::string(gf::to_string(model)).c_str(), args.files[0].c_str(), f.summary.message.c_str(),
-                 f.q.real(), f.q.imag(), f.q_re_err, f.q_im_err, f.c, f.c_err, f.D, f.D_err,
-                 f.summary.chi2, f.summary.dof, plane.summary.aic, two.summary.aic,
-                 two.summary.aic < plane.summary.aic ? "two-wave preferred" : "plane preferred");
-    if (f.misfit_scale > 1)
-      std::fprintf(stderr, "  errors scaled by sqrt(chi2/dof) = %.3g: c +- %.2g   D +- %.2g\n", f.misfit_scale,
-                   f.c_err_scaled, f.D_err_scaled);
+    ok = f.summary.converged();
+    std::fprintf(stderr, "%s: %s\n  q = %.8g %+.8gi  (+- %.2g, %.2g)\n", args.files[0].c_str(),
+                 gf::brief_report(f).c_str(), f.q.real(), f.q.imag(), f.q_re_err, f.q_im_err);
+    if (comparable)
+      std::fprintf(stderr, "  AIC plane %.4g vs two-wave %.4g -> %s preferred\n", plane.summary.aic, two.summary.aic,
+                   std::string(gf::to_string(preferred)).c_str());
     // The jackknife over the profile's blocks: given with --blocks, or the file granwave
     // analyse writes beside the profile.
     const std::string bfile = !args.blocks.empty() ? args.blocks
                               : args.no_blocks   ? std::string()
                                                  : gw::blocks_file_for(args.files[0]).string();
-    if (!bfile.empty() && (!args.blocks.empty() || std::filesystem::exists(bfile)) && ok && f.inversion_ok) {
+    if (!bfile.empty() && (!args.blocks.empty() || std::filesystem::exists(bfile)) && gw::app::has_c_and_D(f)) {
       const auto blocks = gw::app::read_matching_blocks(bfile, profiles[0], args.files[0]);
       const auto be = gf::block_errors(profiles[0], blocks, args.files[0], data[0].z_min, data[0].z_max, model);
       out["block_errors"] = gw::app::block_errors_json(be, bfile);
       std::fprintf(stderr, "  jackknife over %zu blocks: c +- %.2g   D +- %.2g", be.blocks, be.c_err, be.D_err);
       if (be.failed > 0) std::fprintf(stderr, " (%zu leave-one-out fits failed)", be.failed);
-      const auto& bj = out["block_errors"];
-      if (!bj["c_trend_t"].is_null() && !bj["D_trend_t"].is_null())
+      if (std::isfinite(be.c_trend_t()) && std::isfinite(be.D_trend_t()))
         std::fprintf(stderr, "; drift over the run: c %.2g per period (t = %.2g), D %.2g per period (t = %.2g)",
-                     be.c_trend, bj["c_trend_t"].get<double>(), be.D_trend, bj["D_trend_t"].get<double>());
+                     be.c_trend, be.c_trend_t(), be.D_trend, be.D_trend_t());
       std::fprintf(stderr, "\n");
     }
   } else {
     const auto jf = gf::fit_joint(data, model, args.d_power);
     out["model"] = gf::to_string(model);
-    out["status"] = jf.summary.status;
+    out["status"] = gf::to_string(jf.summary.status);
+    out["summary"] = gf::brief_report(jf);
     out["message"] = jf.summary.message;
     out["c"] = jf.c;
     out["D"] = jf.D;
@@ -269,7 +269,7 @@ int cmd_fit(const FitArgs& args) {
       out["beta_err"] = jf.beta_err;
       out["beta_err_scaled"] = jf.beta_err_scaled;
     }
-    const auto jb = args.no_blocks || !jf.summary.converged
+    const auto jb = args.no_blocks || !jf.summary.converged()
                         ? json(nullptr)
                         : gw::app::joint_block_errors_json(args.files, data, model, args.d_power, "D");
     if (!jb.is_null()) out["block_errors"] = jb;
@@ -282,13 +282,8 @@ int cmd_fit(const FitArgs& args) {
       each.push_back(e);
     }
     out["profiles"] = each;
-    ok = jf.summary.converged;
-    std::fprintf(stderr, "joint %s fit of %zu profiles: %s\n  c = %.6g +- %.2g   D = %.6g +- %.2g\n",
-                 std::string(gf::to_string(model)).c_str(), data.size(), jf.summary.message.c_str(),
-                 jf.c, jf.c_err, jf.D, jf.D_err);
-    if (jf.misfit_scale > 1)
-      std::fprintf(stderr, "  errors scaled by sqrt(chi2/dof) = %.3g: c +- %.2g   D +- %.2g\n", jf.misfit_scale,
-                   jf.c_err_scaled, jf.D_err_scaled);
+    ok = jf.summary.converged();
+    std::fprintf(stderr, "%s\n", gf::brief_report(jf).c_str());
     if (!jb.is_null()) {
       if (jb.contains("message"))
         std::fprintf(stderr, "  no jackknife: %s\n", jb["message"].get<std::string>().c_str());

@@ -20,6 +20,7 @@
 #include <sstream>
 
 #include "fit_json.hpp"
+#include "fitting.hpp"
 #include "granwave/continuum/run.hpp"
 #include "granwave/core/atomic_file.hpp"
 #include "granwave/core/case.hpp"
@@ -87,15 +88,45 @@ fit::Reference reference(const Case& c) {
   return r;
 }
 
-fit::Model model_of(FitModel m) { return m == FitModel::plane ? fit::Model::plane : fit::Model::two_wave; }
 
-// The points of a profile that enter the fits: z at least wall_margin_d from each wall.
-fit::ProfileData fit_points(const Case& c, const Profile& p, const fs::path& file, fit::Model m) {
-  const double margin = c.fit.wall_margin_d / c.system.width_d;
-  return fit::select_points(p, file.string(), p.z.front() + margin, p.z.back() - margin, m);
-}
+// The points of a profile that enter the fits: z at least the case's wall_margin_d from each wall.
 fit::ProfileData fit_points(const Case& c, const fs::path& file, fit::Model m) {
-  return fit_points(c, read_profile_csv(file), file, m);
+  return granwave::app::fit_points(read_profile_csv(file), file.string(), c.fit.wall_margin_d, c.system.width_d, m);
+}
+
+// The fits of the E and T profiles of an analysis, both models each.
+struct FieldFits {
+  ProfileFits e, t;
+};
+FieldFits fit_fields(const Case& c, const fs::path& an_dir) {
+  auto fit_field = [&](const std::string& field) {
+    const auto pfile = an_dir / ("profile_" + field + ".csv");
+    const auto bfile = blocks_file_for(pfile);
+    const auto prof = read_profile_csv(pfile);
+    // The DEM's analysis writes the blocks beside the profile (the continuum's has none).
+    const auto blocks = fs::exists(bfile) ? std::optional(read_matching_blocks(bfile.string(), prof, pfile.string()))
+                                          : std::nullopt;
+    return fit_both_models(prof, pfile.string(), blocks, bfile.string(), c.fit.wall_margin_d, c.system.width_d);
+  };
+  return {fit_field("E"), fit_field("T")};
+}
+
+// fit.json: per field and model the fit (fit_json) with its jackknife, and the preferred model.
+json fits_json(const FieldFits& fits, const Case& c, const fit::Reference& ref) {
+  json j;
+  for (const auto& [field, pf] : {std::pair<std::string, const ProfileFits&>{"E", fits.e}, {"T", fits.t}}) {
+    for (const auto m : {fit::Model::plane, fit::Model::two_wave}) {
+      const ModelFit& mf = pf.of(m);
+      auto& e = j[field][std::string(to_string(m))];
+      e = fit_json(mf.fit, mf.data, ref);
+      if (mf.blocks) e["block_errors"] = block_errors_json(*mf.blocks, pf.blocks_file);
+    }
+    j[field]["preferred"] = std::string(to_string(pf.preferred));
+  }
+  j["primary"] = {{"field", "E"}, {"model", std::string(to_string(c.fit.model))}};
+  j["wall_margin_d"] = c.fit.wall_margin_d;
+  j["version"] = version_string();
+  return j;
 }
 
 void say(const std::string& name, const std::string& what) {
@@ -214,53 +245,24 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   }
   out.e_profile = an_dir / "profile_E.csv";
 
-  // 4. Fits: plane and two-wave, E and T.
+  // 4. Fits: plane and two-wave, E and T (a fraction of a second: made again on a resumed
+  // run, fit.json written when the stage is not done).
   const auto fit_dir = dir / "fit";
   const auto ref = reference(c);
+  const FieldFits fits = fit_fields(c, an_dir);
   if (!stage_done(fit_dir, fit_hash)) {
     t0 = clock_type::now();
-    json fits;
-    for (const std::string field : {"E", "T"}) {
-      const auto pfile = an_dir / ("profile_" + field + ".csv");
-      const auto bfile = blocks_file_for(pfile);
-      const auto prof = read_profile_csv(pfile);
-      // The DEM's analysis writes the blocks beside the profile (the continuum's has none).
-      const auto blocks = fs::exists(bfile) ? std::optional(read_matching_blocks(bfile.string(), prof, pfile.string()))
-                                            : std::nullopt;
-      for (const auto m : {fit::Model::plane, fit::Model::two_wave}) {
-        const auto d = fit_points(c, prof, pfile, m);
-        const auto f = fit::fit_profile(d, m);
-        auto& j = fits[field][std::string(fit::to_string(m))];
-        j = fit_json(f, d, ref);
-        if (blocks && f.summary.converged && f.inversion_ok)
-          j["block_errors"] = block_errors_json(fit::block_errors(prof, *blocks, pfile.string(), d.z_min, d.z_max, m), bfile.string());
-      }
-      const auto& pl = fits[field]["plane"]["residual"];
-      const auto& tw = fits[field]["two-wave"]["residual"];
-      fits[field]["preferred"] = tw["aic"].get<double>() < pl["aic"].get<double>() ? "two-wave" : "plane";
-    }
-    fits["primary"] = {{"field", "E"}, {"model", std::string(to_string(c.fit.model))}};
-    fits["wall_margin_d"] = c.fit.wall_margin_d;
-    fits["version"] = version_string();
     fs::create_directories(fit_dir);
-    write_file_atomic(fit_dir / "fit.json", fits.dump(2) + "\n");
+    write_file_atomic(fit_dir / "fit.json", fits_json(fits, c, ref).dump(2) + "\n");
     mark_done(fit_dir, "fit", fit_hash, seconds_since(t0));
   }
-  const json fits = read_json(fit_dir / "fit.json");
-  const json& primary = fits["E"][std::string(to_string(c.fit.model))];
-  say(name, "E profile, " + std::string(to_string(c.fit.model)) + " fit: " + primary["message"].get<std::string>() +
-                "; c = " + (primary["c"].is_number() ? format_number(primary["c"].get<double>()) : "-") +
-                ", D = " + (primary["D"].is_number() ? format_number(primary["D"].get<double>()) : "-"));
-  // A run that is not one steady state: its c and D are averages over what changed (|t| > 3,
-  // as the report's DRIFT_T; docs/fit.md, "Block errors").
-  if (primary.contains("block_errors"))
-    for (const char* q : {"c", "D"}) {
-      const auto& t = primary["block_errors"][std::string(q) + "_trend_t"];
-      if (t.is_number() && std::abs(t.get<double>()) > 3.0)
-        say(name, std::string("warning: ") + q + " drifts over the run (t = " + format_number(std::round(t.get<double>() * 10) / 10) +
-                      " over its blocks); granwave analyse --discard-periods N analyses it after a transient");
-    }
-  if (primary["status"] != "converged" || !primary["c"].is_number() || !primary["D"].is_number()) {
+  const ModelFit& primary = fits.e.of(c.fit.model);
+  say(name, "E profile, " + fit::brief_report(primary.fit));
+  // A run that is not one steady state: its c and D are averages over what changed (docs/fit.md,
+  // "Block errors").
+  if (const auto w = drift_warning(primary); !w.empty())
+    say(name, "warning: " + w + "; granwave analyse --discard-periods N analyses it after a transient");
+  if (!has_c_and_D(primary.fit)) {
     say(name, "the primary fit gave no (c, D): the continuum stage is skipped");
     out.ok = false;
     run["continuum"] = {{"skipped", "the E profile's " + std::string(to_string(c.fit.model)) + " fit gave no c, D"}};
@@ -271,8 +273,8 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   // 5. Continuum with the fitted c, D in the DEM's strip, analysed and fitted the same way.
   const auto co_dir = dir / "continuum";
   Case cc = c;
-  cc.continuum.c = primary["c"].get<double>();
-  cc.continuum.D = primary["D"].get<double>();
+  cc.continuum.c = primary.fit.c;
+  cc.continuum.D = primary.fit.D;
   cc.continuum.height = packing.gap() / c.system.width_d;
   const std::string chash = case_digest(cc);
   if (!stage_done(co_dir, chash)) {
@@ -293,7 +295,7 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
     const auto d = fit_points(c, co_dir / "analysis" / "profile_E.csv", fit::Model::two_wave);
     const auto f = fit::fit_profile(d, fit::Model::two_wave);
     const double rc = std::abs(f.c / cc.continuum.c - 1), rD = std::abs(f.D / cc.continuum.D - 1);
-    const bool ok = f.summary.converged && f.inversion_ok && rc <= 5e-3 && rD <= 5e-3;
+    const bool ok = has_c_and_D(f) && rc <= 5e-3 && rD <= 5e-3;
     json loop{{"c_in", cc.continuum.c}, {"D_in", cc.continuum.D}, {"c_out", f.c}, {"D_out", f.D},
               {"relative_difference_c", rc}, {"relative_difference_D", rD}, {"tolerance", 5e-3},
               {"ok", ok}, {"fit", fit_json(f, d, ref)}};
@@ -393,18 +395,19 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     json st{{"cases", json::array()}, {"version", version_string()}};
     std::vector<fit::ProfileData> data;
     std::vector<std::string> profiles;
-    const auto model = model_of(outcomes[0].c.fit.model);
+    const auto model = outcomes[0].c.fit.model;
     for (const auto& o : outcomes) {
       st["cases"].push_back({{"name", o.dir.filename().string()}, {"dir", o.dir.string()}, {"ok", o.ok}});
       data.push_back(fit_points(o.c, o.e_profile, model));
       profiles.push_back(o.e_profile.string());
     }
     const auto jf = fit::fit_joint(data, model, false);
-    st["joint"] = {{"model", std::string(fit::to_string(model))}, {"status", jf.summary.status},
+    st["joint"] = {{"model", std::string(fit::to_string(model))}, {"status", to_string(jf.summary.status)},
+                   {"summary", fit::brief_report(jf)},
                    {"message", jf.summary.message}, {"c", jf.c}, {"D", jf.D}, {"c_err", jf.c_err},
                    {"D_err", jf.D_err}, {"reduced_chi2", jf.summary.reduced_chi2},
                    {"misfit_scale", jf.misfit_scale}, {"c_err_scaled", jf.c_err_scaled}, {"D_err_scaled", jf.D_err_scaled}};
-    if (jf.summary.converged) {
+    if (jf.summary.converged()) {
       const auto jb = joint_block_errors_json(profiles, data, model, false, "D");
       if (!jb.is_null()) st["joint"]["block_errors"] = jb;
     }
@@ -414,21 +417,19 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     // (informative only when the study spans frequencies).
     const auto jp = fit::fit_joint(data, model, true);
     st["joint_d_power"] = {{"model", std::string(fit::to_string(model))}, {"D_model", "D(omega) = D0 omega^beta"},
-                           {"status", jp.summary.status}, {"message", jp.summary.message}, {"c", jp.c},
+                           {"status", to_string(jp.summary.status)}, {"summary", fit::brief_report(jp)}, {"message", jp.summary.message}, {"c", jp.c},
                            {"D0", jp.D}, {"beta", jp.beta}, {"c_err", jp.c_err}, {"D0_err", jp.D_err},
                            {"beta_err", jp.beta_err}, {"reduced_chi2", jp.summary.reduced_chi2},
                            {"misfit_scale", jp.misfit_scale}, {"c_err_scaled", jp.c_err_scaled},
                            {"D0_err_scaled", jp.D_err_scaled}, {"beta_err_scaled", jp.beta_err_scaled}};
-    if (jp.summary.converged) {
+    if (jp.summary.converged()) {
       const auto jb = joint_block_errors_json(profiles, data, model, true, "D0");
       if (!jb.is_null()) st["joint_d_power"]["block_errors"] = jb;
     }
     fs::create_directories(out);
     write_file_atomic(out / "study.json", st.dump(2) + "\n");
-    std::fprintf(stderr, "granwave run: joint %s fit over %zu cases: %s; c = %.5g +- %.2g, D = %.5g +- %.2g\n",
-                 std::string(fit::to_string(model)).c_str(), data.size(), jf.summary.message.c_str(), jf.c, jf.c_err,
-                 jf.D, jf.D_err);
-    if (!jf.summary.converged) ok = false;
+    std::fprintf(stderr, "granwave run: %s\n", fit::brief_report(jf).c_str());
+    if (!jf.summary.converged()) ok = false;
     if (opt.report) make_report(out);
   }
   return ok ? 0 : 1;

@@ -431,6 +431,10 @@ def case_section(case_dir, figdir, rel):
         facts.append(["continuum", run["continuum"]["skipped"]])
     parts.append(table(None, facts))
     parts.append("<h3>Fitted values</h3>")
+    prim = fits.get("primary", {})
+    pf = fits.get(prim.get("field", "E"), {}).get(prim.get("model", "two-wave"), {})
+    if pf.get("summary"):  # granwave's own one-line summary of the fit that drives the continuum
+        parts.append(f"<p>{html.escape(prim.get('field', 'E'))} profile, {html.escape(pf['summary'])}</p>")
     parts.append(table(HEADER, value_rows(os.path.basename(os.path.abspath(case_dir)), fits, case_width(case_dir)) + [LETTER_ROW]))
     parts.append(SCALED_NOTE)
     drift = drift_warning(fits)

@@ -4,11 +4,13 @@ include(GoogleTest)
 # Unit and validation tests of core and continuum, one process (single rank).
 add_executable(granwave_tests
   test_main.cpp test_case.cpp test_dispersion.cpp test_profile_io.cpp test_mode_projection.cpp
-  test_continuum_solvers.cpp test_fit.cpp test_dem.cpp test_dem_run.cpp test_team.cpp)
+  test_continuum_solvers.cpp test_fit.cpp test_dem.cpp test_dem_run.cpp test_team.cpp test_fitting.cpp
+  ${CMAKE_SOURCE_DIR}/apps/fitting.cpp)
 target_link_libraries(granwave_tests PRIVATE granwave::core granwave::continuum granwave::fit granwave::dem granwave_warnings
   GTest::gtest)
 target_compile_definitions(granwave_tests PRIVATE GRANWAVE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-target_include_directories(granwave_tests PRIVATE ${CMAKE_SOURCE_DIR}/dem/src)  # test_team.cpp: the engine's team
+# test_team.cpp: the engine's team; test_fitting.cpp: the fits of apps/ as typed results
+target_include_directories(granwave_tests PRIVATE ${CMAKE_SOURCE_DIR}/dem/src ${CMAKE_SOURCE_DIR}/apps)
 # Tests labelled "validation" are long; the default preset leaves them out.
 gtest_discover_tests(granwave_tests DISCOVERY_TIMEOUT 60
   TEST_FILTER "-*Validation*" PROPERTIES LABELS "unit" TIMEOUT 300)  # a deadlock fails, not hangs

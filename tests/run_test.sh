@@ -71,9 +71,8 @@ cp -r "$out" "$tmp/drifting"
 "$py" -c "
 import json; f='$tmp/drifting/fit/fit.json'; j=json.load(open(f)); b=j[j['primary']['field']][j['primary']['model']]['block_errors']
 b['c_trend_t']=0.5; b['D_trend_t']=-5.0; b['D_trend_per_period']=-2e-5; json.dump(j, open(f, 'w'))"
-"$gw" run "$case_file" --out "$tmp/drifting" --packing-cache "$cache" --no-report > /dev/null 2> "$tmp/drift.err"
-check "a drifting D is named in the run's log" grep -qF "warning: D drifts over the run (t = -5 over its blocks)" "$tmp/drift.err"
-check "and c, which does not drift, is not" bash -c "! grep -q 'warning: c drifts' '$tmp/drift.err'"
+# (The run's log takes the warning from its own fits, not from fit.json: tests/test_fitting.cpp
+# makes a drifting run's blocks.)
 "$gw" report "$tmp/drifting" > /dev/null 2>&1
 check "a drifting D is named in the report" grep -qF "fit&#x27;s D (by -2e-05 per period, t = -5.0) drifts over the run" "$tmp/drifting/report.html"
 "$gw" report "$tmp" > /dev/null 2> "$tmp/rep.err"

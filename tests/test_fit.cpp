@@ -116,7 +116,7 @@ TEST(Fit, VariableProjectionAgreesWithBruteForce) {
   std::mt19937_64 rng(2);
   const auto d = synthetic(0.025, 0.01, TopBoundary::absorbing, 0.02, rng);
   const auto vp = fit_profile(d, Model::plane);
-  ASSERT_TRUE(vp.summary.converged) << vp.summary.message;
+  ASSERT_TRUE(vp.summary.converged()) << vp.summary.message;
   Eigen::NumericalDiff<BruteForce> functor;
   functor.d = &d;
   Eigen::LevenbergMarquardt<Eigen::NumericalDiff<BruteForce>> lm(functor);
@@ -137,7 +137,7 @@ TEST_P(FitTops, NoiseFreeRecoveryTo1e8) {
   std::mt19937_64 rng(3);
   const auto d = synthetic(0.025, 0.01, GetParam(), 0.0, rng);
   const auto f = fit_profile(d, model_for(GetParam()));
-  ASSERT_TRUE(f.summary.converged) << f.summary.message;
+  ASSERT_TRUE(f.summary.converged()) << f.summary.message;
   EXPECT_NEAR(f.c, 0.025, 1e-8 * 0.025);
   EXPECT_NEAR(f.D, 0.01, 1e-8 * 0.01);
 }
@@ -149,7 +149,7 @@ TEST_P(FitTops, NoisyRecoveryWithinStatedErrorsAndHonestCoverage) {
   for (int t = 0; t < trials; ++t) {
     const auto d = synthetic(0.025, 0.01, GetParam(), 0.03, rng);
     const auto f = fit_profile(d, model_for(GetParam()));
-    ASSERT_TRUE(f.summary.converged) << f.summary.message;
+    ASSERT_TRUE(f.summary.converged()) << f.summary.message;
     EXPECT_LT(std::abs(f.c - 0.025), 5 * f.c_err);  // never wildly off
     covered_c += std::abs(f.c - 0.025) <= f.c_err;
     covered_D += std::abs(f.D - 0.01) <= f.D_err;
@@ -168,7 +168,7 @@ TEST_P(FitTops, ErrorsScaledByTheMisfitCoverWhenTheErrorColumnsUnderstate) {
     auto d = synthetic(0.025, 0.01, GetParam(), 0.03, rng);
     for (auto& w : d.w) w *= 3.0;
     const auto f = fit_profile(d, model_for(GetParam()));
-    ASSERT_TRUE(f.summary.converged) << f.summary.message;
+    ASSERT_TRUE(f.summary.converged()) << f.summary.message;
     EXPECT_GT(f.misfit_scale, 2.4);
     EXPECT_LT(f.misfit_scale, 3.6);
     EXPECT_DOUBLE_EQ(f.c_err_scaled, f.c_err * f.misfit_scale);
@@ -190,7 +190,7 @@ TEST_P(FitTops, HonestOrUnweightedErrorsAreNotScaledAgain) {
   for (int t = 0; t < 20; ++t) {
     const auto d = synthetic(0.025, 0.01, GetParam(), 0.03, rng);
     const auto f = fit_profile(d, model_for(GetParam()));
-    ASSERT_TRUE(f.summary.converged) << f.summary.message;
+    ASSERT_TRUE(f.summary.converged()) << f.summary.message;
     EXPECT_GE(f.misfit_scale, 1.0);
     EXPECT_LT(f.misfit_scale, 1.25);
     EXPECT_EQ(f.misfit_scale, f.summary.reduced_chi2 > 1 ? std::sqrt(f.summary.reduced_chi2) : 1.0);
@@ -215,7 +215,7 @@ TEST(Fit, JointFitRecoversSharedSpeedAndDiffusivity) {
   for (auto [omega, k] : {std::pair{1.0, kTwoPi}, std::pair{1.0, 2 * kTwoPi}, std::pair{1.5, kTwoPi}})
     data.push_back(synthetic(0.025, 0.01, TopBoundary::dirichlet, 0.0, rng, 60, omega, k));
   const auto jf = fit_joint(data, Model::two_wave, false);
-  ASSERT_TRUE(jf.summary.converged) << jf.summary.message;
+  ASSERT_TRUE(jf.summary.converged()) << jf.summary.message;
   EXPECT_NEAR(jf.c, 0.025, 1e-8 * 0.025);
   EXPECT_NEAR(jf.D, 0.01, 1e-8 * 0.01);
   EXPECT_EQ(jf.each.size(), 3u);
@@ -230,7 +230,7 @@ TEST(Fit, JointErrorsScaledByTheMisfit) {
   }
   for (bool d_power : {false, true}) {
     const auto jf = fit_joint(data, Model::two_wave, d_power);
-    ASSERT_TRUE(jf.summary.converged) << jf.summary.message;
+    ASSERT_TRUE(jf.summary.converged()) << jf.summary.message;
     EXPECT_NEAR(jf.misfit_scale, 3.0, 0.6);
     EXPECT_DOUBLE_EQ(jf.misfit_scale, std::sqrt(jf.summary.reduced_chi2));
     EXPECT_DOUBLE_EQ(jf.c_err_scaled, jf.c_err * jf.misfit_scale);
@@ -244,7 +244,7 @@ TEST(Fit, NonDecayingProfileIsNotASilentNumber) {
   auto d = synthetic(0.025, 0.01, TopBoundary::absorbing, 0.0, rng);
   for (std::size_t i = 0; i < d.z.size(); ++i) d.p[i] = std::exp(cplx(0, -40.0) * d.z[i]) * std::exp(2.0 * d.z[i]);
   const auto f = fit_profile(d, Model::plane);  // grows with z: Im q < 0, no D > 0
-  EXPECT_FALSE(f.summary.converged);
+  EXPECT_FALSE(f.summary.converged());
   EXPECT_NE(f.summary.message.find("no (c, D)"), std::string::npos) << f.summary.message;
 }
 
@@ -312,11 +312,11 @@ TEST(Fit, ATurnedProfileFitsTheSameWave) {
   for (std::uint64_t seed : {11u, 12u, 13u}) {
     const auto d0 = select_points(block_profile(0.0, 2.2, seed), "p0", 0.0, 1.0, Model::two_wave);
     const auto f0 = fit_profile(d0, Model::two_wave);
-    ASSERT_TRUE(f0.summary.converged) << f0.summary.message;
+    ASSERT_TRUE(f0.summary.converged()) << f0.summary.message;
     for (double phi : {0.3, 1.1, -2.0}) {
       const auto d = select_points(block_profile(phi, 2.2, seed), "p", 0.0, 1.0, Model::two_wave);
       const auto f = fit_profile(d, Model::two_wave);
-      ASSERT_TRUE(f.summary.converged) << f.summary.message;
+      ASSERT_TRUE(f.summary.converged()) << f.summary.message;
       EXPECT_NEAR(f.c, f0.c, 1e-10 * f0.c) << "seed " << seed << " phi " << phi;
       EXPECT_NEAR(f.D, f0.D, 1e-9 * f0.D) << "seed " << seed << " phi " << phi;
       EXPECT_NEAR(f.c_err, f0.c_err, 1e-8 * f0.c_err);
@@ -333,7 +333,7 @@ TEST(Fit, ATurnedProfileFitsTheSameWave) {
     b.push_back(select_points(block_profile(phi, 2.2, 21, omega, k), "b", 0.0, 1.0, Model::two_wave));
   }
   const auto ja = fit_joint(a, Model::two_wave, false), jb = fit_joint(b, Model::two_wave, false);
-  ASSERT_TRUE(ja.summary.converged && jb.summary.converged);
+  ASSERT_TRUE(ja.summary.converged() && jb.summary.converged());
   EXPECT_NEAR(jb.c, ja.c, 1e-10 * ja.c);
   EXPECT_NEAR(jb.D, ja.D, 1e-9 * ja.D);
   EXPECT_NEAR(jb.c_err, ja.c_err, 1e-8 * ja.c_err);
@@ -353,7 +353,7 @@ TEST(Fit, JackknifeErrorsCoverTheTruth) {
     check_blocks_match(mb.blocks, "blocks", mb.profile, "profile");
     const auto d = select_points(mb.profile, "profile", 0.0, 1.0, Model::two_wave);
     const auto f = fit_profile(d, Model::two_wave);
-    ASSERT_TRUE(f.summary.converged) << f.summary.message;
+    ASSERT_TRUE(f.summary.converged()) << f.summary.message;
     const auto be = block_errors(mb.profile, mb.blocks, "profile", d.z_min, d.z_max, Model::two_wave);
     ASSERT_EQ(be.blocks, 8u);
     ASSERT_EQ(be.failed, 0u);
@@ -447,14 +447,14 @@ TEST(Fit, JointJackknifeErrorsCoverTheTruth) {
     }
     const std::vector<std::string> where{"a", "b"};
     const auto jf = fit_joint(data, Model::two_wave, false);
-    ASSERT_TRUE(jf.summary.converged) << jf.summary.message;
+    ASSERT_TRUE(jf.summary.converged()) << jf.summary.message;
     const auto je = joint_block_errors(profiles, blocks, where, lo, hi, Model::two_wave, false);
     ASSERT_TRUE(je.ok) << je.message;
     ASSERT_EQ(je.blocks, 8u);
     covered_c += std::abs(jf.c - 0.025) <= je.c_err;
     covered_D += std::abs(jf.D - 0.01) <= je.D_err;
     const auto jp = fit_joint(data, Model::two_wave, true);
-    ASSERT_TRUE(jp.summary.converged) << jp.summary.message;
+    ASSERT_TRUE(jp.summary.converged()) << jp.summary.message;
     const auto jq = joint_block_errors(profiles, blocks, where, lo, hi, Model::two_wave, true);
     ASSERT_TRUE(jq.ok) << jq.message;
     covered_beta += std::abs(jp.beta) <= jq.beta_err;
@@ -680,7 +680,7 @@ TEST(EndToEnd, ContinuumOutputFitsBackToItsSpeedAndDiffusivity) {
     const auto& prof = a.fields[0].profile;
     const auto d = select_points(prof, "e2e", 0.02, 0.28, Model::two_wave);
     const auto f = fit_profile(d, Model::two_wave);
-    ASSERT_TRUE(f.summary.converged) << f.summary.message;
+    ASSERT_TRUE(f.summary.converged()) << f.summary.message;
     EXPECT_NEAR(f.c, 0.04, 0.005 * 0.04) << to_string(method);
     EXPECT_NEAR(f.D, 0.004, 0.005 * 0.004) << to_string(method);
   }

@@ -14,6 +14,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <unsupported/Eigen/LevenbergMarquardt>
 
@@ -22,7 +23,48 @@
 
 namespace granwave::fit {
 
-std::string_view to_string(Model m) { return m == Model::plane ? "plane" : "two-wave"; }
+std::string_view to_string(FitStatus s) {
+  switch (s) {
+    case FitStatus::converged: return "converged";
+    case FitStatus::no_convergence: return "no_convergence";
+    case FitStatus::invalid: return "invalid";
+  }
+  return "invalid";
+}
+
+namespace {
+// "c = 1.234 +- 0.005" with three significant digits of the error (the value to match), and
+// "(+- 0.01 misfit-scaled)" where the Birge ratio scaled it.
+std::string value_error(const char* name, double v, double err, double scaled, double misfit) {
+  char buf[160];
+  if (misfit > 1)
+    std::snprintf(buf, sizeof buf, "%s = %.6g +- %.3g (+- %.3g scaled by sqrt(chi2/dof))", name, v, err, scaled);
+  else
+    std::snprintf(buf, sizeof buf, "%s = %.6g +- %.3g", name, v, err);
+  return buf;
+}
+std::string residual_text(const FitSummary& s) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "chi2/dof = %.4g/%d", s.chi2, s.dof);
+  return buf;
+}
+}  // namespace
+
+std::string brief_report(const ProfileFit& f) {
+  const std::string r = std::string(to_string(f.model)) + " fit";
+  if (!f.summary.converged()) return r + ", " + std::string(to_string(f.summary.status)) + ": " + f.summary.message;
+  return r + ": " + f.summary.message + "; " + value_error("c", f.c, f.c_err, f.c_err_scaled, f.misfit_scale) + ", " +
+         value_error("D", f.D, f.D_err, f.D_err_scaled, f.misfit_scale) + ", " + residual_text(f.summary);
+}
+
+std::string brief_report(const JointFit& f) {
+  std::string r = "joint " + std::string(to_string(f.model)) + " fit of " + std::to_string(f.each.size()) + " profiles";
+  if (!f.summary.converged()) return r + ", " + std::string(to_string(f.summary.status)) + ": " + f.summary.message;
+  r += ": " + f.summary.message + "; " + value_error("c", f.c, f.c_err, f.c_err_scaled, f.misfit_scale) + ", " +
+       value_error(f.d_power ? "D0" : "D", f.D, f.D_err, f.D_err_scaled, f.misfit_scale);
+  if (f.d_power) r += ", " + value_error("beta", f.beta, f.beta_err, f.beta_err_scaled, f.misfit_scale);
+  return r + ", " + residual_text(f.summary);
+}
 
 namespace {
 
@@ -173,17 +215,17 @@ std::string lm_message(Eigen::LevenbergMarquardtSpace::Status s, bool& converged
 }
 
 LmOutcome run_lm(const std::function<std::vector<Block>(const VectorXd&)>& setup, Model model,
-                 VectorXd x0, Eigen::Index n_values, int linear_params, bool weighted) {
+                 VectorXd x0, Eigen::Index n_values, int linear_params, bool weighted, const SolverOptions& opt) {
   VpFunctor f;
   f.setup = setup;
   f.model = model;
   f.n_inputs = static_cast<int>(x0.size());
   f.n_values = static_cast<int>(n_values);
   Eigen::LevenbergMarquardt<VpFunctor> lm(f);
-  lm.setXtol(1e-15);
-  lm.setFtol(1e-15);
-  lm.setGtol(0.0);
-  lm.setMaxfev(2000);
+  lm.setXtol(opt.x_tol);
+  lm.setFtol(opt.f_tol);
+  lm.setGtol(opt.g_tol);
+  lm.setMaxfev(opt.max_evaluations);
   const auto status = lm.minimize(x0);
   LmOutcome o;
   o.x = x0;
@@ -193,9 +235,8 @@ LmOutcome run_lm(const std::function<std::vector<Block>(const VectorXd&)>& setup
   MatrixXd J;
   o.blocks = setup(x0);
   vp_evaluate(o.blocks, model, r, &J, &o.amplitudes);
-  o.summary.converged = ok && r.allFinite() && J.allFinite();
-  if (ok && !o.summary.converged) o.summary.message = "did not converge: non-finite residual at the solution";
-  o.summary.status = o.summary.converged ? "converged" : "no_convergence";
+  o.summary.status = ok && r.allFinite() && J.allFinite() ? FitStatus::converged : FitStatus::no_convergence;
+  if (ok && !o.summary.converged()) o.summary.message = "did not converge: non-finite residual at the solution";
   o.summary.iterations = static_cast<int>(lm.iterations());
   o.summary.evaluations = static_cast<int>(lm.nfev());
   o.summary.chi2 = r.squaredNorm();
@@ -212,9 +253,8 @@ LmOutcome run_lm(const std::function<std::vector<Block>(const VectorXd&)>& setup
     o.covariance = lu.inverse();
   else {
     o.covariance = MatrixXd::Constant(JtJ.rows(), JtJ.cols(), std::numeric_limits<double>::quiet_NaN());
-    if (o.summary.converged) {
-      o.summary.converged = false;
-      o.summary.status = "no_convergence";
+    if (o.summary.converged()) {
+      o.summary.status = FitStatus::no_convergence;
       o.summary.message = "singular Jacobian at the solution: the parameters are not determined by this profile";
     }
   }
@@ -311,7 +351,7 @@ ProfileData select_points(const Profile& prof, const std::string& where, double 
   return d;
 }
 
-ProfileFit fit_profile(const ProfileData& d, Model model) {
+ProfileFit fit_profile(const ProfileData& d, Model model, const SolverOptions& opt) {
   auto setup = [&](const VectorXd& x) {
     return std::vector<Block>{{&d, cplx(x(0), x(1)), {cplx(1, 0), cplx(0, 1)}}};
   };
@@ -320,16 +360,16 @@ ProfileFit fit_profile(const ProfileData& d, Model model) {
   std::vector<cplx> starts{starting_q(d)};
   if (model == Model::two_wave) {
     // The plane fit is a good start for the two-wave one; keep the better of both starts.
-    const auto plane = fit_profile(d, Model::plane);
-    if (plane.summary.converged) starts.push_back(plane.q);
+    const auto plane = fit_profile(d, Model::plane, opt);
+    if (plane.summary.converged()) starts.push_back(plane.q);
   }
   LmOutcome best;
   bool have = false;
   for (const auto& q0 : starts) {
     VectorXd x0(2);
     x0 << q0.real(), q0.imag();
-    auto o = run_lm(setup, model, x0, nvals, nlin, d.weighted);
-    if (!have || (o.summary.converged && (!best.summary.converged || o.summary.chi2 < best.summary.chi2))) {
+    auto o = run_lm(setup, model, x0, nvals, nlin, d.weighted, opt);
+    if (!have || (o.summary.converged() && (!best.summary.converged() || o.summary.chi2 < best.summary.chi2))) {
       best = std::move(o);
       have = true;
     }
@@ -352,9 +392,8 @@ ProfileFit fit_profile(const ProfileData& d, Model model) {
   f.misfit_scale = misfit_scale(d.weighted, f.summary.reduced_chi2);
   f.c_err_scaled = f.c_err * f.misfit_scale;
   f.D_err_scaled = f.D_err * f.misfit_scale;
-  if (f.summary.converged && !f.inversion_ok) {
-    f.summary.converged = false;
-    f.summary.status = "invalid";
+  if (f.summary.converged() && !f.inversion_ok) {
+    f.summary.status = FitStatus::invalid;
     f.summary.message = "fitted q = " + format_number(f.q.real()) + " + " +
                         format_number(f.q.imag()) + "i has no (c, D): " + f.inversion_message;
   }
@@ -381,22 +420,22 @@ void wavenumber_derivatives(double omega, double k, double c, double D, cplx& dq
   dq_dD = cplx(0, omega) / (2.0 * q * D * D);
 }
 
-JointFit fit_joint(const std::vector<ProfileData>& data, Model model, bool d_power) {
+JointFit fit_joint(const std::vector<ProfileData>& data, Model model, bool d_power, const SolverOptions& opt) {
   JointFit jf;
   jf.model = model;
   jf.d_power = d_power;
   double lc = 0, lD = 0;
   int n_ok = 0;
   for (const auto& d : data) {
-    jf.each.push_back(fit_profile(d, model));
-    if (jf.each.back().summary.converged) {
+    jf.each.push_back(fit_profile(d, model, opt));
+    if (jf.each.back().summary.converged()) {
       lc += std::log(jf.each.back().c);
       lD += std::log(jf.each.back().D);
       ++n_ok;
     }
   }
   if (n_ok == 0) {
-    jf.summary.status = "no_convergence";
+    jf.summary.status = FitStatus::no_convergence;
     jf.summary.message = "no single profile could be fitted, so the joint fit has no start";
     return jf;
   }
@@ -425,7 +464,7 @@ JointFit fit_joint(const std::vector<ProfileData>& data, Model model, bool d_pow
     weighted = weighted && d.weighted;
   }
   const int nlin = 2 * basis_count(model) * static_cast<int>(data.size());
-  const auto o = run_lm(setup, model, x0, nvals, nlin, weighted);
+  const auto o = run_lm(setup, model, x0, nvals, nlin, weighted, opt);
   jf.summary = o.summary;
   const double scale2 = weighted ? 1.0 : o.summary.reduced_chi2;
   const MatrixXd cov = o.covariance * scale2;
@@ -511,7 +550,7 @@ double jackknife_error(const std::vector<double>& t) {
 }  // namespace
 
 BlockErrors block_errors(const Profile& profile, const ProfileBlocks& blocks, const std::string& where, double z_min,
-                         double z_max, Model model) {
+                         double z_max, Model model, const SolverOptions& opt) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   BlockErrors be;
   const std::size_t B = blocks.blocks();
@@ -520,11 +559,11 @@ BlockErrors block_errors(const Profile& profile, const ProfileBlocks& blocks, co
   auto fit_of = [&](const Profile& pb, double& c, double& D, cplx& q) {
     ProfileFit f;
     try {
-      f = fit_profile(select_points(pb, where, z_min, z_max, model), model);
+      f = fit_profile(select_points(pb, where, z_min, z_max, model), model, opt);
     } catch (const InputError&) {  // blocks alike at a height (a zero error): no fit, not bad input
-      f.summary.converged = false;
+      f.summary.status = FitStatus::no_convergence;
     }
-    const bool ok = f.summary.converged && f.inversion_ok && std::isfinite(f.c) && std::isfinite(f.D);
+    const bool ok = f.summary.converged() && f.inversion_ok && std::isfinite(f.c) && std::isfinite(f.D);
     c = ok ? f.c : nan;
     D = ok ? f.D : nan;
     q = ok ? f.q : cplx(nan, nan);
@@ -569,7 +608,8 @@ BlockErrors block_errors(const Profile& profile, const ProfileBlocks& blocks, co
 
 JointBlockErrors joint_block_errors(const std::vector<Profile>& profiles, const std::vector<ProfileBlocks>& blocks,
                                     const std::vector<std::string>& where, const std::vector<double>& z_min,
-                                    const std::vector<double>& z_max, Model model, bool d_power) {
+                                    const std::vector<double>& z_max, Model model, bool d_power,
+                                    const SolverOptions& opt) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   JointBlockErrors je;
   const std::size_t B = blocks.empty() ? 0 : blocks.front().blocks();
@@ -591,11 +631,11 @@ JointBlockErrors joint_block_errors(const std::vector<Profile>& profiles, const 
     try {
       for (std::size_t i = 0; i < profiles.size(); ++i)
         data.push_back(select_points(leave_out(profiles[i], blocks[i], b), where[i], z_min[i], z_max[i], model));
-      jf = fit_joint(data, model, d_power);
+      jf = fit_joint(data, model, d_power, opt);
     } catch (const InputError&) {  // a zero error where blocks are alike: no fit
-      jf.summary.converged = false;
+      jf.summary.status = FitStatus::no_convergence;
     }
-    if (!jf.summary.converged) {
+    if (!jf.summary.converged()) {
       ++je.failed;
       continue;
     }

@@ -12,18 +12,20 @@
 // amplitudes, optionally D(omega) = D0 omega^beta. Eigen's LevenbergMarquardt; no Ceres.
 #pragma once
 
+#include <cmath>
 #include <complex>
 #include <limits>
 #include <string>
 #include <vector>
 
+#include "granwave/core/models.hpp"
 #include "granwave/core/profile.hpp"
 
 namespace granwave::fit {
 
 using cplx = std::complex<double>;
-enum class Model { plane, two_wave };
-std::string_view to_string(Model m);
+using Model = granwave::FitModel;
+using granwave::to_string;
 
 // The points of one profile that enter a fit, with weights (1/sigma of each point, the same
 // for its real and imaginary parts).
@@ -42,9 +44,24 @@ struct ProfileData {
 ProfileData select_points(const Profile& profile, const std::string& where, double z_min,
                           double z_max, Model model);
 
+// How a fit ended: converged; stopped without converging (too many evaluations, a singular
+// Jacobian, a non-finite residual); or converged to a q that has no (c, D) (invalid).
+enum class FitStatus { converged, no_convergence, invalid };
+std::string_view to_string(FitStatus s);  // "converged", "no_convergence", "invalid"
+
+// The Levenberg-Marquardt iteration's stopping rules (Eigen's xtol, ftol, gtol, maxfev). The
+// defaults run every fit to the limit of double precision: the problems are small (2 or 3
+// nonlinear parameters), so the cost is a few more evaluations.
+struct SolverOptions {
+  double x_tol = 1e-15;        // relative change of the parameters
+  double f_tol = 1e-15;        // relative reduction of the misfit
+  double g_tol = 0.0;          // cosine between the residual and the Jacobian's columns
+  int max_evaluations = 2000;  // of the residual, per start
+};
+
 struct FitSummary {
-  bool converged = false;
-  std::string status;   // "converged", "no_convergence", "invalid"
+  FitStatus status = FitStatus::no_convergence;
+  [[nodiscard]] bool converged() const { return status == FitStatus::converged; }
   std::string message;  // in words: why it stopped
   int iterations = 0, evaluations = 0;
   double chi2 = 0;          // weighted sum of squared residuals
@@ -70,7 +87,12 @@ struct ProfileFit {
   double misfit_scale = 1, c_err_scaled = 0, D_err_scaled = 0;
 };
 
-ProfileFit fit_profile(const ProfileData& data, Model model);
+ProfileFit fit_profile(const ProfileData& data, Model model, const SolverOptions& options = {});
+
+// One line: the model, the status and why, c and D with their errors (and the misfit-scaled
+// ones where those are larger), chi2 / dof. `granwave fit`, `granwave run` and the report
+// print this.
+std::string brief_report(const ProfileFit& f);
 
 // Block errors of a profile fit (docs/physics.md §6: whatever is derived from P gets a block
 // error): the delete-one-block jackknife over the block profiles behind the
@@ -91,12 +113,19 @@ struct BlockErrors {
   // Least-squares line of the pseudo-values against block_period: slope per period and its
   // standard error (NaN with fewer than 3 finite values).
   double c_trend = 0, c_trend_err = 0, D_trend = 0, D_trend_err = 0;
+  // The trends in units of their errors (NaN where undefined): |t| > 3 says the run is not one
+  // steady state, its c or D an average over what changed.
+  [[nodiscard]] double c_trend_t() const { return trend_t(c_trend, c_trend_err); }
+  [[nodiscard]] double D_trend_t() const { return trend_t(D_trend, D_trend_err); }
+  static double trend_t(double slope, double err) {
+    return std::isfinite(slope) && err > 0 ? slope / err : std::numeric_limits<double>::quiet_NaN();
+  }
 };
 
 // `profile` and `blocks` must match (check_blocks_match); points and weights as
 // select_points(profile, where, z_min, z_max, model) gives them.
 BlockErrors block_errors(const Profile& profile, const ProfileBlocks& blocks, const std::string& where, double z_min,
-                         double z_max, Model model);
+                         double z_max, Model model, const SolverOptions& options = {});
 
 struct JointFit {
   Model model = Model::two_wave;
@@ -108,7 +137,8 @@ struct JointFit {
   std::vector<cplx> q;           // the joint model's q for each profile
 };
 
-JointFit fit_joint(const std::vector<ProfileData>& data, Model model, bool d_power);
+JointFit fit_joint(const std::vector<ProfileData>& data, Model model, bool d_power, const SolverOptions& options = {});
+std::string brief_report(const JointFit& f);  // as for one profile, with beta where fitted
 
 // The jackknife of a joint fit: profile i's blocks (profiles[i], blocks[i], each pair matching)
 // leave block b out together, each leave-one-out profile with its errors from its remaining
@@ -123,7 +153,8 @@ struct JointBlockErrors {
 };
 JointBlockErrors joint_block_errors(const std::vector<Profile>& profiles, const std::vector<ProfileBlocks>& blocks,
                                     const std::vector<std::string>& where, const std::vector<double>& z_min,
-                                    const std::vector<double>& z_max, Model model, bool d_power);
+                                    const std::vector<double>& z_max, Model model, bool d_power,
+                                    const SolverOptions& options = {});
 
 // The projected residual (2N: weighted Re rows, then Im rows) and its Jacobian with respect to
 // (Re q, Im q) at a given q; for tests and diagnostics.
