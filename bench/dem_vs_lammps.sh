@@ -114,7 +114,9 @@ for n in (10000, 40000):
               f"{max(pair.values()):.3g}), run by run {runs(a)}; median {st.median(a):.2f}")
 PY
 { echo "each CPU alone and with the other busy ($vcpus):"; cat "$vcpus"; } | tee -a "$summary"
-# The tables of docs/results.md (every run) and the README (the last four) are made from the
+# The tables of bench/results/dem-vs-lammps/README.md (every run), docs/results.md (the last)
+# and the README (the last four) are made from the
 # CSVs (bench/speed_table.py; a test checks they are current).
-python3 bench/speed_table.py --update docs/results.md && python3 bench/speed_table.py --last 4 --update README.md &&
-  echo "updated the speed tables of docs/results.md and README.md (a note for the run: bench/results/dem-vs-lammps-notes.tsv)"
+python3 bench/speed_table.py --update bench/results/dem-vs-lammps/README.md &&
+  python3 bench/speed_table.py --last 1 --update docs/results.md && python3 bench/speed_table.py --last 4 --update README.md &&
+  echo "updated the speed tables (a note for the run: bench/results/dem-vs-lammps-notes.tsv)"

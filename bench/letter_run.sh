@@ -71,8 +71,10 @@ PY
 grep -E "Elapsed \(wall|Maximum resident" "$dest/run.log" || true
 cat "$dest/rss-by-stage.txt"
 echo "recorded in $dest (exit status $rc)"
-# The fig3 runs' table in docs/results.md is made from these folders (bench/letter_table.py).
+# The fig3 runs' table (bench/results/letter-fig3-runs/README.md, and the latest run in
+# docs/results.md) is made from these folders (bench/letter_table.py).
 if [ "$rc" -eq 0 ] && [[ "$(basename "$dest")" == letter-fig3-run-* ]]; then
-  python3 bench/letter_table.py --update docs/results.md && echo "updated docs/results.md's table of letter runs"
+  python3 bench/letter_table.py --update bench/results/letter-fig3-runs/README.md &&
+  python3 bench/letter_table.py --last 1 --update docs/results.md && echo "updated the tables of letter runs"
 fi
 exit "$rc"

@@ -7,11 +7,11 @@ revision, the wall time end to end, the preparation and the driven run (seconds,
 driven run's particle-steps per second), the driven stage's and the whole run's peak
 resident size, and the c and D the E profile's fit gave (the continuum's input).
 
-    python3 bench/letter_table.py [--update FILE | --check FILE]
+    python3 bench/letter_table.py [--last K] [--update FILE | --check FILE]
 
-docs/results.md holds its output between <!-- letter-table:begin --> and
-<!-- letter-table:end -->; --update and --check as in bench/speed_table.py (a test:
-tests/CMakeLists.txt, docs.speed_tables_current).
+bench/results/letter-fig3-runs/README.md holds every run between <!-- letter-table:begin -->
+and <!-- letter-table:end -->, docs/results.md the last one (--last 1); --update and --check
+as in bench/speed_table.py (a test: tests/CMakeLists.txt, docs.speed_tables_current).
 """
 import argparse
 import glob
@@ -62,13 +62,13 @@ def driven_peak(d):
     return max(peaks) if peaks else None
 
 
-def table():
+def table(last=None):
     lines = [
         "| run | revision | end to end | preparation [s] | driven run [s] | driven [1e7 particle-steps/s] "
         "| driven stage peak [MiB] | whole run peak [MiB] | c (E, two-wave) | D |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name, d in runs():
+    for name, d in runs()[-last if last else 0:]:
         r = json.load(open(os.path.join(d, "run.json")))
         rev = re.search(r"rev ([0-9a-f]+(?:-dirty)?)", r.get("version", ""))
         pk, dem, cont = r.get("packing", {}), r.get("dem", {}), r.get("continuum", {})
@@ -88,12 +88,14 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--update", metavar="FILE", help="rewrite FILE's part between the markers")
     ap.add_argument("--check", metavar="FILE", help="exit 1 unless FILE's part between the markers is current")
+    ap.add_argument("--last", type=int, help="only the last K runs")
     a = ap.parse_args()
-    t = table()
+    t = table(a.last)
     if not (a.update or a.check):
         print(t)
         return
-    write_part(a.update or a.check, t, bool(a.check), BEGIN, END, "python3 bench/letter_table.py")
+    write_part(a.update or a.check, t, bool(a.check), BEGIN, END,
+               "python3 bench/letter_table.py" + (f" --last {a.last}" if a.last else ""))
 
 
 if __name__ == "__main__":

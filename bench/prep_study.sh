@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # What a preparation protocol does to a case's packing, told from what the seed does
-# (docs/results.md, "Preparation protocols against seeds"): the case prepared under each of
+# (bench/results/letter-fig3-runs/README.md, "Preparation protocols against seeds"): the case prepared under each of
 # several protocols (compression speed and relaxation threshold) for each of several seeds
 # (system.seed: each its own random start): the packing's pressure and contact number, and with
 # DRIVE=1 also c and D of the case's driven run on each packing (`granwave run --packing`, the

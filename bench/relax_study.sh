@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# What a case's relaxation threshold does to its packing and its fits (docs/results.md, "The
-# relaxation threshold alone"): the case prepared with preparation.relax_ke at each of several
+# What a case's relaxation threshold does to its packing and its fits (bench/results/
+# letter-fig3-runs/README.md, "The relaxation threshold alone"): the case prepared with preparation.relax_ke at each of several
 # thresholds (the same compression; the relaxation checks the kinetic energy every 1,000 steps
 # of one deterministic trajectory, so the packings are that trajectory stopped at several
 # instants), then each packing driven with several Verlet skins (dem.skin_d: round-off

@@ -19,8 +19,9 @@ efficiency against what the two CPUs did together at that moment.
 
     python3 bench/speed_table.py [--since STAMP] [--last K]
 
-docs/results.md holds its output between the markers <!-- speed-table:begin --> and
-<!-- speed-table:end --> (the README the last four rows); `--update FILE` rewrites that part
+bench/results/dem-vs-lammps/README.md holds its output between the markers
+<!-- speed-table:begin --> and <!-- speed-table:end --> (docs/results.md the last row, the
+README the last four); `--update FILE` rewrites that part
 of FILE in place, `--check FILE` exits 1 if that part is not what --update would write (a
 test: tests/CMakeLists.txt, docs.speed_tables_current).
 """

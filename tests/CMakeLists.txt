@@ -106,6 +106,6 @@ set_tests_properties(bench.fit_weighting PROPERTIES LABELS "bench" TIMEOUT 120)
 # The speed tables of README.md and docs/results.md are those of the recorded runs
 # (bench/results/dem-vs-lammps-*.csv, bench/speed_table.py; letter-fig3-run-*/, bench/letter_table.py).
 add_test(NAME docs.speed_tables_current
-  COMMAND bash -c "python3 bench/speed_table.py --check docs/results.md && python3 bench/speed_table.py --last 4 --check README.md && python3 bench/letter_table.py --check docs/results.md"
+  COMMAND bash -c "python3 bench/speed_table.py --check bench/results/dem-vs-lammps/README.md && python3 bench/speed_table.py --last 1 --check docs/results.md && python3 bench/speed_table.py --last 4 --check README.md && python3 bench/letter_table.py --check bench/results/letter-fig3-runs/README.md && python3 bench/letter_table.py --last 1 --check docs/results.md"
   WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
 set_tests_properties(docs.speed_tables_current PROPERTIES LABELS "docs" TIMEOUT 60)
