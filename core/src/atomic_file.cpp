@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <cstdio>
 #include <fstream>
 #include <system_error>
 
@@ -13,6 +14,32 @@ std::filesystem::path temporary_path_for(const std::filesystem::path& target) {
   // The pid keeps two concurrent runs from sharing a temporary.
   return target.parent_path() /
          (".tmp." + std::to_string(::getpid()) + "." + target.filename().string());
+}
+
+std::string free_space_note(const std::filesystem::path& file) {
+  std::error_code ec;
+  const auto dir = file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
+  const auto s = std::filesystem::space(dir, ec);
+  if (ec) return {};
+  char buf[96];
+  std::snprintf(buf, sizeof buf, " (%.3g MB free on its file system)", static_cast<double>(s.available) * 1e-6);
+  return buf;
+}
+
+std::size_t remove_stale_temporaries(const std::filesystem::path& dir, int depth) {
+  const std::string own = ".tmp." + std::to_string(::getpid()) + ".";
+  std::size_t removed = 0;
+  std::error_code ec;
+  for (auto it = std::filesystem::recursive_directory_iterator(dir, ec);
+       !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec)) {
+    if (it.depth() >= depth) it.disable_recursion_pending();
+    const std::string name = it->path().filename().string();
+    if (name.rfind(".tmp.", 0) == 0 && name.rfind(own, 0) != 0 && it->is_regular_file()) {
+      std::error_code rm;
+      if (std::filesystem::remove(it->path(), rm)) ++removed;
+    }
+  }
+  return removed;
 }
 
 void commit_file(const std::filesystem::path& tmp, const std::filesystem::path& target) {
@@ -35,7 +62,7 @@ void write_file_atomic(const std::filesystem::path& target, std::string_view tex
     if (!out) {
       std::error_code ec;
       std::filesystem::remove(tmp, ec);
-      throw RunError("write failed for " + tmp.string());
+      throw RunError("write failed for " + tmp.string() + free_space_note(tmp));
     }
   }
   commit_file(tmp, target);

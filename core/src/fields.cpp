@@ -1,8 +1,11 @@
 #include "granwave/core/fields.hpp"
 
+#include <dlfcn.h>
+#include <link.h>
 #include <netcdf.h>
 
 #include <cmath>
+#include <cstring>
 #include <system_error>
 
 #include "granwave/core/atomic_file.hpp"
@@ -12,9 +15,30 @@ namespace granwave {
 
 namespace {
 
+// A write that fails (a full disk) can leave a file open inside HDF5 after nc_close has
+// failed, and HDF5's exit handler then crashes closing it (H5F__close_cb from
+// H5_term_library): the run would end in SIGSEGV instead of its message and exit 1. HDF5's
+// exit handler is not installed, in every HDF5 library in the process (netCDF's, and PETSc's
+// MPI build), before any HDF5 call: the files granwave finishes it closes itself, and what a
+// failed run leaves open is its temporary, which it removes.
+int disable_hdf5_atexit(struct dl_phdr_info* info, size_t, void*) {
+  const char* name = info->dlpi_name;
+  if (name == nullptr || std::strstr(name, "libhdf5") == nullptr || std::strstr(name, "_hl") != nullptr) return 0;
+  if (void* lib = ::dlopen(name, RTLD_LAZY | RTLD_NOLOAD)) {
+    using Fn = int (*)();
+    if (auto fn = reinterpret_cast<Fn>(::dlsym(lib, "H5dont_atexit"))) fn();
+    ::dlclose(lib);
+  }
+  return 0;
+}
+[[maybe_unused]] const bool kHdf5AtExitDisabled = [] {
+  dl_iterate_phdr(disable_hdf5_atexit, nullptr);
+  return true;
+}();
+
 void check_write(int status, const std::filesystem::path& file, const char* what) {
   if (status != NC_NOERR)
-    throw RunError(file.string() + ": NetCDF " + what + ": " + nc_strerror(status));
+    throw RunError(file.string() + ": NetCDF " + what + ": " + nc_strerror(status) + free_space_note(file));
 }
 void check_read(int status, const std::filesystem::path& file, const std::string& what) {
   if (status != NC_NOERR)

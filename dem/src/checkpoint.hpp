@@ -1,6 +1,8 @@
 // Checkpoint files of the driven run and of the preparation (internal to dem/).
-// checkpoint.bin: "granwave-checkpoint 2\n", the case text's length and text, step, time,
-// windows, particle count, then the ten arrays (doubles, in particle-id order).
+// checkpoint.bin: "granwave-checkpoint 3\n", then the payload: the case text's length and
+// text, step, time, windows, the CRC-32 of frames.bin's first `windows` records, particle
+// count, the ten arrays (doubles, in particle-id order); then the payload's length (uint64)
+// and CRC-32 (uint32). A file that does not check out is refused (InputError).
 #pragma once
 
 #include <cstdint>
@@ -16,6 +18,7 @@ struct Checkpoint {
   std::int64_t step = 0;
   double time = 0;
   std::int64_t windows = 0;  // the driven run's window count; 0 for a preparation
+  std::uint32_t frames_crc = 0;  // CRC-32 of frames.bin's first `windows` records
   DynamicState st;           // by particle id
 };
 

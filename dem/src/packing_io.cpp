@@ -1,6 +1,10 @@
 #include "granwave/dem/packing_io.hpp"
 
+#include <charconv>
+#include <cmath>
 #include <cstdio>
+#include <type_traits>
+#include <iterator>
 #include <cstring>
 #include <fstream>
 #include <map>
@@ -8,23 +12,32 @@
 #include <sstream>
 
 #include "granwave/core/atomic_file.hpp"
+#include "granwave/core/checksum.hpp"
 #include "granwave/core/errors.hpp"
 #include "granwave/core/version.hpp"
 
 namespace granwave::dem {
 
 namespace {
-constexpr const char* kMagic = "granwave-packing 1";
+constexpr const char* kMagic = "granwave-packing 2";    // the header with payload_bytes and crc32
+constexpr const char* kMagicV1 = "granwave-packing 1";  // without them
 
 void check_consistent(const Packing& p, const std::string& where) {
   const std::size_t n = p.x.size();
   if (p.z.size() != n || p.vx.size() != n || p.vz.size() != n || p.w.size() != n ||
       p.radius.size() != n || p.species.size() != n)
     throw InputError({{where, "", "", "inconsistent array sizes"}});
-  if (!(p.width > 0)) throw InputError({{where, "width", std::to_string(p.width), "must be > 0"}});
+  if (!(p.width > 0 && std::isfinite(p.width))) throw InputError({{where, "width", std::to_string(p.width), "must be finite and > 0"}});
   for (std::size_t i = 0; i < n; ++i) {
-    if (!(p.radius[i] > 0) || !std::isfinite(p.x[i]) || !std::isfinite(p.z[i]))
-      throw InputError({{where, "particle " + std::to_string(i), "", "radius must be > 0 and positions finite"}});
+    if (!(p.radius[i] > 0 && p.radius[i] < p.width) || !std::isfinite(p.x[i]) || !std::isfinite(p.z[i]) ||
+        !std::isfinite(p.vx[i]) || !std::isfinite(p.vz[i]) || !std::isfinite(p.w[i]))
+      throw InputError({{where, "particle " + std::to_string(i), "",
+                         "radius must be > 0 and below the width, positions and velocities finite"}});
+    // (the engine's own bound for a disk that left the strip)
+    if (!(p.z[i] >= p.z_bot - 2.0 && p.z[i] <= p.z_top + 2.0))
+      throw InputError({{where, "particle " + std::to_string(i), "z = " + std::to_string(p.z[i]),
+                         "must lie between the walls (z_bot = " + std::to_string(p.z_bot) + ", z_top = " +
+                             std::to_string(p.z_top) + ", 2 d of slack)"}});
     if (p.species[i] > kTopWall)
       throw InputError({{where, "particle " + std::to_string(i), std::to_string(p.species[i]), "species must be 0, 1 or 2"}});
   }
@@ -33,18 +46,18 @@ void check_consistent(const Packing& p, const std::string& where) {
 }  // namespace
 
 void write_packing(const std::filesystem::path& file, const Packing& p) {
+  std::string payload;
+  payload.append(reinterpret_cast<const char*>(p.species.data()), p.size());
+  for (const auto* v : {&p.radius, &p.x, &p.z, &p.vx, &p.vz, &p.w})
+    payload.append(reinterpret_cast<const char*>(v->data()), v->size() * sizeof(double));
   nlohmann::json j{{"width", p.width}, {"z_bot", p.z_bot}, {"z_top", p.z_top}, {"count", p.size()},
                    {"mobile", p.mobile_count()}, {"volume_fraction", p.volume_fraction},
                    {"pressure", p.pressure}, {"mean_contacts", p.mean_contacts},
                    {"kinetic_per_disk", p.kinetic_per_disk}, {"seed", p.seed},
                    {"compression_steps", p.compression_steps}, {"relaxation_steps", p.relaxation_steps},
-                   {"preparation_dt", p.preparation_dt}, {"version", version_string()}};
-  std::ostringstream os;
-  os << kMagic << "\n" << j.dump() << "\n";
-  os.write(reinterpret_cast<const char*>(p.species.data()), static_cast<std::streamsize>(p.size()));
-  for (const auto* v : {&p.radius, &p.x, &p.z, &p.vx, &p.vz, &p.w})
-    os.write(reinterpret_cast<const char*>(v->data()), static_cast<std::streamsize>(v->size() * sizeof(double)));
-  write_file_atomic(file, os.str());
+                   {"preparation_dt", p.preparation_dt}, {"version", version_string()},
+                   {"payload_bytes", payload.size()}, {"crc32", crc32(payload.data(), payload.size())}};
+  write_file_atomic(file, std::string(kMagic) + "\n" + j.dump() + "\n" + payload);
 }
 
 std::string describe_preparation(const Packing& p) {
@@ -63,37 +76,91 @@ Packing read_packing(const std::filesystem::path& file) {
   if (!in) throw InputError({{where, "", "", "cannot open the packing file"}});
   std::string magic, meta;
   std::getline(in, magic);
-  if (magic != kMagic) throw InputError({{where, "", magic.substr(0, 40), "not a granwave packing (first line must be '" + std::string(kMagic) + "')"}});
+  // Version 1 (before the checksum) is read as well: packings cached by earlier revisions.
+  const bool v1 = magic == kMagicV1;
+  if (magic != kMagic && !v1)
+    throw InputError({{where, "", magic.substr(0, 40), "not a granwave packing (first line must be '" + std::string(kMagic) + "')"}});
   std::getline(in, meta);
+  const std::string payload((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(meta);
   } catch (const std::exception& e) {
     throw InputError({{where, "metadata", "", std::string("not JSON: ") + e.what()}});
   }
+  // Every value the header must hold, of its type; the count no more than the payload holds.
+  auto number = [&](const char* key, bool required) -> const nlohmann::json* {
+    if (!j.is_object() || !j.contains(key)) {
+      if (required) throw InputError({{where, key, "", "missing from the packing's header"}});
+      return nullptr;
+    }
+    const auto& v = j[key];
+    if (!v.is_number()) throw InputError({{where, key, v.dump().substr(0, 40), "must be a number"}});
+    return &v;
+  };
+  constexpr std::size_t kBytesPerDisk = 1 + 6 * sizeof(double);
+  const auto& count = *number("count", true);
+  if (!count.is_number_unsigned() || count.get<std::uint64_t>() != payload.size() / kBytesPerDisk ||
+      payload.size() % kBytesPerDisk != 0)
+    throw InputError({{where, "count", count.dump().substr(0, 40),
+                       "must be the number of disks the file holds (" + std::to_string(payload.size()) + " bytes after the header, " +
+                           std::to_string(kBytesPerDisk) + " per disk): truncated, or not written by granwave"}});
+  if (!v1) {
+    const auto* bytes = number("payload_bytes", true);
+    const auto* crc = number("crc32", true);
+    if (!bytes->is_number_unsigned() || bytes->get<std::uint64_t>() != payload.size())
+      throw InputError({{where, "payload_bytes", bytes->dump().substr(0, 40),
+                         "must be the file's length after the header, " + std::to_string(payload.size()) + " (truncated?)"}});
+    if (!crc->is_number_unsigned() || crc->get<std::uint64_t>() != crc32(payload.data(), payload.size()))
+      throw InputError({{where, "crc32", crc->dump().substr(0, 40), "does not match the file's contents: the file is corrupt"}});
+  }
+  const std::size_t n = count.get<std::size_t>();
+  auto real = [&](const char* key, bool required, double def = 0.0) {
+    const auto* v = number(key, required);
+    return v ? v->get<double>() : def;
+  };
+  auto integer = [&](const char* key) {
+    const auto* v = number(key, false);
+    if (v && !v->is_number_integer()) throw InputError({{where, key, v->dump().substr(0, 40), "must be an integer"}});
+    return v ? v->get<std::int64_t>() : std::int64_t{0};
+  };
   Packing p;
-  const auto n = j.at("count").get<std::size_t>();
-  p.width = j.at("width");
-  p.z_bot = j.at("z_bot");
-  p.z_top = j.at("z_top");
-  p.volume_fraction = j.value("volume_fraction", 0.0);
-  p.pressure = j.value("pressure", 0.0);
-  p.mean_contacts = j.value("mean_contacts", 0.0);
-  p.kinetic_per_disk = j.value("kinetic_per_disk", 0.0);
-  p.seed = j.value("seed", std::int64_t{0});
-  p.compression_steps = j.value("compression_steps", std::int64_t{0});
-  p.relaxation_steps = j.value("relaxation_steps", std::int64_t{0});
-  p.preparation_dt = j.value("preparation_dt", 0.0);
-  p.species.resize(n);
-  in.read(reinterpret_cast<char*>(p.species.data()), static_cast<std::streamsize>(n));
+  p.width = real("width", true);
+  p.z_bot = real("z_bot", true);
+  p.z_top = real("z_top", true);
+  p.volume_fraction = real("volume_fraction", false);
+  p.pressure = real("pressure", false);
+  p.mean_contacts = real("mean_contacts", false);
+  p.kinetic_per_disk = real("kinetic_per_disk", false);
+  p.seed = integer("seed");
+  p.compression_steps = integer("compression_steps");
+  p.relaxation_steps = integer("relaxation_steps");
+  p.preparation_dt = real("preparation_dt", false);
+  if (!std::isfinite(p.z_bot) || !std::isfinite(p.z_top) || !(p.z_top > p.z_bot))
+    throw InputError({{where, "z_bot, z_top", std::to_string(p.z_bot) + ", " + std::to_string(p.z_top), "must be finite, z_top > z_bot"}});
+  p.species.assign(payload.begin(), payload.begin() + static_cast<std::ptrdiff_t>(n));
+  std::size_t off = n;
   for (auto* v : {&p.radius, &p.x, &p.z, &p.vx, &p.vz, &p.w}) {
     v->resize(n);
-    in.read(reinterpret_cast<char*>(v->data()), static_cast<std::streamsize>(n * sizeof(double)));
+    std::memcpy(v->data(), payload.data() + off, n * sizeof(double));
+    off += n * sizeof(double);
   }
-  if (!in) throw InputError({{where, "", "", "truncated: fewer particles than the header's count"}});
   check_consistent(p, where);
   return p;
 }
+
+namespace {
+// One token of a data file as a number of type T, all of it; InputError naming the file and
+// line, the field and the token otherwise.
+template <class T>
+T token(const std::string& tok, const std::string& at, const char* field) {
+  T v{};
+  const auto [end, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), v);
+  if (ec != std::errc() || end != tok.data() + tok.size())
+    throw InputError({{at, field, tok.substr(0, 40), std::is_integral_v<T> ? "must be an integer in range" : "must be a number"}});
+  return v;
+}
+}  // namespace
 
 Packing read_lammps_data(const std::filesystem::path& file) {
   const std::string where = file.string();
@@ -114,29 +181,30 @@ Packing read_lammps_data(const std::filesystem::path& file) {
     std::vector<std::string> tok;
     for (std::string t; ss >> t;) tok.push_back(t);
     if (tok.empty()) continue;
-    if (tok.size() >= 2 && tok[1] == "atoms") natoms = std::stoul(tok[0]);
-    else if (tok.size() >= 4 && tok[2] == "xlo") { xlo = std::stod(tok[0]); xhi = std::stod(tok[1]); }
+    const std::string at = where + ":" + std::to_string(lineno);
+    if (tok.size() >= 2 && tok[1] == "atoms") natoms = token<std::size_t>(tok[0], at, "atoms");
+    else if (tok.size() >= 4 && tok[2] == "xlo") { xlo = token<double>(tok[0], at, "xlo"); xhi = token<double>(tok[1], at, "xhi"); }
     else if (tok[0] == "Atoms" || tok[0] == "Velocities" || tok[0] == "Masses" || tok[0] == "Bonds") section = tok[0];
     else if (section == "Atoms") {
       if (tok.size() < 7) throw InputError({{where + ":" + std::to_string(lineno), "Atoms", body, "atom_style sphere needs: id type diameter density x y z"}});
-      const long id = std::stol(tok[0]);
-      const int type = std::stoi(tok[1]);
+      const long id = token<long>(tok[0], at, "id");
+      const int type = token<int>(tok[1], at, "type");
       if (type < 1 || type > 3) throw InputError({{where + ":" + std::to_string(lineno), "type", tok[1], "atom types must be 1 (disks), 2 (bottom wall) or 3 (top wall)"}});
       index[id] = p.x.size();
       p.species.push_back(static_cast<std::uint8_t>(type - 1));
-      p.radius.push_back(0.5 * std::stod(tok[2]));
-      p.x.push_back(std::stod(tok[4]) - xlo);
-      p.z.push_back(std::stod(tok[5]));
+      p.radius.push_back(0.5 * token<double>(tok[2], at, "diameter"));
+      p.x.push_back(token<double>(tok[4], at, "x") - xlo);
+      p.z.push_back(token<double>(tok[5], at, "y"));
       p.vx.push_back(0);
       p.vz.push_back(0);
       p.w.push_back(0);
     } else if (section == "Velocities") {
       if (tok.size() < 7) throw InputError({{where + ":" + std::to_string(lineno), "Velocities", body, "atom_style sphere needs: id vx vy vz wx wy wz"}});
-      const auto it = index.find(std::stol(tok[0]));
+      const auto it = index.find(token<long>(tok[0], at, "id"));
       if (it == index.end()) throw InputError({{where + ":" + std::to_string(lineno), "Velocities", tok[0], "velocity of an atom that is not in Atoms"}});
-      p.vx[it->second] = std::stod(tok[1]);
-      p.vz[it->second] = std::stod(tok[2]);
-      p.w[it->second] = std::stod(tok[6]);
+      p.vx[it->second] = token<double>(tok[1], at, "vx");
+      p.vz[it->second] = token<double>(tok[2], at, "vy");
+      p.w[it->second] = token<double>(tok[6], at, "wz");
     }
   }
   if (p.x.size() != natoms || natoms == 0)

@@ -129,7 +129,7 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
   }
   auto save = [&] {
     if (ck_file.empty()) return;
-    write_checkpoint(ck_file, Checkpoint{case_text, e.steps(), e.time(), 0, e.state()});
+    write_checkpoint(ck_file, Checkpoint{case_text, e.steps(), e.time(), 0, 0, e.state()});
     last_ck = e.steps();
   };
   auto stop = [&](const char* phase) {

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "granwave/core/atomic_file.hpp"
+#include "granwave/core/checksum.hpp"
 #include "granwave/core/errors.hpp"
 #include "granwave/core/fields.hpp"
 #include "granwave/core/memory.hpp"
@@ -109,6 +110,11 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
   const std::int64_t W = c.sampling.windows_per_period;
   const std::int64_t total_steps = opt.steps >= 0 ? opt.steps : c.drive.periods * settings.steps_per_period;
   const std::int64_t windows = total_steps / settings.steps_per_window;
+  if (windows < 1)
+    throw InputError({{"command line", "--steps", std::to_string(total_steps),
+                       "must be at least one sampling window, " + std::to_string(settings.steps_per_window) +
+                           " steps (a period of " + std::to_string(settings.steps_per_period) + " steps over " +
+                           std::to_string(W) + " windows)"}});
   lay.attributes = {{"title", std::string("granwave DEM coarse-grained fields")},
                     {"origin", std::string("dem")},
                     {"granwave_version", version_string()},
@@ -140,15 +146,39 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
   const auto frames_file = out / "frames.bin", ckpt_file = out / "checkpoint.bin";
 
   std::int64_t start_step = 0, written = 0;
+  std::uint32_t frames_crc = 0;  // of the records in frames.bin so far (the checkpoint keeps it)
+  const std::size_t record_bytes = (2 + frame_values) * sizeof(double);
   if (opt.resume) {
     const auto ck = read_checkpoint(ckpt_file);
     if (!same_case(ck.case_text, case_text))
       throw InputError({{ckpt_file.string(), "", "", "was written for a different case; resume with the same case file"}});
     if (ck.st.x.size() != e.size()) throw InputError({{ckpt_file.string(), "", "", "was written for a different packing"}});
+    if (ck.step > total_steps || ck.step % settings.steps_per_window != 0 || ck.windows != ck.step / settings.steps_per_window)
+      throw InputError({{ckpt_file.string(), "step", std::to_string(ck.step),
+                         "must be a whole number of windows of " + std::to_string(settings.steps_per_window) +
+                             " steps, at most the run's " + std::to_string(total_steps) + ", with windows = " +
+                             std::to_string(ck.windows) + " of them; run without --resume"}});
+    // frames.bin must hold the checkpoint's windows, as they were written.
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(frames_file, ec);
+    const auto need = static_cast<std::uintmax_t>(ck.windows) * record_bytes;
+    if (ec || size < need)
+      throw InputError({{frames_file.string(), "", "", "holds " + (ec ? std::string("nothing") : std::to_string(size / record_bytes) + " windows") +
+                                                         ", the checkpoint " + std::to_string(ck.windows) + "; run without --resume"}});
+    {
+      std::ifstream fin(frames_file, std::ios::binary);
+      std::vector<char> rec(record_bytes);
+      for (std::int64_t wi = 0; wi < ck.windows && fin; ++wi) {
+        fin.read(rec.data(), static_cast<std::streamsize>(record_bytes));
+        frames_crc = crc32(rec.data(), record_bytes, frames_crc);
+      }
+      if (!fin || frames_crc != ck.frames_crc)
+        throw InputError({{frames_file.string(), "", "", "does not match the checkpoint's CRC-32 of its windows: corrupt; run without --resume"}});
+    }
     e.restore(ck.time, ck.step, ck.st);
     start_step = ck.step;
     written = ck.windows;
-    std::filesystem::resize_file(frames_file, static_cast<std::uintmax_t>(written) * (2 + frame_values) * sizeof(double));
+    std::filesystem::resize_file(frames_file, need);
   } else {
     write_packing(out / "packing.gwp", packing);
     std::ofstream(frames_file, std::ios::binary | std::ios::trunc);
@@ -158,7 +188,7 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
   std::ofstream frames_out(frames_file, std::ios::binary | std::ios::app);
   auto checkpoint = [&]() {
     frames_out.flush();
-    Checkpoint ck{case_text, e.steps(), e.time(), written, e.state()};
+    Checkpoint ck{case_text, e.steps(), e.time(), written, frames_crc, e.state()};
     write_checkpoint(ckpt_file, ck);
   };
 
@@ -182,8 +212,14 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
       const double w0 = static_cast<double>(written) * settings.period / static_cast<double>(W);
       const double bounds[2] = {w0 * tm, (w0 + settings.period / static_cast<double>(W)) * tm};
       frames_out.write(reinterpret_cast<const char*>(bounds), sizeof bounds);
-      for (const auto& f : frames)
+      frames_crc = crc32(bounds, sizeof bounds, frames_crc);
+      for (const auto& f : frames) {
         frames_out.write(reinterpret_cast<const char*>(f.data()), static_cast<std::streamsize>(f.size() * sizeof(double)));
+        frames_crc = crc32(f.data(), f.size() * sizeof(double), frames_crc);
+      }
+      if (!frames_out.flush())
+        throw RunError("write failed for " + frames_file.string() + " at window " + std::to_string(written) +
+                       free_space_note(frames_file));
       ++written;
       if (ckpt_every > 0 && s % ckpt_every == 0 && s < total_steps) checkpoint();
       if (progress && !progress(static_cast<double>(s) / static_cast<double>(total_steps))) {

@@ -1,11 +1,13 @@
 // Packing files. granwave's own format (docs/dem.md):
-//   line 1  "granwave-packing 1"
+//   line 1  "granwave-packing 2"
 //   line 2  one JSON object: width, z_bot, z_top, count, volume_fraction, pressure,
 //           mean_contacts, kinetic_per_disk, seed, compression_steps, relaxation_steps,
 //           preparation_dt [tau], version (the three preparation keys 0 or absent for a
-//           packing granwave did not prepare)
+//           packing granwave did not prepare), payload_bytes and crc32 (CRC-32 of the rest)
 //   then    little-endian binary: uint8 species[count], then double radius, x, z, vx, vz, w
 //           (count values each). species: 0 mobile, 1 bottom wall, 2 top wall.
+// read_packing also reads version 1 (no payload_bytes, crc32), and refuses a count that is
+// not what the file holds, or a CRC that does not match, as bad input.
 // LAMMPS data files (atom_style sphere, 2D in x-y): atom types 1 mobile, 2 bottom wall,
 // 3 top wall; LAMMPS y is granwave's z.
 #pragma once
