@@ -7,6 +7,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 #include <chrono>
+#include <optional>
+#include <omp.h>
 #include <filesystem>
 #include <vector>
 
@@ -25,6 +27,7 @@
 #include "granwave/fit/derived.hpp"
 #include "granwave/fit/profile_fit.hpp"
 #include "fit_json.hpp"
+#include "granwave/core/lock.hpp"
 #include "fitting.hpp"
 #include "pipeline.hpp"
 #include "progress.hpp"
@@ -110,6 +113,9 @@ int cmd_continuum(const std::string& case_file, const std::string& out, const st
   }
   const bool root = cont::PetscSession::rank() == 0;
   const auto p = cont::problem_from_case(c);
+  // One writer per folder; under MPI the ranks write one folder together, so rank 0 locks it.
+  std::optional<gw::FileLock> lock;
+  if (root) lock = gw::lock_output_folder(out);
   if (root)
     std::fprintf(stderr, "granwave continuum: %s, %s method, grid %lldx%lld, c = %g, D = %g, "
                  "omega = %g, k = %g, height = %g L, top %s\n",
@@ -139,7 +145,8 @@ int cmd_continuum(const std::string& case_file, const std::string& out, const st
 
 int cmd_analyse(const std::string& fields, const std::string& out, std::int64_t blocks, std::int64_t discard,
                 bool as_json) {
-  const auto a = granwave::fit::analyse_fields(fields, out, blocks, discard);
+  const auto lock = gw::lock_output_folder(out);
+  const auto a = granwave::fit::analyse_fields(fields, out, blocks, discard, [] { return !gw::app::g_stop_requested; });
   json j;
   for (const auto& f : a.fields) {
     std::fprintf(stderr, "%-6s drive mode holds %.4f of the power (2k: %.2e, 2 omega: %.2e) -> %s\n",
@@ -307,6 +314,16 @@ int cmd_fit(const FitArgs& args) {
 
 namespace gd = granwave::dem;
 
+// More threads than the machine has: the results are the same, but the engine's threads then
+// wait for each other's cores at every barrier.
+constexpr int kMaxThreads = 4096;
+void warn_oversubscription(int threads) {
+  const int cpus = omp_get_num_procs();
+  if (threads > cpus)
+    std::fprintf(stderr, "granwave: warning: %d threads on %d CPUs: they will share cores and wait for each other, "
+                 "which is much slower (the results are the same)\n", threads, cpus);
+}
+
 void print_packing(const gd::Packing& p, const std::string& label) {
   std::fprintf(stderr, "%s: %zu disks, L = %g d, gap %.4f d, nu = %.6f, pressure %.4g m g/d, %.3f contacts per disk, KE/disk %.3g\n",
                label.c_str(), p.mobile_count(), p.width, p.gap(), p.volume_fraction, p.pressure,
@@ -322,7 +339,7 @@ int cmd_prepare(const std::string& case_file, const std::string& out, int thread
   popt.resume = resume;
   if (resume && !std::filesystem::exists(popt.checkpoint))
     throw gw::InputError({{popt.checkpoint.string(), "", "", "no checkpoint to resume from (prepare without --resume)"}});
-  std::filesystem::create_directories(out);
+  const auto lock = gw::lock_output_folder(out);
   gw::write_resolved_case(c, out);
   gw::app::ProgressLine bar("prepare", "%", 100.0);
   const auto t0 = std::chrono::steady_clock::now();
@@ -346,6 +363,7 @@ int cmd_prepare(const std::string& case_file, const std::string& out, int thread
 int cmd_dem(const std::string& case_file, const std::string& out, const std::string& packing_file,
             std::int64_t steps, int threads, bool resume, bool as_json) {
   const auto c = gw::read_case(case_file);
+  const auto lock = gw::lock_output_folder(out);
   gd::Packing p;
   if (resume) {
     p = gd::read_packing(std::filesystem::path(out) / "packing.gwp");  // the run's own start
@@ -480,7 +498,7 @@ int main(int argc, char** argv) {
   auto* prep = app.add_subcommand("prepare", "prepare a packing: random start, slow compression, relaxation");
   prep->add_option("CASE", case_file, "case file (TOML)")->required();
   prep->add_option("--out", out_dir, "output directory (packing.gwp, packing.data)")->required();
-  prep->add_option("--threads", threads, "OpenMP threads")->capture_default_str();
+  prep->add_option("--threads", threads, "OpenMP threads")->capture_default_str()->check(CLI::Range(1, kMaxThreads));
   bool prep_resume = false;
   prep->add_flag("--resume", prep_resume, "continue an interrupted preparation from OUT/prepare.checkpoint");
   prep->add_flag("--json", json_out, "print a JSON summary on stdout");
@@ -488,8 +506,9 @@ int main(int argc, char** argv) {
   dem->add_option("CASE", case_file, "case file (TOML)")->required();
   dem->add_option("--out", out_dir, "output directory")->required();
   dem->add_option("--packing", packing_file, "packing (granwave .gwp or LAMMPS data file); default: prepare one");
-  dem->add_option("--steps", dem_steps, "run exactly N steps instead of the case's periods");
-  dem->add_option("--threads", threads, "OpenMP threads")->capture_default_str();
+  dem->add_option("--steps", dem_steps, "run exactly N steps instead of the case's periods")
+      ->check(CLI::Range(std::int64_t{1}, std::int64_t{1000000000000}));
+  dem->add_option("--threads", threads, "OpenMP threads")->capture_default_str()->check(CLI::Range(1, kMaxThreads));
   bool resume = false;
   dem->add_flag("--resume", resume, "continue an interrupted run from OUT/checkpoint.bin");
   dem->add_flag("--json", json_out, "print a JSON summary (particles, steps, wall_seconds, particle_steps_per_second)");
@@ -503,7 +522,7 @@ int main(int argc, char** argv) {
              "several cases (or a folder of them) form a study with one joint fit and one report");
   run_cmd->add_option("CASE", run_inputs, "case file(s) (TOML) or a folder of them")->required();
   run_cmd->add_option("--out", run_out, "output directory (default out/<case or folder name>)");
-  run_cmd->add_option("--threads", run_opt.threads, "OpenMP threads (default: every core)");
+  run_cmd->add_option("--threads", run_opt.threads, "OpenMP threads (default: every core)")->check(CLI::Range(1, kMaxThreads));
   run_cmd->add_flag("--resume", run_opt.resume, "continue an interrupted preparation or DEM from its checkpoint (finished stages are always kept)");
   run_cmd->add_option("--packing-cache", run_cache, "packing cache (default $GRANWAVE_CACHE or ~/.cache/granwave/packings)");
   run_cmd->add_option("--packing", run_packing, "use this packing (.gwp or LAMMPS data) instead of the cache");
@@ -535,8 +554,15 @@ int main(int argc, char** argv) {
   return with_exit_codes([&]() -> int {
     if (disp->parsed()) return cmd_dispersion(c, D, omega, k, width_d, json_out);
     if (case_cmd->parsed()) return cmd_case(case_file, keys, want_key);
-    if (an->parsed()) return cmd_analyse(fields_file, out_dir, blocks, discard, json_out);
-    if (prep->parsed() || dem->parsed()) gw::app::install_stop_handlers();
+    if (an->parsed()) {
+      gw::app::install_stop_handlers();
+      return cmd_analyse(fields_file, out_dir, blocks, discard, json_out);
+    }
+    if (prep->parsed() || dem->parsed()) {
+      gw::app::install_stop_handlers();
+      warn_oversubscription(threads);
+    }
+    if (run_cmd->parsed()) warn_oversubscription(run_opt.threads);
     if (prep->parsed()) return cmd_prepare(case_file, out_dir, threads, prep_resume, json_out);
     if (dem->parsed()) return cmd_dem(case_file, out_dir, packing_file, dem_steps, threads, resume, json_out);
     if (fit->parsed()) return cmd_fit(fa);
@@ -555,8 +581,8 @@ int main(int argc, char** argv) {
       return with_exit_codes([&] { return gw::app::run_cases(inputs, run_opt); });
     }
     if (cont_cmd->parsed()) {
-      gw::app::install_stop_handlers();
       cont::PetscSession session(petsc_argc, petsc.data());
+      gw::app::install_stop_handlers();  // (after PETSc's start, which would take the signals)
       return with_exit_codes([&] { return cmd_continuum(case_file, out_dir, method, json_out); });
     }
     return 0;

@@ -21,6 +21,7 @@
 
 #include "fit_json.hpp"
 #include "fitting.hpp"
+#include "granwave/core/lock.hpp"
 #include "granwave/continuum/run.hpp"
 #include "granwave/core/atomic_file.hpp"
 #include "granwave/core/case.hpp"
@@ -185,6 +186,14 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
     const auto cache = opt.packing_cache.empty() ? default_cache() : opt.packing_cache;
     const auto key = dem::packing_key(c);
     const auto file = cache / (key + ".gwp");
+    // One preparation per key: a second run that needs the same packing waits for the first's.
+    fs::create_directories(cache);
+    const FileLock key_lock = FileLock::wait_exclusive(
+        cache / (key + ".lock"),
+        [&](long pid) {
+          say(name, "waiting for granwave (pid " + std::to_string(pid) + "), which is preparing packing " + key);
+        },
+        [] { return !g_stop_requested; });
     if (fs::exists(file)) {
       packing = dem::read_packing(file);
       say(name, "packing " + file.string() + " (cached)");
@@ -240,7 +249,7 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   if (!stage_done(an_dir, hash)) {
     t0 = clock_type::now();
     say(name, "analysing " + (dem_dir / "fields.nc").string());
-    fit::analyse_fields(dem_dir / "fields.nc", an_dir);
+    fit::analyse_fields(dem_dir / "fields.nc", an_dir, 0, -1, [] { return !g_stop_requested; });
     mark_done(an_dir, "analysis", hash, seconds_since(t0));
   }
   out.e_profile = an_dir / "profile_E.csv";
@@ -284,7 +293,7 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
                   " domain, top " + std::string(to_string(cc.continuum.top_boundary)) + ")");
     ProgressLine bar("continuum", "periods", static_cast<double>(cc.continuum.periods));
     const auto r = continuum::run_continuum_case(cc, co_dir, [&](double f) { return bar(f); });
-    fit::analyse_fields(r.fields_file, co_dir / "analysis");
+    fit::analyse_fields(r.fields_file, co_dir / "analysis", 0, -1, [] { return !g_stop_requested; });
     run["continuum"] = {{"wall_seconds", r.solution.wall_seconds}, {"relative_l2_error_vs_exact", r.error_vs_exact},
                         {"c", cc.continuum.c}, {"D", cc.continuum.D}, {"height", cc.continuum.height}};
     save_run();
@@ -381,6 +390,7 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
   const fs::path out = opt.out.empty() ? fs::path("out") / study_name : opt.out;
   const int threads = opt.threads > 0 ? opt.threads : std::max(1, omp_get_num_procs());
   install_stop_handlers();
+  const FileLock lock = lock_output_folder(out);  // one run per folder (a study's: all its cases')
 
   std::vector<CaseOutcome> outcomes;
   bool ok = true;

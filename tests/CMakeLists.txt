@@ -4,7 +4,7 @@ include(GoogleTest)
 # Unit and validation tests of core and continuum, one process (single rank).
 add_executable(granwave_tests
   test_main.cpp test_case.cpp test_dispersion.cpp test_profile_io.cpp test_mode_projection.cpp
-  test_continuum_solvers.cpp test_fit.cpp test_dem.cpp test_dem_run.cpp test_team.cpp test_fitting.cpp
+  test_continuum_solvers.cpp test_fit.cpp test_dem.cpp test_dem_run.cpp test_team.cpp test_fitting.cpp test_fuzz.cpp
   ${CMAKE_SOURCE_DIR}/apps/fitting.cpp)
 target_link_libraries(granwave_tests PRIVATE granwave::core granwave::continuum granwave::fit granwave::dem granwave_warnings
   GTest::gtest)
@@ -27,6 +27,11 @@ add_test(NAME mpi.two_ranks_match_one
 set_tests_properties(mpi.two_ranks_match_one PROPERTIES LABELS "mpi" TIMEOUT 300)
 
 # The command line: exit codes, messages and files, run as a user would.
+# A full disk (a small tmpfs; skipped where none can be mounted).
+add_test(NAME cli.disk_full
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/disk_full_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli.disk_full PROPERTIES LABELS "cli" TIMEOUT 300 SKIP_RETURN_CODE 77)
+
 add_test(NAME cli.end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
 set_tests_properties(cli.end_to_end PROPERTIES LABELS "cli" TIMEOUT 300)

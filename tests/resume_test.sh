@@ -59,4 +59,41 @@ for _ in $(seq 200); do [ -e "$tmp/o/checkpoint.bin" ] && break; sleep 0.05; don
 kill -9 $pid 2> /dev/null; wait $pid 2> /dev/null
 "$gw" dem "$tmp/other.toml" --out "$tmp/o" --resume > /dev/null 2> "$tmp/o.err"
 check "resume with another case exits 2" test $? -eq 2
+# A damaged checkpoint or frames.bin is refused (exit 2, naming the file and why); the
+# undamaged pair still resumes bit for bit.
+cp "$tmp/o/checkpoint.bin" "$tmp/ck.bak"
+cp "$tmp/o/frames.bin" "$tmp/fr.bak"
+flip() { /usr/bin/python3 -c "
+import sys; f, at = sys.argv[1], int(sys.argv[2]); b = bytearray(open(f, 'rb').read()); b[at] ^= 0x10; open(f, 'wb').write(b)" "$@"; }
+flip "$tmp/o/checkpoint.bin" 2000
+"$gw" dem "$tmp/case.toml" --out "$tmp/o" --resume > /dev/null 2> "$tmp/o.err"
+check "a checkpoint with one flipped bit is refused with exit 2" test $? -eq 2
+check "its message names the file and the CRC" grep -q "checkpoint.bin.*CRC-32" "$tmp/o.err"
+cp "$tmp/ck.bak" "$tmp/o/checkpoint.bin"
+truncate -s 1000 "$tmp/o/frames.bin"
+"$gw" dem "$tmp/case.toml" --out "$tmp/o" --resume > /dev/null 2> "$tmp/o.err"
+check "a frames.bin cut short of the checkpoint is refused with exit 2" test $? -eq 2
+check "its message names frames.bin and the windows" grep -q "frames.bin.*windows" "$tmp/o.err"
+cp "$tmp/fr.bak" "$tmp/o/frames.bin"
+flip "$tmp/o/frames.bin" 100
+"$gw" dem "$tmp/case.toml" --out "$tmp/o" --resume > /dev/null 2> "$tmp/o.err"
+check "a frames.bin with one flipped bit is refused with exit 2" test $? -eq 2
+check "its message names frames.bin and the CRC" grep -q "frames.bin.*CRC-32" "$tmp/o.err"
+cp "$tmp/fr.bak" "$tmp/o/frames.bin"
+"$gw" dem "$tmp/case.toml" --out "$tmp/o" --resume > /dev/null 2>&1
+check "the undamaged checkpoint and frames resume bit for bit" same "$tmp/o"
+# Two writers of one folder: the second exits 2 at once naming the first's PID; once the first
+# has ended (here by SIGINT), the folder is free.
+sed 's/periods = 16/periods = 400/' "$tmp/case.toml" > "$tmp/long.toml"
+"$gw" dem "$tmp/long.toml" --out "$tmp/l" --packing "$tmp/p/packing.gwp" > /dev/null 2>&1 &
+pid=$!
+for _ in $(seq 200); do [ -s "$tmp/l/.granwave.lock" ] && break; sleep 0.05; done
+"$gw" dem "$tmp/case.toml" --out "$tmp/l" --packing "$tmp/p/packing.gwp" > /dev/null 2> "$tmp/l.err"
+check "a second run on a folder in use exits 2" test $? -eq 2
+check "naming the first one's pid" grep -q "pid $pid" "$tmp/l.err"
+kill -INT $pid
+wait $pid
+check "the first one stops as asked (exit 1)" test $? -eq 1
+"$gw" dem "$tmp/case.toml" --out "$tmp/l" --packing "$tmp/p/packing.gwp" > /dev/null 2>&1
+check "and then the folder is free" test $? -eq 0 -a -s "$tmp/l/final.gwp"
 finish

@@ -121,4 +121,19 @@ printf '[drive]\nperiods = 0\n' > "$tmp/bad.toml"
 check "an out-of-range key exits 2" test $? -eq 2
 check "its message names the key and the rule" grep -q "drive.periods" "$tmp/bad2.err"
 check "bad input leaves no output directory" test ! -e "$tmp/y"
+# Two runs that need the same packing from an empty cache: it is prepared once, the second run
+# waiting for the first's preparation and then taking it from the cache.
+"$gw" run "$case_file" --out "$tmp/w1" --packing-cache "$tmp/wcache" --no-report > /dev/null 2> "$tmp/w1.err" &
+p1=$!
+for _ in $(seq 200); do [ -s "$tmp/wcache/"*.lock ] 2> /dev/null && break; sleep 0.05; done
+"$gw" run "$case_file" --out "$tmp/w2" --packing-cache "$tmp/wcache" --no-report > /dev/null 2> "$tmp/w2.err"
+rc2=$?
+wait $p1
+rc1=$?
+check "both runs exit 0" test $rc1 -eq 0 -a $rc2 -eq 0
+check "the first prepared the packing" grep -q "preparing a packing" "$tmp/w1.err"
+check "the second waited for it, naming the first's pid" grep -q "waiting for granwave (pid $p1)" "$tmp/w2.err"
+check "and took it from the cache" grep -q "(cached)" "$tmp/w2.err"
+check "the same packing, bit for bit" cmp -s "$tmp/w1/dem/packing.gwp" "$tmp/w2/dem/packing.gwp"
+
 finish

@@ -8,6 +8,10 @@ namespace granwave::continuum {
 
 PetscSession::PetscSession(int argc, char** argv) {
   GW_PETSC(PetscInitialize(&argc, &argv, nullptr, nullptr));
+  // granwave's own handlers turn SIGINT and SIGTERM into a stop between steps; PETSc's
+  // default handler would abort the run (or, for the signals it does not catch, leave it
+  // running): without it, a crash signal ends the process as it would without PETSc.
+  PetscPopSignalHandler();
 }
 PetscSession::~PetscSession() { PetscFinalize(); }
 int PetscSession::rank() {

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "granwave/core/atomic_file.hpp"
+#include "granwave/core/errors.hpp"
 #include "granwave/core/fields.hpp"
 #include "granwave/core/memory.hpp"
 #include "granwave/core/profile.hpp"
@@ -155,7 +156,10 @@ RunResult run_continuum_case(const Case& c, const std::filesystem::path& out, co
     if (rank == 0 && writer) writer->close();
   } else {
     r.solution = solve_frequency_domain(r.problem, Communicator::world);
-    release_free_memory();  // the LU's: ~600 MB at 256 x 960 (docs/results.md)
+    release_free_memory();  // the LU's: ~600 MB at 256 x 960 (bench/results/letter-study-20261217/)
+    // A stop asked for during the solve (one factorisation, not interruptible) takes effect
+    // here, before anything is written.
+    if (progress && !progress(0.5)) throw RunError("interrupted after the frequency-domain solve; nothing written");
     if (rank == 0) {
       // Window means of Re[P(x,z) e^{i omega t}] over the kept periods, exactly.
       const std::int64_t periods = c.continuum.periods - c.continuum.discard_periods;
@@ -170,6 +174,8 @@ RunResult run_continuum_case(const Case& c, const std::filesystem::path& out, co
         for (std::size_t n = 0; n < frame.size(); ++n)
           frame[n] = sinc * (r.solution.field_re[n] * cr - r.solution.field_im[n] * ci);
         writer.append(t0, t0 + window, {sub.take(frame, nxn)});
+        if (progress && !progress(0.5 + 0.5 * static_cast<double>(w + 1) / static_cast<double>(periods * W)))
+          throw RunError("interrupted while writing " + r.fields_file.string() + "; nothing written");
       }
       writer.close();
     }

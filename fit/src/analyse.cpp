@@ -8,6 +8,7 @@
 #include <cmath>
 #include <complex>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "granwave/core/atomic_file.hpp"
@@ -44,7 +45,8 @@ std::int64_t whole(const FieldsReader& r, const std::string& name) {
 }  // namespace
 
 Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem::path& out,
-                        std::int64_t blocks_override, std::int64_t discard_override) {
+                        std::int64_t blocks_override, std::int64_t discard_override,
+                        const std::function<bool()>& keep_going) {
   FieldsReader in(file);
   Analysis a;
   a.omega = in.number("omega");
@@ -187,6 +189,7 @@ Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem
   summary["windows_per_period"] = a.windows_per_period;
   const std::string origin = in.text("origin");
   std::vector<float> power(nz * nm * nw);
+  std::vector<std::optional<ProfileBlocks>> pending_blocks;  // per field, written after the last
   std::vector<double> amps(nz), raw;
   for (std::size_t fi = 0; fi < in.fields().size(); ++fi) {
     const auto& field = in.fields()[fi];
@@ -194,6 +197,8 @@ Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem
     constexpr std::size_t kChunk = 128;  // frames per read: few HDF5 calls, bounded memory
     for (std::size_t t = 0; t < nt; ++t) {
       if (t % kChunk == 0) {
+        if (keep_going && !keep_going())
+          throw RunError("interrupted: the analysis of " + where + " stopped; " + out.string() + " holds none of its results");
         in.read_frames(field.name, first + t, std::min(kChunk, nt - t), raw);
         // A NaN (a cell no particle visited in a window, in a file from another program) would
         // turn the whole profile and spectrum into NaN without a word.
@@ -268,30 +273,39 @@ Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem
     prof.p = lock.profile();
     if (origin != "continuum") prof.err = lock.standard_error();  // noise-free sources: none
     fa.profile_file = out / ("profile_" + field.name + ".csv");
-    write_profile_csv(fa.profile_file, prof);
     // The blocks behind the errors, for block errors of what is fitted from P (granwave fit's
-    // jackknife); a stale file of an earlier analysis would not match the new profile.
+    // jackknife); written with the profiles, after the last field.
     const auto bfile = blocks_file_for(fa.profile_file);
+    std::optional<ProfileBlocks> pb;
     if (prof.has_errors() && lock.blocks() >= 2) {
-      ProfileBlocks pb;
-      pb.meta = prof.meta;
-      pb.z = z;
+      pb.emplace();
+      pb->meta = prof.meta;
+      pb->z = z;
       for (std::size_t b = 0; b < lock.blocks(); ++b) {
-        pb.p.push_back(lock.block_profile(b));
-        pb.periods.push_back(static_cast<double>(lock.block_windows(b) / W));
+        pb->p.push_back(lock.block_profile(b));
+        pb->periods.push_back(static_cast<double>(lock.block_windows(b) / W));
       }
-      write_profile_blocks_csv(bfile, pb);
       fa.blocks_file = bfile;
-    } else {
-      std::error_code ec;
-      std::filesystem::remove(bfile, ec);
     }
+    pending_blocks.push_back(std::move(pb));
     summary["fields"][field.name] = {{"profile", fa.profile_file.string()},
                                      {"blocks", fa.blocks_file.string()},
                                      {"mode_power_fraction", fa.mode_power_fraction},
                                      {"k2_power_fraction", fa.k2_power_fraction},
                                      {"omega2_power_fraction", fa.omega2_power_fraction}};
     a.fields.push_back(std::move(fa));
+  }
+  // Every field analysed: the profiles and their blocks (a stale blocks file of an earlier
+  // analysis would not match the new profile), the spectrum, and analysis.json last.
+  for (std::size_t fi = 0; fi < a.fields.size(); ++fi) {
+    const auto& fa = a.fields[fi];
+    write_profile_csv(fa.profile_file, fa.profile);
+    if (pending_blocks[fi]) {
+      write_profile_blocks_csv(fa.blocks_file, *pending_blocks[fi]);
+    } else {
+      std::error_code ec;
+      std::filesystem::remove(blocks_file_for(fa.profile_file), ec);
+    }
   }
   nc(nc_close(ncid), tmp_spec, "close");
   ncid = -1;

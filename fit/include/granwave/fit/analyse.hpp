@@ -10,6 +10,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -34,10 +35,13 @@ struct Analysis {
   std::filesystem::path spectrum_file, summary_file;
 };
 
-// Reads `fields_nc`, writes profiles, spectrum.nc and analysis.json into out_dir.
-// blocks_override > 0 and discard_override >= 0 replace the file's blocks and discard_periods.
+// Reads `fields_nc`, writes profiles, spectrum.nc and analysis.json into out_dir, all after
+// every field is analysed (analysis.json last), so a failed or stopped analysis leaves none of
+// them new. blocks_override > 0 and discard_override >= 0 replace the file's blocks and
+// discard_periods; `keep_going`, asked between chunks of frames, false stops it (RunError).
 // InputError for a file that lacks the metadata or whole periods; RunError for I/O failure.
 Analysis analyse_fields(const std::filesystem::path& fields_nc, const std::filesystem::path& out_dir,
-                        std::int64_t blocks_override = 0, std::int64_t discard_override = -1);
+                        std::int64_t blocks_override = 0, std::int64_t discard_override = -1,
+                        const std::function<bool()>& keep_going = {});
 
 }  // namespace granwave::fit
