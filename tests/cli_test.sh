@@ -128,4 +128,16 @@ check "and it writes nothing" test ! -e "$tmp/dirprep"
 check_rejects "a study folder holding only a directory b.toml" "holds no case files" "$gw" run "$tmp/studydir" --out "$tmp/dirstudy"
 check "nor does the study" test ! -e "$tmp/dirstudy"
 
+# SIGINT during the frequency-domain continuum (one LU factorisation of ~7 s, not
+# interruptible): it stops once the solve returns, exit 1, with no fields.nc.
+printf '[continuum]\nmethod = "frequency"\nnx = 256\nnz = 960\n' > "$tmp/fd.toml"
+"$gw" continuum "$tmp/fd.toml" --out "$tmp/fd" > /dev/null 2> "$tmp/fd.err" &
+pid=$!
+sleep 2
+kill -INT $pid
+wait $pid
+check "SIGINT stops the frequency-domain continuum with exit 1" test $? -eq 1
+check "saying so" grep -q "interrupted" "$tmp/fd.err"
+check "with no fields.nc written" test ! -e "$tmp/fd/fields.nc"
+
 finish

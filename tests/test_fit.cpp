@@ -543,6 +543,48 @@ TEST(Analyse, SyntheticFieldReturnsItsProfileAndModePower) {
   EXPECT_TRUE(fs::exists(dir / "out" / "analysis.json"));
 }
 
+// A stop asked for during the analysis (SIGINT/SIGTERM set the flag keep_going reads) ends it
+// with RunError, and writes none of its results: they appear together, after every field.
+TEST(Analyse, AStoppedAnalysisWritesNothing) {
+  const std::size_t nx = 8, nz = 3, W = 8, M = 40;
+  const double omega = 1.0, window = kTwoPi / static_cast<double>(W);
+  FieldsLayout lay;
+  for (std::size_t i = 0; i < nx; ++i) lay.x.push_back((static_cast<double>(i) + 0.5) / static_cast<double>(nx));
+  for (std::size_t j = 0; j < nz; ++j) lay.z.push_back(0.1 * static_cast<double>(j));
+  lay.fields = {{"E", "test", "1"}, {"T", "test", "1"}};
+  lay.attributes = {{"omega", omega}, {"k", kTwoPi}, {"mode", std::int64_t{1}}, {"windows_per_period", std::int64_t{W}},
+                    {"window_length", window}, {"discard_periods", std::int64_t{0}}, {"blocks", std::int64_t{4}},
+                    {"origin", std::string("synthetic")}};
+  const auto dir = fs::temp_directory_path() / "granwave_test_analyse_stop";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  {
+    FieldsWriter out(dir / "fields.nc", lay);
+    std::vector<double> f(nz * nx), g(nz * nx);
+    std::mt19937_64 rng(3);
+    std::normal_distribution<double> noise(0.0, 1.0);
+    for (std::size_t w = 0; w < M * W; ++w) {
+      for (std::size_t c = 0; c < nz * nx; ++c) f[c] = noise(rng), g[c] = noise(rng);
+      out.append(static_cast<double>(w) * window, static_cast<double>(w + 1) * window, {f.data(), g.data()});
+    }
+    out.close();
+  }
+  // Stopped at the second field's first chunk: E is analysed, nothing is written.
+  int asked = 0;
+  EXPECT_THROW(analyse_fields(dir / "fields.nc", dir / "out", 0, -1, [&] { return ++asked < 4; }), RunError);
+  EXPECT_EQ(asked, 4);  // (3 chunks of 128 frames of 320 per field)
+  for (const char* f : {"profile_E.csv", "profile_E_blocks.csv", "profile_T.csv", "spectrum.nc", "analysis.json"})
+    EXPECT_FALSE(fs::exists(dir / "out" / f)) << f;
+  std::size_t left = 0;
+  for (const auto& e : fs::directory_iterator(dir / "out")) left += e.path().filename().string().rfind(".tmp.", 0) == 0;
+  EXPECT_EQ(left, 0u) << "a temporary is left";
+  // Not stopped: all of them.
+  const auto a = analyse_fields(dir / "fields.nc", dir / "out", 0, -1, [] { return true; });
+  EXPECT_EQ(a.fields.size(), 2u);
+  for (const char* f : {"profile_E.csv", "profile_E_blocks.csv", "profile_T.csv", "spectrum.nc", "analysis.json"})
+    EXPECT_TRUE(fs::exists(dir / "out" / f)) << f;
+}
+
 TEST(Analyse, ModePowerFractionOfKnownModes) {
   // Noise-free: the drive mode sin(kx) cos(wt) has power A^2/4 per row... Exact fractions:
   // power of a sin(k x) cos(w t) term with amplitude A is A^2/4 (four bins of A^2/16).
