@@ -14,19 +14,7 @@ if ! mount -t tmpfs -o size=1400k tmpfs "$mnt" 2> /dev/null; then
   exit 77
 fi
 trap 'umount "$mnt" 2> /dev/null; rm -rf "$tmp"' EXIT
-cat > "$tmp/case.toml" <<TOML
-[system]
-particles = 400
-width_d = 20
-seed = 11
-[drive]
-wavelength_d = 20
-periods = 16
-discard_periods = 2
-[sampling]
-nx = 8
-nz = 8
-TOML
+cp "$src/tests/data/small_dem.toml" "$tmp/case.toml"
 sed 's/^nx = 8/nx = 32/; s/^nz = 8/nz = 32/' "$tmp/case.toml" > "$tmp/big.toml"
 "$gw" prepare "$tmp/case.toml" --out "$tmp/p" > /dev/null 2>&1
 check "prepare exits 0" test -s "$tmp/p/packing.gwp"

@@ -5,21 +5,7 @@ set -u
 gw=$1
 src=$2
 source "$(dirname "$0")/check_lib.sh"
-cat > "$tmp/case.toml" <<TOML
-[system]
-particles = 400
-width_d = 20
-seed = 11
-[drive]
-wavelength_d = 20
-periods = 16
-discard_periods = 2
-[sampling]
-nx = 8
-nz = 8
-[dem]
-checkpoint_periods = 2
-TOML
+cp "$src/tests/data/small_dem.toml" "$tmp/case.toml"
 "$gw" prepare "$tmp/case.toml" --out "$tmp/p" > /dev/null 2>&1
 check "prepare exits 0" test -s "$tmp/p/packing.gwp"
 "$gw" dem "$tmp/case.toml" --out "$tmp/full" --packing "$tmp/p/packing.gwp" > /dev/null 2>&1
