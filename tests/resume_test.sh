@@ -25,6 +25,8 @@ check "killed run left a checkpoint" test -e "$tmp/k/checkpoint.bin"
 "$gw" dem "$tmp/case.toml" --out "$tmp/k" --resume > /dev/null 2>&1
 check "resume after kill -9 exits 0" test $? -eq 0
 check "resume after kill -9 is bitwise identical" same "$tmp/k"
+counts() { /usr/bin/python3 -c "import json,sys; j=json.load(open(sys.argv[1])); print(j['neighbour_rebuilds'], j['contact_events_per_pair_step'])" "$1/dem.json"; }
+check "and its dem.json counts the whole run's rebuilds and contact events" test "$(counts "$tmp/k")" = "$(counts "$tmp/full")"
 check "resume cleans up frames and checkpoint" test ! -e "$tmp/k/frames.bin" -a ! -e "$tmp/k/checkpoint.bin"
 # SIGINT: the run writes a checkpoint and exits 1
 "$gw" dem "$tmp/case.toml" --out "$tmp/i" --packing "$tmp/p/packing.gwp" > /dev/null 2> "$tmp/i.err" &

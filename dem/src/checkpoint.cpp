@@ -25,6 +25,8 @@ void write_checkpoint(const std::filesystem::path& file, const Checkpoint& c) {
   put(&c.time, sizeof c.time);
   put(&c.windows, sizeof c.windows);
   put(&c.frames_crc, sizeof c.frames_crc);
+  put(&c.st.rebuilds, sizeof c.st.rebuilds);
+  put(&c.st.contact_events, sizeof c.st.contact_events);
   put(&n, sizeof n);
   const auto& t = c.st;
   for (const auto* v : {&t.x, &t.z, &t.vx, &t.vz, &t.w, &t.fx, &t.fz, &t.tq, &t.xb, &t.zb}) put(v->data(), v->size() * sizeof(double));
@@ -73,6 +75,8 @@ Checkpoint read_checkpoint(const std::filesystem::path& file) {
   get(&c.time, sizeof c.time);
   get(&c.windows, sizeof c.windows);
   get(&c.frames_crc, sizeof c.frames_crc);
+  get(&c.st.rebuilds, sizeof c.st.rebuilds);
+  get(&c.st.contact_events, sizeof c.st.contact_events);
   get(&n, sizeof n);
   if (n != (payload - off) / (10 * sizeof(double)) || (payload - off) % (10 * sizeof(double)) != 0)
     throw corrupt("corrupt checkpoint: its particle count " + std::to_string(n) + " is not what the file holds");
@@ -81,7 +85,8 @@ Checkpoint read_checkpoint(const std::filesystem::path& file) {
     v->resize(n);
     get(v->data(), n * sizeof(double));
   }
-  if (c.step < 0 || c.windows < 0 || !(c.time >= 0)) throw corrupt("corrupt checkpoint: a negative step, window count or time");
+  if (c.step < 0 || c.windows < 0 || !(c.time >= 0) || c.st.rebuilds < 0 || c.st.contact_events < 0)
+    throw corrupt("corrupt checkpoint: a negative step, window count, time or count");
   return c;
 }
 

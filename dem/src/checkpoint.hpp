@@ -1,7 +1,7 @@
 // Checkpoint files of the driven run and of the preparation (internal to dem/).
 // checkpoint.bin: "granwave-checkpoint 3\n", then the payload: the case text's length and
-// text, step, time, windows, the CRC-32 of frames.bin's first `windows` records, particle
-// count, the ten arrays (doubles, in particle-id order); then the payload's length (uint64)
+// text, step, time, windows, the CRC-32 of frames.bin's first `windows` records, the rebuild
+// and contact-event counts, particle count, the ten arrays (doubles, in particle-id order); then the payload's length (uint64)
 // and CRC-32 (uint32). A file that does not check out is refused (InputError).
 #pragma once
 

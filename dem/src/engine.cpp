@@ -334,6 +334,8 @@ DynamicState Engine::state() const {
   s.tq = by_id(tq_);
   s.xb = by_id(xb_);
   s.zb = by_id(zb_);
+  s.rebuilds = profile_.rebuilds;
+  s.contact_events = profile_.contact_events;
   return s;
 }
 
@@ -358,6 +360,8 @@ void Engine::restore(double time, std::int64_t steps, const DynamicState& s) {
   from_id(fz_, s.fz);
   from_id(tq_, s.tq);
   build_neighbours();
+  profile_.rebuilds = s.rebuilds;  // (that rebuild re-made the list the run had: not one more)
+  profile_.contact_events = s.contact_events;
   from_id(x_, s.x);
   from_id(z_, s.z);
   // The next half kick and prediction, as the last force sums made them (same operations).

@@ -59,9 +59,11 @@ struct WallMotion {
   double top_speed = 0, top_stop = 0, top_start_time = 0;
 };
 
-// Per-particle dynamic state indexed by particle id (packing order), for checkpoints.
+// Per-particle dynamic state indexed by particle id (packing order), for checkpoints, and the
+// run's counts so far (a resumed run reports the whole run's).
 struct DynamicState {
   std::vector<double> x, z, vx, vz, w, fx, fz, tq, xb, zb;  // xb, zb: positions at the last rebuild
+  std::int64_t rebuilds = 0, contact_events = 0;            // StepProfile's
 };
 
 struct StepProfile {
