@@ -28,6 +28,7 @@
 #include "granwave/fit/profile_fit.hpp"
 #include "fit_json.hpp"
 #include "granwave/core/lock.hpp"
+#include "granwave/core/resources.hpp"
 #include "fitting.hpp"
 #include "pipeline.hpp"
 #include "progress.hpp"
@@ -112,6 +113,7 @@ int cmd_continuum(const std::string& case_file, const std::string& out, const st
       throw gw::InputError({{"command line", "--method", method, "must be time or frequency"}});
   }
   const bool root = cont::PetscSession::rank() == 0;
+  gw::check_memory(c, gw::Stages::continuum, case_file);
   const auto p = cont::problem_from_case(c);
   // One writer per folder; under MPI the ranks write one folder together, so rank 0 locks it.
   std::optional<gw::FileLock> lock;
@@ -334,6 +336,7 @@ void print_packing(const gd::Packing& p, const std::string& label) {
 
 int cmd_prepare(const std::string& case_file, const std::string& out, int threads, bool resume, bool as_json) {
   const auto c = gw::read_case(case_file);
+  gw::check_memory(c, gw::Stages::dem, case_file);
   gd::PrepareOptions popt;
   popt.checkpoint = std::filesystem::path(out) / "prepare.checkpoint";
   popt.resume = resume;
@@ -363,6 +366,7 @@ int cmd_prepare(const std::string& case_file, const std::string& out, int thread
 int cmd_dem(const std::string& case_file, const std::string& out, const std::string& packing_file,
             std::int64_t steps, int threads, bool resume, bool as_json) {
   const auto c = gw::read_case(case_file);
+  gw::check_memory(c, gw::Stages::dem, case_file);
   const auto lock = gw::lock_output_folder(out);
   gd::Packing p;
   if (resume) {

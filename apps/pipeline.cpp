@@ -22,6 +22,7 @@
 #include "fit_json.hpp"
 #include "fitting.hpp"
 #include "granwave/core/lock.hpp"
+#include "granwave/core/resources.hpp"
 #include "granwave/continuum/run.hpp"
 #include "granwave/core/atomic_file.hpp"
 #include "granwave/core/case.hpp"
@@ -385,6 +386,7 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     }
     if (!problems.empty()) throw InputError(problems);
   }
+  for (std::size_t i = 0; i < files.size(); ++i) check_memory(cases[i], Stages::all, files[i].string());
   const bool study = files.size() > 1;
   if (study_name.empty()) study_name = study ? "study" : files[0].stem().string();
   const fs::path out = opt.out.empty() ? fs::path("out") / study_name : opt.out;

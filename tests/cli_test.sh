@@ -140,4 +140,13 @@ check "SIGINT stops the frequency-domain continuum with exit 1" test $? -eq 1
 check "saying so" grep -q "interrupted" "$tmp/fd.err"
 check "with no fields.nc written" test ! -e "$tmp/fd/fields.nc"
 
+# A case too large for the machine's memory is refused before anything is written.
+printf '[sampling]\nnx = 4096\nnz = 4096\n' > "$tmp/huge.toml"
+check_rejects "a case needing more memory than there is" "sampling.nx, sampling.nz = an estimated" \
+  "$gw" run "$tmp/huge.toml" --out "$tmp/huge" --no-report
+check "and it writes nothing" test ! -e "$tmp/huge"
+GRANWAVE_MEMORY_LIMIT=1M "$gw" prepare "$tmp/huge.toml" --out "$tmp/huge" > /dev/null 2> "$tmp/mem.err"
+check "GRANWAVE_MEMORY_LIMIT sets the limit (exit 2)" test $? -eq 2
+check "named in the message" grep -q "GRANWAVE_MEMORY_LIMIT" "$tmp/mem.err"
+
 finish

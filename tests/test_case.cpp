@@ -6,6 +6,7 @@
 
 #include "granwave/core/case.hpp"
 #include "granwave/core/errors.hpp"
+#include "granwave/core/resources.hpp"
 
 using namespace granwave;
 
@@ -234,4 +235,41 @@ TEST(CaseReader, ADirectoryIsNotACaseFile) {
     EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
   }
   std::filesystem::remove(dir);
+}
+
+// The memory a case needs, against the limit: the largest stage's estimate (not their sum),
+// which keys set it, GRANWAVE_MEMORY_LIMIT read with its suffixes, and a refusal naming all.
+TEST(Resources, TheLargestStageSetsTheNeedAndTheLimitRefusesIt) {
+  Case c;  // the letter's fig3 scale: 40,000 disks, 64 x 64 cells, 190 analysed periods of 16 windows
+  const auto dem = memory_need(c, Stages::dem);
+  EXPECT_EQ(dem.stage, "the DEM");
+  EXPECT_NEAR(dem.bytes, 2048.0 * 40000 + 64.0 * 64 * 64 * 8 + 60e6, 1.0);
+  const auto all = memory_need(c, Stages::all);
+  // 3,040 windows x 64 x 33 complex values: 103 MB, above the DEM's 84 MB.
+  EXPECT_EQ(all.stage, "the analysis of the DEM's fields");
+  EXPECT_NEAR(all.bytes, 16.0 * 3040 * 64 * 33 + 8.0 * 128 * 64 * 64 + 60e6, 1.0);
+  c.continuum.method = ContinuumMethod::frequency;
+  c.continuum.nx = 256;
+  const auto fd = memory_need(c, Stages::continuum);
+  EXPECT_EQ(fd.keys, "continuum.nx, continuum.nz");
+  EXPECT_NEAR(fd.bytes, 1536.0 * 2 * 256 * 961 + 60e6, 1.0);  // 756 MB: the 647 MB measured, and margin
+
+  ::setenv("GRANWAVE_MEMORY_LIMIT", "2G", 1);
+  EXPECT_DOUBLE_EQ(memory_limit(), 2e9);
+  EXPECT_NO_THROW(check_memory(c, Stages::all, "fig3.toml"));
+  ::setenv("GRANWAVE_MEMORY_LIMIT", "500M", 1);
+  try {
+    check_memory(c, Stages::continuum, "fig3.toml");
+    ADD_FAILURE() << "a 756 MB solve passed a 500 MB limit";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    for (const char* part : {"fig3.toml", "continuum.nx, continuum.nz", "frequency-domain", "500 MB", "GRANWAVE_MEMORY_LIMIT"})
+      EXPECT_NE(m.find(part), std::string::npos) << part << " not in: " << m;
+  }
+  ::setenv("GRANWAVE_MEMORY_LIMIT", "0", 1);  // no limit
+  EXPECT_NO_THROW(check_memory(c, Stages::continuum, "fig3.toml"));
+  ::setenv("GRANWAVE_MEMORY_LIMIT", "12 apples", 1);
+  EXPECT_THROW(memory_limit(), InputError);
+  ::unsetenv("GRANWAVE_MEMORY_LIMIT");
+  EXPECT_GT(memory_limit(), 1e8);  // this machine's MemAvailable
 }
