@@ -84,21 +84,25 @@ nlohmann::json block_errors_json(const fit::BlockErrors& b, const std::string& f
           {"D_trend_t", num(b.D_trend_t())}};
 }
 
-nlohmann::json joint_block_errors_json(const std::vector<std::string>& files, const std::vector<fit::ProfileData>& data,
-                                       fit::Model model, bool d_power, const std::string& d_name) {
-  using nlohmann::json;
+std::optional<fit::JointBlockErrors> joint_block_errors_of(const std::vector<std::string>& files,
+                                                           const std::vector<fit::ProfileData>& data, fit::Model model,
+                                                           bool d_power) {
   std::vector<Profile> profiles;
   std::vector<ProfileBlocks> blocks;
   std::vector<double> lo, hi;
   for (std::size_t i = 0; i < files.size(); ++i) {
     const auto bfile = blocks_file_for(files[i]);
-    if (!std::filesystem::exists(bfile)) return nullptr;
+    if (!std::filesystem::exists(bfile)) return std::nullopt;
     profiles.push_back(read_profile_csv(files[i]));
     blocks.push_back(read_matching_blocks(bfile.string(), profiles.back(), files[i]));
     lo.push_back(data[i].z_min);
     hi.push_back(data[i].z_max);
   }
-  const auto je = fit::joint_block_errors(profiles, blocks, files, lo, hi, model, d_power);
+  return fit::joint_block_errors(profiles, blocks, files, lo, hi, model, d_power);
+}
+
+nlohmann::json joint_block_errors_json(const fit::JointBlockErrors& je, bool d_power, const std::string& d_name) {
+  using nlohmann::json;
   auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
   json j{{"method", "delete-one-block jackknife, block b of every profile left out together"},
          {"blocks", je.blocks},

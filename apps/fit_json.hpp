@@ -2,6 +2,7 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "granwave/core/profile.hpp"
 #include "granwave/fit/derived.hpp"
@@ -22,11 +23,14 @@ ProfileBlocks read_matching_blocks(const std::string& file, const Profile& profi
 // and D (pseudo-values), their trends over the run; `file` is the block profiles' file.
 nlohmann::json block_errors_json(const fit::BlockErrors& b, const std::string& file);
 
-// The joint fit's jackknife (its "block_errors") where every profile in `files` has its block
-// profiles beside it (profile_<field>_blocks.csv) and all have the same number of blocks;
-// null where one lacks them. `data` are the joint fit's points of each profile; `d_name` names
-// D's error key ("D", or "D0" for the fit with D = D0 omega^beta, which also gets beta_err).
-nlohmann::json joint_block_errors_json(const std::vector<std::string>& files, const std::vector<fit::ProfileData>& data,
-                                       fit::Model model, bool d_power, const std::string& d_name);
+// The joint fit's jackknife where every profile in `files` has its block profiles beside it
+// (profile_<field>_blocks.csv); none where one lacks them. `data` are the joint fit's points
+// of each profile.
+std::optional<fit::JointBlockErrors> joint_block_errors_of(const std::vector<std::string>& files,
+                                                           const std::vector<fit::ProfileData>& data, fit::Model model,
+                                                           bool d_power);
+// Its JSON (a joint fit's "block_errors"); `d_name` names D's error key ("D", or "D0" for the
+// fit with D = D0 omega^beta, which also gets beta_err).
+nlohmann::json joint_block_errors_json(const fit::JointBlockErrors& je, bool d_power, const std::string& d_name);
 
 }  // namespace granwave::app

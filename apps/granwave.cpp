@@ -219,6 +219,7 @@ int cmd_fit(const FitArgs& args) {
   const double c_star = args.youngs > 0 ? gf::material_speed(ref, args.youngs, args.poisson, args.density) : 0.0;
   json out;
   bool ok = true;
+  std::string fit_message;
   if (data.size() == 1) {
     const auto f = gf::fit_profile(data[0], model);
     // The comparison fits the other model on the same points (when there are enough for it).
@@ -238,6 +239,7 @@ int cmd_fit(const FitArgs& args) {
                          {"preferred", std::string(gf::to_string(preferred))},
                          {"delta_aic", plane.summary.aic - two.summary.aic}};
     ok = f.summary.converged();
+    fit_message = f.summary.message;
     std::fprintf(stderr, "%s: %s\n  q = %.8g %+.8gi  (+- %.2g, %.2g)\n", args.files[0].c_str(),
                  gf::brief_report(f).c_str(), f.q.real(), f.q.imag(), f.q_re_err, f.q_im_err);
     if (comparable)
@@ -278,10 +280,10 @@ int cmd_fit(const FitArgs& args) {
       out["beta_err"] = jf.beta_err;
       out["beta_err_scaled"] = jf.beta_err_scaled;
     }
-    const auto jb = args.no_blocks || !jf.summary.converged()
-                        ? json(nullptr)
-                        : gw::app::joint_block_errors_json(args.files, data, model, args.d_power, "D");
-    if (!jb.is_null()) out["block_errors"] = jb;
+    const auto je = args.no_blocks || !jf.summary.converged()
+                        ? std::nullopt
+                        : gw::app::joint_block_errors_of(args.files, data, model, args.d_power);
+    if (je) out["block_errors"] = gw::app::joint_block_errors_json(*je, args.d_power, "D");
     out["residual"] = {{"chi2", jf.summary.chi2}, {"dof", jf.summary.dof}, {"reduced_chi2", jf.summary.reduced_chi2}};
     json each = json::array();
     for (std::size_t i = 0; i < data.size(); ++i) {
@@ -292,14 +294,15 @@ int cmd_fit(const FitArgs& args) {
     }
     out["profiles"] = each;
     ok = jf.summary.converged();
+    fit_message = jf.summary.message;
     std::fprintf(stderr, "%s\n", gf::brief_report(jf).c_str());
-    if (!jb.is_null()) {
-      if (jb.contains("message"))
-        std::fprintf(stderr, "  no jackknife: %s\n", jb["message"].get<std::string>().c_str());
+    if (je) {
+      if (!je->ok)
+        std::fprintf(stderr, "  no jackknife: %s\n", je->message.c_str());
       else {
-        std::fprintf(stderr, "  jackknife over %zu blocks of each profile: c +- %.2g   D +- %.2g",
-                     jb["blocks"].get<std::size_t>(), jb["c_err"].get<double>(), jb["D_err"].get<double>());
-        if (args.d_power) std::fprintf(stderr, "   beta +- %.2g", jb["beta_err"].get<double>());
+        std::fprintf(stderr, "  jackknife over %zu blocks of each profile: c +- %.2g   D +- %.2g", je->blocks,
+                     je->c_err, je->D_err);
+        if (args.d_power) std::fprintf(stderr, "   beta +- %.2g", je->beta_err);
         std::fprintf(stderr, "\n");
       }
     }
@@ -310,7 +313,7 @@ int cmd_fit(const FitArgs& args) {
     gw::write_file_atomic(std::filesystem::path(args.out) / "fit.json", out.dump(2) + "\n");
   }
   if (args.json) std::cout << out.dump(2) << "\n";
-  if (!ok) std::fprintf(stderr, "granwave: fit failed: %s\n", out["message"].get<std::string>().c_str());
+  if (!ok) std::fprintf(stderr, "granwave: fit failed: %s\n", fit_message.c_str());
   return ok ? 0 : kExitFailed;
 }
 

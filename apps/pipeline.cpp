@@ -420,8 +420,8 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
                    {"D_err", jf.D_err}, {"reduced_chi2", jf.summary.reduced_chi2},
                    {"misfit_scale", jf.misfit_scale}, {"c_err_scaled", jf.c_err_scaled}, {"D_err_scaled", jf.D_err_scaled}};
     if (jf.summary.converged()) {
-      const auto jb = joint_block_errors_json(profiles, data, model, false, "D");
-      if (!jb.is_null()) st["joint"]["block_errors"] = jb;
+      if (const auto je = joint_block_errors_of(profiles, data, model, false))
+        st["joint"]["block_errors"] = joint_block_errors_json(*je, false, "D");
     }
     for (std::size_t i = 0; i < jf.q.size(); ++i)
       st["cases"][i]["q_joint"] = {{"re", jf.q[i].real()}, {"im", jf.q[i].imag()}};
@@ -435,8 +435,8 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
                            {"misfit_scale", jp.misfit_scale}, {"c_err_scaled", jp.c_err_scaled},
                            {"D0_err_scaled", jp.D_err_scaled}, {"beta_err_scaled", jp.beta_err_scaled}};
     if (jp.summary.converged()) {
-      const auto jb = joint_block_errors_json(profiles, data, model, true, "D0");
-      if (!jb.is_null()) st["joint_d_power"]["block_errors"] = jb;
+      if (const auto je = joint_block_errors_of(profiles, data, model, true))
+        st["joint_d_power"]["block_errors"] = joint_block_errors_json(*je, true, "D0");
     }
     fs::create_directories(out);
     write_file_atomic(out / "study.json", st.dump(2) + "\n");
