@@ -527,13 +527,14 @@ int main(int argc, char** argv) {
   auto* run_cmd = app.add_subcommand(
       "run", "the paired case end to end: packing -> DEM -> analysis -> fit -> continuum -> report; "
              "several cases (or a folder of them) form a study with one joint fit and one report");
-  run_cmd->add_option("CASE", run_inputs, "case file(s) (TOML) or a folder of them")->required();
+  run_cmd->add_option("CASE", run_inputs, "case file(s) (TOML), a folder of them, or a study file (docs/studies.md)")->required();
   run_cmd->add_option("--out", run_out, "output directory (default out/<case or folder name>)");
   run_cmd->add_option("--threads", run_opt.threads, "OpenMP threads (default: every core)")->check(CLI::Range(1, kMaxThreads));
   run_cmd->add_flag("--resume", run_opt.resume, "continue an interrupted preparation or DEM from its checkpoint (finished stages are always kept)");
   run_cmd->add_option("--packing-cache", run_cache, "packing cache (default $GRANWAVE_CACHE or ~/.cache/granwave/packings)");
   run_cmd->add_option("--packing", run_packing, "use this packing (.gwp or LAMMPS data) instead of the cache");
   run_cmd->add_flag("--no-report", no_report, "skip the report (make it later with granwave report)");
+  run_cmd->add_flag("--dry-run", run_opt.dry_run, "check the cases (or study), print each run, its packing and cost; run nothing");
   std::string report_dir;
   auto* report_cmd = app.add_subcommand("report", "report.html with figures for a finished run or study");
   report_cmd->add_option("DIR", report_dir, "run or study directory")->required();

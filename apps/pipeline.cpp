@@ -10,6 +10,7 @@
 #include <cstring>
 
 #include <algorithm>
+#include <set>
 #include <chrono>
 #include <cmath>
 #include <optional>
@@ -23,6 +24,7 @@
 #include "fitting.hpp"
 #include "granwave/core/lock.hpp"
 #include "granwave/core/resources.hpp"
+#include "granwave/core/study.hpp"
 #include "granwave/continuum/run.hpp"
 #include "granwave/core/atomic_file.hpp"
 #include "granwave/core/case.hpp"
@@ -158,7 +160,7 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   fs::create_directories(dir);
   write_resolved_case(c, dir);
   json run = fs::exists(dir / "run.json") ? read_json(dir / "run.json") : json::object();
-  run["case"] = fs::absolute(case_file).string();
+  run["case"] = fs::exists(case_file) ? fs::absolute(case_file).string() : c.source;  // (a study's run: its point)
   run["case_hash"] = case_digest(c);
   run["version"] = version_string();
   run["threads"] = threads;
@@ -355,10 +357,48 @@ void make_report(const fs::path& dir) {
   std::fprintf(stderr, "granwave report: wrote %s\n", (dir / "report.html").c_str());
 }
 
+// What a dry run prints: each run, the packings it needs, and the driven runs' cost.
+void print_plan(const std::vector<fs::path>& files, const std::vector<Case>& cases,
+                const std::vector<std::string>& labels) {
+  std::set<std::string> keys;
+  double driven = 0;
+  std::fprintf(stderr, "%-24s %-16s %12s  %s\n", "run", "packing key", "particle-steps", "case");
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const auto key = dem::packing_key(cases[i]);
+    keys.insert(key);
+    // The steps from the case's smallest possible disk (dem_settings without a packing): at
+    // most the run's, which the packing's actual smallest disk sets.
+    const auto s = dem::dem_settings(cases[i], dem::Packing{});
+    const double ps = static_cast<double>(cases[i].system.particles) * static_cast<double>(cases[i].drive.periods) *
+                      static_cast<double>(s.steps_per_period);
+    driven += ps;
+    std::fprintf(stderr, "%-24s %-16s %12.3g  %s\n", files[i].stem().c_str(), key.c_str(), ps, labels[i].c_str());
+  }
+  std::fprintf(stderr,
+               "%zu runs, %zu distinct packings to prepare or take from the cache; the driven runs %.3g particle-steps "
+               "(%.2g h at 5e7 particle-steps/s, this 2-core machine's two-thread rate at 40,000 disks), each "
+               "preparation more (the letter's protocol: ~4.5e5 steps of the packing's disks)\n",
+               cases.size(), keys.size(), driven, driven / 5e7 / 3600.0);
+}
+
 int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
   std::vector<fs::path> files;
+  std::vector<Case> study_cases;  // a study file's runs, made by read_study
+  std::vector<std::string> labels;
   std::string study_name;
+  if (inputs.size() == 1 && is_study_file(inputs[0])) {
+    const Study st = read_study(inputs[0]);
+    for (const auto& pt : st.points)
+      for (std::size_t r = 0; r < pt.replicas.size(); ++r) {
+        files.push_back(inputs[0].parent_path() / (pt.name + "_s" + std::to_string(pt.replicas[r].system.seed) + ".toml"));
+        study_cases.push_back(pt.replicas[r]);
+        labels.push_back(pt.replicas[r].source);
+      }
+    study_name = inputs[0].stem().string();
+  } else
   for (const auto& in : inputs) {
+    if (is_study_file(in))
+      throw InputError({{in.string(), "[study]", "", "a study file is run alone (granwave run STUDY.toml)"}});
     if (fs::is_directory(in)) {
       std::vector<fs::path> found;
       for (const auto& e : fs::directory_iterator(in))
@@ -374,8 +414,8 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     }
   }
   // Read every case first: bad input stops the run before any work.
-  std::vector<Case> cases;
-  {
+  std::vector<Case> cases = study_cases;
+  if (study_cases.empty()) {
     std::vector<Problem> problems;
     for (const auto& f : files) {
       try {
@@ -387,6 +427,12 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     if (!problems.empty()) throw InputError(problems);
   }
   for (std::size_t i = 0; i < files.size(); ++i) check_memory(cases[i], Stages::all, files[i].string());
+  if (labels.empty())
+    for (const auto& f : files) labels.push_back(f.string());
+  if (opt.dry_run) {
+    print_plan(files, cases, labels);
+    return 0;
+  }
   const bool study = files.size() > 1;
   if (study_name.empty()) study_name = study ? "study" : files[0].stem().string();
   const fs::path out = opt.out.empty() ? fs::path("out") / study_name : opt.out;

@@ -32,6 +32,7 @@ struct RunOptions {
   std::filesystem::path packing_cache;  // empty: $GRANWAVE_CACHE or ~/.cache/granwave/packings
   std::filesystem::path packing;        // use this packing file instead of the cache
   bool report = true;
+  bool dry_run = false;                 // print the runs and their cost, run nothing
 };
 
 // Returns the exit code (0, or 1 when a stage failed in a way that is not bad input).

@@ -149,4 +149,17 @@ GRANWAVE_MEMORY_LIMIT=1M "$gw" prepare "$tmp/huge.toml" --out "$tmp/huge" > /dev
 check "GRANWAVE_MEMORY_LIMIT sets the limit (exit 2)" test $? -eq 2
 check "named in the message" grep -q "GRANWAVE_MEMORY_LIMIT" "$tmp/mem.err"
 
+# A study file: --dry-run checks it and every case it makes, prints each run with its packing
+# and cost, and writes nothing; a bad value names the point and the axis.
+cp "$src/tests/data/tiny_run.toml" "$tmp/base.toml"
+printf '[study]\nbase = "base.toml"\nseeds = 2\n[sweep]\n"drive.frequency_hz" = [20, 30]\n' > "$tmp/st.toml"
+"$gw" run "$tmp/st.toml" --out "$tmp/st" --dry-run > /dev/null 2> "$tmp/st.err"
+check "a study's dry run exits 0" test $? -eq 0
+check "listing its four runs and two packings" grep -q "^4 runs, 2 distinct packings" "$tmp/st.err"
+check "naming each run's point and seed" grep -q "p01_s.*drive.frequency_hz = 30" "$tmp/st.err"
+check "and writing nothing" test ! -e "$tmp/st"
+printf '[study]\nbase = "base.toml"\n[sweep]\n"drive.frequency_hz" = [20, -30]\n' > "$tmp/badst.toml"
+check_rejects "a study value its key refuses" "p01, drive.frequency_hz = -30" "$gw" run "$tmp/badst.toml" --out "$tmp/badst" --dry-run
+check "and it writes nothing" test ! -e "$tmp/badst"
+
 finish

@@ -14,6 +14,8 @@
 #include <sstream>
 #include <toml++/toml.h>
 
+#include "case_table.hpp"
+
 #include "granwave/core/atomic_file.hpp"
 #include "granwave/core/errors.hpp"
 #include "granwave/core/units.hpp"
@@ -415,6 +417,12 @@ Case parse_case(std::string_view text, const std::string& source) {
     throw InputError({{source + ":" + std::to_string(b.line) + ":" + std::to_string(b.column),
                        "", "", "not valid TOML: " + std::string(err.description())}});
   }
+  return parse_case_table(root, source);
+}
+
+std::string toml_value_text(const toml::node& n) { return node_text(n); }
+
+Case parse_case_table(const toml::table& root, const std::string& source) {
   Case c;
   c.source = source;
   std::vector<Problem> problems;
