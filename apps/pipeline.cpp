@@ -35,6 +35,7 @@
 #include "granwave/dem/run.hpp"
 #include "granwave/fit/analyse.hpp"
 #include "granwave/fit/derived.hpp"
+#include "granwave/fit/ensemble.hpp"
 #include "granwave/fit/profile_fit.hpp"
 #include "progress.hpp"
 
@@ -141,6 +142,7 @@ struct CaseOutcome {
   fs::path dir, e_profile;
   Case c;
   bool ok = true;
+  std::optional<fit::ProfileFit> primary;  // the E profile's fit with a (c, D), where it gave one
 };
 
 CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& dir, const RunOptions& opt,
@@ -274,6 +276,7 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   // "Block errors").
   if (const auto w = drift_warning(primary); !w.empty())
     say(name, "warning: " + w + "; granwave analyse --discard-periods N analyses it after a transient");
+  if (has_c_and_D(primary.fit)) out.primary = primary.fit;
   if (!has_c_and_D(primary.fit)) {
     say(name, "the primary fit gave no (c, D): the continuum stage is skipped");
     out.ok = false;
@@ -357,6 +360,46 @@ void make_report(const fs::path& dir) {
   std::fprintf(stderr, "granwave report: wrote %s\n", (dir / "report.html").c_str());
 }
 
+// A study file's points: each one's parameters and the ensemble over its replicas' primary E
+// fits (c, D, q: the mean and its standard error over the replicas, the error that covers
+// another packing; beside it the mean of the replicas' own fit errors, which does not).
+json ensemble_json(const Study& st, const std::vector<std::size_t>& point_of, const std::vector<CaseOutcome>& runs) {
+  json points = json::array();
+  auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  for (std::size_t p = 0; p < st.points.size(); ++p) {
+    std::vector<double> c, D, qr, qi, ce, De;
+    json names = json::array();
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      if (point_of[i] != p) continue;
+      names.push_back(runs[i].dir.filename().string());
+      if (!runs[i].primary) continue;
+      const auto& f = *runs[i].primary;
+      c.push_back(f.c);
+      D.push_back(f.D);
+      qr.push_back(f.q.real());
+      qi.push_back(f.q.imag());
+      ce.push_back(f.c_err_scaled);
+      De.push_back(f.D_err_scaled);
+    }
+    json params = json::object();
+    for (const auto& [axis, value] : st.points[p].parameters) params[axis] = json::parse(value, nullptr, false);
+    json ens;
+    for (const auto& [name, v] : {std::pair<const char*, const std::vector<double>&>{"c", c}, {"D", D}, {"q_re", qr}, {"q_im", qi}}) {
+      const auto e = fit::ensemble(v);
+      ens[name] = num(e.mean);
+      ens[std::string(name) + "_err"] = num(e.standard_error);
+    }
+    ens["t68"] = num(fit::ensemble(c).t68);
+    ens["fitted_replicas"] = c.size();
+    ens["replica_fit_c_err_mean"] = num(fit::ensemble(ce).mean);
+    ens["replica_fit_D_err_mean"] = num(fit::ensemble(De).mean);
+    if (c.size() < 2) ens["note"] = "one replica: the error over packings is unknown; the replicas' fit errors exclude it";
+    points.push_back({{"name", st.points[p].name}, {"parameters", params}, {"replicas", names.size()},
+                      {"ensemble", ens}, {"runs", names}});
+  }
+  return points;
+}
+
 // What a dry run prints: each run, the packings it needs, and the driven runs' cost.
 void print_plan(const std::vector<fs::path>& files, const std::vector<Case>& cases,
                 const std::vector<std::string>& labels) {
@@ -386,10 +429,15 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
   std::vector<Case> study_cases;  // a study file's runs, made by read_study
   std::vector<std::string> labels;
   std::string study_name;
+  std::optional<Study> study_file;
+  std::vector<std::size_t> point_of;  // a study file's run -> its point
   if (inputs.size() == 1 && is_study_file(inputs[0])) {
-    const Study st = read_study(inputs[0]);
-    for (const auto& pt : st.points)
-      for (std::size_t r = 0; r < pt.replicas.size(); ++r) {
+    study_file = read_study(inputs[0]);
+    const Study& st = *study_file;
+    for (std::size_t p = 0; p < st.points.size(); ++p)
+      for (std::size_t r = 0; r < st.points[p].replicas.size(); ++r) {
+        const auto& pt = st.points[p];
+        point_of.push_back(p);
         files.push_back(inputs[0].parent_path() / (pt.name + "_s" + std::to_string(pt.replicas[r].system.seed) + ".toml"));
         study_cases.push_back(pt.replicas[r]);
         labels.push_back(pt.replicas[r].source);
@@ -433,7 +481,7 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     print_plan(files, cases, labels);
     return 0;
   }
-  const bool study = files.size() > 1;
+  const bool study = files.size() > 1 || study_file.has_value();
   if (study_name.empty()) study_name = study ? "study" : files[0].stem().string();
   const fs::path out = opt.out.empty() ? fs::path("out") / study_name : opt.out;
   const int threads = opt.threads > 0 ? opt.threads : std::max(1, omp_get_num_procs());
@@ -471,6 +519,7 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     }
     for (std::size_t i = 0; i < jf.q.size(); ++i)
       st["cases"][i]["q_joint"] = {{"re", jf.q[i].real()}, {"im", jf.q[i].imag()}};
+    if (study_file) st["points"] = ensemble_json(*study_file, point_of, outcomes);
     // The letter suggests a frequency-dependent D: the same joint fit with D = D0 omega^beta
     // (informative only when the study spans frequencies).
     const auto jp = fit::fit_joint(data, model, true);

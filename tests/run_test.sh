@@ -136,4 +136,23 @@ check "the second waited for it, naming the first's pid" grep -q "waiting for gr
 check "and took it from the cache" grep -q "(cached)" "$tmp/w2.err"
 check "the same packing, bit for bit" cmp -s "$tmp/w1/dem/packing.gwp" "$tmp/w2/dem/packing.gwp"
 
+# A study file end to end: two amplitudes x two seeds (two packings, each prepared once), each
+# point's ensemble over its seeds in study.json, with the error over packings.
+cp "$case_file" "$tmp/tiny.toml"
+printf '[study]\nbase = "tiny.toml"\nseeds = 2\n[sweep]\n"drive.amplitude_d" = [0.3, 0.6]\n' > "$tmp/amp.toml"
+"$gw" run "$tmp/amp.toml" --out "$tmp/amp" --packing-cache "$tmp/ampcache" --no-report > /dev/null 2> "$tmp/amp.err"
+check "a study file runs (exit 0)" test $? -eq 0
+check "its two packings prepared once each" test "$(grep -c 'preparing a packing' "$tmp/amp.err")" -eq 2
+check "study.json: two points of two replicas, each with its ensemble over the seeds" "$py" -c "
+import json,sys,math
+st=json.load(open('$tmp/amp/study.json')); pts=st['points']
+ok=len(pts)==2 and [p['parameters']['drive.amplitude_d'] for p in pts]==[0.3,0.6]
+for p in pts:
+    e=p['ensemble']
+    ok=ok and p['replicas']==2 and e['fitted_replicas']==2 and e['c']>0 and e['c_err']>0 and e['D_err']>0
+    # the ensemble is the replicas' mean, its error their scatter
+    cs=[json.load(open('$tmp/amp/'+r+'/fit/fit.json'))['E']['two-wave']['c'] for r in p['runs']]
+    ok=ok and abs(e['c']-sum(cs)/2)<1e-12*abs(e['c']) and abs(e['c_err']-abs(cs[0]-cs[1])/2)<1e-9*e['c_err']
+print(json.dumps(pts[0]['ensemble'])); sys.exit(0 if ok else 1)"
+
 finish

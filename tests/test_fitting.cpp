@@ -8,6 +8,7 @@
 #include <string>
 
 #include "fitting.hpp"
+#include "granwave/fit/ensemble.hpp"
 #include "granwave/continuum/exact.hpp"
 
 using namespace granwave;
@@ -109,4 +110,37 @@ TEST(Fitting, TheDriftWarningNamesEachQuantityBeyondThreeErrors) {
   EXPECT_EQ(app::drift_warning(f), "c drifts over the run (t = 3.8 over its blocks); D drifts over the run (t = -5 over its blocks)");
   f.blocks->D_trend_err = 0;      // no error: no t
   EXPECT_EQ(app::drift_warning(f), "c drifts over the run (t = 3.8 over its blocks)");
+}
+
+// The ensemble over a point's replicas: on synthetic replicas of a known scatter, mean ± t68
+// standard errors covers the truth in about 68 % of 200 trials (inside the binomial window),
+// mean ± 1 standard error less often at few replicas (Student's t), and one replica gives no
+// error at all.
+TEST(Ensemble, CoversTheTruthAtTheNominalRate) {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> packing(0.041, 0.0005);  // fig3's c over seeds
+  for (const std::size_t n : {4u, 8u}) {
+    int covered_t = 0, covered_1 = 0;
+    for (int trial = 0; trial < 200; ++trial) {
+      std::vector<double> c(n);
+      for (auto& v : c) v = packing(rng);
+      const auto e = fit::ensemble(c);
+      ASSERT_EQ(e.n, n);
+      covered_t += std::abs(e.mean - 0.041) <= e.t68 * e.standard_error;
+      covered_1 += std::abs(e.mean - 0.041) <= e.standard_error;
+    }
+    EXPECT_GE(covered_t, 120) << n << " replicas";
+    EXPECT_LE(covered_t, 152) << n << " replicas";
+    EXPECT_LT(covered_1, covered_t) << n << " replicas";
+  }
+  const auto one = fit::ensemble({0.041});
+  EXPECT_EQ(one.n, 1u);
+  EXPECT_DOUBLE_EQ(one.mean, 0.041);
+  EXPECT_TRUE(std::isnan(one.standard_error));
+  // A replica whose fit gave no value (NaN) is left out.
+  const auto some = fit::ensemble({1.0, std::nan(""), 3.0});
+  EXPECT_EQ(some.n, 2u);
+  EXPECT_DOUBLE_EQ(some.mean, 2.0);
+  EXPECT_DOUBLE_EQ(some.standard_error, 1.0);  // sd sqrt(2), over sqrt(2)
+  EXPECT_DOUBLE_EQ(some.t68, 1.837);
 }
