@@ -534,6 +534,8 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--packing-cache", run_cache, "packing cache (default $GRANWAVE_CACHE or ~/.cache/granwave/packings)");
   run_cmd->add_option("--packing", run_packing, "use this packing (.gwp or LAMMPS data) instead of the cache");
   run_cmd->add_flag("--no-report", no_report, "skip the report (make it later with granwave report)");
+  run_cmd->add_option("--jobs", run_opt.jobs, "a study's runs at once, each its own process, the threads divided between them")
+      ->capture_default_str()->check(CLI::Range(1, 256));
   run_cmd->add_flag("--dry-run", run_opt.dry_run, "check the cases (or study), print each run, its packing and cost; run nothing");
   std::string report_dir;
   auto* report_cmd = app.add_subcommand("report", "report.html with figures for a finished run or study");

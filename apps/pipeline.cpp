@@ -2,6 +2,8 @@
 #include "pipeline.hpp"
 
 #include <omp.h>
+#include <fcntl.h>
+#include <signal.h>
 #include <spawn.h>
 #include <unistd.h>
 #include <sys/wait.h>
@@ -10,6 +12,7 @@
 #include <cstring>
 
 #include <algorithm>
+#include <map>
 #include <set>
 #include <chrono>
 #include <cmath>
@@ -19,6 +22,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <thread>
 
 #include "fit_json.hpp"
 #include "fitting.hpp"
@@ -400,6 +404,86 @@ json ensemble_json(const Study& st, const std::vector<std::size_t>& point_of, co
   return points;
 }
 
+// A study's runs, `opt.jobs` at a time, each a `granwave run` process of its own on its
+// resolved case with the threads divided between them (separate processes: netCDF and HDF5
+// are not thread-safe, and a process's memory goes with it). Each child writes its stderr to
+// its folder's granwave.log. The outcomes are made here from each run's files, the fits
+// redone from its profiles (a fraction of a second), as a serial run's are.
+std::vector<CaseOutcome> run_parallel(const std::vector<fs::path>& files, const std::vector<Case>& cases,
+                                      const fs::path& out, const RunOptions& opt, int threads) {
+  const std::size_t n = files.size();
+  const int per_job = std::max(1, threads / opt.jobs);
+  const std::string self = fs::read_symlink("/proc/self/exe").string();
+  const fs::path cache = opt.packing_cache.empty() ? default_cache() : opt.packing_cache;
+  std::vector<int> status(n, -1);
+  std::map<pid_t, std::size_t> running;
+  std::size_t next = 0, done = 0;
+  auto start = [&](std::size_t i) {
+    const fs::path dir = out / files[i].stem();
+    fs::create_directories(dir);
+    write_resolved_case(cases[i], dir);
+    std::vector<std::string> args{self, "run", (dir / "case.resolved.toml").string(), "--out", dir.string(),
+                                  "--threads", std::to_string(per_job), "--packing-cache", cache.string(), "--no-report"};
+    if (opt.resume) args.push_back("--resume");
+    if (!opt.packing.empty()) args.insert(args.end(), {"--packing", opt.packing.string()});
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    const std::string log = (dir / "granwave.log").string();
+    posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    pid_t pid = 0;
+    const int e = posix_spawn(&pid, self.c_str(), &fa, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&fa);
+    if (e != 0) throw RunError("cannot start " + self + " for " + dir.string() + ": " + std::strerror(e));
+    running[pid] = i;
+    say(files[i].stem().string(), "started (pid " + std::to_string(pid) + ", " + std::to_string(per_job) +
+                                      " threads; its log: " + log + ")");
+  };
+  bool forwarded = false;
+  while (done < n) {
+    while (!g_stop_requested && running.size() < static_cast<std::size_t>(opt.jobs) && next < n) start(next++);
+    if (running.empty()) break;  // stopped before the rest started
+    // A stop (SIGINT/SIGTERM to this process): each run is told, checkpoints and ends as it
+    // would alone. (Polled: the handlers restart system calls, so a wait would not return.)
+    if (g_stop_requested && !forwarded) {
+      for (const auto& [p, _] : running) ::kill(p, SIGINT);
+      forwarded = true;
+    }
+    int st = 0;
+    const pid_t pid = waitpid(-1, &st, WNOHANG);
+    if (pid == 0 || (pid < 0 && errno == EINTR)) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      continue;
+    }
+    if (pid < 0) throw RunError(std::string("waiting for the study's runs: ") + std::strerror(errno));
+    const auto it = running.find(pid);
+    if (it == running.end()) continue;
+    const std::size_t i = it->second;
+    running.erase(it);
+    status[i] = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
+    ++done;
+    say(files[i].stem().string(), status[i] == 0 ? "finished" : "ended with exit " + std::to_string(status[i]) +
+                                                                    " (" + (out / files[i].stem() / "granwave.log").string() + ")");
+  }
+  if (g_stop_requested) throw RunError("interrupted: the study's finished runs are kept; continue with --resume");
+  std::vector<CaseOutcome> outcomes(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    CaseOutcome& o = outcomes[i];
+    o.dir = out / files[i].stem();
+    o.c = cases[i];
+    o.e_profile = o.dir / "analysis" / "profile_E.csv";
+    o.ok = status[i] == 0;
+    if (fs::exists(o.e_profile)) {
+      const auto fits = fit_fields(cases[i], o.dir / "analysis");
+      const auto& f = fits.e.of(cases[i].fit.model).fit;
+      if (has_c_and_D(f)) o.primary = f;
+    }
+  }
+  return outcomes;
+}
+
 // What a dry run prints: each run, the packings it needs, and the driven runs' cost.
 void print_plan(const std::vector<fs::path>& files, const std::vector<Case>& cases,
                 const std::vector<std::string>& labels) {
@@ -490,11 +574,16 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
 
   std::vector<CaseOutcome> outcomes;
   bool ok = true;
-  for (std::size_t i = 0; i < files.size(); ++i) {
-    const fs::path dir = study ? out / files[i].stem() : out;
-    outcomes.push_back(run_one(files[i], cases[i], dir, opt, threads));
-    ok = ok && outcomes.back().ok;
-    if (opt.report && !study) make_report(dir);
+  if (study && opt.jobs > 1) {
+    outcomes = run_parallel(files, cases, out, opt, threads);
+    for (const auto& o : outcomes) ok = ok && o.ok;
+  } else {
+    for (std::size_t i = 0; i < files.size(); ++i) {
+      const fs::path dir = study ? out / files[i].stem() : out;
+      outcomes.push_back(run_one(files[i], cases[i], dir, opt, threads));
+      ok = ok && outcomes.back().ok;
+      if (opt.report && !study) make_report(dir);
+    }
   }
   if (study) {
     // One joint (c, D) over the cases' E profiles, each with its own amplitudes.

@@ -33,6 +33,7 @@ struct RunOptions {
   std::filesystem::path packing;        // use this packing file instead of the cache
   bool report = true;
   bool dry_run = false;                 // print the runs and their cost, run nothing
+  int jobs = 1;                         // a study's runs at once, each its own granwave process
 };
 
 // Returns the exit code (0, or 1 when a stage failed in a way that is not bad input).

@@ -155,4 +155,16 @@ for p in pts:
     ok=ok and abs(e['c']-sum(cs)/2)<1e-12*abs(e['c']) and abs(e['c_err']-abs(cs[0]-cs[1])/2)<1e-9*e['c_err']
 print(json.dumps(pts[0]['ensemble'])); sys.exit(0 if ok else 1)"
 
+# The same study with --jobs 4 (four granwave processes at once from an empty cache, two
+# sharing each packing): each packing prepared once, and the same numbers to the last digit.
+"$gw" run "$tmp/amp.toml" --out "$tmp/amp4" --packing-cache "$tmp/amp4cache" --jobs 4 --no-report > /dev/null 2> "$tmp/amp4.err"
+check "a study with --jobs 4 exits 0" test $? -eq 0
+check "each of its two packings prepared once" test "$(cat "$tmp"/amp4/*/granwave.log | grep -c 'preparing a packing')" -eq 2
+check "and the others waited for them" test "$(cat "$tmp"/amp4/*/granwave.log | grep -c 'waiting for granwave')" -ge 1
+check "its points and joint fit are the serial run's to the last digit" "$py" -c "
+import json,sys
+a=json.load(open('$tmp/amp/study.json')); b=json.load(open('$tmp/amp4/study.json'))
+ok=[p['ensemble'] for p in a['points']]==[p['ensemble'] for p in b['points']] and a['joint']['c']==b['joint']['c'] and a['joint']['D']==b['joint']['D']
+sys.exit(0 if ok else 1)"
+
 finish
