@@ -536,6 +536,9 @@ int main(int argc, char** argv) {
   run_cmd->add_flag("--no-report", no_report, "skip the report (make it later with granwave report)");
   run_cmd->add_option("--jobs", run_opt.jobs, "a study's runs at once, each its own process, the threads divided between them")
       ->capture_default_str()->check(CLI::Range(1, 256));
+  std::string shard;
+  run_cmd->add_option("--shard", shard, "I/N: only the study's runs with index % N == I (a job array's task); "
+                                        "the last shard to finish makes study.json");
   run_cmd->add_flag("--dry-run", run_opt.dry_run, "check the cases (or study), print each run, its packing and cost; run nothing");
   std::string report_dir;
   auto* report_cmd = app.add_subcommand("report", "report.html with figures for a finished run or study");
@@ -585,6 +588,24 @@ int main(int argc, char** argv) {
       run_opt.packing_cache = run_cache;
       run_opt.packing = run_packing;
       run_opt.report = !no_report;
+      if (!shard.empty()) {
+        const auto slash = shard.find('/');
+        int i = -1, n = 0;
+        try {
+          if (slash != std::string::npos) {
+            std::size_t a = 0, b = 0;
+            i = std::stoi(shard.substr(0, slash), &a);
+            n = std::stoi(shard.substr(slash + 1), &b);
+            if (a != slash || b != shard.size() - slash - 1) n = 0;
+          }
+        } catch (const std::exception&) {
+          n = 0;
+        }
+        if (!(n >= 1 && n <= 100000 && i >= 0 && i < n))
+          throw gw::InputError({{"command line", "--shard", shard, "must be I/N with 0 <= I < N (e.g. 0/4 ... 3/4)"}});
+        run_opt.shard_index = i;
+        run_opt.shard_count = n;
+      }
       std::vector<std::filesystem::path> inputs(run_inputs.begin(), run_inputs.end());
       // The session outlives the run and is closed after its errors are reported.
       cont::PetscSession session(petsc_argc, petsc.data());

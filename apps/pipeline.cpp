@@ -171,6 +171,14 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   run["version"] = version_string();
   run["threads"] = threads;
   auto save_run = [&] { write_file_atomic(dir / "run.json", run.dump(2) + "\n"); };
+  // The run's end: run.json with its outcome, then DIR/stage.json, which says the whole run is
+  // finished for this case (what another process gathering a study looks for).
+  const auto t_run = clock_type::now();
+  auto finish_run = [&](const CaseOutcome& o) {
+    run["ok"] = o.ok;
+    save_run();
+    mark_done(dir, "run", case_digest(c), seconds_since(t_run));
+  };
 
   // 1. Packing: the cached one, or prepared and cached.
   const auto dem_dir = dir / "dem";
@@ -285,7 +293,7 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
     say(name, "the primary fit gave no (c, D): the continuum stage is skipped");
     out.ok = false;
     run["continuum"] = {{"skipped", "the E profile's " + std::string(to_string(c.fit.model)) + " fit gave no c, D"}};
-    save_run();
+    finish_run(out);
     return out;
   }
 
@@ -323,7 +331,7 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
                   format_number(f.D) + " (" + format_number(rD) + " off) " + (ok ? "ok" : "NOT within 0.5 %"));
     if (!ok) out.ok = false;
   }
-  save_run();
+  finish_run(out);
   return out;
 }
 
@@ -404,6 +412,26 @@ json ensemble_json(const Study& st, const std::vector<std::size_t>& point_of, co
   return points;
 }
 
+// Whether the run of `c` in `dir` is finished (its DIR/stage.json, written last).
+bool run_finished(const fs::path& dir, const Case& c) { return stage_done(dir, case_digest(c)); }
+
+// A finished run's outcome from its files (another process may have made it): its E profile,
+// whether it succeeded (run.json), and its primary fit, redone from its profiles as the run
+// itself made it.
+CaseOutcome outcome_from_files(const fs::path& dir, const Case& c) {
+  CaseOutcome o;
+  o.dir = dir;
+  o.c = c;
+  o.e_profile = dir / "analysis" / "profile_E.csv";
+  o.ok = run_finished(dir, c) && read_json(dir / "run.json").value("ok", false);
+  if (fs::exists(o.e_profile)) {
+    const auto fits = fit_fields(c, dir / "analysis");
+    const auto& f = fits.e.of(c.fit.model).fit;
+    if (has_c_and_D(f)) o.primary = f;
+  }
+  return o;
+}
+
 // A study's runs, `opt.jobs` at a time, each a `granwave run` process of its own on its
 // resolved case with the threads divided between them (separate processes: netCDF and HDF5
 // are not thread-safe, and a process's memory goes with it). Each child writes its stderr to
@@ -470,16 +498,8 @@ std::vector<CaseOutcome> run_parallel(const std::vector<fs::path>& files, const 
   if (g_stop_requested) throw RunError("interrupted: the study's finished runs are kept; continue with --resume");
   std::vector<CaseOutcome> outcomes(n);
   for (std::size_t i = 0; i < n; ++i) {
-    CaseOutcome& o = outcomes[i];
-    o.dir = out / files[i].stem();
-    o.c = cases[i];
-    o.e_profile = o.dir / "analysis" / "profile_E.csv";
-    o.ok = status[i] == 0;
-    if (fs::exists(o.e_profile)) {
-      const auto fits = fit_fields(cases[i], o.dir / "analysis");
-      const auto& f = fits.e.of(cases[i].fit.model).fit;
-      if (has_c_and_D(f)) o.primary = f;
-    }
+    outcomes[i] = outcome_from_files(out / files[i].stem(), cases[i]);
+    outcomes[i].ok = outcomes[i].ok && status[i] == 0;
   }
   return outcomes;
 }
@@ -570,11 +590,48 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
   const fs::path out = opt.out.empty() ? fs::path("out") / study_name : opt.out;
   const int threads = opt.threads > 0 ? opt.threads : std::max(1, omp_get_num_procs());
   install_stop_handlers();
-  const FileLock lock = lock_output_folder(out);  // one run per folder (a study's: all its cases')
+  const bool sharded = opt.shard_count > 0;
+  if (sharded && !study) throw InputError({{"command line", "--shard", "", "takes a study: several cases, a folder or a study file"}});
+  if (sharded && opt.jobs > 1) throw InputError({{"command line", "--shard/--jobs", "", "give one or the other"}});
+  // One run per folder (a study's: all its cases'); shards share the study's folder and lock
+  // each run's instead.
+  std::optional<FileLock> lock;
+  if (!sharded) lock = lock_output_folder(out);
 
   std::vector<CaseOutcome> outcomes;
   bool ok = true;
-  if (study && opt.jobs > 1) {
+  if (sharded) {
+    for (std::size_t i = 0; i < files.size(); ++i) {
+      if (static_cast<int>(i % static_cast<std::size_t>(opt.shard_count)) != opt.shard_index) continue;
+      const fs::path dir = out / files[i].stem();
+      if (run_finished(dir, cases[i])) {
+        say(files[i].stem().string(), "finished before (kept)");
+        continue;
+      }
+      const FileLock run_lock = lock_output_folder(dir);
+      ok = run_one(files[i], cases[i], dir, opt, threads).ok && ok;
+    }
+    // The last shard to finish makes study.json from every run's files.
+    std::vector<std::string> missing;
+    for (std::size_t i = 0; i < files.size(); ++i)
+      if (!run_finished(out / files[i].stem(), cases[i])) missing.push_back(files[i].stem().string());
+    if (!missing.empty()) {
+      std::string list;
+      for (const auto& m : missing) list += (list.empty() ? "" : ", ") + m;
+      std::fprintf(stderr, "granwave run: shard %d/%d done; %zu runs of the study are not finished (%s): the last "
+                   "shard to finish makes study.json\n", opt.shard_index, opt.shard_count, missing.size(), list.c_str());
+      return ok ? 0 : 1;
+    }
+    try {
+      lock = FileLock::try_exclusive(out / ".study.lock", out.string());
+    } catch (const InputError&) {
+      std::fprintf(stderr, "granwave run: shard %d/%d done; another shard is writing study.json\n", opt.shard_index,
+                   opt.shard_count);
+      return ok ? 0 : 1;
+    }
+    for (std::size_t i = 0; i < files.size(); ++i) outcomes.push_back(outcome_from_files(out / files[i].stem(), cases[i]));
+    for (const auto& o : outcomes) ok = ok && o.ok;
+  } else if (study && opt.jobs > 1) {
     outcomes = run_parallel(files, cases, out, opt, threads);
     for (const auto& o : outcomes) ok = ok && o.ok;
   } else {

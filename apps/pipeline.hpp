@@ -34,6 +34,7 @@ struct RunOptions {
   bool report = true;
   bool dry_run = false;                 // print the runs and their cost, run nothing
   int jobs = 1;                         // a study's runs at once, each its own granwave process
+  int shard_index = 0, shard_count = 0; // --shard I/N: only the runs with index % N == I (0: all)
 };
 
 // Returns the exit code (0, or 1 when a stage failed in a way that is not bad input).

@@ -167,4 +167,22 @@ a=json.load(open('$tmp/amp/study.json')); b=json.load(open('$tmp/amp4/study.json
 ok=[p['ensemble'] for p in a['points']]==[p['ensemble'] for p in b['points']] and a['joint']['c']==b['joint']['c'] and a['joint']['D']==b['joint']['D']
 sys.exit(0 if ok else 1)"
 
+# The same study as two shards at once (a job array's two tasks on one folder and cache):
+# the last to finish makes study.json, the serial run's to the last digit; a shard started
+# again keeps what is finished.
+"$gw" run "$tmp/amp.toml" --out "$tmp/sh" --packing-cache "$tmp/shcache" --shard 0/2 --no-report > /dev/null 2> "$tmp/sh0.err" &
+p0=$!
+"$gw" run "$tmp/amp.toml" --out "$tmp/sh" --packing-cache "$tmp/shcache" --shard 1/2 --no-report > /dev/null 2> "$tmp/sh1.err"
+r1=$?
+wait $p0
+r0=$?
+check "two shards at once exit 0" test $r0 -eq 0 -a $r1 -eq 0
+check "one of them made study.json, the serial run's points and joint fit" "$py" -c "
+import json,sys
+a=json.load(open('$tmp/amp/study.json')); b=json.load(open('$tmp/sh/study.json'))
+sys.exit(0 if [p['ensemble'] for p in a['points']]==[p['ensemble'] for p in b['points']] and a['joint']['c']==b['joint']['c'] else 1)"
+"$gw" run "$tmp/amp.toml" --out "$tmp/sh" --packing-cache "$tmp/shcache" --shard 0/2 --no-report > /dev/null 2> "$tmp/sh0b.err"
+check "a shard started again keeps its finished runs" test "$(grep -c 'finished before (kept)' "$tmp/sh0b.err")" -eq 2
+check_rejects "a malformed --shard" "must be I/N" "$gw" run "$tmp/amp.toml" --out "$tmp/shbad" --shard 2/2
+
 finish
