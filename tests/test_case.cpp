@@ -3,10 +3,15 @@
 
 #include <filesystem>
 #include <fstream>
+#include <string>
+#include <vector>
 
 #include "granwave/core/case.hpp"
 #include "granwave/core/errors.hpp"
 #include "granwave/core/resources.hpp"
+#include "granwave/core/atomic_file.hpp"
+#include "granwave/core/lock.hpp"
+#include <unistd.h>
 
 using namespace granwave;
 
@@ -272,4 +277,28 @@ TEST(Resources, TheLargestStageSetsTheNeedAndTheLimitRefusesIt) {
   EXPECT_THROW(memory_limit(), InputError);
   ::unsetenv("GRANWAVE_MEMORY_LIMIT");
   EXPECT_GT(memory_limit(), 1e8);  // this machine's MemAvailable
+}
+
+// A killed writer's temporaries (".tmp.<pid>.<name>", temporary_path_for's) are removed once
+// the folder's lock is held, its own and anyone else's files are not.
+TEST(AtomicFile, StaleTemporariesOfOtherProcessesAreRemoved) {
+  const auto d = std::filesystem::temp_directory_path() / "granwave_stale_tmp";
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d / "dem");
+  const std::string own = ".tmp." + std::to_string(::getpid()) + ".mine.nc";
+  for (const std::string& f : std::vector<std::string>{"dem/.tmp.12345.fields.nc", ".tmp.99.run.json", own, ".tmp.notapid", "keep.txt"})
+    std::ofstream(d / f) << "x";
+  EXPECT_EQ(remove_stale_temporaries(d), 2u);
+  EXPECT_FALSE(std::filesystem::exists(d / "dem/.tmp.12345.fields.nc"));
+  EXPECT_FALSE(std::filesystem::exists(d / ".tmp.99.run.json"));
+  for (const std::string& f : std::vector<std::string>{own, ".tmp.notapid", "keep.txt"})
+    EXPECT_TRUE(std::filesystem::exists(d / f)) << f;
+  // lock_output_folder does it once it holds the lock.
+  std::ofstream(d / ".tmp.4242.spectrum.nc") << "x";
+  {
+    const auto lock = lock_output_folder(d);
+    EXPECT_FALSE(std::filesystem::exists(d / ".tmp.4242.spectrum.nc"));
+    EXPECT_THROW((void)lock_output_folder(d), InputError);  // a second writer of the folder
+  }
+  EXPECT_NO_THROW((void)lock_output_folder(d));  // released with the first
 }

@@ -34,7 +34,11 @@ std::size_t remove_stale_temporaries(const std::filesystem::path& dir, int depth
        !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec)) {
     if (it.depth() >= depth) it.disable_recursion_pending();
     const std::string name = it->path().filename().string();
-    if (name.rfind(".tmp.", 0) == 0 && name.rfind(own, 0) != 0 && it->is_regular_file()) {
+    // temporary_path_for's names only: ".tmp.<pid>.<target>"
+    const auto dot = name.find('.', 5);
+    const bool ours = name.rfind(".tmp.", 0) == 0 && dot != std::string::npos && dot > 5 &&
+                      name.find_first_not_of("0123456789", 5) == dot;
+    if (ours && name.rfind(own, 0) != 0 && it->is_regular_file()) {
       std::error_code rm;
       if (std::filesystem::remove(it->path(), rm)) ++removed;
     }

@@ -81,11 +81,13 @@ double memory_limit(const std::string& where) {
   return INFINITY;
 }
 
-void check_memory(const Case& c, Stages stages, const std::string& where) {
+void check_memory(const Case& c, Stages stages, const std::string& where, int copies) {
   const MemoryNeed need = memory_need(c, stages);
   const double limit = memory_limit(where);
-  if (need.bytes <= limit) return;
-  throw InputError({{where, need.keys, "an estimated " + megabytes(need.bytes) + " for " + need.stage,
+  const double bytes = need.bytes * std::max(1, copies);
+  if (bytes <= limit) return;
+  throw InputError({{where, need.keys, "an estimated " + megabytes(bytes) + " for " + need.stage +
+                                           (copies > 1 ? " (" + std::to_string(copies) + " runs at once)" : std::string()),
                      "must fit the memory available, " + megabytes(limit) +
                          " (set GRANWAVE_MEMORY_LIMIT to a larger size, or 0, to run it anyway: "
                          "the estimate is docs/reliability.md's)"}});

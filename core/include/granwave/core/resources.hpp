@@ -34,7 +34,8 @@ MemoryNeed memory_need(const Case& c, Stages stages);
 double memory_limit(const std::string& where = "GRANWAVE_MEMORY_LIMIT");
 
 // InputError naming the case file `where`, the stage, its keys, the estimate and the limit,
-// and how to go past it on purpose, when memory_need exceeds memory_limit.
-void check_memory(const Case& c, Stages stages, const std::string& where);
+// and how to go past it on purpose, when `copies` runs of it at once (a study's --jobs) need
+// more than memory_limit.
+void check_memory(const Case& c, Stages stages, const std::string& where, int copies = 1);
 
 }  // namespace granwave
