@@ -35,10 +35,12 @@ void nc(int status, const std::filesystem::path& f, const char* what) {
   if (status != NC_NOERR) throw RunError(f.string() + ": NetCDF " + what + ": " + nc_strerror(status));
 }
 
+// A count attribute: a whole number from 0 to 1e9 (a file's windows and periods are far
+// fewer; the bound keeps the conversion to an integer defined).
 std::int64_t whole(const FieldsReader& r, const std::string& name) {
   const double v = r.number(name);
-  if (v != std::floor(v) || v < 0)
-    throw InputError({{r.path().string(), "attribute " + name, format_number(v), "must be a whole number >= 0"}});
+  if (v != std::floor(v) || v < 0 || v > 1e9)
+    throw InputError({{r.path().string(), "attribute " + name, format_number(v), "must be a whole number from 0 to 1e9"}});
   return static_cast<std::int64_t>(v);
 }
 
