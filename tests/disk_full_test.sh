@@ -22,6 +22,23 @@ not_finished() {  # DIR: no fields.nc, final.gwp, dem.json or stage.json, and no
   test ! -e "$1/fields.nc" -a ! -e "$1/final.gwp" -a ! -e "$1/dem.json" &&
     test -z "$(ls -A "$1" 2> /dev/null | grep '^\.tmp\.' || true)"
 }
+# 0. The disk full at each point of the end of a run in turn (a 3 MB tmpfs, a filler leaving
+# 1.9-2.3 MB: around the run's peak, where fields.nc, final.gwp and dem.json are written):
+# whatever fails, the three results are there together or not at all.
+mnt2="$tmp/full2"
+mkdir -p "$mnt2"
+mount -t tmpfs -o size=3000k tmpfs "$mnt2"
+trap 'umount "$mnt" "$mnt2" 2> /dev/null; rm -rf "$tmp"' EXIT
+for free in $(seq 1900 25 2300); do
+  rm -rf "${mnt2:?}"/*
+  head -c "$(( (3000 - free) * 1024 ))" /dev/zero > "$mnt2/filler"
+  "$gw" dem "$tmp/case.toml" --out "$mnt2/r" --packing "$tmp/p/packing.gwp" > /dev/null 2> "$tmp/0.err"
+  rc=$?
+  n=$(ls "$mnt2/r" 2> /dev/null | grep -c -E '^(fields.nc|final.gwp|dem.json)$')
+  check "with $free kB free: exit 0 or 1 (not $rc), the results all or none ($n of 3)" \
+    test \( $rc -eq 0 -a "$n" -eq 3 \) -o \( $rc -eq 1 -a "$n" -eq 0 \)
+done
+rm -rf "${mnt2:?}"/*
 # 1. frames.bin fills the disk (32 x 32 cells: 16 times the room there is).
 "$gw" dem "$tmp/big.toml" --out "$mnt/frames" --packing "$tmp/p/packing.gwp" > /dev/null 2> "$tmp/1.err"
 rc=$?

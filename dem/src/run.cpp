@@ -234,13 +234,24 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
   // The final state and what the summary needs of the engine; then the engine goes, so that
   // fields.nc (netCDF's and HDF5's buffers) is not written beside it: the stage's peak memory
   // stays the loop's.
-  const Packing final_state = e.packing();  // (written after fields.nc, as before: the two
-                                           // appear only when the run is complete)
+  const Packing final_state = e.packing();  // (written with fields.nc, below)
   const std::size_t n_mobile = e.mobile_count(), n_slots = e.size();
   const StepProfile profile = e.profile();
   const auto pair_shares = e.thread_shares(false), disk_shares = e.thread_shares(true);
   engine.reset();
   release_free_memory();
+  // The run's results appear together or not at all: final.gwp, then fields.nc committed,
+  // then dem.json, each atomically; a failure between them (a full disk) removes those already
+  // there, and frames.bin and the checkpoint stay until the last, so the run can be resumed.
+  struct Uncommit {
+    std::vector<std::filesystem::path> files;
+    bool kept = false;
+    ~Uncommit() {
+      std::error_code ec;
+      if (!kept)
+        for (const auto& f : files) std::filesystem::remove(f, ec);
+    }
+  } uncommit;
   {
     // fields.nc from the frames, one window at a time: memory stays one frame.
     FieldsWriter writer(out / "fields.nc", lay);
@@ -254,13 +265,10 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
       for (std::size_t f = 0; f < FieldSampler::specs().size(); ++f) ptrs.push_back(rec.data() + 2 + f * nx * nz);
       writer.append(rec[0], rec[1], ptrs);
     }
+    write_packing(out / "final.gwp", final_state);
+    uncommit.files.push_back(out / "final.gwp");
     writer.close();
-  }
-  write_packing(out / "final.gwp", final_state);
-  {
-    std::error_code ec;
-    std::filesystem::remove(frames_file, ec);
-    std::filesystem::remove(ckpt_file, ec);
+    uncommit.files.push_back(out / "fields.nc");
   }
   DemRunSummary sum;
   sum.particles = n_mobile;
@@ -286,6 +294,12 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
                    {"thread_pair_shares", pair_shares}, {"thread_disk_shares", disk_shares},
                    {"version", version_string()}};
   write_file_atomic(out / "dem.json", j.dump(2) + "\n");
+  uncommit.kept = true;
+  {
+    std::error_code ec;
+    std::filesystem::remove(frames_file, ec);
+    std::filesystem::remove(ckpt_file, ec);
+  }
   return sum;
 }
 
