@@ -9,6 +9,7 @@
 #include "granwave/core/case.hpp"
 #include "granwave/core/errors.hpp"
 #include "granwave/core/resources.hpp"
+#include "granwave/core/study.hpp"
 #include "granwave/core/atomic_file.hpp"
 #include "granwave/core/lock.hpp"
 #include <unistd.h>
@@ -169,15 +170,23 @@ TEST(CaseReader, ResolvedCaseReadsBackIdentically) {
   EXPECT_EQ(back.continuum.integrator, Integrator::adaptive);
 }
 
+// Every case file and study file under cases/ reads without a problem (a study file with every
+// case it makes).
 TEST(CaseReader, ShippedCasesAreValid) {
   namespace fs = std::filesystem;
-  int n = 0;
+  int cases = 0, studies = 0;
   for (const auto& e : fs::recursive_directory_iterator(fs::path(GRANWAVE_SOURCE_DIR) / "cases"))
     if (e.path().extension() == ".toml") {
-      EXPECT_NO_THROW(read_case(e.path())) << e.path();
-      ++n;
+      if (is_study_file(e.path())) {
+        EXPECT_NO_THROW(read_study(e.path())) << e.path();
+        ++studies;
+      } else {
+        EXPECT_NO_THROW(read_case(e.path())) << e.path();
+        ++cases;
+      }
     }
-  EXPECT_GE(n, 4);
+  EXPECT_GE(cases, 4);
+  EXPECT_GE(studies, 3);
 }
 
 // Values that pass their own range but would overflow what the runs derive from them are
