@@ -579,7 +579,7 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     if (!problems.empty()) throw InputError(problems);
   }
   for (std::size_t i = 0; i < files.size(); ++i)
-    check_memory(cases[i], Stages::all, files[i].string(), static_cast<int>(std::min<std::size_t>(opt.jobs, files.size())));
+    check_memory(cases[i], Stages::all, cases[i].source, static_cast<int>(std::min<std::size_t>(opt.jobs, files.size())));
   if (labels.empty())
     for (const auto& f : files) labels.push_back(f.string());
   if (opt.dry_run) {
