@@ -408,16 +408,18 @@ CaseDerived derive(const Case& c) {
   return d;
 }
 
-Case parse_case(std::string_view text, const std::string& source) {
-  toml::table root;
+toml::table parse_toml(std::string_view text, const std::string& source) {
   try {
-    root = toml::parse(text, source);
+    return toml::parse(text, source);
   } catch (const toml::parse_error& err) {
     const auto& b = err.source().begin;
     throw InputError({{source + ":" + std::to_string(b.line) + ":" + std::to_string(b.column),
                        "", "", "not valid TOML: " + std::string(err.description())}});
   }
-  return parse_case_table(root, source);
+}
+
+Case parse_case(std::string_view text, const std::string& source) {
+  return parse_case_table(parse_toml(text, source), source);
 }
 
 std::string toml_value_text(const toml::node& n) { return node_text(n); }

@@ -26,13 +26,7 @@ toml::table parse_file(const std::filesystem::path& file) {
     throw InputError({{file.string(), "", "", "cannot read the file"}});
   std::ostringstream s;
   s << in.rdbuf();
-  try {
-    return toml::parse(s.str(), file.string());
-  } catch (const toml::parse_error& err) {
-    const auto& b = err.source().begin;
-    throw InputError({{file.string() + ":" + std::to_string(b.line) + ":" + std::to_string(b.column), "", "",
-                       "not valid TOML: " + std::string(err.description())}});
-  }
+  return parse_toml(s.str(), file.string());
 }
 }  // namespace
 
