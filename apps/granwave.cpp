@@ -154,6 +154,7 @@ int cmd_analyse(const std::string& fields, const std::string& out, std::int64_t 
     std::fprintf(stderr, "%-6s drive mode holds %.4f of the power (2k: %.2e, 2 omega: %.2e) -> %s\n",
                  f.field.c_str(), f.mode_power_fraction, f.k2_power_fraction,
                  f.omega2_power_fraction, f.profile_file.c_str());
+    if (!f.response.warning.empty()) std::fprintf(stderr, "warning: %s: %s\n", f.field.c_str(), f.response.warning.c_str());
     j["fields"][f.field] = {{"profile", f.profile_file.string()},
                             {"mode_power_fraction", f.mode_power_fraction},
                             {"k2_power_fraction", f.k2_power_fraction},

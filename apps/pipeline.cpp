@@ -270,6 +270,14 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
     mark_done(an_dir, "analysis", hash, seconds_since(t0));
   }
   out.e_profile = an_dir / "profile_E.csv";
+  // A response mostly away from the drive frequency (analysis.json's "response"; docs/fit.md,
+  // "The response spectrum"): said again on a resumed run, from the file.
+  if (const auto a = read_json(an_dir / "analysis.json"); a.contains("fields"))
+    for (const char* f : {"E", "T"})
+      if (a["fields"].contains(f) && a["fields"][f].contains("response")) {
+        const std::string w = a["fields"][f]["response"].value("warning", "");
+        if (!w.empty()) say(name, std::string("warning: ") + f + ": " + w);
+      }
 
   // 4. Fits: plane and two-wave, E and T (a fraction of a second: made again on a resumed
   // run, fit.json written when the stage is not done).

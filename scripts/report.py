@@ -121,6 +121,14 @@ def fmt_scaled(f, key, err_key=None):
 DRIFT_T = 3.0  # |t| of a trend over the blocks beyond which the report warns (apps/pipeline.cpp too)
 
 
+def response_of(case_dir):
+    """E's response spectrum from the run's analysis.json (None for an older analysis)."""
+    path = os.path.join(case_dir, "analysis", "analysis.json")
+    if not os.path.exists(path):
+        return None
+    return read_json(path).get("fields", {}).get("E", {}).get("response")
+
+
 def drift_warning(fits):
     """A sentence when the primary fit's c or D drifts over the run (fit.json's block_errors,
     |t| > DRIFT_T), else None."""
@@ -429,6 +437,11 @@ def case_section(case_dir, figdir, rel):
                       f"{'within' if loop['ok'] else 'NOT within'} 0.5 %)"])
     elif "continuum" in run and "skipped" in run["continuum"]:
         facts.append(["continuum", run["continuum"]["skipped"]])
+    response = response_of(case_dir)
+    if response:
+        sub = response["largest_subharmonic"]
+        facts.append(["E's drive mode at ω", f"{100 * response['drive']:.0f} % of its power (middle half of the strip; "
+                      f"largest subharmonic {sub['ratio']} ω: {100 * sub['fraction']:.0f} %; analysis.json)"])
     parts.append(table(None, facts))
     parts.append("<h3>Fitted values</h3>")
     prim = fits.get("primary", {})
@@ -440,6 +453,8 @@ def case_section(case_dir, figdir, rel):
     drift = drift_warning(fits)
     if drift:
         parts.append(f'<p class="warn">{html.escape(drift)}</p>')
+    if response and response.get("warning"):
+        parts.append(f'<p class="warn">E: {html.escape(response["warning"])} (docs/fit.md, "The response spectrum").</p>')
     parts.append('<p class="note">c_L: longitudinal speed of the triangular spring network, '
                  'd·sqrt(9 k_n / 8 m) (the DEM reference for the letter\'s c*); l = 3D / c_L. '
                  'Model units: length L (this strip\'s width), time 1/ω_p (docs/physics.md §2); the '

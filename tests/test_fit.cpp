@@ -6,6 +6,7 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <random>
 #include <tuple>
@@ -21,6 +22,7 @@
 #include "granwave/core/profile.hpp"
 #include "granwave/fit/analyse.hpp"
 #include "granwave/fit/profile_fit.hpp"
+#include <nlohmann/json.hpp>
 
 using namespace granwave;
 using namespace granwave::fit;
@@ -619,6 +621,98 @@ TEST(Analyse, ModePowerFractionOfKnownModes) {
   EXPECT_NEAR(a.fields[0].mode_power_fraction, 4.0 / 6.0, 1e-12);
   EXPECT_NEAR(a.fields[0].k2_power_fraction, 1.0 / 6.0, 1e-12);
   EXPECT_NEAR(a.fields[0].omega2_power_fraction, 1.0 / 6.0, 1e-12);
+}
+
+TEST(Analyse, ResponseSpectrumOfKnownLines) {
+  // The drive mode with lines at omega, 3/4 omega, 1/2 omega and 2 omega, and a 3 k mode at
+  // 3/4 omega that must not count (another x mode): the fractions are the lines' A^2 shares,
+  // over the middle half of the rows, where the rows outside carry a different mix.
+  const std::size_t nx = 16, nz = 8, W = 8, M = 8;
+  const double omega = 1.0, k = kTwoPi, window = kTwoPi / static_cast<double>(W);
+  FieldsLayout lay;
+  for (std::size_t i = 0; i < nx; ++i) lay.x.push_back(static_cast<double>(i) / static_cast<double>(nx));
+  for (std::size_t j = 0; j < nz; ++j) lay.z.push_back(0.1 * static_cast<double>(j));
+  lay.fields.push_back({"E", "test", "1"});
+  lay.attributes = {{"omega", omega}, {"k", k}, {"mode", std::int64_t{1}}, {"windows_per_period", std::int64_t{W}},
+                    {"window_length", window}, {"discard_periods", std::int64_t{0}}, {"origin", std::string("continuum")}};
+  const auto dir = fs::temp_directory_path() / "granwave_test_response";
+  fs::create_directories(dir);
+  {
+    FieldsWriter out(dir / "fields.nc", lay);
+    std::vector<double> f(nz * nx);
+    for (std::size_t w = 0; w < M * W; ++w) {
+      const double t = (static_cast<double>(w) + 0.5) * window;
+      for (std::size_t j = 0; j < nz; ++j) {
+        const bool middle = j >= nz / 4 && j < 3 * nz / 4;
+        const double a1 = 1.0, a34 = middle ? 1.5 : 0.0, a12 = middle ? 0.5 : 0.0, a2 = 0.5;
+        for (std::size_t i = 0; i < nx; ++i) {
+          const double x = lay.x[i];
+          f[j * nx + i] = std::sin(k * x) * (a1 * std::cos(omega * t) + a34 * std::cos(0.75 * omega * t + 0.3) +
+                                             a12 * std::cos(0.5 * omega * t) + a2 * std::cos(2 * omega * t)) +
+                          std::sin(3 * k * x) * std::cos(0.75 * omega * t) + 2.0;
+        }
+      }
+      out.append(t - window / 2, t + window / 2, {f.data()});
+    }
+    out.close();
+  }
+  const auto a = analyse_fields(dir / "fields.nc", dir / "out");
+  const auto& r = a.fields[0].response;
+  EXPECT_EQ(r.first_row, 2u);
+  EXPECT_EQ(r.rows, 4u);
+  EXPECT_DOUBLE_EQ(r.resolution, 1.0 / 8.0);
+  const double sum = 1.0 + 2.25 + 0.25 + 0.25;
+  EXPECT_NEAR(r.drive, 1.0 / sum, 1e-12);
+  ASSERT_EQ(r.harmonics.size(), 3u);  // 2, 3 and 4 omega (the last the Nyquist bin of 8 windows a period)
+  EXPECT_NEAR(r.harmonics[0].fraction, 0.25 / sum, 1e-12);
+  EXPECT_NEAR(r.harmonics[1].fraction, 0.0, 1e-12);
+  EXPECT_EQ(r.largest_subharmonic.a, 3);
+  EXPECT_EQ(r.largest_subharmonic.b, 4);
+  EXPECT_NEAR(r.largest_subharmonic.fraction, 2.25 / sum, 1e-12);
+  bool half = false;
+  for (const auto& l : r.subharmonics)
+    if (l.a == 1 && l.b == 2) {
+      half = true;
+      EXPECT_NEAR(l.fraction, 0.25 / sum, 1e-12);
+    }
+  EXPECT_TRUE(half);
+  // 27 % at omega and 60 % at 3/4 omega: both rules fire, and the file says it.
+  EXPECT_NE(r.warning.find("27 %"), std::string::npos) << r.warning;
+  EXPECT_NE(r.warning.find("60 % at 3/4 omega"), std::string::npos) << r.warning;
+  const auto j = nlohmann::json::parse(std::ifstream(dir / "out" / "analysis.json"));
+  EXPECT_NEAR(j["fields"]["E"]["response"]["drive"].get<double>(), 1.0 / sum, 1e-12);
+  EXPECT_EQ(j["fields"]["E"]["response"]["warning"].get<std::string>(), r.warning);
+}
+
+TEST(Analyse, ResponseSpectrumBinsAndRules) {
+  // M = 8 periods: 1/3 omega falls between bins (nearest: 3/8), 3/8 omega on one; the time
+  // mean and whole multiples of omega are never a subharmonic's bin.
+  std::vector<double> p(33, 0.0);
+  p[0] = 100.0;  // the time mean: excluded from the total
+  p[8] = 0.7, p[3] = 0.2, p[16] = 0.1;
+  auto r = response_spectrum(p, 8);
+  EXPECT_NEAR(r.drive, 0.7, 1e-12);
+  EXPECT_TRUE(r.warning.empty()) << r.warning;
+  bool third = false;
+  for (const auto& l : r.subharmonics) {
+    EXPECT_NE(static_cast<std::size_t>(std::lround(l.bin_frequency * 8)) % 8, 0u);
+    if (l.a == 1 && l.b == 3) {
+      third = true;
+      EXPECT_FALSE(l.on_bin);
+      EXPECT_DOUBLE_EQ(l.bin_frequency, 3.0 / 8.0);
+    }
+    if (l.a == 3 && l.b == 8) {
+      EXPECT_TRUE(l.on_bin);
+    }
+  }
+  EXPECT_TRUE(third);
+  // Half at omega is enough; a quarter at one subharmonic is not too much, just above is.
+  p[8] = 0.5, p[3] = 0.25, p[16] = 0.25;
+  EXPECT_TRUE(response_spectrum(p, 8).warning.empty());
+  p[8] = 0.49, p[3] = 0.26, p[16] = 0.25;
+  r = response_spectrum(p, 8);
+  EXPECT_NE(r.warning.find("49 %"), std::string::npos) << r.warning;
+  EXPECT_NE(r.warning.find("26 % at"), std::string::npos) << r.warning;
 }
 
 TEST(Analyse, AttributesThatDisagreeWithTheTimeAxisAreBadInput) {

@@ -7,7 +7,9 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <cstdio>
 #include <memory>
+#include <numeric>
 #include <optional>
 #include <nlohmann/json.hpp>
 
@@ -44,7 +46,71 @@ std::int64_t whole(const FieldsReader& r, const std::string& name) {
   return static_cast<std::int64_t>(v);
 }
 
+std::string percent(double f) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.0f %%", 100.0 * f);
+  return buf;
+}
+
+std::string ratio(const ResponseLine& l) {
+  return l.b == 1 ? std::to_string(l.a) : std::to_string(l.a) + "/" + std::to_string(l.b);
+}
+
+nlohmann::json line_json(const ResponseLine& l) {
+  return {{"frequency", l.frequency}, {"ratio", ratio(l)}, {"bin_frequency", l.bin_frequency},
+          {"on_bin", l.on_bin}, {"fraction", l.fraction}};
+}
+
+nlohmann::json response_json(const ResponseSpectrum& r, const std::vector<double>& z) {
+  nlohmann::json h = nlohmann::json::array(), s = nlohmann::json::array();
+  for (const auto& l : r.harmonics) h.push_back(line_json(l));
+  for (const auto& l : r.subharmonics) s.push_back(line_json(l));
+  nlohmann::json j{{"rows", {{"first", r.first_row}, {"count", r.rows}}},
+                   {"frequency_unit", "omega"},
+                   {"resolution", r.resolution},
+                   {"drive", r.drive},
+                   {"harmonics", h},
+                   {"subharmonics", s},
+                   {"largest_subharmonic", line_json(r.largest_subharmonic)},
+                   {"warning", r.warning}};
+  if (r.rows > 0) j["rows"]["z"] = {z[r.first_row], z[r.first_row + r.rows - 1]};
+  return j;
+}
+
 }  // namespace
+
+ResponseSpectrum response_spectrum(const std::vector<double>& by_bin, std::size_t M) {
+  ResponseSpectrum r;
+  if (M == 0 || by_bin.size() < 2) return r;
+  r.resolution = 1.0 / static_cast<double>(M);
+  double total = 0;
+  for (std::size_t n = 1; n < by_bin.size(); ++n) total += by_bin[n];
+  auto frac = [&](std::size_t n) { return total > 0 && n < by_bin.size() ? by_bin[n] / total : 0.0; };
+  r.drive = frac(M);
+  for (int h = 2; h <= 4 && static_cast<std::size_t>(h) * M < by_bin.size(); ++h)
+    r.harmonics.push_back({h, 1, double(h), double(h), true, frac(static_cast<std::size_t>(h) * M)});
+  for (int b = 2; b <= 8; ++b)
+    for (int a = 1; a < 4 * b; ++a) {
+      if (std::gcd(a, b) != 1) continue;
+      const auto num = static_cast<std::size_t>(a) * M;
+      const std::size_t bin = (2 * num + static_cast<std::size_t>(b)) / (2 * static_cast<std::size_t>(b));  // nearest
+      // A bin of the time mean or of a whole multiple of omega is not a subharmonic's.
+      if (bin == 0 || bin % M == 0 || bin >= by_bin.size()) continue;
+      ResponseLine l{a, b, double(a) / b, static_cast<double>(bin) / static_cast<double>(M), num % b == 0, frac(bin)};
+      if (l.fraction > r.largest_subharmonic.fraction) r.largest_subharmonic = l;
+      r.subharmonics.push_back(l);
+    }
+  std::string w;
+  if (r.drive < ResponseSpectrum::kDriveMin) w = "holds only " + percent(r.drive) + " of its power at the drive frequency";
+  if (r.largest_subharmonic.fraction > ResponseSpectrum::kSubharmonicMax ||
+      (!w.empty() && r.largest_subharmonic.fraction > 0.05))
+    w += std::string(w.empty() ? "holds " : ", and ") + percent(r.largest_subharmonic.fraction) + " at " +
+         ratio(r.largest_subharmonic) + " omega";
+  if (!w.empty())
+    r.warning = "the drive mode " + w + " (middle half of the strip): the damped-wave fit, which reads the response "
+                "at omega, describes only part of the signal";
+  return r;
+}
 
 Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem::path& out,
                         std::int64_t blocks_override, std::int64_t discard_override,
@@ -233,6 +299,9 @@ Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem
     // Power with the weights of the half-plane m >= 0 (m and -m both counted for 0 < m < nx/2).
     const double norm = 1.0 / (static_cast<double>(nx) * static_cast<double>(nt));
     double total = 0, at_mode = 0, at_2k = 0, at_2w = 0;
+    // The drive mode's power per |n| over the middle half of the rows (all of them below 4).
+    const std::size_t row0 = nz >= 4 ? nz / 4 : 0, row1 = nz >= 4 ? 3 * nz / 4 : nz;
+    std::vector<double> by_bin(nt / 2 + 1, 0.0);
     for (std::size_t t = 0; t < nt; ++t) {
       const long n = t <= nt / 2 ? static_cast<long>(t) : static_cast<long>(t) - static_cast<long>(nt);
       for (std::size_t j = 0; j < nz; ++j)
@@ -245,6 +314,7 @@ Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem
           if (m == static_cast<std::size_t>(mode) && an == static_cast<long>(M)) at_mode += wgt * pw;
           if (m == 2 * static_cast<std::size_t>(mode) && an == static_cast<long>(M) && mode > 0) at_2k += wgt * pw;
           if (m == static_cast<std::size_t>(mode) && an == 2 * static_cast<long>(M)) at_2w += wgt * pw;
+          if (m == static_cast<std::size_t>(mode) && j >= row0 && j < row1) by_bin[static_cast<std::size_t>(an)] += pw;
           if (std::labs(n) <= static_cast<long>(nmax))
             power[(j * nm + m) * nw + static_cast<std::size_t>(n + static_cast<long>(nmax))] = static_cast<float>(pw);
         }
@@ -256,6 +326,9 @@ Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem
     fa.mode_power_fraction = total > 0 ? at_mode / total : 0;
     fa.k2_power_fraction = total > 0 ? at_2k / total : 0;
     fa.omega2_power_fraction = total > 0 ? at_2w / total : 0;
+    fa.response = response_spectrum(by_bin, M);
+    fa.response.first_row = row0;
+    fa.response.rows = row1 - row0;
     auto& prof = fa.profile;
     prof.set("field", field.name);
     prof.set("source", origin.empty() ? "unknown" : origin);
@@ -294,7 +367,8 @@ Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem
                                      {"blocks", fa.blocks_file.string()},
                                      {"mode_power_fraction", fa.mode_power_fraction},
                                      {"k2_power_fraction", fa.k2_power_fraction},
-                                     {"omega2_power_fraction", fa.omega2_power_fraction}};
+                                     {"omega2_power_fraction", fa.omega2_power_fraction},
+                                     {"response", response_json(fa.response, z)}};
     a.fields.push_back(std::move(fa));
   }
   // Every field analysed: the profiles and their blocks (a stale blocks file of an earlier
