@@ -383,15 +383,22 @@ void make_report(const fs::path& dir) {
 // A study file's points: each one's parameters and the ensemble over its replicas' primary E
 // fits (c, D, q: the mean and its standard error over the replicas, the error that covers
 // another packing; beside it the mean of the replicas' own fit errors, which does not).
-json ensemble_json(const Study& st, const std::vector<std::size_t>& point_of, const std::vector<CaseOutcome>& runs) {
+// With two replicas or more, also their mean profile, fitted as one profile (its error the
+// jackknife over the replicas), written to OUT/points/<point>/profile_E_mean.csv.
+json ensemble_json(const Study& st, const std::vector<std::size_t>& point_of, const std::vector<CaseOutcome>& runs,
+                   const std::vector<fit::ProfileData>& data, const fs::path& out) {
   json points = json::array();
   auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
   for (std::size_t p = 0; p < st.points.size(); ++p) {
     std::vector<double> c, D, qr, qi, ce, De;
+    std::vector<fit::ProfileData> profiles;
+    std::vector<std::string> profile_names;
     json names = json::array();
     for (std::size_t i = 0; i < runs.size(); ++i) {
       if (point_of[i] != p) continue;
       names.push_back(runs[i].dir.filename().string());
+      profiles.push_back(data[i]);
+      profile_names.push_back(runs[i].e_profile.string());
       if (!runs[i].primary) continue;
       const auto& f = *runs[i].primary;
       c.push_back(f.c);
@@ -414,8 +421,34 @@ json ensemble_json(const Study& st, const std::vector<std::size_t>& point_of, co
     ens["replica_fit_c_err_mean"] = num(fit::ensemble(ce).mean);
     ens["replica_fit_D_err_mean"] = num(fit::ensemble(De).mean);
     if (c.size() < 2) ens["note"] = "one replica: the error over packings is unknown; the replicas' fit errors exclude it";
-    points.push_back({{"name", st.points[p].name}, {"parameters", params}, {"replicas", names.size()},
-                      {"ensemble", ens}, {"runs", names}});
+    json point{{"name", st.points[p].name}, {"parameters", params}, {"replicas", names.size()},
+               {"ensemble", ens}, {"runs", names}};
+    if (profiles.size() >= 2) try {
+      const auto model = runs[0].c.fit.model;
+      const auto m = fit::fit_mean_profile(profiles, profile_names, model);
+      Profile mp = read_profile_csv(profile_names[0]);
+      mp.set("source", "mean of " + std::to_string(profiles.size()) + " replicas (granwave run " + st.file.string() + ")");
+      mp.set("replicas", static_cast<double>(profiles.size()));
+      mp.set("errors", "standard error over the replicas at each height");
+      mp.z = m.mean.z;
+      mp.p = m.mean.p;
+      mp.err.clear();
+      for (const double w : m.mean.w) mp.err.emplace_back(1.0 / w, 1.0 / w);
+      const fs::path file = out / "points" / st.points[p].name / "profile_E_mean.csv";
+      fs::create_directories(file.parent_path());
+      write_profile_csv(file, mp);
+      point["mean_profile"] = {{"file", file.string()}, {"model", std::string(fit::to_string(model))},
+                               {"status", to_string(m.fit.summary.status)}, {"summary", fit::brief_report(m.fit)},
+                               {"c", num(m.fit.c)}, {"D", num(m.fit.D)}, {"q_re", num(m.fit.q.real())},
+                               {"q_im", num(m.fit.q.imag())}, {"c_err", num(m.c_err)}, {"D_err", num(m.D_err)},
+                               {"q_re_err", num(m.q_re_err)}, {"q_im_err", num(m.q_im_err)},
+                               {"t68", num(m.t68)}, {"jackknife_fits", m.jackknife_fits},
+                               {"fit_c_err", num(m.fit.c_err_scaled)}, {"fit_D_err", num(m.fit.D_err_scaled)},
+                               {"reduced_chi2", num(m.fit.summary.reduced_chi2)}};
+    } catch (const InputError& e) {  // replicas on other heights: their fits stand alone
+      point["mean_profile"] = {{"skipped", e.what()}};
+    }
+    points.push_back(point);
   }
   return points;
 }
@@ -674,7 +707,7 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     }
     for (std::size_t i = 0; i < jf.q.size(); ++i)
       st["cases"][i]["q_joint"] = {{"re", jf.q[i].real()}, {"im", jf.q[i].imag()}};
-    if (study_file) st["points"] = ensemble_json(*study_file, point_of, outcomes);
+    if (study_file) st["points"] = ensemble_json(*study_file, point_of, outcomes, data, out);
     // The letter suggests a frequency-dependent D: the same joint fit with D = D0 omega^beta
     // (informative only when the study spans frequencies).
     const auto jp = fit::fit_joint(data, model, true);

@@ -5,6 +5,7 @@ include(GoogleTest)
 add_executable(granwave_tests
   test_main.cpp test_case.cpp test_dispersion.cpp test_profile_io.cpp test_mode_projection.cpp
   test_continuum_solvers.cpp test_fit.cpp test_dem.cpp test_dem_run.cpp test_team.cpp test_fitting.cpp test_fuzz.cpp test_study.cpp
+  test_ensemble.cpp
   ${CMAKE_SOURCE_DIR}/apps/fitting.cpp)
 target_link_libraries(granwave_tests PRIVATE granwave::core granwave::continuum granwave::fit granwave::dem granwave_warnings
   GTest::gtest)

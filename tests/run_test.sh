@@ -154,6 +154,22 @@ for p in pts:
     cs=[json.load(open('$tmp/amp/'+r+'/fit/fit.json'))['E']['two-wave']['c'] for r in p['runs']]
     ok=ok and abs(e['c']-sum(cs)/2)<1e-12*abs(e['c']) and abs(e['c_err']-abs(cs[0]-cs[1])/2)<1e-9*e['c_err']
 print(json.dumps(pts[0]['ensemble'])); sys.exit(0 if ok else 1)"
+check "each point's mean profile: its replicas' mean on the first one's heights, with its jackknife" "$py" -c "
+import json,sys,csv,bisect
+def rows(f):
+    r=[(float(x['z']),float(x['re']),float(x['im'])) for x in csv.DictReader(l for l in open(f) if not l.startswith('#'))]
+    return [a for a,_,_ in r],[complex(b,c) for _,b,c in r]
+def at(zs,ps,z):  # linear between a replica's own heights (each packing's cells lie at its own)
+    j=bisect.bisect_left(zs,z)
+    if zs[j]==z: return ps[j]
+    t=(z-zs[j-1])/(zs[j]-zs[j-1]); return (1-t)*ps[j-1]+t*ps[j]
+st=json.load(open('$tmp/amp/study.json')); ok=True
+for p in st['points']:
+    m=p['mean_profile']; mz,mp=rows(m['file']); reps=[rows('$tmp/amp/'+r+'/analysis/profile_E.csv') for r in p['runs']]
+    ok=ok and m['status']=='converged' and m['c']>0 and m['c_err']>0 and m['D_err']>0 and m['jackknife_fits']==2 and len(mz)>5
+    for z,v in zip(mz,mp):
+        ok=ok and abs(v-sum(at(zs,ps,z) for zs,ps in reps)/2)<=1e-12*abs(v)
+print(json.dumps(st['points'][0]['mean_profile'])); sys.exit(0 if ok else 1)"
 
 # The same study with --jobs 4 (four granwave processes at once from an empty cache, two
 # sharing each packing): each packing prepared once, and the same numbers to the last digit.
