@@ -9,6 +9,7 @@
 #include <sys/wait.h>
 
 #include <cerrno>
+#include <cstdint>
 #include <cstring>
 
 #include <algorithm>
@@ -26,6 +27,7 @@
 
 #include "fit_json.hpp"
 #include "fitting.hpp"
+#include "study_results.hpp"
 #include "granwave/core/lock.hpp"
 #include "granwave/core/resources.hpp"
 #include "granwave/core/study.hpp"
@@ -380,79 +382,6 @@ void make_report(const fs::path& dir) {
   std::fprintf(stderr, "granwave report: wrote %s\n", (dir / "report.html").c_str());
 }
 
-// A study file's points: each one's parameters and the ensemble over its replicas' primary E
-// fits (c, D, q: the mean and its standard error over the replicas, the error that covers
-// another packing; beside it the mean of the replicas' own fit errors, which does not).
-// With two replicas or more, also their mean profile, fitted as one profile (its error the
-// jackknife over the replicas), written to OUT/points/<point>/profile_E_mean.csv.
-json ensemble_json(const Study& st, const std::vector<std::size_t>& point_of, const std::vector<CaseOutcome>& runs,
-                   const std::vector<fit::ProfileData>& data, const fs::path& out) {
-  json points = json::array();
-  auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
-  for (std::size_t p = 0; p < st.points.size(); ++p) {
-    std::vector<double> c, D, qr, qi, ce, De;
-    std::vector<fit::ProfileData> profiles;
-    std::vector<std::string> profile_names;
-    json names = json::array();
-    for (std::size_t i = 0; i < runs.size(); ++i) {
-      if (point_of[i] != p) continue;
-      names.push_back(runs[i].dir.filename().string());
-      profiles.push_back(data[i]);
-      profile_names.push_back(runs[i].e_profile.string());
-      if (!runs[i].primary) continue;
-      const auto& f = *runs[i].primary;
-      c.push_back(f.c);
-      D.push_back(f.D);
-      qr.push_back(f.q.real());
-      qi.push_back(f.q.imag());
-      ce.push_back(f.c_err_scaled);
-      De.push_back(f.D_err_scaled);
-    }
-    json params = json::object();
-    for (const auto& [axis, value] : st.points[p].parameters) params[axis] = json::parse(value, nullptr, false);
-    json ens;
-    for (const auto& [name, v] : {std::pair<const char*, const std::vector<double>&>{"c", c}, {"D", D}, {"q_re", qr}, {"q_im", qi}}) {
-      const auto e = fit::ensemble(v);
-      ens[name] = num(e.mean);
-      ens[std::string(name) + "_err"] = num(e.standard_error);
-    }
-    ens["t68"] = num(fit::ensemble(c).t68);
-    ens["fitted_replicas"] = c.size();
-    ens["replica_fit_c_err_mean"] = num(fit::ensemble(ce).mean);
-    ens["replica_fit_D_err_mean"] = num(fit::ensemble(De).mean);
-    if (c.size() < 2) ens["note"] = "one replica: the error over packings is unknown; the replicas' fit errors exclude it";
-    json point{{"name", st.points[p].name}, {"parameters", params}, {"replicas", names.size()},
-               {"ensemble", ens}, {"runs", names}};
-    if (profiles.size() >= 2) try {
-      const auto model = runs[0].c.fit.model;
-      const auto m = fit::fit_mean_profile(profiles, profile_names, model);
-      Profile mp = read_profile_csv(profile_names[0]);
-      mp.set("source", "mean of " + std::to_string(profiles.size()) + " replicas (granwave run " + st.file.string() + ")");
-      mp.set("replicas", static_cast<double>(profiles.size()));
-      mp.set("errors", "standard error over the replicas at each height");
-      mp.z = m.mean.z;
-      mp.p = m.mean.p;
-      mp.err.clear();
-      for (const double w : m.mean.w) mp.err.emplace_back(1.0 / w, 1.0 / w);
-      const fs::path file = out / "points" / st.points[p].name / "profile_E_mean.csv";
-      fs::create_directories(file.parent_path());
-      write_profile_csv(file, mp);
-      point["mean_profile"] = {{"file", file.string()}, {"model", std::string(fit::to_string(model))},
-                               {"status", to_string(m.fit.summary.status)}, {"summary", fit::brief_report(m.fit)},
-                               {"c", num(m.fit.c)}, {"D", num(m.fit.D)}, {"q_re", num(m.fit.q.real())},
-                               {"q_im", num(m.fit.q.imag())}, {"c_err", num(m.c_err)}, {"D_err", num(m.D_err)},
-                               {"q_re_err", num(m.q_re_err)}, {"q_im_err", num(m.q_im_err)},
-                               {"t68", num(m.t68)}, {"jackknife_fits", m.jackknife_fits},
-                               {"fit_c_err", num(m.fit.c_err_scaled)}, {"fit_D_err", num(m.fit.D_err_scaled)},
-                               {"reduced_chi2", num(m.fit.summary.reduced_chi2)}};
-    } catch (const InputError& e) {  // replicas on other heights: their fits stand alone
-      point["mean_profile"] = {{"skipped", e.what()}};
-    }
-    points.push_back(point);
-  }
-  return points;
-}
-
 // Whether the run of `c` in `dir` is finished (its DIR/stage.json, written last).
 bool run_finished(const fs::path& dir, const Case& c) { return stage_done(dir, case_digest(c)); }
 
@@ -679,7 +608,21 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
   } else {
     for (std::size_t i = 0; i < files.size(); ++i) {
       const fs::path dir = study ? out / files[i].stem() : out;
-      outcomes.push_back(run_one(files[i], cases[i], dir, opt, threads));
+      if (!study) {
+        outcomes.push_back(run_one(files[i], cases[i], dir, opt, threads));
+      } else {
+        // A study goes on past a run that fails (a packing that does not relax near jamming,
+        // say): it is named, kept out of the fits, and the study exits 1. A stop still ends it.
+        try {
+          outcomes.push_back(run_one(files[i], cases[i], dir, opt, threads));
+        } catch (const RunError& e) {
+          if (g_stop_requested) throw;
+          say(files[i].stem().string(), std::string("failed: ") + e.what() + "; the study goes on without it");
+          CaseOutcome failed;
+          failed.dir = dir, failed.c = cases[i], failed.ok = false;
+          outcomes.push_back(failed);
+        }
+      }
       ok = ok && outcomes.back().ok;
       if (opt.report && !study) make_report(dir);
     }
@@ -690,11 +633,17 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     std::vector<fit::ProfileData> data;
     std::vector<std::string> profiles;
     const auto model = outcomes[0].c.fit.model;
-    for (const auto& o : outcomes) {
+    // Runs without an E profile (failed before their analysis) are named but not fitted.
+    std::vector<std::size_t> data_of(outcomes.size(), SIZE_MAX);
+    for (std::size_t i = 0; i < outcomes.size(); ++i) {
+      const auto& o = outcomes[i];
       st["cases"].push_back({{"name", o.dir.filename().string()}, {"dir", o.dir.string()}, {"ok", o.ok}});
+      if (o.e_profile.empty() || !fs::exists(o.e_profile)) continue;
+      data_of[i] = data.size();
       data.push_back(fit_points(o.c, o.e_profile, model));
       profiles.push_back(o.e_profile.string());
     }
+    if (data.empty()) throw RunError("no run of the study gave an E profile: nothing to fit");
     const auto jf = fit::fit_joint(data, model, false);
     st["joint"] = {{"model", std::string(fit::to_string(model))}, {"status", to_string(jf.summary.status)},
                    {"summary", fit::brief_report(jf)},
@@ -705,9 +654,18 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
       if (const auto je = joint_block_errors_of(profiles, data, model, false))
         st["joint"]["block_errors"] = joint_block_errors_json(*je, false, "D");
     }
-    for (std::size_t i = 0; i < jf.q.size(); ++i)
-      st["cases"][i]["q_joint"] = {{"re", jf.q[i].real()}, {"im", jf.q[i].imag()}};
-    if (study_file) st["points"] = ensemble_json(*study_file, point_of, outcomes, data, out);
+    for (std::size_t i = 0; i < outcomes.size(); ++i)
+      if (data_of[i] != SIZE_MAX && data_of[i] < jf.q.size())
+        st["cases"][i]["q_joint"] = {{"re", jf.q[data_of[i]].real()}, {"im", jf.q[data_of[i]].imag()}};
+    if (study_file) {
+      std::vector<ReplicaResult> rr;
+      for (std::size_t i = 0; i < outcomes.size(); ++i)
+        rr.push_back({point_of[i], outcomes[i].dir, outcomes[i].e_profile, &outcomes[i].c, outcomes[i].primary,
+                      data_of[i] == SIZE_MAX ? nullptr : &data[data_of[i]]});
+      const json results = study_results_json(*study_file, rr, out);
+      for (const char* key : {"points", "sweep", "dispersion_map"})
+        if (results.contains(key)) st[key] = results.at(key);
+    }
     // The letter suggests a frequency-dependent D: the same joint fit with D = D0 omega^beta
     // (informative only when the study spans frequencies).
     const auto jp = fit::fit_joint(data, model, true);

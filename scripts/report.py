@@ -12,6 +12,10 @@ Figures (docs/physics.md §9):
                      bands, the fitted model and the continuum profile with the fitted c, D
   fig4_cases.png     (study) the same for every case of the study, one panel each
   spectrum.png       space-time power of E at mid-height: which (k, omega) dominates
+  dispersion_map.png (study file over f, lambda) measured Re q, Im q against the damped wave,
+                     and each point's residual in units of its ensemble error
+  sweep.png          (study file, one axis) c, D, l, pressure, contacts, response against it
+  amplitude_profiles.png (amplitude sweep) |P(z)| / A of each amplitude's mean profile
 """
 import html
 import json
@@ -364,6 +368,149 @@ def fig_spectrum(case_dir, figdir):
 
 
 # ---------------------------------------------------------------------------------------------
+# A study file's points (study.json "points", "sweep", "dispersion_map"; docs/studies.md)
+
+def model_q(omega, k, c, D):
+    """The damped wave's physical root q = -sqrt(omega^2/c^2 - k^2 - i omega/D)."""
+    return -np.sqrt((omega / c) ** 2 - k ** 2 - 1j * omega / D + 0j)
+
+
+def map_model_D(m, omega, k):
+    D = m["D0"] * np.power(omega, m.get("beta", 0.0))
+    if "gamma" in m:
+        D = D * np.power(k / m["k_ref"], m["gamma"])
+    return D
+
+
+def fig_map(st, figdir):
+    """Re q and Im q of every point against omega, one series per k, with the constant-D model
+    and the AIC's choice; beside it each point's residual in units of its error."""
+    m = st.get("dispersion_map")
+    if not m or not m.get("points"):
+        return None
+    pts = m["points"]
+    models = {x["D_model"]: x for x in m["models"] if x.get("status") == "converged"}
+    shown = [n for n in ("constant", m.get("preferred")) if n in models]
+    shown = list(dict.fromkeys(shown))
+    ks = sorted({p["k"] for p in pts})
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5))
+    for j, k in enumerate(ks):
+        col = f"C{j}"
+        sel = [p for p in pts if p["k"] == k]
+        om = np.array([p["omega"] for p in sel])
+        for ax, part in ((axes[0, 0], "re"), (axes[1, 0], "im")):
+            ax.errorbar(om, [p["q_" + part] for p in sel], yerr=[p["q_" + part + "_err"] for p in sel], fmt="o",
+                        color=col, capsize=3, label=f"k = {k:.3g} /L (measured)")
+        w = np.linspace(0.8 * om.min(), 1.2 * om.max(), 200)
+        for name, ls in zip(shown, ("--", "-")):
+            mm = models[name]
+            q = model_q(w, k, mm["c"], map_model_D(mm, w, k))
+            axes[0, 0].plot(w, q.real, ls, color=col, lw=1, label=f"D {name}" if j == 0 else None)
+            axes[1, 0].plot(w, q.imag, ls, color=col, lw=1)
+    axes[0, 0].set_ylabel("Re q [1/L]")
+    axes[1, 0].set_ylabel("Im q [1/L]")
+    for ax in axes[:, 0]:
+        ax.set_xlabel("ω [ω_p]")
+    axes[0, 0].legend(fontsize=7)
+    best = models.get(m.get("preferred")) or (models.get("constant"))
+    if best:
+        oms = sorted({p["omega"] for p in pts})
+        for ax, part in ((axes[0, 1], "re"), (axes[1, 1], "im")):
+            grid = np.full((len(ks), len(oms)), np.nan)
+            for p, r in zip(pts, best["residual_" + part]):
+                grid[ks.index(p["k"]), oms.index(p["omega"])] = r
+            lim = max(3.0, np.nanmax(np.abs(grid)))
+            im = ax.imshow(grid, cmap="RdBu_r", vmin=-lim, vmax=lim, origin="lower", aspect="auto")
+            ax.set_xticks(range(len(oms)), [f"{o:.3g}" for o in oms])
+            ax.set_yticks(range(len(ks)), [f"{k:.3g}" for k in ks])
+            ax.set_xlabel("ω [ω_p]")
+            ax.set_ylabel("k [1/L]")
+            ax.set_title(f"(measured − model) / error, {'Re' if part == 're' else 'Im'} q, D {best['D_model']}", fontsize=9)
+            for (yy, xx), v in np.ndenumerate(grid):
+                if np.isfinite(v):
+                    ax.text(xx, yy, f"{v:.1f}", ha="center", va="center", fontsize=8)
+            fig.colorbar(im, ax=ax)
+    return save(fig, figdir, "dispersion_map.png",
+                f"Dispersion map: measured q (errors: {m['errors']}) against the damped wave")
+
+
+def fig_sweep(st, figdir):
+    """c, D, l (and for nu the pressure and contacts, for A the response per unit amplitude and
+    where the power lies) against the study's one axis, with their ensemble errors."""
+    sw = st.get("sweep")
+    if not sw:
+        return None
+    axis = sw["axis"]
+    x = np.array(sw["values"], dtype=float)
+    panels = [("c", "c [L ω_p]"), ("D", "D [L² ω_p]"), ("l", "l = 3D/c_L [L]")]
+    if axis == "system.volume_fraction":
+        panels += [("pressure", "pressure [m g/d]"), ("contacts_per_disk", "contacts per disk")]
+    if axis == "drive.amplitude_d":
+        panels += [("response_per_amplitude_relative", "response per unit A (rel. to smallest A)")]
+    panels += [("drive_power_fraction", "E's power at ω (fraction)")]
+    extra = axis == "system.volume_fraction"
+    n = len(panels) + (1 if extra else 0)
+    cols = 3
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.4 * rows), squeeze=False)
+    def arr(key):
+        return np.array([np.nan if v is None else v for v in sw.get(key, [None] * len(x))], dtype=float)
+    for i, (key, label) in enumerate(panels):
+        ax = axes[i // cols, i % cols]
+        err = arr(key + "_err") if key + "_err" in sw else None
+        ax.errorbar(x, arr(key), yerr=err, fmt="o-", capsize=3)
+        ax.set_xlabel(axis)
+        ax.set_ylabel(label)
+        if key == "response_per_amplitude_relative":
+            ax.axhline(1.0, color="0.6", lw=0.8)
+    if extra:
+        ax = axes[len(panels) // cols, len(panels) % cols]
+        ax.errorbar(arr("pressure"), arr("c"), xerr=arr("pressure_err"), yerr=arr("c_err"), fmt="o", capsize=3)
+        ax.set_xlabel("pressure [m g/d]")
+        ax.set_ylabel("c [L ω_p]")
+        ax.set_title("c against the packing's pressure", fontsize=9)
+    for j in range(n, rows * cols):
+        axes[j // cols, j % cols].axis("off")
+    return save(fig, figdir, "sweep.png", f"One-axis sweep over {axis}: ensemble means ± their standard errors over seeds")
+
+
+def fig_amplitude_profiles(st, figdir):
+    """|P(z)| / A of each amplitude's mean profile: one curve where the response is linear."""
+    sw = st.get("sweep")
+    if not sw or sw["axis"] != "drive.amplitude_d":
+        return None
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    drawn = 0
+    for p in st["points"]:
+        f = (p.get("mean_profile") or {}).get("file")
+        if not f or not os.path.exists(f):
+            continue
+        prof = read_profile(f)
+        a = p["parameters"]["drive.amplitude_d"]
+        ax.plot(prof["z"], np.abs(prof["p"]) / a, label=f"A = {a:g} d")
+        drawn += 1
+    if not drawn:
+        plt.close(fig)
+        return None
+    ax.set_xlabel("z [L] from the driven wall")
+    ax.set_ylabel("|P| / A [E's units per d]")
+    ax.set_yscale("log")
+    ax.legend(fontsize=8)
+    return save(fig, figdir, "amplitude_profiles.png", "The replicas' mean E profile per unit drive amplitude")
+
+
+def points_table(st):
+    rows = []
+    for p in st["points"]:
+        e = p["ensemble"]
+        par = ", ".join(f"{k} = {v}" for k, v in p["parameters"].items()) or "(base)"
+        rows.append([p["name"], html.escape(par), f"{e.get('fitted_replicas', 0)}/{p['replicas']}",
+                     fmt(e.get("c"), e.get("c_err")), fmt(e.get("D"), e.get("D_err")),
+                     fmt(e.get("l"), e.get("l_err")), fmt(e.get("pressure"), e.get("pressure_err")),
+                     fmt(e.get("drive_power_fraction"), e.get("drive_power_fraction_err"), digits=2)])
+    return table(["point", "parameters", "fitted/replicas", "c ± over seeds", "D ± over seeds", "l [L]",
+                  "pressure [m g/d]", "E's power at ω"], rows)
+
 
 def value_rows(name, fits, width_d=250.0):
     """One row per field and model. c and D are in the run's model units (length L = width_d);
@@ -491,10 +638,33 @@ def main(argv):
                         f"D0 = {fmt_scaled(jp, 'D0')}, β = {fmt_scaled(jp, 'beta')}; "
                         f"χ²/dof {fmt(jp.get('reduced_chi2'), digits=3)}.</p>")
         rows = []
+        failed = [c["name"] for c in st["cases"] if not os.path.exists(os.path.join(c["dir"], "fit", "fit.json"))]
+        st["cases"] = [c for c in st["cases"] if c["name"] not in failed]
+        if failed:
+            body.append(f'<p class="warn">Runs that failed before their fit, left out: {html.escape(", ".join(failed))} '
+                        '(each run\'s granwave.log or the study\'s output says why).</p>')
         for c in st["cases"]:
             rows += value_rows(c["name"], read_json(os.path.join(c["dir"], "fit", "fit.json")), case_width(c["dir"]))
         body.append(table(HEADER, rows + [LETTER_ROW]))
         body.append(SCALED_NOTE)
+        if st.get("points"):
+            body.append("<h2>Points</h2><p>Each point's mean over its seeds (each seed its own packing) and the "
+                        "standard error of that mean: the error that covers another packing. Multiply by t68 "
+                        "(study.json) for a 68 % interval at few seeds.</p>")
+            body.append(points_table(st))
+            m = st.get("dispersion_map")
+            if m:
+                pm = [x for x in m["models"] if x.get("D_model") == m.get("preferred")]
+                if pm:
+                    x = pm[0]
+                    extra = "".join(f", {k} = {fmt(x[k], x.get(k + '_err'))}" for k in ("beta", "gamma") if k in x)
+                    body.append(f"<p>Dispersion map: the AIC prefers D {html.escape(x['D_model'])}: c = "
+                                f"{fmt(x['c'], x['c_err'])}, D0 = {fmt(x['D0'], x['D0_err'])}{extra}; χ²/dof "
+                                f"{fmt(x['reduced_chi2'], digits=3)} (errors × {fmt(x['misfit_scale'], digits=3)} "
+                                "where above 1).</p>")
+            for f in (fig_map(st, figdir), fig_sweep(st, figdir), fig_amplitude_profiles(st, figdir)):
+                if f:
+                    body.append(f'<img src="figures/{os.path.basename(f)}" alt="{os.path.basename(f)}">')
         body.append(f'<img src="figures/{os.path.basename(fig_cases(d, st["cases"], figdir))}" alt="fig4">')
         for c in st["cases"]:
             sub = os.path.join(figdir, c["name"])

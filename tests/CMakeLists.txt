@@ -5,10 +5,10 @@ include(GoogleTest)
 add_executable(granwave_tests
   test_main.cpp test_case.cpp test_dispersion.cpp test_profile_io.cpp test_mode_projection.cpp
   test_continuum_solvers.cpp test_fit.cpp test_dem.cpp test_dem_run.cpp test_team.cpp test_fitting.cpp test_fuzz.cpp test_study.cpp
-  test_ensemble.cpp
-  ${CMAKE_SOURCE_DIR}/apps/fitting.cpp)
+  test_ensemble.cpp test_dispersion_map.cpp test_study_results.cpp
+  ${CMAKE_SOURCE_DIR}/apps/fitting.cpp ${CMAKE_SOURCE_DIR}/apps/study_results.cpp)
 target_link_libraries(granwave_tests PRIVATE granwave::core granwave::continuum granwave::fit granwave::dem granwave_warnings
-  GTest::gtest)
+  GTest::gtest nlohmann_json::nlohmann_json)
 target_compile_definitions(granwave_tests PRIVATE GRANWAVE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # test_team.cpp: the engine's team; test_fitting.cpp: the fits of apps/ as typed results
 target_include_directories(granwave_tests PRIVATE ${CMAKE_SOURCE_DIR}/dem/src ${CMAKE_SOURCE_DIR}/apps)

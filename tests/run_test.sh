@@ -171,6 +171,27 @@ for p in st['points']:
         ok=ok and abs(v-sum(at(zs,ps,z) for zs,ps in reps)/2)<=1e-12*abs(v)
 print(json.dumps(st['points'][0]['mean_profile'])); sys.exit(0 if ok else 1)"
 
+check "study.json's sweep: c, D, l, the packings' pressure and the response per amplitude against A" "$py" -c "
+import json,sys
+st=json.load(open('$tmp/amp/study.json')); sw=st['sweep']; pts=st['points']
+ok=sw['axis']=='drive.amplitude_d' and sw['values']==[0.3,0.6] and 'dispersion_map' not in st
+ok=ok and all(sw[q][i]==pts[i]['ensemble'][q] for q in ('c','D','l','pressure','contacts_per_disk') for i in range(2))
+ok=ok and sw['pressure'][0]>0 and sw['response_per_amplitude_relative'][0]==1.0 and sw['drive_power_fraction'][1]>0
+sys.exit(0 if ok else 1)"
+
+# A study goes on past a run that fails: a packing given 0.5 tau to relax does not; the other
+# point (the amplitude study's seed-3 packing, cached) runs, study.json names both, exit 1.
+printf '[study]\nbase = "tiny.toml"\n[sweep]\n"preparation.max_relax_time" = [2000, 0.5]\n' > "$tmp/fails.toml"
+"$gw" run "$tmp/fails.toml" --out "$tmp/fails" --packing-cache "$tmp/ampcache" --no-report > /dev/null 2> "$tmp/fails.err"
+check "a study with a failing run exits 1" test $? -eq 1
+check "naming the run and why, and going on" grep -q "p01_s3\]: failed: .*relaxation did not reach.*the study goes on without it" "$tmp/fails.err"
+check "study.json holds both, the failed one unfitted" "$py" -c "
+import json,sys
+st=json.load(open('$tmp/fails/study.json')); pts=st['points']
+ok=[c['ok'] for c in st['cases']]==[True,False] and 'q_joint' in st['cases'][0] and 'q_joint' not in st['cases'][1]
+ok=ok and pts[0]['ensemble']['fitted_replicas']==1 and pts[1]['ensemble']['fitted_replicas']==0 and pts[1]['ensemble']['c'] is None
+sys.exit(0 if ok else 1)"
+
 # The same study with --jobs 4 (four granwave processes at once from an empty cache, two
 # sharing each packing): each packing prepared once, and the same numbers to the last digit.
 "$gw" run "$tmp/amp.toml" --out "$tmp/amp4" --packing-cache "$tmp/amp4cache" --jobs 4 --no-report > /dev/null 2> "$tmp/amp4.err"
