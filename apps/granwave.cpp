@@ -9,6 +9,8 @@
 #include <chrono>
 #include <optional>
 #include <omp.h>
+
+#include <algorithm>
 #include <filesystem>
 #include <vector>
 
@@ -448,7 +450,7 @@ int main(int argc, char** argv) {
   const int petsc_argc = static_cast<int>(petsc.size());
   petsc.push_back(nullptr);  // MPI_Init walks argv to its terminating null
 
-  CLI::App app{"granwave: signal propagation through dense granular systems"};
+  CLI::App app{"granwave: signal propagation through dense granular systems", "granwave"};
   app.require_subcommand(1);
   app.set_version_flag("--version", gw::version_string());
 
@@ -500,13 +502,13 @@ int main(int argc, char** argv) {
   fit->add_flag("--no-blocks", fa.no_blocks, "no jackknife, even where the block profiles are beside PROFILE");
   fit->add_flag("--json", fa.json, "print one JSON object on stdout");
 
-  int threads = 1;
+  int threads = 0;  // 0: every core (as granwave run)
   std::string packing_file;
   std::int64_t dem_steps = -1;
   auto* prep = app.add_subcommand("prepare", "prepare a packing: random start, slow compression, relaxation");
   prep->add_option("CASE", case_file, "case file (TOML)")->required();
   prep->add_option("--out", out_dir, "output directory (packing.gwp, packing.data)")->required();
-  prep->add_option("--threads", threads, "OpenMP threads")->capture_default_str()->check(CLI::Range(1, kMaxThreads));
+  prep->add_option("--threads", threads, "OpenMP threads (default: every core)")->check(CLI::Range(1, kMaxThreads));
   bool prep_resume = false;
   prep->add_flag("--resume", prep_resume, "continue an interrupted preparation from OUT/prepare.checkpoint");
   prep->add_flag("--json", json_out, "print a JSON summary on stdout");
@@ -516,7 +518,7 @@ int main(int argc, char** argv) {
   dem->add_option("--packing", packing_file, "packing (granwave .gwp or LAMMPS data file); default: prepare one");
   dem->add_option("--steps", dem_steps, "run exactly N steps instead of the case's periods")
       ->check(CLI::Range(std::int64_t{1}, std::int64_t{1000000000000}));
-  dem->add_option("--threads", threads, "OpenMP threads")->capture_default_str()->check(CLI::Range(1, kMaxThreads));
+  dem->add_option("--threads", threads, "OpenMP threads (default: every core)")->check(CLI::Range(1, kMaxThreads));
   bool resume = false;
   dem->add_flag("--resume", resume, "continue an interrupted run from OUT/checkpoint.bin");
   dem->add_flag("--json", json_out, "print a JSON summary (particles, steps, wall_seconds, particle_steps_per_second)");
@@ -542,7 +544,8 @@ int main(int argc, char** argv) {
                                         "the last shard to finish makes study.json");
   run_cmd->add_flag("--dry-run", run_opt.dry_run, "check the cases (or study), print each run, its packing and cost; run nothing");
   std::string report_dir;
-  auto* report_cmd = app.add_subcommand("report", "report.html with figures for a finished run or study");
+  auto* report_cmd = app.add_subcommand("report", "report.html with figures for a run or study; a study's folder is gathered first "
+                                                     "(study.json from the runs finished so far, naming the rest; exit 1 while runs are missing)");
   report_cmd->add_option("DIR", report_dir, "run or study directory")->required();
 
   bool keys = false;
@@ -552,6 +555,36 @@ int main(int argc, char** argv) {
   bool want_key = false;
   case_cmd->add_flag("--packing-key", want_key, "print the key under which granwave run caches this case's packing");
 
+  // `granwave help [SUBCOMMAND]`, and a word that is no subcommand named as such (CLI11 would
+  // say only that a subcommand is required).
+  if (ours.size() >= 2 && std::string(ours[1]).rfind('-', 0) != 0) {
+    const std::string word = ours[1];
+    auto known = [&](const std::string& name) {
+      for (const auto* sub : app.get_subcommands({}))
+        if (sub->get_name() == name) return true;
+      return false;
+    };
+    if (word == "help") {
+      if (ours.size() == 2) {
+        std::cout << app.help();
+        return 0;
+      }
+      const std::string what = ours[2];
+      if (known(what)) {
+        std::cout << app.get_subcommand(what)->help("granwave");
+        return 0;
+      }
+      std::fprintf(stderr, "granwave: no subcommand '%s' to help with (granwave help lists them)\n", what.c_str());
+      return kExitBadInput;
+    }
+    if (!known(word)) {
+      std::string list;
+      for (const auto* sub : app.get_subcommands({})) list += (list.empty() ? "" : ", ") + sub->get_name();
+      std::fprintf(stderr, "granwave: unknown subcommand '%s'; the subcommands are %s, help (granwave help SUBCOMMAND)\n",
+                   word.c_str(), list.c_str());
+      return kExitBadInput;
+    }
+  }
   try {
     app.parse(static_cast<int>(ours.size()), ours.data());
   } catch (const CLI::CallForHelp& e) {
@@ -572,6 +605,7 @@ int main(int argc, char** argv) {
       gw::app::install_stop_handlers();
       return cmd_analyse(fields_file, out_dir, blocks, discard, json_out);
     }
+    if (threads == 0) threads = std::max(1, omp_get_num_procs());
     if (prep->parsed() || dem->parsed()) {
       gw::app::install_stop_handlers();
       warn_oversubscription(threads);
@@ -580,10 +614,7 @@ int main(int argc, char** argv) {
     if (prep->parsed()) return cmd_prepare(case_file, out_dir, threads, prep_resume, json_out);
     if (dem->parsed()) return cmd_dem(case_file, out_dir, packing_file, dem_steps, threads, resume, json_out);
     if (fit->parsed()) return cmd_fit(fa);
-    if (report_cmd->parsed()) {
-      gw::app::make_report(report_dir);
-      return 0;
-    }
+    if (report_cmd->parsed()) return gw::app::report_dir(report_dir);
     if (run_cmd->parsed()) {
       run_opt.out = run_out;
       run_opt.packing_cache = run_cache;

@@ -144,6 +144,9 @@ void say(const std::string& name, const std::string& what) {
   std::fprintf(stderr, "granwave run [%s]: %s\n", name.c_str(), what.c_str());
 }
 
+// A study spread over MPI ranks: each run is one rank's alone, its continuum solve too.
+bool g_one_rank_runs = false;
+
 struct CaseOutcome {
   fs::path dir, e_profile;
   Case c;
@@ -320,7 +323,8 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
                   ", height " + format_number(cc.continuum.height) + " L (" + std::string(to_string(cc.continuum.method)) +
                   " domain, top " + std::string(to_string(cc.continuum.top_boundary)) + ")");
     ProgressLine bar("continuum", "periods", static_cast<double>(cc.continuum.periods));
-    const auto r = continuum::run_continuum_case(cc, co_dir, [&](double f) { return bar(f); });
+    const auto r = continuum::run_continuum_case(cc, co_dir, [&](double f) { return bar(f); },
+                                                 g_one_rank_runs ? continuum::Communicator::self : continuum::Communicator::world);
     fit::analyse_fields(r.fields_file, co_dir / "analysis", 0, -1, [] { return !g_stop_requested; });
     run["continuum"] = {{"wall_seconds", r.solution.wall_seconds}, {"relative_l2_error_vs_exact", r.error_vs_exact},
                         {"c", cc.continuum.c}, {"D", cc.continuum.D}, {"height", cc.continuum.height}};
@@ -561,26 +565,71 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
   const fs::path out = opt.out.empty() ? fs::path("out") / study_name : opt.out;
   const int threads = opt.threads > 0 ? opt.threads : std::max(1, omp_get_num_procs());
   install_stop_handlers();
-  const bool sharded = opt.shard_count > 0;
+  // Under mpiexec (or srun) with R ranks, a study is spread over them: rank r takes the runs a
+  // --shard r/R would, each run on its one rank; the last rank to finish makes study.json.
+  RunOptions ropt = opt;
+  const int ranks = opt.gather ? 1 : continuum::PetscSession::size();  // (granwave report starts no MPI)
+  if (ranks > 1 && !opt.gather) {
+    if (!study)
+      throw InputError({{"command line", "mpiexec -n " + std::to_string(ranks), "",
+                         "granwave run spreads a study's runs over MPI ranks; one case runs on one rank (run it without "
+                         "mpiexec, or give several cases, a folder or a study file)"}});
+    if (opt.shard_count > 0 || opt.jobs > 1)
+      throw InputError({{"command line", "--shard/--jobs", "", "under mpiexec the ranks are the shards: give neither"}});
+    ropt.shard_index = continuum::PetscSession::rank();
+    ropt.shard_count = ranks;
+    g_one_rank_runs = true;
+    std::fprintf(stderr, "granwave run: rank %d of %d: runs %d, %d + %d, ... of %zu\n", ropt.shard_index, ranks,
+                 ropt.shard_index, ropt.shard_index, ranks, files.size());
+  }
+  const bool sharded = ropt.shard_count > 0;
   if (sharded && !study) throw InputError({{"command line", "--shard", "", "takes a study: several cases, a folder or a study file"}});
   if (sharded && opt.jobs > 1) throw InputError({{"command line", "--shard/--jobs", "", "give one or the other"}});
   // One run per folder (a study's: all its cases'); shards share the study's folder and lock
   // each run's instead.
   std::optional<FileLock> lock;
-  if (!sharded) lock = lock_output_folder(out);
+  if (!sharded && !opt.gather) lock = lock_output_folder(out);
+  // What `granwave report OUT` needs to gather the study while runs are missing: its inputs.
+  if (study && !opt.gather) {
+    json plan{{"inputs", json::array()}, {"runs", json::array()}, {"version", version_string()}};
+    for (const auto& in : inputs) plan["inputs"].push_back(fs::absolute(in).lexically_normal().string());
+    for (const auto& f : files) plan["runs"].push_back(f.stem().string());
+    fs::create_directories(out);
+    write_file_atomic(out / "study-plan.json", plan.dump(2) + "\n");
+  }
 
   std::vector<CaseOutcome> outcomes;
   bool ok = true;
-  if (sharded) {
+  std::vector<std::string> missing_runs;  // gathering: runs not finished yet
+  if (opt.gather) {
     for (std::size_t i = 0; i < files.size(); ++i) {
-      if (static_cast<int>(i % static_cast<std::size_t>(opt.shard_count)) != opt.shard_index) continue;
+      const fs::path dir = out / files[i].stem();
+      if (run_finished(dir, cases[i])) {
+        outcomes.push_back(outcome_from_files(dir, cases[i]));
+      } else {
+        missing_runs.push_back(files[i].stem().string());
+        CaseOutcome m;
+        m.dir = dir, m.c = cases[i], m.ok = false;
+        outcomes.push_back(m);
+      }
+    }
+    for (const auto& o : outcomes) ok = ok && o.ok;
+  } else if (sharded) {
+    for (std::size_t i = 0; i < files.size(); ++i) {
+      if (static_cast<int>(i % static_cast<std::size_t>(ropt.shard_count)) != ropt.shard_index) continue;
       const fs::path dir = out / files[i].stem();
       if (run_finished(dir, cases[i])) {
         say(files[i].stem().string(), "finished before (kept)");
         continue;
       }
       const FileLock run_lock = lock_output_folder(dir);
-      ok = run_one(files[i], cases[i], dir, opt, threads).ok && ok;
+      try {  // as a serial study, a shard goes on past a run that fails (it stays unfinished)
+        ok = run_one(files[i], cases[i], dir, opt, threads).ok && ok;
+      } catch (const RunError& e) {
+        if (g_stop_requested) throw;
+        say(files[i].stem().string(), std::string("failed: ") + e.what() + "; the shard goes on without it");
+        ok = false;
+      }
     }
     // The last shard to finish makes study.json from every run's files.
     std::vector<std::string> missing;
@@ -590,14 +639,14 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
       std::string list;
       for (const auto& m : missing) list += (list.empty() ? "" : ", ") + m;
       std::fprintf(stderr, "granwave run: shard %d/%d done; %zu runs of the study are not finished (%s): the last "
-                   "shard to finish makes study.json\n", opt.shard_index, opt.shard_count, missing.size(), list.c_str());
+                   "shard to finish makes study.json\n", ropt.shard_index, ropt.shard_count, missing.size(), list.c_str());
       return ok ? 0 : 1;
     }
     try {
       lock = FileLock::try_exclusive(out / ".study.lock", out.string());
     } catch (const InputError&) {
-      std::fprintf(stderr, "granwave run: shard %d/%d done; another shard is writing study.json\n", opt.shard_index,
-                   opt.shard_count);
+      std::fprintf(stderr, "granwave run: shard %d/%d done; another shard is writing study.json\n", ropt.shard_index,
+                   ropt.shard_count);
       return ok ? 0 : 1;
     }
     for (std::size_t i = 0; i < files.size(); ++i) outcomes.push_back(outcome_from_files(out / files[i].stem(), cases[i]));
@@ -630,6 +679,10 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
   if (study) {
     // One joint (c, D) over the cases' E profiles, each with its own amplitudes.
     json st{{"cases", json::array()}, {"version", version_string()}};
+    if (opt.gather) {
+      st["complete"] = missing_runs.empty();
+      st["missing"] = missing_runs;
+    }
     std::vector<fit::ProfileData> data;
     std::vector<std::string> profiles;
     const auto model = outcomes[0].c.fit.model;
@@ -681,11 +734,34 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     }
     fs::create_directories(out);
     write_file_atomic(out / "study.json", st.dump(2) + "\n");
-    std::fprintf(stderr, "granwave run: %s\n", fit::brief_report(jf).c_str());
+    std::fprintf(stderr, "granwave %s: %s\n", opt.gather ? "report" : "run", fit::brief_report(jf).c_str());
     if (!jf.summary.converged()) ok = false;
+    if (!missing_runs.empty()) {
+      std::string list;
+      for (const auto& m : missing_runs) list += (list.empty() ? "" : ", ") + m;
+      std::fprintf(stderr, "granwave report: %zu of %zu runs not finished (%s): study.json holds the others\n",
+                   missing_runs.size(), files.size(), list.c_str());
+    }
     if (opt.report) make_report(out);
   }
   return ok ? 0 : 1;
+}
+
+int report_dir(const fs::path& dir) {
+  const fs::path plan_file = dir / "study-plan.json";
+  if (!fs::exists(plan_file)) {
+    make_report(dir);
+    return 0;
+  }
+  const json plan = read_json(plan_file);
+  std::vector<fs::path> inputs;
+  for (const auto& in : plan.at("inputs")) inputs.emplace_back(in.get<std::string>());
+  RunOptions opt;
+  opt.out = dir;
+  opt.gather = true;
+  // A study being gathered while its runs go on: the runs' own folders are locked by their
+  // writers, and study.json is written whole (atomically), so reading here is safe.
+  return run_cases(inputs, opt);
 }
 
 }  // namespace granwave::app

@@ -35,6 +35,7 @@ struct RunOptions {
   bool dry_run = false;                 // print the runs and their cost, run nothing
   int jobs = 1;                         // a study's runs at once, each its own granwave process
   int shard_index = 0, shard_count = 0; // --shard I/N: only the runs with index % N == I (0: all)
+  bool gather = false;                  // run nothing: study.json from the finished runs, naming the rest
 };
 
 // Returns the exit code (0, or 1 when a stage failed in a way that is not bad input).
@@ -43,5 +44,11 @@ int run_cases(const std::vector<std::filesystem::path>& case_files, const RunOpt
 // report.html and figures/*.png for a finished run or study directory (matplotlib through
 // /usr/bin/python3 and the report script; $GRANWAVE_REPORT_SCRIPT overrides its location).
 void make_report(const std::filesystem::path& dir);
+
+// `granwave report DIR`: a study's folder (DIR/study-plan.json, written when the study starts)
+// is gathered first: study.json made again from the runs finished so far, naming the others
+// (shards or a job array still at work, or killed), then the report. Returns the exit code: 0
+// when the study is complete, 1 when runs are missing (the report is made either way).
+int report_dir(const std::filesystem::path& dir);
 
 }  // namespace granwave::app

@@ -431,7 +431,7 @@ def fig_map(st, figdir):
                     ax.text(xx, yy, f"{v:.1f}", ha="center", va="center", fontsize=8)
             fig.colorbar(im, ax=ax)
     return save(fig, figdir, "dispersion_map.png",
-                f"Dispersion map: measured q (errors: {m['errors']}) against the damped wave")
+                f"Dispersion map: measured q against the damped wave\n(errors: {m['errors']})")
 
 
 def fig_sweep(st, figdir):
@@ -457,7 +457,7 @@ def fig_sweep(st, figdir):
         return np.array([np.nan if v is None else v for v in sw.get(key, [None] * len(x))], dtype=float)
     for i, (key, label) in enumerate(panels):
         ax = axes[i // cols, i % cols]
-        err = arr(key + "_err") if key + "_err" in sw else None
+        err = np.nan_to_num(arr(key + "_err")) if key + "_err" in sw else None  # no bar where unknown
         ax.errorbar(x, arr(key), yerr=err, fmt="o-", capsize=3)
         ax.set_xlabel(axis)
         ax.set_ylabel(label)
@@ -465,7 +465,8 @@ def fig_sweep(st, figdir):
             ax.axhline(1.0, color="0.6", lw=0.8)
     if extra:
         ax = axes[len(panels) // cols, len(panels) % cols]
-        ax.errorbar(arr("pressure"), arr("c"), xerr=arr("pressure_err"), yerr=arr("c_err"), fmt="o", capsize=3)
+        ax.errorbar(arr("pressure"), arr("c"), xerr=np.nan_to_num(arr("pressure_err")), yerr=np.nan_to_num(arr("c_err")),
+                    fmt="o", capsize=3)
         ax.set_xlabel("pressure [m g/d]")
         ax.set_ylabel("c [L ω_p]")
         ax.set_title("c against the packing's pressure", fontsize=9)
@@ -637,6 +638,10 @@ def main(argv):
             body.append(f"<p>With D = D0 ω^β (ω in ω_p): {html.escape(jp['message'])}; c = {fmt_scaled(jp, 'c')}, "
                         f"D0 = {fmt_scaled(jp, 'D0')}, β = {fmt_scaled(jp, 'beta')}; "
                         f"χ²/dof {fmt(jp.get('reduced_chi2'), digits=3)}.</p>")
+        if st.get("missing"):
+            body.append(f'<p class="warn">Gathered while {len(st["missing"])} runs are not finished: '
+                        f'{html.escape(", ".join(st["missing"]))}. Every number below is of the finished runs '
+                        'only; granwave report gathers again.</p>')
         rows = []
         failed = [c["name"] for c in st["cases"] if not os.path.exists(os.path.join(c["dir"], "fit", "fit.json"))]
         st["cases"] = [c for c in st["cases"] if c["name"] not in failed]

@@ -77,7 +77,7 @@ set_tests_properties(validation.quick_case PROPERTIES LABELS "validation" TIMEOU
 # granwave run / report end to end on a tiny case (seconds): files, figures, the continuum loop.
 add_test(NAME cli.run_end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
-set_tests_properties(cli.run_end_to_end PROPERTIES LABELS "cli" TIMEOUT 300)
+set_tests_properties(cli.run_end_to_end PROPERTIES LABELS "cli" TIMEOUT 900)
 
 # bench/relax_study.sh on the tiny case (seconds): its table, one compression and one relaxation
 # trajectory per study, bad input (exit 2) and interruption leaving nothing behind.

@@ -220,6 +220,40 @@ a=json.load(open('$tmp/amp/study.json')); b=json.load(open('$tmp/sh/study.json')
 sys.exit(0 if [p['ensemble'] for p in a['points']]==[p['ensemble'] for p in b['points']] and a['joint']['c']==b['joint']['c'] else 1)"
 "$gw" run "$tmp/amp.toml" --out "$tmp/sh" --packing-cache "$tmp/shcache" --shard 0/2 --no-report > /dev/null 2> "$tmp/sh0b.err"
 check "a shard started again keeps its finished runs" test "$(grep -c 'finished before (kept)' "$tmp/sh0b.err")" -eq 2
+# The same study spread over two MPI ranks (mpiexec, as under srun): each rank its shard, each
+# packing prepared once, the serial run's numbers; one case under mpiexec is refused.
+if command -v mpiexec > /dev/null; then
+  mpiexec --allow-run-as-root --oversubscribe -n 2 "$gw" run "$tmp/amp.toml" --out "$tmp/mpi" \
+    --packing-cache "$tmp/mpicache" --no-report > /dev/null 2> "$tmp/mpi.err"
+  check "mpiexec -n 2 granwave run STUDY exits 0" test $? -eq 0
+  check "each rank took its shard" grep -q "rank 1 of 2: runs 1, 1 + 2" "$tmp/mpi.err"
+  check "each of its two packings prepared once" test "$(grep -c 'preparing a packing' "$tmp/mpi.err")" -eq 2
+  check "its points and joint fit are the serial run's to the last digit" "$py" -c "
+import json,sys
+a=json.load(open('$tmp/amp/study.json')); b=json.load(open('$tmp/mpi/study.json'))
+sys.exit(0 if [p['ensemble'] for p in a['points']]==[p['ensemble'] for p in b['points']] and a['joint']['c']==b['joint']['c'] else 1)"
+  mpiexec --allow-run-as-root --oversubscribe -n 2 "$gw" run "$tmp/tiny.toml" --out "$tmp/mpi1" --no-report > /dev/null 2> "$tmp/mpi1.err"
+  check "one case under mpiexec exits 2" test $? -eq 2
+  check "saying the ranks take a study's runs" grep -q "spreads a study's runs over MPI ranks" "$tmp/mpi1.err"
+fi
+
+# granwave report gathers a study whose shards are not all done: study.json of the finished
+# runs, naming the others, exit 1; complete (exit 0) once the last shard is in.
+"$gw" run "$tmp/amp.toml" --out "$tmp/ga" --packing-cache "$tmp/shcache" --shard 1/2 --no-report > /dev/null 2>&1
+"$gw" report "$tmp/ga" > /dev/null 2> "$tmp/ga.err"
+check "a half-finished study's report exits 1" test $? -eq 1
+check "naming the runs not finished" grep -q "2 of 4 runs not finished (p00_s3, p01_s3)" "$tmp/ga.err"
+check "and its study.json says so, each point with its finished replica" "$py" -c "
+import json,sys
+st=json.load(open('$tmp/ga/study.json'))
+sys.exit(0 if st['complete'] is False and st['missing']==['p00_s3','p01_s3'] and [p['ensemble']['fitted_replicas'] for p in st['points']]==[1,1] else 1)"
+check "the report is made and says it" grep -q "Gathered while 2 runs are not finished" "$tmp/ga/report.html"
+"$gw" run "$tmp/amp.toml" --out "$tmp/ga" --packing-cache "$tmp/shcache" --shard 0/2 --no-report > /dev/null 2>&1
+"$gw" report "$tmp/ga" > /dev/null 2> "$tmp/ga2.err"
+check "gathered again when all are in: exit 0, the serial run's points" "$py" -c "
+import json,sys
+a=json.load(open('$tmp/amp/study.json')); b=json.load(open('$tmp/ga/study.json'))
+sys.exit(0 if b['complete'] and [p['ensemble'] for p in a['points']]==[p['ensemble'] for p in b['points']] else 1)"
 check_rejects "a malformed --shard" "must be I/N" "$gw" run "$tmp/amp.toml" --out "$tmp/shbad" --shard 2/2
 
 finish

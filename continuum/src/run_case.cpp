@@ -122,10 +122,11 @@ Profile make_profile(const Case& c, const StripProblem& p, const Solution& s) {
 
 }  // namespace
 
-RunResult run_continuum_case(const Case& c, const std::filesystem::path& out, const Progress& progress) {
+RunResult run_continuum_case(const Case& c, const std::filesystem::path& out, const Progress& progress,
+                             Communicator comm) {
   RunResult r;
   r.problem = problem_from_case(c);
-  const int rank = PetscSession::rank();
+  const int rank = comm == Communicator::self ? 0 : PetscSession::rank();
   r.fields_file = out / "fields.nc";
   r.profile_file = out / "profile_E.csv";
   r.summary_file = out / "continuum.json";
@@ -151,11 +152,11 @@ RunResult run_continuum_case(const Case& c, const std::filesystem::path& out, co
       }
       writer->append(t0, t1, {sub->take(frame, static_cast<std::size_t>(r.problem.nx))});
     };
-    r.solution = solve_time_domain(r.problem, opt, Communicator::world, sink, progress);
+    r.solution = solve_time_domain(r.problem, opt, comm, sink, progress);
     release_free_memory();  // the integrator's and the grid's (the next stage runs beside nothing)
     if (rank == 0 && writer) writer->close();
   } else {
-    r.solution = solve_frequency_domain(r.problem, Communicator::world);
+    r.solution = solve_frequency_domain(r.problem, comm);
     release_free_memory();  // the LU's: ~600 MB at 256 x 960 (bench/results/letter-study-20261217/)
     // A stop asked for during the solve (one factorisation, not interruptible) takes effect
     // here, before anything is written.
@@ -199,7 +200,7 @@ RunResult run_continuum_case(const Case& c, const std::filesystem::path& out, co
     j["ksp_iterations"] = r.solution.ksp_iterations;
     j["wall_seconds"] = r.solution.wall_seconds;
     j["relative_l2_error_vs_exact"] = r.error_vs_exact;
-    j["ranks"] = PetscSession::size();
+    j["ranks"] = comm == Communicator::self ? 1 : PetscSession::size();
     j["version"] = version_string();
     write_file_atomic(r.summary_file, j.dump(2) + "\n");
   }

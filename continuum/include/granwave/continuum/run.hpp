@@ -19,8 +19,9 @@ struct RunResult {
   std::filesystem::path fields_file, profile_file, summary_file;
 };
 
-// Collective over PETSC_COMM_WORLD; files are written by rank 0.
+// Collective over `comm` (world: every rank of PETSC_COMM_WORLD, files written by rank 0;
+// self: this rank alone, as a study's run on one of the ranks it is spread over).
 RunResult run_continuum_case(const Case& c, const std::filesystem::path& out_dir,
-                             const Progress& progress = {});
+                             const Progress& progress = {}, Communicator comm = Communicator::world);
 
 }  // namespace granwave::continuum
