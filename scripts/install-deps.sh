@@ -13,6 +13,7 @@ packages=(
   libgtest-dev libbenchmark-dev
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev libnetcdf-dev netcdf-bin
   python3-matplotlib python3-numpy python3-netcdf4
+  slurm-wlm munge  # the job-array test (tests/slurm_test.sh) starts its own daemons
 )
 for arg in "$@"; do
   case $arg in

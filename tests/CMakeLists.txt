@@ -79,6 +79,12 @@ add_test(NAME cli.run_end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
 set_tests_properties(cli.run_end_to_end PROPERTIES LABELS "cli" TIMEOUT 900)
 
+# A real scheduler: Slurm's daemons started by the test run the docs' job-array script on a
+# tiny study, and granwave report gathers it (under a minute here; skipped without slurm-wlm).
+add_test(NAME cli.slurm_array
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli.slurm_array PROPERTIES LABELS "slurm" TIMEOUT 300 SKIP_RETURN_CODE 77)
+
 # bench/relax_study.sh on the tiny case (seconds): its table, one compression and one relaxation
 # trajectory per study, bad input (exit 2) and interruption leaving nothing behind.
 add_test(NAME cli.relax_study

@@ -237,6 +237,22 @@ sys.exit(0 if [p['ensemble'] for p in a['points']]==[p['ensemble'] for p in b['p
   check "saying the ranks take a study's runs" grep -q "spreads a study's runs over MPI ranks" "$tmp/mpi1.err"
 fi
 
+# A shard killed with SIGKILL after its first run and started again: the finished run is kept,
+# the one it was in is redone, and the study completes with the serial run's numbers.
+"$gw" run "$tmp/amp.toml" --out "$tmp/kill" --packing-cache "$tmp/shcache" --shard 0/1 --no-report > /dev/null 2>&1 &
+kpid=$!
+for _ in $(seq 1200); do [ -f "$tmp/kill/p00_s3/stage.json" ] && break; sleep 0.05; done
+kill -9 $kpid 2> /dev/null
+wait $kpid 2> /dev/null
+check "the killed shard had finished its first run" test -f "$tmp/kill/p00_s3/stage.json"
+"$gw" run "$tmp/amp.toml" --out "$tmp/kill" --packing-cache "$tmp/shcache" --shard 0/1 --no-report > /dev/null 2> "$tmp/kill2.err"
+check "started again, it exits 0" test $? -eq 0
+check "keeping the run it had finished" grep -q "p00_s3\]: finished before (kept)" "$tmp/kill2.err"
+check "and completing the study with the serial run's numbers" "$py" -c "
+import json,sys
+a=json.load(open('$tmp/amp/study.json')); b=json.load(open('$tmp/kill/study.json'))
+sys.exit(0 if [p['ensemble'] for p in a['points']]==[p['ensemble'] for p in b['points']] and a['joint']['c']==b['joint']['c'] else 1)"
+
 # granwave report gathers a study whose shards are not all done: study.json of the finished
 # runs, naming the others, exit 1; complete (exit 0) once the last shard is in.
 "$gw" run "$tmp/amp.toml" --out "$tmp/ga" --packing-cache "$tmp/shcache" --shard 1/2 --no-report > /dev/null 2>&1
