@@ -73,12 +73,12 @@ struct Collision {
 // Head-on collision along x; the contact time is interpolated to a fraction of a step from
 // the overlap (start), and the overlap or, when clipped, the normal force (end).
 Collision collide(DampingMode mode, double speed, bool wall, double r1 = 0.5, double r2 = 0.5,
-                  double extra_gap = 0.0) {
+                  double extra_gap = 0.0, double dt = kDefaultDt) {
   Packing p = empty_box();
   add(p, 10.0, 0.0, wall ? speed : 0.5 * speed, 0.0, r1);
   add(p, 10.0 + r1 + r2 + 0.01 + extra_gap, 0.0, wall ? 0.0 : -0.5 * speed, 0.0, r2, wall ? kBottomWall : kMobile);
   if (wall) p.z_bot = 0.0;
-  const auto prm = params(mode);
+  const auto prm = params(mode, dt);
   Engine e(p, prm);
   // Slots move at neighbour rebuilds: look the two disks up by id each time.
   const double v_before = e.vx()[e.slot(0)] - e.vx()[e.slot(1)];
@@ -128,7 +128,7 @@ PhaseSweep collide_over_phases(DampingMode mode, double speed, bool wall, double
   constexpr int kPhases = 16;
   PhaseSweep s;
   for (int k = 0; k < kPhases; ++k) {
-    const auto c = collide(mode, speed, wall, 0.5, 0.5, (k + 0.5) / kPhases * speed * dt);
+    const auto c = collide(mode, speed, wall, 0.5, 0.5, (k + 0.5) / kPhases * speed * dt, dt);
     s.mean.restitution += c.restitution / kPhases;
     s.mean.duration += c.duration / kPhases;
     s.e_min = std::min(s.e_min, c.restitution);
@@ -181,6 +181,43 @@ TEST_P(DemCollision, RestitutionAndContactTimeAtTheDefaultStep) {
     EXPECT_NEAR(sweep.e_min, e_target, 1e-3) << "speed " << speed;
     EXPECT_NEAR(sweep.e_max, e_target, 1e-3) << "speed " << speed;
     EXPECT_NEAR(c.duration, t_exact, 0.01 * t_exact) << "speed " << speed;
+  }
+}
+
+// The candidate driven-run steps of the time-step study (bench/results/timestep-fig3-20261224/),
+// t_col/25 and t_col/20, in the default (clipped) law, under the default step's rules: every
+// collision restitutes within 1e-3 of e_n whatever its phase, the 2D engine follows the 1D
+// reference integration at that dt, and a disk pair's contact lasts its exact time to 1 %.
+// The heavily damped wall contact outlasts its exact time by 1.8 % at t_col/25 and 2.7 % at
+// t_col/20 (as the 1D reference does: the integrator's, not the engine's); the textbook law
+// misses 1e-3 at t_col/25 for the wall contact and at t_col/20 for the pair (docs/dem.md).
+TEST(DemCollision, TheClippedLawAtTheLargerCandidateSteps) {
+  const auto mode = DampingMode::clipped;
+  for (const bool wall : {false, true}) {
+    const double e_target = wall ? 0.1 : 0.9;
+    const double mbar = wall ? 1.0 : 0.5, w0 = std::sqrt(4000 / mbar);
+    for (const double n : {25.0, 20.0}) {
+      const auto prm = params(mode, kDefaultDt * 50.0 / n);
+      const double zeta = (wall ? prm.wall : prm.disk).zeta;
+      const double t_exact = collision_outcome(zeta, mode).duration / w0;
+      const auto discrete = discrete_collision_outcome(zeta, mode, w0 * prm.dt);
+      for (double speed : {0.05, 0.5, 2.0}) {
+        const auto sweep = collide_over_phases(mode, speed, wall, prm.dt);
+        const auto& c = sweep.mean;
+        const std::string at = std::string(wall ? "wall" : "pair") + " t_col/" + std::to_string(int(n)) +
+                               ", speed " + std::to_string(speed);
+        EXPECT_LT(sweep.e_max - sweep.e_min, 2e-4) << at;
+        EXPECT_NEAR(c.restitution, discrete.restitution, 1e-4) << at;
+        EXPECT_NEAR(c.duration, discrete.duration / w0, 0.01 * t_exact) << at;
+        EXPECT_NEAR(sweep.e_min, e_target, 1e-3) << at;
+        EXPECT_NEAR(sweep.e_max, e_target, 1e-3) << at;
+        if (!wall) {
+          EXPECT_NEAR(c.duration, t_exact, 0.01 * t_exact) << at;
+        } else {  // the measured excess, both of the engine and of the 1D reference
+          EXPECT_NEAR(c.duration / t_exact - 1.0, n == 25.0 ? 0.018 : 0.027, 0.002) << at;
+        }
+      }
+    }
   }
 }
 
