@@ -199,6 +199,12 @@ TEST(CaseReader, AFrequencyNeedingTooManyStepsPerPeriodIsRefused) {
   expect_problem("[drive]\nfrequency_hz = 1e-300\n", "drive.frequency_hz", "1e-300", "DEM steps per drive period");
 }
 
+TEST(CaseReader, APreparationStepIsZeroOrAtLeastTenPerCollision) {
+  expect_problem("[preparation]\nsteps_per_collision = 5\n", "preparation.steps_per_collision", "5",
+                 "must be 0 (the driven run's step) or at least 10");
+  expect_problem("[preparation]\nsteps_per_collision = -1\n", "preparation.steps_per_collision", "-1", "must be in [0, 1e+06]");
+}
+
 TEST(CaseReader, ATimeStepGivingTooManyStepsPerPeriodIsRefused) {
   expect_problem("[dem]\ndt = 1e-300\n", "dem.dt", "1e-300", "DEM steps per drive period, more than 1e+08");
 }

@@ -165,6 +165,23 @@ TEST(DemPrepare, UsesThePreparationsSkinNotTheDrivenRuns) {
   EXPECT_EQ(packing_case(c).dem.skin_d, 0.4);
 }
 
+TEST(DemPrepare, ItsOwnStepKeepsThePackingWhileTheDrivenStepChanges) {
+  // preparation.steps_per_collision fixes the preparation's step: the driven run's step then
+  // changes without changing the packing or its key; naming the driven run's own value is the
+  // same as leaving it 0.
+  Case c = small_case();
+  const std::string key = packing_key(c);
+  c.preparation.steps_per_collision = c.dem.steps_per_collision;
+  EXPECT_EQ(packing_key(c), key);
+  c.dem.steps_per_collision = 25;
+  EXPECT_EQ(packing_key(c), key);
+  EXPECT_EQ(packing_case(c).dem.steps_per_collision, 50);
+  c.preparation.steps_per_collision = 0;  // the preparation follows the driven step again
+  EXPECT_NE(packing_key(c), key);
+  c.preparation.steps_per_collision = 25;
+  EXPECT_EQ(packing_key(c), packing_key([&] { Case d = c; d.preparation.steps_per_collision = 0; return d; }()));
+}
+
 TEST(Validation, DemCompressionSpeedsFourApartGiveTheSamePressure) {
   // Long (about 4 minutes): 2,000 disks (cases/validation/compression_dem.toml) compressed at
   // 0.5 and 0.125 d/tau, the mean pressure over the packings of twelve seeds (7-18) at each

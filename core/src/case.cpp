@@ -263,6 +263,8 @@ const std::vector<Entry>& schema() {
                      "relaxation gives up after this time [tau]"));
     e.push_back(real("preparation", "skin_d", GW_REF(preparation.skin_d), positive(),
                      "Verlet skin during the preparation [d]"));
+    e.push_back(real("preparation", "steps_per_collision", GW_REF(preparation.steps_per_collision), {0.0, 1e6, false, false},
+                     "the preparation's step t_col / this (>= 10); 0 = the driven run's (dem.dt or dem.steps_per_collision)"));
     // [fit]
     e.push_back(choice("fit", "model", GW_REF(fit.model), std::vector{FitModel::two_wave, FitModel::plane},
                        "profile model whose c, D the run's continuum stage uses (both are fitted)"));
@@ -296,6 +298,9 @@ void plan_checks(const Case& c, const std::string& src, std::vector<Problem>& pr
                             " with system.diameter_mm = " + format_real(c.system.diameter_mm) + ")"});
     return;
   }
+  if (c.preparation.steps_per_collision > 0.0 && c.preparation.steps_per_collision < 10.0)
+    problems.push_back({src, "preparation.steps_per_collision", format_real(c.preparation.steps_per_collision),
+                        "must be 0 (the driven run's step) or at least 10, as dem.steps_per_collision"});
   const double rmin = 0.5 * (1.0 - c.system.polydispersity), mmin = 4.0 * rmin * rmin;
   auto t_col = [&](double e, double mbar) {  // textbook: pi / (omega_0 sqrt(1 - zeta^2))
     const double l = std::log(e), zeta = -l / std::sqrt(kPi * kPi + l * l);

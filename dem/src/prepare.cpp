@@ -20,8 +20,16 @@ Case packing_case(const Case& c) {
   p.system.diameter_mm = SystemOptions{}.diameter_mm;
   p.contact = c.contact;
   p.preparation = c.preparation;
-  p.dem.dt = c.dem.dt;
-  p.dem.steps_per_collision = c.dem.steps_per_collision;
+  // The preparation's step: its own where given, else the driven run's. Normalised, so that a
+  // case naming the driven run's step as the preparation's shares its packing.
+  if (c.preparation.steps_per_collision > 0) {
+    p.dem.dt = 0;
+    p.dem.steps_per_collision = c.preparation.steps_per_collision;
+  } else {
+    p.dem.dt = c.dem.dt;
+    p.dem.steps_per_collision = c.dem.steps_per_collision;
+  }
+  p.preparation.steps_per_collision = 0;
   // The preparation's own skin: its compression starts from loose packings, where a wider
   // skin lists many more pairs; the driven run's dense packing has hardly any pair between
   // its contacts and its second shell, and a wider skin there mostly saves rebuilds.

@@ -96,6 +96,9 @@ struct PreparationOptions {
   double relax_ke = 1e-7;                // stop relaxing below this translational KE per disk [m g d]
   double max_relax_time = 2000;          // give up relaxing after this time [tau]
   double skin_d = 0.25;                  // Verlet skin during the preparation [d]
+  // The preparation's own step, t_col / this; 0: the driven run's (dem.dt or
+  // dem.steps_per_collision). Lets the driven run's step change with the packing kept.
+  double steps_per_collision = 0;
 };
 
 struct FitOptions {
