@@ -21,6 +21,7 @@
 #include "granwave/continuum/solver.hpp"
 #include "granwave/core/case.hpp"
 #include "granwave/core/errors.hpp"
+#include "granwave/core/format.hpp"
 #include "granwave/core/profile.hpp"
 #include "granwave/core/version.hpp"
 #include "granwave/dem/packing_io.hpp"
@@ -243,8 +244,8 @@ int cmd_fit(const FitArgs& args) {
                          {"delta_aic", plane.summary.aic - two.summary.aic}};
     ok = f.summary.converged();
     fit_message = f.summary.message;
-    std::fprintf(stderr, "%s: %s\n  q = %.8g %+.8gi  (+- %.2g, %.2g)\n", args.files[0].c_str(),
-                 gf::brief_report(f).c_str(), f.q.real(), f.q.imag(), f.q_re_err, f.q_im_err);
+    std::fprintf(stderr, "%s: %s\n  q = (%s) + (%s)i\n", args.files[0].c_str(), gf::brief_report(f).c_str(),
+                 gw::with_error(f.q.real(), f.q_re_err).c_str(), gw::with_error(f.q.imag(), f.q_im_err).c_str());
     if (comparable)
       std::fprintf(stderr, "  AIC plane %.4g vs two-wave %.4g -> %s preferred\n", plane.summary.aic, two.summary.aic,
                    std::string(gf::to_string(preferred)).c_str());
@@ -257,7 +258,7 @@ int cmd_fit(const FitArgs& args) {
       const auto blocks = gw::app::read_matching_blocks(bfile, profiles[0], args.files[0]);
       const auto be = gf::block_errors(profiles[0], blocks, args.files[0], data[0].z_min, data[0].z_max, model);
       out["block_errors"] = gw::app::block_errors_json(be, bfile);
-      std::fprintf(stderr, "  jackknife over %zu blocks: c +- %.2g   D +- %.2g", be.blocks, be.c_err, be.D_err);
+      std::fprintf(stderr, "  jackknife over %zu blocks: c ± %.2g   D ± %.2g", be.blocks, be.c_err, be.D_err);
       if (be.failed > 0) std::fprintf(stderr, " (%zu leave-one-out fits failed)", be.failed);
       if (std::isfinite(be.c_trend_t()) && std::isfinite(be.D_trend_t()))
         std::fprintf(stderr, "; drift over the run: c %.2g per period (t = %.2g), D %.2g per period (t = %.2g)",
@@ -303,9 +304,9 @@ int cmd_fit(const FitArgs& args) {
       if (!je->ok)
         std::fprintf(stderr, "  no jackknife: %s\n", je->message.c_str());
       else {
-        std::fprintf(stderr, "  jackknife over %zu blocks of each profile: c +- %.2g   D +- %.2g", je->blocks,
+        std::fprintf(stderr, "  jackknife over %zu blocks of each profile: c ± %.2g   D ± %.2g", je->blocks,
                      je->c_err, je->D_err);
-        if (args.d_power) std::fprintf(stderr, "   beta +- %.2g", je->beta_err);
+        if (args.d_power) std::fprintf(stderr, "   beta ± %.2g", je->beta_err);
         std::fprintf(stderr, "\n");
       }
     }

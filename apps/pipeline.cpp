@@ -35,6 +35,7 @@
 #include "granwave/core/atomic_file.hpp"
 #include "granwave/core/case.hpp"
 #include "granwave/core/errors.hpp"
+#include "granwave/core/format.hpp"
 #include "granwave/core/profile.hpp"
 #include "granwave/core/version.hpp"
 #include "granwave/dem/packing_io.hpp"
@@ -147,11 +148,21 @@ void say(const std::string& name, const std::string& what) {
 // A study spread over MPI ranks: each run is one rank's alone, its continuum solve too.
 bool g_one_rank_runs = false;
 
+// A number the terminal shows without an error beside it: six digits (files keep all).
+std::string short_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
 struct CaseOutcome {
   fs::path dir, e_profile;
   Case c;
   bool ok = true;
   std::optional<fit::ProfileFit> primary;  // the E profile's fit with a (c, D), where it gave one
+  std::optional<fit::BlockErrors> primary_blocks;  // its jackknife over the run's blocks
+  std::string loop = "-";                          // the continuum loop's check: ok, off, skipped
+  nlohmann::ordered_json stages = nlohmann::ordered_json::object();  // per stage, in order: ran (or kept), wall time
 };
 
 CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& dir, const RunOptions& opt,
@@ -176,11 +187,17 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   run["version"] = version_string();
   run["threads"] = threads;
   auto save_run = [&] { write_file_atomic(dir / "run.json", run.dump(2) + "\n"); };
+  // What the run did with each stage (run.json "stages", and the summary granwave run ends with).
+  auto stage = [&](const char* which, bool ran, double seconds) {
+    run["stages"][which] = {{"ran", ran}, {"wall_seconds", seconds}};
+    out.stages[which] = run["stages"][which];
+  };
   // The run's end: run.json with its outcome, then DIR/stage.json, which says the whole run is
   // finished for this case (what another process gathering a study looks for).
   const auto t_run = clock_type::now();
   auto finish_run = [&](const CaseOutcome& o) {
     run["ok"] = o.ok;
+    run["loop"] = o.loop;
     save_run();
     mark_done(dir, "run", case_digest(c), seconds_since(t_run));
   };
@@ -199,11 +216,13 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   };
   if (!opt.packing.empty()) {
     packing = dem::read_any_packing(opt.packing);
+    stage("packing", false, seconds_since(t0));
     run["packing"] = {{"file", fs::absolute(opt.packing).string()}, {"source", "given"}};
     record_packing(packing.pressure > 0);  // a granwave packing's; a LAMMPS data file carries neither
     save_run();
   } else if (stage_done(dem_dir, hash) || (opt.resume && fs::exists(dem_dir / "checkpoint.bin"))) {
     packing = dem::read_packing(dem_dir / "packing.gwp");  // the run's own start
+    stage("packing", false, seconds_since(t0));
   } else {
     const auto cache = opt.packing_cache.empty() ? default_cache() : opt.packing_cache;
     const auto key = dem::packing_key(c);
@@ -219,6 +238,7 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
     if (fs::exists(file)) {
       packing = dem::read_packing(file);
       say(name, "packing " + file.string() + " (cached)");
+      stage("packing", false, seconds_since(t0));
       run["packing"] = {{"file", file.string()}, {"key", key}, {"source", "cache"}};
     } else {
       dem::PrepareOptions popt;
@@ -235,7 +255,8 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
       run["packing"] = {{"file", file.string()}, {"key", key}, {"source", "prepared"},
                         {"wall_seconds", seconds_since(t0)}};  // (the continued part's, if resumed)
       if (popt.resume) run["packing"]["continued_from"] = popt.checkpoint.string();
-      say(name, "prepared: " + dem::describe_preparation(packing) + ", pressure " + format_number(packing.pressure) + " m g/d");
+      stage("packing", true, seconds_since(t0));
+      say(name, "prepared: " + dem::describe_preparation(packing) + ", pressure " + short_number(packing.pressure) + " m g/d");
     }
     record_packing(true);
     if (packing.compression_steps > 0) {  // granwave prepared it, now or for the cache
@@ -262,8 +283,11 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
     const auto r = dem::run_dem(c, packing, dem_dir, dopt, [&](double f) { return bar(f); });
     run["dem"] = {{"wall_seconds", r.wall_seconds}, {"particle_steps_per_second", r.particle_steps_per_second},
                   {"steps", r.steps}, {"particles", r.particles}};
+    stage("dem", true, seconds_since(t0));
     save_run();
     mark_done(dem_dir, "dem", hash, seconds_since(t0));
+  } else {
+    stage("dem", false, 0);
   }
 
   // 3. Analysis of the DEM fields.
@@ -272,7 +296,10 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
     t0 = clock_type::now();
     say(name, "analysing " + (dem_dir / "fields.nc").string());
     fit::analyse_fields(dem_dir / "fields.nc", an_dir, 0, -1, [] { return !g_stop_requested; });
+    stage("analysis", true, seconds_since(t0));
     mark_done(an_dir, "analysis", hash, seconds_since(t0));
+  } else {
+    stage("analysis", false, 0);
   }
   out.e_profile = an_dir / "profile_E.csv";
   // A response mostly away from the drive frequency (analysis.json's "response"; docs/fit.md,
@@ -288,7 +315,9 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   // run, fit.json written when the stage is not done).
   const auto fit_dir = dir / "fit";
   const auto ref = reference(c);
+  t0 = clock_type::now();
   const FieldFits fits = fit_fields(c, an_dir);
+  stage("fit", true, seconds_since(t0));  // always made again (a fraction of a second)
   if (!stage_done(fit_dir, fit_hash)) {
     t0 = clock_type::now();
     fs::create_directories(fit_dir);
@@ -301,10 +330,11 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   // "Block errors").
   if (const auto w = drift_warning(primary); !w.empty())
     say(name, "warning: " + w + "; granwave analyse --discard-periods N analyses it after a transient");
-  if (has_c_and_D(primary.fit)) out.primary = primary.fit;
+  if (has_c_and_D(primary.fit)) out.primary = primary.fit, out.primary_blocks = primary.blocks;
   if (!has_c_and_D(primary.fit)) {
     say(name, "the primary fit gave no (c, D): the continuum stage is skipped");
     out.ok = false;
+    out.loop = "skipped";
     run["continuum"] = {{"skipped", "the E profile's " + std::string(to_string(c.fit.model)) + " fit gave no c, D"}};
     finish_run(out);
     return out;
@@ -319,7 +349,7 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   const std::string chash = case_digest(cc);
   if (!stage_done(co_dir, chash)) {
     t0 = clock_type::now();
-    say(name, "continuum solve with c = " + format_number(cc.continuum.c) + ", D = " + format_number(cc.continuum.D) +
+    say(name, "continuum solve with c = " + short_number(cc.continuum.c) + ", D = " + short_number(cc.continuum.D) +
                   ", height " + format_number(cc.continuum.height) + " L (" + std::string(to_string(cc.continuum.method)) +
                   " domain, top " + std::string(to_string(cc.continuum.top_boundary)) + ")");
     ProgressLine bar("continuum", "periods", static_cast<double>(cc.continuum.periods));
@@ -328,8 +358,11 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
     fit::analyse_fields(r.fields_file, co_dir / "analysis", 0, -1, [] { return !g_stop_requested; });
     run["continuum"] = {{"wall_seconds", r.solution.wall_seconds}, {"relative_l2_error_vs_exact", r.error_vs_exact},
                         {"c", cc.continuum.c}, {"D", cc.continuum.D}, {"height", cc.continuum.height}};
+    stage("continuum", true, seconds_since(t0));
     save_run();
     mark_done(co_dir, "continuum", chash, seconds_since(t0));
+  } else {
+    stage("continuum", false, 0);
   }
   // The loop: the two-wave model is exact for a strip mode with any top boundary.
   {
@@ -341,12 +374,59 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
               {"relative_difference_c", rc}, {"relative_difference_D", rD}, {"tolerance", 5e-3},
               {"ok", ok}, {"fit", fit_json(f, d, ref)}};
     write_file_atomic(dir / "loop.json", loop.dump(2) + "\n");
-    say(name, "continuum loop: c " + format_number(f.c) + " (" + format_number(rc) + " off), D " +
-                  format_number(f.D) + " (" + format_number(rD) + " off) " + (ok ? "ok" : "NOT within 0.5 %"));
+    char off[64];
+    std::snprintf(off, sizeof off, "%.1e and %.1e off", rc, rD);
+    say(name, "continuum loop: fitted back c = " + short_number(f.c) + ", D = " + short_number(f.D) + " (" + off +
+                  ") " + (ok ? "ok" : "NOT within 0.5 %"));
     if (!ok) out.ok = false;
+    out.loop = ok ? "ok" : "off";
   }
   finish_run(out);
   return out;
+}
+
+// The table granwave run ends with: each run's primary E fit, with its fit error (scaled by
+// the misfit where that exceeds the block errors) and its jackknife over the run's blocks,
+// chi2/dof, the continuum loop's check, and what each stage did.
+void print_summary(const std::vector<CaseOutcome>& outcomes) {
+  std::fprintf(stderr, "granwave run: summary (E profile, the case's fit.model; c [L omega_p], D [L^2 omega_p]; "
+                       "errors: fit (scaled) [jackknife over the run's blocks])\n");
+  std::fprintf(stderr, "  %-16s %-34s %-34s %9s %-7s %s\n", "run", "c", "D", "chi2/dof", "loop", "stages");
+  for (const auto& o : outcomes) {
+    std::string c = "-", D = "-", chi = "-";
+    if (o.primary) {
+      const auto& f = *o.primary;
+      auto jk = [&](double e) {
+        char b[32];
+        std::snprintf(b, sizeof b, " [%.2g]", e);
+        return std::isfinite(e) && e > 0 ? std::string(b) : std::string();
+      };
+      c = with_error(f.c, f.c_err_scaled) + (o.primary_blocks ? jk(o.primary_blocks->c_err) : "");
+      D = with_error(f.D, f.D_err_scaled) + (o.primary_blocks ? jk(o.primary_blocks->D_err) : "");
+      char b[32];
+      std::snprintf(b, sizeof b, "%.3g", f.summary.reduced_chi2);
+      chi = b;
+    }
+    std::string st;
+    for (const auto& [name, v] : o.stages.items()) {
+      char b[64];
+      if (v.value("ran", false))
+        std::snprintf(b, sizeof b, "%s %.1f s", name.c_str(), v.value("wall_seconds", 0.0));
+      else
+        std::snprintf(b, sizeof b, "%s kept", name.c_str());
+      st += (st.empty() ? "" : ", ") + std::string(b);
+    }
+    if (st.empty()) st = o.ok ? "(another process's)" : "failed";
+    // Padded by characters, not bytes: "±" is two bytes of UTF-8.
+    auto pad = [](std::string t, std::size_t w) {
+      std::size_t chars = 0;
+      for (const unsigned char ch : t) chars += (ch & 0xC0) != 0x80;
+      if (chars < w) t.append(w - chars, ' ');
+      return t;
+    };
+    std::fprintf(stderr, "  %-16s %s %s %9s %-7s %s\n", o.dir.filename().c_str(), pad(c, 34).c_str(),
+                 pad(D, 34).c_str(), chi.c_str(), o.loop.c_str(), st.c_str());
+  }
 }
 
 int report_script_status(const fs::path& dir) {
@@ -401,7 +481,14 @@ CaseOutcome outcome_from_files(const fs::path& dir, const Case& c) {
   if (fs::exists(o.e_profile)) {
     const auto fits = fit_fields(c, dir / "analysis");
     const auto& f = fits.e.of(c.fit.model).fit;
-    if (has_c_and_D(f)) o.primary = f;
+    if (has_c_and_D(f)) o.primary = f, o.primary_blocks = fits.e.of(c.fit.model).blocks;
+  }
+  if (fs::exists(dir / "run.json")) {  // what the process that made it did
+    const json r = read_json(dir / "run.json");
+    if (r.contains("stages"))
+      for (const char* st : {"packing", "dem", "analysis", "fit", "continuum"})
+        if (r["stages"].contains(st)) o.stages[st] = r["stages"][st];
+    o.loop = r.value("loop", std::string("-"));
   }
   return o;
 }
@@ -744,6 +831,7 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     }
     if (opt.report) make_report(out);
   }
+  if (!opt.dry_run) print_summary(outcomes);
   return ok ? 0 : 1;
 }
 

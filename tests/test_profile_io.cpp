@@ -3,6 +3,7 @@
 // hands freed heap pages back.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +12,7 @@
 #include <vector>
 
 #include "granwave/core/errors.hpp"
+#include "granwave/core/format.hpp"
 #include "granwave/core/fields.hpp"
 #include "granwave/core/memory.hpp"
 #include "granwave/core/profile.hpp"
@@ -285,4 +287,17 @@ TEST(Memory, ReleaseFreeMemoryHandsFreedHeapPagesBack) {
 #else
   GTEST_SKIP() << "not glibc: release_free_memory is a no-op";
 #endif
+}
+
+TEST(Format, AValueWithItsErrorRoundedToTheErrorsTwoDigits) {
+  EXPECT_EQ(with_error(0.5400645231078186, 0.00106), "0.5401 ± 0.0011");
+  EXPECT_EQ(with_error(0.78001, 0.0074), "0.7800 ± 0.0074");  // the trailing zero is a digit
+  EXPECT_EQ(with_error(1.0689882, 0.0788), "1.069 ± 0.079");
+  EXPECT_EQ(with_error(0.0996, 0.0996), "0.10 ± 0.10");        // rounds up to the next digit
+  EXPECT_EQ(with_error(-1.868, 0.25), "-1.87 ± 0.25");
+  EXPECT_EQ(with_error(12345.6, 123), "12350 ± 120");
+  EXPECT_EQ(with_error(5.4012e-5, 1.1e-7), "(5.401 ± 0.011)e-05");
+  EXPECT_EQ(with_error(3.2e7, 4.1e5), "(3.200 ± 0.041)e+07");
+  EXPECT_EQ(with_error(0.041, 0.0), "0.041");  // no error: six digits
+  EXPECT_EQ(with_error(0.041, std::nan("")), "0.041");
 }

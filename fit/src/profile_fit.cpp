@@ -20,6 +20,7 @@
 
 #include "granwave/continuum/dispersion.hpp"
 #include "granwave/core/errors.hpp"
+#include "granwave/core/format.hpp"
 
 namespace granwave::fit {
 
@@ -35,13 +36,15 @@ std::string_view to_string(FitStatus s) {
 namespace {
 // "c = 1.234 +- 0.005" with three significant digits of the error (the value to match), and
 // "(+- 0.01 misfit-scaled)" where the Birge ratio scaled it.
+// "c = 0.5401 ± 0.0011 (± 0.0054 scaled by sqrt(chi2/dof))": core/format.hpp's rule.
 std::string value_error(const char* name, double v, double err, double scaled, double misfit) {
-  char buf[160];
-  if (misfit > 1)
-    std::snprintf(buf, sizeof buf, "%s = %.6g +- %.3g (+- %.3g scaled by sqrt(chi2/dof))", name, v, err, scaled);
-  else
-    std::snprintf(buf, sizeof buf, "%s = %.6g +- %.3g", name, v, err);
-  return buf;
+  std::string s = std::string(name) + " = " + with_error(v, err);
+  if (misfit > 1) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, " (± %.2g scaled by sqrt(chi2/dof))", scaled);
+    s += buf;
+  }
+  return s;
 }
 std::string residual_text(const FitSummary& s) {
   char buf[96];
