@@ -136,6 +136,36 @@ PhaseSweep collide_over_phases(DampingMode mode, double speed, bool wall, double
   }
   return s;
 }
+
+// The rules every two-disk collision keeps at a step dt, at three speeds: every collision,
+// whatever its phase within a step, restitutes alike (spread < 2e-4) and within 1e-3 of e_n;
+// the 2D engine reproduces the 1D reference integration (discrete_collision_outcome); and the
+// contact lasts its exact (continuous) time to 1 %, or, where `excess` is given, that much
+// longer to 0.2 %.
+void expect_collision_rules(DampingMode mode, bool wall, double dt, double excess = std::nan("")) {
+  const double e_target = wall ? 0.1 : 0.9;
+  const double mbar = wall ? 1.0 : 0.5, w0 = std::sqrt(4000 / mbar);
+  const auto prm = params(mode, dt);
+  const double zeta = (wall ? prm.wall : prm.disk).zeta;
+  const double t_exact = collision_outcome(zeta, mode).duration / w0;
+  const auto discrete = discrete_collision_outcome(zeta, mode, w0 * prm.dt);
+  for (double speed : {0.05, 0.5, 2.0}) {
+    const auto sweep = collide_over_phases(mode, speed, wall, prm.dt);
+    const auto& c = sweep.mean;
+    const std::string at = std::string(wall ? "wall" : "pair") + ", dt " + std::to_string(dt) + ", speed " +
+                           std::to_string(speed);
+    EXPECT_LT(sweep.e_max - sweep.e_min, 2e-4) << at;
+    EXPECT_NEAR(c.restitution, discrete.restitution, 1e-4) << at;
+    EXPECT_NEAR(c.duration, discrete.duration / w0, 0.01 * t_exact) << at;
+    EXPECT_NEAR(sweep.e_min, e_target, 1e-3) << at;
+    EXPECT_NEAR(sweep.e_max, e_target, 1e-3) << at;
+    if (std::isnan(excess)) {
+      EXPECT_NEAR(c.duration, t_exact, 0.01 * t_exact) << at;
+    } else {
+      EXPECT_NEAR(c.duration / t_exact - 1.0, excess, 0.002) << at;
+    }
+  }
+}
 }  // namespace
 
 TEST(DemContact, DampingCoefficientsOfTheLetter) {
@@ -164,24 +194,7 @@ TEST_P(DemCollision, RestitutionAndContactTimeAtTheDefaultStep) {
   // step's end: with the half-step velocity (LAMMPS' velocity Verlet) it lasted ~4 % less and
   // the textbook one restituted 0.0953 (LAMMPS with the shared deck: 0.096).
   const auto [mode, wall] = GetParam();
-  const double e_target = wall ? 0.1 : 0.9;
-  const double mbar = wall ? 1.0 : 0.5, w0 = std::sqrt(4000 / mbar);
-  const auto prm = params(mode);
-  const double zeta = (wall ? prm.wall : prm.disk).zeta;
-  const double t_exact = collision_outcome(zeta, mode).duration / w0;
-  const auto discrete = discrete_collision_outcome(zeta, mode, w0 * prm.dt);
-  for (double speed : {0.05, 0.5, 2.0}) {
-    const auto sweep = collide_over_phases(mode, speed, wall, prm.dt);
-    const auto& c = sweep.mean;
-    // every single collision, whatever its phase within a step, restitutes alike
-    EXPECT_LT(sweep.e_max - sweep.e_min, 2e-4) << "speed " << speed;
-    // the 2D engine reproduces the 1D reference integration (discrete_collision_outcome)
-    EXPECT_NEAR(c.restitution, discrete.restitution, 1e-4) << "speed " << speed;
-    EXPECT_NEAR(c.duration, discrete.duration / w0, 0.01 * t_exact) << "speed " << speed;
-    EXPECT_NEAR(sweep.e_min, e_target, 1e-3) << "speed " << speed;
-    EXPECT_NEAR(sweep.e_max, e_target, 1e-3) << "speed " << speed;
-    EXPECT_NEAR(c.duration, t_exact, 0.01 * t_exact) << "speed " << speed;
-  }
+  expect_collision_rules(mode, wall, kDefaultDt);
 }
 
 // The candidate driven-run steps of the time-step study (bench/results/timestep-fig3-20261224/),
@@ -192,33 +205,10 @@ TEST_P(DemCollision, RestitutionAndContactTimeAtTheDefaultStep) {
 // t_col/20 (as the 1D reference does: the integrator's, not the engine's); the textbook law
 // misses 1e-3 at t_col/25 for the wall contact and at t_col/20 for the pair (docs/dem.md).
 TEST(DemCollision, TheClippedLawAtTheLargerCandidateSteps) {
-  const auto mode = DampingMode::clipped;
-  for (const bool wall : {false, true}) {
-    const double e_target = wall ? 0.1 : 0.9;
-    const double mbar = wall ? 1.0 : 0.5, w0 = std::sqrt(4000 / mbar);
-    for (const double n : {25.0, 20.0}) {
-      const auto prm = params(mode, kDefaultDt * 50.0 / n);
-      const double zeta = (wall ? prm.wall : prm.disk).zeta;
-      const double t_exact = collision_outcome(zeta, mode).duration / w0;
-      const auto discrete = discrete_collision_outcome(zeta, mode, w0 * prm.dt);
-      for (double speed : {0.05, 0.5, 2.0}) {
-        const auto sweep = collide_over_phases(mode, speed, wall, prm.dt);
-        const auto& c = sweep.mean;
-        const std::string at = std::string(wall ? "wall" : "pair") + " t_col/" + std::to_string(int(n)) +
-                               ", speed " + std::to_string(speed);
-        EXPECT_LT(sweep.e_max - sweep.e_min, 2e-4) << at;
-        EXPECT_NEAR(c.restitution, discrete.restitution, 1e-4) << at;
-        EXPECT_NEAR(c.duration, discrete.duration / w0, 0.01 * t_exact) << at;
-        EXPECT_NEAR(sweep.e_min, e_target, 1e-3) << at;
-        EXPECT_NEAR(sweep.e_max, e_target, 1e-3) << at;
-        if (!wall) {
-          EXPECT_NEAR(c.duration, t_exact, 0.01 * t_exact) << at;
-        } else {  // the measured excess, both of the engine and of the 1D reference
-          EXPECT_NEAR(c.duration / t_exact - 1.0, n == 25.0 ? 0.018 : 0.027, 0.002) << at;
-        }
-      }
-    }
-  }
+  for (const bool wall : {false, true})
+    for (const double n : {25.0, 20.0})
+      expect_collision_rules(DampingMode::clipped, wall, kDefaultDt * 50.0 / n,
+                             wall ? (n == 25.0 ? 0.018 : 0.027) : std::nan(""));
 }
 
 INSTANTIATE_TEST_SUITE_P(Modes, DemCollision,
