@@ -538,8 +538,9 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--packing-cache", run_cache, "packing cache (default $GRANWAVE_CACHE or ~/.cache/granwave/packings)");
   run_cmd->add_option("--packing", run_packing, "use this packing (.gwp or LAMMPS data) instead of the cache");
   run_cmd->add_flag("--no-report", no_report, "skip the report (make it later with granwave report)");
-  run_cmd->add_option("--jobs", run_opt.jobs, "a study's runs at once, each its own process, the threads divided between them")
-      ->capture_default_str()->check(CLI::Range(1, 256));
+  run_cmd->add_option("--jobs", run_opt.jobs, "a study's runs at once, each its own process, the threads divided between them "
+                                              "(default: as many as threads, one thread each, as memory allows)")
+      ->check(CLI::Range(1, 256));
   std::string shard;
   run_cmd->add_option("--shard", shard, "I/N: only the study's runs with index % N == I (a job array's task); "
                                         "the last shard to finish makes study.json");

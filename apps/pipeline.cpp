@@ -639,8 +639,24 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     }
     if (!problems.empty()) throw InputError(problems);
   }
+  // --jobs 0 (the default): a study runs as many runs at once as there are threads, one thread
+  // each, as memory allows (bench/results/jobs-default-20261225/: two one-thread runs beat one
+  // two-thread run by 8-17 % here); one case, a shard or an MPI rank runs one at a time.
+  int jobs = opt.jobs;
+  if (jobs == 0) {
+    jobs = 1;
+    const bool many = files.size() > 1 && opt.shard_count == 0 && !opt.gather && !opt.dry_run;
+    if (many && continuum::PetscSession::size() <= 1) {
+      const int threads_all = opt.threads > 0 ? opt.threads : std::max(1, omp_get_num_procs());
+      jobs = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(threads_all), files.size()));
+      const double limit = memory_limit();
+      double need = 0;
+      for (const auto& c : cases) need = std::max(need, memory_need(c, Stages::all).bytes);
+      while (jobs > 1 && limit > 0 && need * jobs > limit) --jobs;
+    }
+  }
   for (std::size_t i = 0; i < files.size(); ++i)
-    check_memory(cases[i], Stages::all, cases[i].source, static_cast<int>(std::min<std::size_t>(opt.jobs, files.size())));
+    check_memory(cases[i], Stages::all, cases[i].source, static_cast<int>(std::min<std::size_t>(jobs, files.size())));
   if (labels.empty())
     for (const auto& f : files) labels.push_back(f.string());
   if (opt.dry_run) {
@@ -655,13 +671,14 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
   // Under mpiexec (or srun) with R ranks, a study is spread over them: rank r takes the runs a
   // --shard r/R would, each run on its one rank; the last rank to finish makes study.json.
   RunOptions ropt = opt;
+  ropt.jobs = jobs;
   const int ranks = opt.gather ? 1 : continuum::PetscSession::size();  // (granwave report starts no MPI)
   if (ranks > 1 && !opt.gather) {
     if (!study)
       throw InputError({{"command line", "mpiexec -n " + std::to_string(ranks), "",
                          "granwave run spreads a study's runs over MPI ranks; one case runs on one rank (run it without "
                          "mpiexec, or give several cases, a folder or a study file)"}});
-    if (opt.shard_count > 0 || opt.jobs > 1)
+    if (opt.shard_count > 0 || ropt.jobs > 1)
       throw InputError({{"command line", "--shard/--jobs", "", "under mpiexec the ranks are the shards: give neither"}});
     ropt.shard_index = continuum::PetscSession::rank();
     ropt.shard_count = ranks;
@@ -671,7 +688,7 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
   }
   const bool sharded = ropt.shard_count > 0;
   if (sharded && !study) throw InputError({{"command line", "--shard", "", "takes a study: several cases, a folder or a study file"}});
-  if (sharded && opt.jobs > 1) throw InputError({{"command line", "--shard/--jobs", "", "give one or the other"}});
+  if (sharded && ropt.jobs > 1) throw InputError({{"command line", "--shard/--jobs", "", "give one or the other"}});
   // One run per folder (a study's: all its cases'); shards share the study's folder and lock
   // each run's instead.
   std::optional<FileLock> lock;
@@ -738,8 +755,10 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     }
     for (std::size_t i = 0; i < files.size(); ++i) outcomes.push_back(outcome_from_files(out / files[i].stem(), cases[i]));
     for (const auto& o : outcomes) ok = ok && o.ok;
-  } else if (study && opt.jobs > 1) {
-    outcomes = run_parallel(files, cases, out, opt, threads);
+  } else if (study && ropt.jobs > 1) {
+    std::fprintf(stderr, "granwave run: %d runs at once, %d thread%s each (--jobs)\n", ropt.jobs,
+                 std::max(1, threads / ropt.jobs), threads / ropt.jobs > 1 ? "s" : "");
+    outcomes = run_parallel(files, cases, out, ropt, threads);
     for (const auto& o : outcomes) ok = ok && o.ok;
   } else {
     for (std::size_t i = 0; i < files.size(); ++i) {

@@ -33,7 +33,8 @@ struct RunOptions {
   std::filesystem::path packing;        // use this packing file instead of the cache
   bool report = true;
   bool dry_run = false;                 // print the runs and their cost, run nothing
-  int jobs = 1;                         // a study's runs at once, each its own granwave process
+  int jobs = 0;                         // a study's runs at once, each its own granwave process;
+                                        // 0: as many as threads, one thread each, as memory allows
   int shard_index = 0, shard_count = 0; // --shard I/N: only the runs with index % N == I (0: all)
   bool gather = false;                  // run nothing: study.json from the finished runs, naming the rest
 };

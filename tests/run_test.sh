@@ -83,7 +83,7 @@ check "its message names the directory" grep -q "is not a granwave run" "$tmp/re
 mkdir -p "$tmp/study"
 cp "$case_file" "$tmp/study/a_30hz.toml"
 sed 's/^\[drive\]/[drive]\nfrequency_hz = 40/' "$case_file" > "$tmp/study/b_40hz.toml"
-"$gw" run "$tmp/study" --out "$tmp/study_out" --packing-cache "$cache" > /dev/null 2> "$tmp/study.err"
+"$gw" run "$tmp/study" --out "$tmp/study_out" --packing-cache "$cache" --jobs 1 > /dev/null 2> "$tmp/study.err"
 rc=$?
 check "study run exits 0" test $rc -eq 0
 [ $rc -eq 0 ] || tail -20 "$tmp/study.err"
@@ -140,7 +140,7 @@ check "the same packing, bit for bit" cmp -s "$tmp/w1/dem/packing.gwp" "$tmp/w2/
 # point's ensemble over its seeds in study.json, with the error over packings.
 cp "$case_file" "$tmp/tiny.toml"
 printf '[study]\nbase = "tiny.toml"\nseeds = 2\n[sweep]\n"drive.amplitude_d" = [0.3, 0.6]\n' > "$tmp/amp.toml"
-"$gw" run "$tmp/amp.toml" --out "$tmp/amp" --packing-cache "$tmp/ampcache" --no-report > /dev/null 2> "$tmp/amp.err"
+"$gw" run "$tmp/amp.toml" --out "$tmp/amp" --packing-cache "$tmp/ampcache" --jobs 1 --no-report > /dev/null 2> "$tmp/amp.err"
 check "a study file runs (exit 0)" test $? -eq 0
 check "its two packings prepared once each" test "$(grep -c 'preparing a packing' "$tmp/amp.err")" -eq 2
 check "study.json: two points of two replicas, each with its ensemble over the seeds" "$py" -c "
@@ -182,7 +182,7 @@ sys.exit(0 if ok else 1)"
 # A study goes on past a run that fails: a packing given 0.5 tau to relax does not; the other
 # point (the amplitude study's seed-3 packing, cached) runs, study.json names both, exit 1.
 printf '[study]\nbase = "tiny.toml"\n[sweep]\n"preparation.max_relax_time" = [2000, 0.5]\n' > "$tmp/fails.toml"
-"$gw" run "$tmp/fails.toml" --out "$tmp/fails" --packing-cache "$tmp/ampcache" --no-report > /dev/null 2> "$tmp/fails.err"
+"$gw" run "$tmp/fails.toml" --out "$tmp/fails" --packing-cache "$tmp/ampcache" --jobs 1 --no-report > /dev/null 2> "$tmp/fails.err"
 check "a study with a failing run exits 1" test $? -eq 1
 check "naming the run and why, and going on" grep -q "p01_s3\]: failed: .*relaxation did not reach.*the study goes on without it" "$tmp/fails.err"
 check "study.json holds both, the failed one unfitted" "$py" -c "
@@ -191,6 +191,16 @@ st=json.load(open('$tmp/fails/study.json')); pts=st['points']
 ok=[c['ok'] for c in st['cases']]==[True,False] and 'q_joint' in st['cases'][0] and 'q_joint' not in st['cases'][1]
 ok=ok and pts[0]['ensemble']['fitted_replicas']==1 and pts[1]['ensemble']['fitted_replicas']==0 and pts[1]['ensemble']['c'] is None
 sys.exit(0 if ok else 1)"
+
+# Without --jobs a study runs as many runs at once as there are threads, one thread each.
+if [ "$(nproc)" -ge 2 ]; then
+  "$gw" run "$tmp/amp.toml" --out "$tmp/ampd" --packing-cache "$tmp/ampcache" --threads 2 --no-report > /dev/null 2> "$tmp/ampd.err"
+  check "by default a study runs two runs at once on two threads" grep -q "2 runs at once, 1 thread each" "$tmp/ampd.err"
+  check "with the one-at-a-time numbers" "$py" -c "
+import json,sys
+a=json.load(open('$tmp/amp/study.json')); b=json.load(open('$tmp/ampd/study.json'))
+sys.exit(0 if [p['ensemble'] for p in a['points']]==[p['ensemble'] for p in b['points']] else 1)"
+fi
 
 # The same study with --jobs 4 (four granwave processes at once from an empty cache, two
 # sharing each packing): each packing prepared once, and the same numbers to the last digit.

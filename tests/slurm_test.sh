@@ -79,7 +79,7 @@ check "the array job ends with exit 0" test $? -eq 0
 [ -s "$tmp/out/study.json" ] || { cat "$tmp/sbatch.out" "$tmp"/task_*.log | tail -20; }
 "$gw" report "$tmp/out" > /dev/null 2> "$tmp/report.err"
 check "granwave report gathers it complete (exit 0)" test $? -eq 0
-"$gw" run "$tmp/amp.toml" --out "$tmp/serial" --packing-cache "$tmp/cache" --no-report > /dev/null 2>&1
+"$gw" run "$tmp/amp.toml" --out "$tmp/serial" --packing-cache "$tmp/cache" --jobs 1 --no-report > /dev/null 2>&1
 check "its points and joint fit are a serial run's to the last digit" "$py" -c "
 import json,sys
 a=json.load(open('$tmp/serial/study.json')); b=json.load(open('$tmp/out/study.json'))
