@@ -79,6 +79,23 @@ check "a drifting D is named in the report" grep -qF "fit&#x27;s D (by -2e-05 pe
 check "report of a non-run directory exits 2" test $? -eq 2
 check "its message names the directory" grep -q "is not a granwave run" "$tmp/rep.err"
 
+# The profiles as numpy and pandas read a CSV with a commented header (pandas where installed).
+check "numpy.genfromtxt(names=True, comments='#') reads the profile and its blocks" "$py" -c "
+import numpy as np, sys
+a=np.genfromtxt('$out/analysis/profile_E.csv', delimiter=',', names=True, comments='#')
+b=np.genfromtxt('$out/analysis/profile_E_blocks.csv', delimiter=',', names=True, comments='#')
+ok=a.dtype.names==('z','re','im','re_err','im_err') and len(a)>5 and np.all(np.diff(a['z'])>0) and np.all(a['re_err']>0)
+ok=ok and b.dtype.names==('block','z','re','im') and len(b)==4*len(a)
+sys.exit(0 if ok else 1)"
+check "pandas.read_csv(comment='#') reads it" "$py" -c "
+import sys
+try:
+    import pandas as pd
+except ImportError:
+    sys.exit(0)  # (not installed here)
+d=pd.read_csv('$out/analysis/profile_E.csv', comment='#')
+sys.exit(0 if list(d.columns)==['z','re','im','re_err','im_err'] and len(d)>5 else 1)"
+
 # A study: two cases that differ only in the drive share the cached packing; one joint fit.
 mkdir -p "$tmp/study"
 cp "$case_file" "$tmp/study/a_30hz.toml"

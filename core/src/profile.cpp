@@ -46,9 +46,12 @@ double Profile::number(const std::string& key, const std::string& where) const {
 }
 
 void write_profile_csv(const std::filesystem::path& file, const Profile& prof) {
+  // The column row first, the '# key = value' header after it: numpy.genfromtxt(names=True,
+  // comments='#') takes its names from the first line, and pandas (comment='#') and granwave
+  // read the header lines wherever they stand.
   std::ostringstream os;
-  for (const auto& [k, v] : prof.meta) os << "# " << k << " = " << v << "\n";
   os << "z,re,im,re_err,im_err\n";
+  for (const auto& [k, v] : prof.meta) os << "# " << k << " = " << v << "\n";
   for (std::size_t i = 0; i < prof.z.size(); ++i) {
     os << format_number(prof.z[i]) << ',' << format_number(prof.p[i].real()) << ','
        << format_number(prof.p[i].imag()) << ',';
@@ -189,9 +192,9 @@ void write_profile_blocks_csv(const std::filesystem::path& file, const ProfileBl
     per += format_number(n);
   }
   header.set("block_periods", per);
-  std::ostringstream os;
-  for (const auto& [k, v] : header.meta) os << "# " << k << " = " << v << "\n";
+  std::ostringstream os;  // (as write_profile_csv: the column row first)
   os << "block,z,re,im\n";
+  for (const auto& [k, v] : header.meta) os << "# " << k << " = " << v << "\n";
   for (std::size_t b = 0; b < blocks.blocks(); ++b)
     for (std::size_t j = 0; j < blocks.z.size(); ++j)
       os << b << ',' << format_number(blocks.z[j]) << ',' << format_number(blocks.p[b][j].real()) << ','
