@@ -438,6 +438,7 @@ int cmd_case(const std::string& case_file, bool keys_markdown, bool packing_key)
 }  // namespace
 
 int main(int argc, char** argv) {
+  for (int i = 0; i < argc; ++i) gw::app::g_command_line += (i ? " " : "") + std::string(argv[i]);
   // Everything after "--" belongs to PETSc, unchanged.
   std::vector<char*> ours{argv[0]}, petsc{argv[0]};
   bool after = false;

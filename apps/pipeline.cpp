@@ -6,11 +6,13 @@
 #include <signal.h>
 #include <spawn.h>
 #include <unistd.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 
 #include <cerrno>
 #include <cstdint>
 #include <cstring>
+#include <ctime>
 
 #include <algorithm>
 #include <map>
@@ -141,8 +143,51 @@ json fits_json(const FieldFits& fits, const Case& c, const fit::Reference& ref) 
   return j;
 }
 
+// A run's log, DIR/granwave.log, as LAMMPS users find log.lammps: the command line, version,
+// case, machine, and every message the run prints, each with its time; the stages' outcomes
+// and how the run ended. A study's run started with --jobs has its stderr there already (the
+// parent opens it): the log is then stderr itself, not a second copy.
+class RunLog {
+ public:
+  void open(const fs::path& dir, const Case& c, int threads) {
+    close();
+    const fs::path file = dir / "granwave.log";
+    struct stat a {}, b {};
+    const bool is_stderr = ::fstat(STDERR_FILENO, &a) == 0 && ::stat(file.c_str(), &b) == 0 &&
+                           a.st_dev == b.st_dev && a.st_ino == b.st_ino;
+    f_ = is_stderr ? stderr : std::fopen(file.c_str(), "w");
+    if (!f_) return;  // a log that cannot be written does not stop the run
+    char host[256] = "?";
+    ::gethostname(host, sizeof host - 1);
+    std::fprintf(f_, "granwave.log: %s\ncommand: %s\ncase: %s (as run: %s)\nmachine: %s, %d CPUs, %d threads\n",
+                 version_string().c_str(), g_command_line.c_str(), c.source.c_str(),
+                 (dir / "case.resolved.toml").c_str(), host, omp_get_num_procs(), threads);
+    line("started");
+  }
+  void line(const std::string& text) {
+    if (!f_) return;
+    const std::time_t now = std::time(nullptr);
+    char when[32];
+    std::strftime(when, sizeof when, "%Y-%m-%d %H:%M:%S", std::localtime(&now));
+    std::fprintf(f_, "[%s] %s\n", when, text.c_str());
+    std::fflush(f_);
+  }
+  // A line for the log alone (the terminal already has its own form of it).
+  [[nodiscard]] bool mirrors() const { return f_ && f_ != stderr; }
+  void close() {
+    if (f_ && f_ != stderr) std::fclose(f_);
+    f_ = nullptr;
+  }
+  ~RunLog() { close(); }
+
+ private:
+  std::FILE* f_ = nullptr;
+};
+RunLog g_log;  // the run in progress: one at a time in a process
+
 void say(const std::string& name, const std::string& what) {
   std::fprintf(stderr, "granwave run [%s]: %s\n", name.c_str(), what.c_str());
+  if (g_log.mirrors()) g_log.line(what);
 }
 
 // A study spread over MPI ranks: each run is one rank's alone, its continuum solve too.
@@ -187,10 +232,15 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   run["version"] = version_string();
   run["threads"] = threads;
   auto save_run = [&] { write_file_atomic(dir / "run.json", run.dump(2) + "\n"); };
-  // What the run did with each stage (run.json "stages", and the summary granwave run ends with).
+  g_log.open(dir, c, threads);
+  // What the run did with each stage (run.json "stages", the log, and the summary granwave
+  // run ends with).
   auto stage = [&](const char* which, bool ran, double seconds) {
     run["stages"][which] = {{"ran", ran}, {"wall_seconds", seconds}};
     out.stages[which] = run["stages"][which];
+    char b[96];
+    std::snprintf(b, sizeof b, "stage %s: %s", which, ran ? "ran" : "kept (done before, or the cached packing)");
+    g_log.line(ran ? std::string(b) + " in " + short_number(seconds) + " s" : std::string(b));
   };
   // The run's end: run.json with its outcome, then DIR/stage.json, which says the whole run is
   // finished for this case (what another process gathering a study looks for).
@@ -200,6 +250,9 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
     run["loop"] = o.loop;
     save_run();
     mark_done(dir, "run", case_digest(c), seconds_since(t_run));
+    g_log.line(std::string("finished: ") + (o.ok ? "ok" : "with a failed stage") + ", continuum loop " + o.loop +
+               ", " + short_number(seconds_since(t_run)) + " s");
+    g_log.close();
   };
 
   // 1. Packing: the cached one, or prepared and cached.
@@ -383,6 +436,19 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   }
   finish_run(out);
   return out;
+}
+
+// run_one with its log told how it ended when a stage throws (bad input found late, a
+// failure, a stop), then the error passed on as before.
+CaseOutcome run_logged(const fs::path& case_file, const Case& c, const fs::path& dir, const RunOptions& opt,
+                       int threads) {
+  try {
+    return run_one(case_file, c, dir, opt, threads);
+  } catch (const std::exception& e) {
+    g_log.line(std::string("stopped: ") + e.what());
+    g_log.close();
+    throw;
+  }
 }
 
 // The table granwave run ends with: each run's primary E fit, with its fit error (scaled by
@@ -728,7 +794,7 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
       }
       const FileLock run_lock = lock_output_folder(dir);
       try {  // as a serial study, a shard goes on past a run that fails (it stays unfinished)
-        ok = run_one(files[i], cases[i], dir, opt, threads).ok && ok;
+        ok = run_logged(files[i], cases[i], dir, opt, threads).ok && ok;
       } catch (const RunError& e) {
         if (g_stop_requested) throw;
         say(files[i].stem().string(), std::string("failed: ") + e.what() + "; the shard goes on without it");
@@ -764,12 +830,12 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     for (std::size_t i = 0; i < files.size(); ++i) {
       const fs::path dir = study ? out / files[i].stem() : out;
       if (!study) {
-        outcomes.push_back(run_one(files[i], cases[i], dir, opt, threads));
+        outcomes.push_back(run_logged(files[i], cases[i], dir, opt, threads));
       } else {
         // A study goes on past a run that fails (a packing that does not relax near jamming,
         // say): it is named, kept out of the fits, and the study exits 1. A stop still ends it.
         try {
-          outcomes.push_back(run_one(files[i], cases[i], dir, opt, threads));
+          outcomes.push_back(run_logged(files[i], cases[i], dir, opt, threads));
         } catch (const RunError& e) {
           if (g_stop_requested) throw;
           say(files[i].stem().string(), std::string("failed: ") + e.what() + "; the study goes on without it");

@@ -25,6 +25,9 @@
 
 namespace granwave::app {
 
+// The command line as given, for the logs (set by main).
+inline std::string g_command_line;
+
 struct RunOptions {
   std::filesystem::path out;            // empty: out/<case name> or out/<folder name>
   int threads = 0;                      // 0: every core

@@ -79,6 +79,11 @@ check "a drifting D is named in the report" grep -qF "fit&#x27;s D (by -2e-05 pe
 check "report of a non-run directory exits 2" test $? -eq 2
 check "its message names the directory" grep -q "is not a granwave run" "$tmp/rep.err"
 
+# The run's log: the command line, version and machine, every stage and how the run ended.
+check "granwave.log names the command, the version and the machine" bash -c "grep -q '^command: .* run .*--out $out' '$out/granwave.log' && grep -q '^granwave.log: granwave ' '$out/granwave.log' && grep -q '^machine: .* CPUs, 2 threads' '$out/granwave.log'"
+# (the log is the second run's, which kept the first's stages and made its fits again)
+check "and each stage, then the end" bash -c "for s in packing dem analysis continuum; do grep -q \"stage \$s: kept\" '$out/granwave.log' || exit 1; done; grep -q 'stage fit: ran' '$out/granwave.log' && tail -1 '$out/granwave.log' | grep -q 'finished: ok, continuum loop ok'"
+
 # The profiles as numpy and pandas read a CSV with a commented header (pandas where installed).
 check "numpy.genfromtxt(names=True, comments='#') reads the profile and its blocks" "$py" -c "
 import numpy as np, sys
@@ -225,6 +230,7 @@ fi
 check "a study with --jobs 4 exits 0" test $? -eq 0
 check "each of its two packings prepared once" test "$(cat "$tmp"/amp4/*/granwave.log | grep -c 'preparing a packing')" -eq 2
 check "and the others waited for them" test "$(cat "$tmp"/amp4/*/granwave.log | grep -c 'waiting for granwave')" -ge 1
+check "each run's log holds its messages once (its stderr is the log)" test "$(grep -c 'running the DEM' "$tmp/amp4/p00_s3/granwave.log")" -eq 1
 check "its points and joint fit are the serial run's to the last digit" "$py" -c "
 import json,sys
 a=json.load(open('$tmp/amp/study.json')); b=json.load(open('$tmp/amp4/study.json'))
