@@ -10,6 +10,15 @@ fit::ProfileData fit_points(const Profile& p, const std::string& where, double m
   return fit::select_points(p, where, p.z.front() + margin, p.z.back() - margin, model);
 }
 
+fit::Reference reference(const Case& c) {
+  fit::Reference r;
+  r.width_d = c.system.width_d;
+  r.diameter_mm = c.system.diameter_mm;
+  r.reference_frequency_hz = c.drive.reference_frequency_hz;
+  r.kn = c.contact.kn;
+  return r;
+}
+
 bool has_c_and_D(const fit::ProfileFit& f) {
   return f.summary.converged() && f.inversion_ok && std::isfinite(f.c) && std::isfinite(f.D);
 }

@@ -9,6 +9,7 @@
 
 #include "granwave/core/case.hpp"
 #include "granwave/core/profile.hpp"
+#include "granwave/fit/derived.hpp"
 #include "granwave/fit/profile_fit.hpp"
 
 namespace granwave::app {
@@ -17,6 +18,9 @@ namespace granwave::app {
 // profile's ends), in a strip of width width_d [d].
 fit::ProfileData fit_points(const Profile& p, const std::string& where, double margin_d, double width_d,
                             fit::Model model);
+
+// What the derived quantities (c/c_L, l) of a case's fits take from the case.
+fit::Reference reference(const Case& c);
 
 // Whether a fit gave a (c, D): the jackknife and the continuum stage need one.
 bool has_c_and_D(const fit::ProfileFit& f);

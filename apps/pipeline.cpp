@@ -93,14 +93,6 @@ fs::path default_cache() {
   return fs::path(".granwave-cache") / "packings";
 }
 
-fit::Reference reference(const Case& c) {
-  fit::Reference r;
-  r.width_d = c.system.width_d;
-  r.diameter_mm = c.system.diameter_mm;
-  r.reference_frequency_hz = c.drive.reference_frequency_hz;
-  r.kn = c.contact.kn;
-  return r;
-}
 
 
 // The points of a profile that enter the fits: z at least the case's wall_margin_d from each wall.
@@ -458,6 +450,13 @@ void print_summary(const std::vector<CaseOutcome>& outcomes) {
   std::fprintf(stderr, "granwave run: summary (E profile, the case's fit.model; c [L omega_p], D [L^2 omega_p]; "
                        "errors: fit (scaled) [jackknife over the run's blocks])\n");
   std::fprintf(stderr, "  %-16s %-34s %-34s %9s %-7s %s\n", "run", "c", "D", "chi2/dof", "loop", "stages");
+  // Padded by characters, not bytes: "±" is two bytes of UTF-8.
+  auto pad = [](std::string t, std::size_t w) {
+    std::size_t chars = 0;
+    for (const unsigned char ch : t) chars += (ch & 0xC0) != 0x80;
+    if (chars < w) t.append(w - chars, ' ');
+    return t;
+  };
   for (const auto& o : outcomes) {
     std::string c = "-", D = "-", chi = "-";
     if (o.primary) {
@@ -483,13 +482,6 @@ void print_summary(const std::vector<CaseOutcome>& outcomes) {
       st += (st.empty() ? "" : ", ") + std::string(b);
     }
     if (st.empty()) st = o.ok ? "(another process's)" : "failed";
-    // Padded by characters, not bytes: "±" is two bytes of UTF-8.
-    auto pad = [](std::string t, std::size_t w) {
-      std::size_t chars = 0;
-      for (const unsigned char ch : t) chars += (ch & 0xC0) != 0x80;
-      if (chars < w) t.append(w - chars, ' ');
-      return t;
-    };
     std::fprintf(stderr, "  %-16s %s %s %9s %-7s %s\n", o.dir.filename().c_str(), pad(c, 34).c_str(),
                  pad(D, 34).c_str(), chi.c_str(), o.loop.c_str(), st.c_str());
   }

@@ -1,6 +1,8 @@
 // A study file's results over its points (see study_results.hpp).
 #include "study_results.hpp"
 
+#include "fitting.hpp"
+
 #include <cmath>
 #include <cstdint>
 #include <fstream>
@@ -23,11 +25,14 @@ namespace {
 
 json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
-// A JSON file's value at a path of keys, NaN where the file or a key is missing.
-double value_at(const fs::path& file, std::initializer_list<const char*> keys) {
+// A JSON file, or null where it is missing or not JSON (a run that failed before writing it).
+json read_or_null(const fs::path& file) {
   std::ifstream in(file);
-  if (!in) return std::nan("");
-  const json j = json::parse(in, nullptr, false);
+  return in ? json::parse(in, nullptr, false) : json(nullptr);
+}
+
+// A value at a path of keys, NaN where a key is missing.
+double value_at(const json& j, std::initializer_list<const char*> keys) {
   const json* v = &j;
   for (const char* k : keys) {
     if (!v->is_object() || !v->contains(k)) return std::nan("");
@@ -76,11 +81,11 @@ json study_results_json(const Study& st, const std::vector<ReplicaResult>& runs,
       if (r.point != p) continue;
       any = r.c;
       names.push_back(r.dir.filename().string());
-      pressure.push_back(value_at(r.dir / "run.json", {"packing", "pressure"}));
-      contacts.push_back(value_at(r.dir / "run.json", {"packing", "mean_contacts"}));
-      drive.push_back(value_at(r.dir / "analysis" / "analysis.json", {"fields", "E", "response", "drive"}));
-      sub.push_back(value_at(r.dir / "analysis" / "analysis.json",
-                             {"fields", "E", "response", "largest_subharmonic", "fraction"}));
+      const json run = read_or_null(r.dir / "run.json"), analysis = read_or_null(r.dir / "analysis" / "analysis.json");
+      pressure.push_back(value_at(run, {"packing", "pressure"}));
+      contacts.push_back(value_at(run, {"packing", "mean_contacts"}));
+      drive.push_back(value_at(analysis, {"fields", "E", "response", "drive"}));
+      sub.push_back(value_at(analysis, {"fields", "E", "response", "largest_subharmonic", "fraction"}));
       if (r.data) {
         profiles.push_back(*r.data);
         profile_names.push_back(r.e_profile.string());
@@ -104,10 +109,7 @@ json study_results_json(const Study& st, const std::vector<ReplicaResult>& runs,
     put(ens, "q_im", qi);
     // l = 3 D / c_L (docs/physics.md): the spring network's speed is the case's, not the fit's.
     if (any) {
-      fit::Reference ref;
-      ref.width_d = any->system.width_d, ref.diameter_mm = any->system.diameter_mm;
-      ref.reference_frequency_hz = any->drive.reference_frequency_hz, ref.kn = any->contact.kn;
-      const double cl = fit::spring_network_speed(ref);
+      const double cl = fit::spring_network_speed(reference(*any));
       std::vector<double> l;
       for (const double d : D) l.push_back(fit::mean_free_path(d, cl));
       put(ens, "l", l);

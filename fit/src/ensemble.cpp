@@ -20,6 +20,14 @@ double t68_quantile(std::size_t dof) {
 }
 }  // namespace
 
+double jackknife_error(const std::vector<double>& t) {
+  const auto B = static_cast<double>(t.size());
+  double m = 0, v = 0;
+  for (const double x : t) m += x / B;
+  for (const double x : t) v += (x - m) * (x - m);
+  return std::sqrt(v * (B - 1.0) / B);
+}
+
 Ensemble ensemble(const std::vector<double>& values) {
   Ensemble e;
   double sum = 0;
@@ -136,15 +144,8 @@ MeanProfileFit fit_mean_profile(const std::vector<ProfileData>& given, const std
   }
   out.jackknife_fits = c.size();
   if (c.size() != n) return out;  // a leave-one-out fit failed: no error rather than a biased one
-  auto jack = [n](const std::vector<double>& v) {
-    double m = 0;
-    for (const double x : v) m += x;
-    m /= static_cast<double>(n);
-    double ss = 0;
-    for (const double x : v) ss += (x - m) * (x - m);
-    return std::sqrt(ss * static_cast<double>(n - 1) / static_cast<double>(n));
-  };
-  out.c_err = jack(c), out.D_err = jack(D), out.q_re_err = jack(qr), out.q_im_err = jack(qi);
+  out.c_err = jackknife_error(c), out.D_err = jackknife_error(D);
+  out.q_re_err = jackknife_error(qr), out.q_im_err = jackknife_error(qi);
   return out;
 }
 

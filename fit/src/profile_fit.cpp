@@ -21,6 +21,7 @@
 #include "granwave/continuum/dispersion.hpp"
 #include "granwave/core/errors.hpp"
 #include "granwave/core/format.hpp"
+#include "granwave/fit/ensemble.hpp"
 
 namespace granwave::fit {
 
@@ -542,14 +543,6 @@ Profile leave_out(const Profile& profile, const ProfileBlocks& blocks, std::size
   return pb;
 }
 
-// The jackknife standard error of the values t (NaN if any is).
-double jackknife_error(const std::vector<double>& t) {
-  const auto B = static_cast<double>(t.size());
-  double m = 0, v = 0;
-  for (const double x : t) m += x / B;
-  for (const double x : t) v += (x - m) * (x - m);
-  return std::sqrt(v * (B - 1.0) / B);
-}
 }  // namespace
 
 BlockErrors block_errors(const Profile& profile, const ProfileBlocks& blocks, const std::string& where, double z_min,

@@ -20,6 +20,11 @@ struct Ensemble {
 };
 Ensemble ensemble(const std::vector<double>& values);
 
+// The delete-one jackknife standard error of leave-one-out estimates t (NaN if any is):
+// sqrt((n - 1)/n sum (t_i - mean)^2). Block errors (over a run's blocks) and the mean
+// profile's error (over a point's replicas) both take it.
+double jackknife_error(const std::vector<double>& t);
+
 // A point's replicas' mean profile fitted as one profile. P(z) is the replicas' mean and each
 // height's weight 1/sigma its standard error over them (sd/sqrt(n) of the real and imaginary
 // parts pooled, sd with n - 1). The fit's own errors take the heights as independent; another
