@@ -71,6 +71,10 @@ json study_results_json(const Study& st, const std::vector<ReplicaResult>& runs,
   std::vector<PointSummary> summaries(st.points.size());
   std::vector<json> ensembles(st.points.size());
   std::vector<std::map<std::int64_t, double>> per_a_by_seed(st.points.size());
+  // Each point's values by seed, for the sweep's paired differences.
+  std::map<std::string, std::vector<std::map<std::int64_t, double>>> by_seed;
+  for (const char* q : {"c", "D", "pressure", "contacts_per_disk", "drive_power_fraction"})
+    by_seed[q].resize(st.points.size());
   for (std::size_t p = 0; p < st.points.size(); ++p) {
     std::vector<double> c, D, qr, qi, ce, De, qre, qie, pressure, contacts, drive, sub, per_a;
     std::vector<fit::ProfileData> profiles;
@@ -85,6 +89,10 @@ json study_results_json(const Study& st, const std::vector<ReplicaResult>& runs,
       pressure.push_back(value_at(run, {"packing", "pressure"}));
       contacts.push_back(value_at(run, {"packing", "mean_contacts"}));
       drive.push_back(value_at(analysis, {"fields", "E", "response", "drive"}));
+      const std::int64_t seed = r.c->system.seed;
+      by_seed["pressure"][p][seed] = pressure.back();
+      by_seed["contacts_per_disk"][p][seed] = contacts.back();
+      by_seed["drive_power_fraction"][p][seed] = drive.back();
       sub.push_back(value_at(analysis, {"fields", "E", "response", "largest_subharmonic", "fraction"}));
       if (r.data) {
         profiles.push_back(*r.data);
@@ -97,6 +105,8 @@ json study_results_json(const Study& st, const std::vector<ReplicaResult>& runs,
       if (!r.primary) continue;
       const auto& f = *r.primary;
       c.push_back(f.c), D.push_back(f.D), qr.push_back(f.q.real()), qi.push_back(f.q.imag());
+      by_seed["c"][p][r.c->system.seed] = f.c;
+      by_seed["D"][p][r.c->system.seed] = f.D;
       ce.push_back(f.c_err_scaled), De.push_back(f.D_err_scaled);
       qre.push_back(f.q_re_err * f.misfit_scale), qie.push_back(f.q_im_err * f.misfit_scale);
     }
@@ -191,6 +201,33 @@ json study_results_json(const Study& st, const std::vector<ReplicaResult>& runs,
         sw["response_per_amplitude_relative_err"].push_back(num(e.standard_error));
       }
     }
+    // Every point against the first, seed by seed (each seed's packing made at both points,
+    // or the same packing where the axis leaves it alone): the mean difference over the seeds
+    // both have, its standard error and their ratio t, relative for c, D and the pressure,
+    // absolute for contacts per disk and the fraction of power at omega. The statistic the
+    // accuracy-per-cost comparisons use: a change is inside the packings' scatter when |t| is
+    // small and the difference below the seeds' own standard deviation.
+    json paired{{"reference", sw["values"][0]},
+                {"relative", {"c", "D", "pressure"}},
+                {"absolute", {"contacts_per_disk", "drive_power_fraction"}}};
+    for (const auto& [q, points_by_seed] : by_seed) {
+      const bool relative = q == "c" || q == "D" || q == "pressure";
+      json jq{{"difference", json::array()}, {"err", json::array()}, {"t", json::array()}, {"pairs", json::array()}};
+      for (std::size_t p = 0; p < st.points.size(); ++p) {
+        std::vector<double> d;
+        for (const auto& [seed, v] : points_by_seed[p])
+          if (const auto it = points_by_seed[0].find(seed); it != points_by_seed[0].end() && std::isfinite(v) &&
+                                                             std::isfinite(it->second))
+            d.push_back(relative ? v / it->second - 1.0 : v - it->second);
+        const auto e = fit::ensemble(d);
+        jq["difference"].push_back(num(e.mean));
+        jq["err"].push_back(num(e.standard_error));
+        jq["t"].push_back(num(e.standard_error > 0 ? e.mean / e.standard_error : std::nan("")));
+        jq["pairs"].push_back(d.size());
+      }
+      paired[q] = jq;
+    }
+    sw["paired"] = paired;
     result["sweep"] = sw;
   }
 

@@ -441,9 +441,12 @@ def fig_sweep(st, figdir):
     if not sw:
         return None
     axis = sw["axis"]
-    x = np.array(sw["values"], dtype=float)
+    # A numeric axis is drawn to scale; a categorical one (a choice such as
+    # preparation.relaxation) at 0, 1, ... with its values as the ticks.
+    categorical = not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in sw["values"])
+    x = np.arange(len(sw["values"]), dtype=float) if categorical else np.array(sw["values"], dtype=float)
     panels = [("c", "c [L ω_p]"), ("D", "D [L² ω_p]"), ("l", "l = 3D/c_L [L]")]
-    if axis == "system.volume_fraction":
+    if axis == "system.volume_fraction" or axis.startswith("preparation."):
         panels += [("pressure", "pressure [m g/d]"), ("contacts_per_disk", "contacts per disk")]
     if axis == "drive.amplitude_d":
         panels += [("response_per_amplitude_relative", "response per unit A (rel. to smallest A)")]
@@ -458,8 +461,11 @@ def fig_sweep(st, figdir):
     for i, (key, label) in enumerate(panels):
         ax = axes[i // cols, i % cols]
         err = np.nan_to_num(arr(key + "_err")) if key + "_err" in sw else None  # no bar where unknown
-        ax.errorbar(x, arr(key), yerr=err, fmt="o-", capsize=3)
+        ax.errorbar(x, arr(key), yerr=err, fmt="o" if categorical else "o-", capsize=3)
         ax.set_xlabel(axis)
+        if categorical:
+            ax.set_xticks(x, [str(v) for v in sw["values"]])
+            ax.set_xlim(-0.5, len(x) - 0.5)
         ax.set_ylabel(label)
         if key == "response_per_amplitude_relative":
             ax.axhline(1.0, color="0.6", lw=0.8)

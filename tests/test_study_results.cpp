@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <random>
 
 #include "granwave/continuum/exact.hpp"
@@ -136,4 +137,19 @@ TEST(StudyResults, OneAxisGivesEachQuantityAgainstIt) {
   EXPECT_NEAR(sw["response_per_amplitude_relative"][2].get<double>(), 0.5, 0.05);
   // No run.json here: the packings' pressure is unknown, said as null, not as 0.
   EXPECT_TRUE(sw["pressure"][0].is_null());
+  // Each point against the first, seed by seed: D's relative difference as recomputed from
+  // the replicas' own fits; none for the unknown pressure.
+  const auto& paired = sw["paired"];
+  EXPECT_EQ(paired["reference"], 0.6);
+  std::map<std::pair<std::size_t, std::int64_t>, double> D;
+  for (const auto& r : s.runs) D[{r.point, r.c->system.seed}] = r.primary->D;
+  for (std::size_t p = 0; p < 3; ++p) {
+    std::vector<double> d;
+    for (const std::int64_t seed : {7, 8}) d.push_back(D.at({p, seed}) / D.at({0, seed}) - 1.0);
+    EXPECT_EQ(paired["D"]["pairs"][p], 2u);
+    EXPECT_NEAR(paired["D"]["difference"][p].get<double>(), 0.5 * (d[0] + d[1]), 1e-15);
+    EXPECT_NEAR(paired["D"]["err"][p].get<double>(), 0.5 * std::abs(d[0] - d[1]), 1e-15);
+    EXPECT_EQ(paired["pressure"]["pairs"][p], 0u);
+  }
+  EXPECT_EQ(paired["D"]["difference"][0].get<double>(), 0.0);
 }
