@@ -120,8 +120,10 @@ TEST(CaseReader, GridsMustResolveTheDriveMode) {
 }
 
 TEST(CaseReader, StepsPerPeriodMustFitSimpsonWindows) {
-  expect_problem("[continuum]\nsteps_per_period = 100\n", "continuum.steps_per_period", "100",
+  // The fixed ERK samples the windows at its step ends; the IMEX between them, any step.
+  expect_problem("[continuum]\nintegrator = \"fixed\"\nsteps_per_period = 100\n", "continuum.steps_per_period", "100",
                  "multiple of 2 * sampling.windows_per_period = 32");
+  EXPECT_EQ(parse_case("[continuum]\nintegrator = \"imex\"\nsteps_per_period = 100\n", "x.toml").continuum.steps_per_period, 100);
   expect_problem("[continuum]\nsamples_per_window = 5\n", "continuum.samples_per_window", "5",
                  "must be even");
 }
@@ -197,6 +199,12 @@ TEST(CaseReader, AFrequencyWithoutAFiniteDrivePeriodIsRefused) {
 
 TEST(CaseReader, AFrequencyNeedingTooManyStepsPerPeriodIsRefused) {
   expect_problem("[drive]\nfrequency_hz = 1e-300\n", "drive.frequency_hz", "1e-300", "DEM steps per drive period");
+}
+
+TEST(CaseReader, ADrivenStepIsZeroOrAtLeastTenPerCollision) {
+  expect_problem("[dem]\nsteps_per_collision = 5\n", "dem.steps_per_collision", "5",
+                 "must be 0 (the damping law's validated step) or at least 10");
+  expect_problem("[dem]\nsteps_per_collision = -1\n", "dem.steps_per_collision", "-1", "must be in [0, 1e+06]");
 }
 
 TEST(CaseReader, APreparationStepIsZeroOrAtLeastTenPerCollision) {

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <complex>
+#include <vector>
 
 #include "granwave/continuum/exact.hpp"
 #include "granwave/continuum/solver.hpp"
@@ -46,8 +48,13 @@ StripProblem damped(TopBoundary top, std::int64_t nx, std::int64_t nz) {
   return p;
 }
 
-TimeOptions damped_time() {
+// The IMEX at 48 steps per period, where its time-stepping error (1e-7 here) is far below
+// these grids' discretisation error: the tests of the space discretisation see only it. Its
+// default step's own error is tested apart (TimeDomain.TheImexConvergesInTimeAtItsOrder).
+TimeOptions damped_time(Integrator integrator = Integrator::imex) {
   TimeOptions t;
+  t.integrator = integrator;
+  if (integrator == Integrator::imex) t.steps_per_period = 48;
   t.periods = 12;
   t.discard_periods = 10;
   t.windows_per_period = 16;
@@ -88,34 +95,44 @@ TEST_P(BothTops, DefaultGridMeetsTheAccuracyTarget) {
   EXPECT_LE(relative_l2_error(s.z, s.p, p), 1e-3);
 }
 
+// Both fixed-step integrators: the IMEX (the default) and the ERK.
+constexpr Integrator kFixedStepIntegrators[] = {Integrator::imex, Integrator::fixed};
+
 TEST_P(BothTops, TimeDomainConvergesAtSecondOrder) {
-  double errors[3];
-  for (int g = 0; g < 3; ++g) {
-    const auto p = damped(GetParam(), 8 << g, 40 << g);
-    const auto s = solve_time_domain(p, damped_time(), Communicator::self);
-    errors[g] = relative_l2_error(s.z, s.p, p);
-  }
-  for (int g = 0; g < 2; ++g) {
-    const double order = observed_order(errors[g], errors[g + 1]);
-    EXPECT_GT(order, kOrderMin) << errors[g] << " -> " << errors[g + 1];
-    EXPECT_LT(order, kOrderMax) << errors[g] << " -> " << errors[g + 1];
+  for (const auto integrator : kFixedStepIntegrators) {
+    SCOPED_TRACE(std::string(to_string(integrator)));
+    double errors[3];
+    for (int g = 0; g < 3; ++g) {
+      const auto p = damped(GetParam(), 8 << g, 40 << g);
+      const auto s = solve_time_domain(p, damped_time(integrator), Communicator::self);
+      errors[g] = relative_l2_error(s.z, s.p, p);
+    }
+    for (int g = 0; g < 2; ++g) {
+      const double order = observed_order(errors[g], errors[g + 1]);
+      EXPECT_GT(order, kOrderMin) << errors[g] << " -> " << errors[g + 1];
+      EXPECT_LT(order, kOrderMax) << errors[g] << " -> " << errors[g + 1];
+    }
   }
 }
 
 TEST_P(BothTops, TimeDomainSteadyStateMatchesFrequencyDomain) {
   // Same grid, same discretisation: the two differ only by time stepping, window quadrature
   // and the remains of the transient, all far below the discretisation error.
+  // For the IMEX this also checks its implicit solve per column: a system solved inexactly
+  // would leave its one Newton iteration short, every stage (the top rows included).
   const auto p = damped(GetParam(), 16, 80);
-  const auto td = solve_time_domain(p, damped_time(), Communicator::self);
   const auto fd = solve_frequency_domain(p, Communicator::self);
-  double num = 0, den = 0;
-  for (std::size_t j = 0; j < td.p.size(); ++j) {
-    num += std::norm(td.p[j] - fd.p[j]);
-    den += std::norm(fd.p[j]);
-  }
-  const double gap = std::sqrt(num / den);
   const double discretisation = relative_l2_error(fd.z, fd.p, p);
-  EXPECT_LT(gap, 0.02 * discretisation) << "gap " << gap << ", discretisation " << discretisation;
+  for (const auto integrator : kFixedStepIntegrators) {
+    const auto td = solve_time_domain(p, damped_time(integrator), Communicator::self);
+    double num = 0, den = 0;
+    for (std::size_t j = 0; j < td.p.size(); ++j) {
+      num += std::norm(td.p[j] - fd.p[j]);
+      den += std::norm(fd.p[j]);
+    }
+    const double gap = std::sqrt(num / den);
+    EXPECT_LT(gap, 0.02 * discretisation) << to_string(integrator) << ": gap " << gap << ", discretisation " << discretisation;
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(TopBoundaries, BothTops,
@@ -145,7 +162,7 @@ TEST(TimeDomain, AdaptiveIntegratorReachesTheSameSteadyState) {
   opt.rtol = 1e-9;
   opt.atol = 1e-12;
   const auto tight = solve_time_domain(p, opt, Communicator::self);
-  const auto fixed = solve_time_domain(p, damped_time(), Communicator::self);
+  const auto fixed = solve_time_domain(p, damped_time(Integrator::fixed), Communicator::self);
   const double discretisation = relative_l2_error(fd.z, fd.p, p);
   EXPECT_LT(gap_to_fd(loose), 0.02 * discretisation);
   EXPECT_LT(gap_to_fd(tight), 0.02 * discretisation);
@@ -153,11 +170,45 @@ TEST(TimeDomain, AdaptiveIntegratorReachesTheSameSteadyState) {
   EXPECT_GT(tight.steps, loose.steps);
 }
 
+TEST(TimeDomain, TheImexConvergesInTimeAtItsOrder) {
+  // Its time-stepping error alone, on one grid: the profiles at 12 (the default) and 24 steps
+  // per period against the one at 48 (the window quadrature, the same at every step, cancels)
+  // shrink at the order of ARK5(4)8L; and at the default step its distance from the
+  // frequency-domain solution of the same semi-discrete system (its periodic limit; the
+  // transient's remains are 1e-8 here) is a tenth of this coarse grid's discretisation error
+  // (on the reference case's default grid: 5e-5 beside 8.2e-4).
+  const auto p = damped(TopBoundary::absorbing, 16, 80);
+  std::vector<std::complex<double>> prof[3];
+  for (int g = 0; g < 3; ++g) {
+    auto opt = damped_time();
+    opt.steps_per_period = 12 << g;
+    prof[g] = solve_time_domain(p, opt, Communicator::self).p;
+  }
+  auto distance = [](const auto& a, const auto& b) {
+    double num = 0, den = 0;
+    for (std::size_t j = 0; j < a.size(); ++j) {
+      num += std::norm(a[j] - b[j]);
+      den += std::norm(b[j]);
+    }
+    return std::sqrt(num / den);
+  };
+  const double d12 = distance(prof[0], prof[2]), d24 = distance(prof[1], prof[2]);
+  // (With the error C h^p, 12 vs 48 is (1 - 4^-p) and 24 vs 48 (1 - 2^-p) 2^-p of the
+  // 12-step error: their ratio is 2^p + 1.)
+  EXPECT_GT(observed_order(d12, d24), 4.0) << d12 << " -> " << d24;
+  const auto fd = solve_frequency_domain(p, Communicator::self);
+  EXPECT_LT(distance(prof[0], fd.p), 0.15 * relative_l2_error(fd.z, fd.p, p));
+}
+
 TEST(TimeDomain, TooLargeAFixedStepIsReportedNotReturned) {
   auto p = damped(TopBoundary::dirichlet, 16, 80);
-  auto opt = damped_time();
-  opt.steps_per_period = 32;  // far beyond the stability limit on this grid
+  auto opt = damped_time(Integrator::fixed);
+  opt.steps_per_period = 32;  // far beyond the ERK's stability limit on this grid
   EXPECT_THROW(solve_time_domain(p, opt, Communicator::self), RunError);
+  // ... which the IMEX, whose z part is implicit, does not have: there 32 steps are stable.
+  opt.integrator = Integrator::imex;
+  const auto s = solve_time_domain(p, opt, Communicator::self);
+  EXPECT_LT(relative_l2_error(s.z, s.p, p), 0.05);
 }
 
 TEST(TimeDomain, FramesArriveOncePerWindowWithTheDriveOnRowZero) {
@@ -182,9 +233,13 @@ TEST(TimeDomain, FramesArriveOncePerWindowWithTheDriveOnRowZero) {
 }
 
 TEST(Validation, TimeDomainDefaultGridMeetsTheAccuracyTarget) {
-  // Long (about 25 s): the reference case from rest to its periodic state on the default grid.
+  // Long (about 30 s): the reference case from rest to its periodic state on the default grid,
+  // with the default IMEX (12 steps per period) and the ERK at its stability limit (224).
   const auto p = reference(TopBoundary::dirichlet);
-  TimeOptions opt;
-  const auto s = solve_time_domain(p, opt, Communicator::self);
-  EXPECT_LE(relative_l2_error(s.z, s.p, p), 1e-3);
+  for (const auto integrator : kFixedStepIntegrators) {
+    TimeOptions opt;
+    opt.integrator = integrator;
+    const auto s = solve_time_domain(p, opt, Communicator::self);
+    EXPECT_LE(relative_l2_error(s.z, s.p, p), 1e-3) << to_string(integrator);
+  }
 }

@@ -24,7 +24,8 @@
 using namespace granwave::dem;
 
 namespace {
-constexpr double kDefaultDt = 7.028764201247983e-4;  // t_col / 50 of the textbook disk pair
+// t_col / 50 of the textbook disk pair: the preparation's step and the textbook law's default.
+constexpr double kDefaultDt = 7.028764201247983e-4;
 
 EngineParams params(DampingMode mode, double dt = kDefaultDt) {
   return engine_params(4000, 0.9, 0.1, 0.5, 0.1, 0.9, 0.5, mode, dt, 0.25, 0.5);
@@ -186,9 +187,9 @@ TEST(DemContact, DampingCoefficientsOfTheLetter) {
 
 class DemCollision : public ::testing::TestWithParam<std::tuple<DampingMode, bool>> {};
 
-TEST_P(DemCollision, RestitutionAndContactTimeAtTheDefaultStep) {
+TEST_P(DemCollision, RestitutionAndContactTimeAtFiftyStepsPerCollision) {
   // e_n to 1e-3 for every single collision (each phase of the first contact within a step)
-  // and the contact time to 1 % of the exact (continuous) values at the default step, for
+  // and the contact time to 1 % of the exact (continuous) values at t_col / 50, for
   // disk pairs and wall contacts in both modes. The heavily damped wall contact (zeta ~
   // 0.6-1.2, about 42 steps) is what needs the damping to see the velocity predicted at the
   // step's end: with the half-step velocity (LAMMPS' velocity Verlet) it lasted ~4 % less and
@@ -197,14 +198,14 @@ TEST_P(DemCollision, RestitutionAndContactTimeAtTheDefaultStep) {
   expect_collision_rules(mode, wall, kDefaultDt);
 }
 
-// The candidate driven-run steps of the time-step study (bench/results/timestep-fig3-20261224/),
-// t_col/25 and t_col/20, in the default (clipped) law, under the default step's rules: every
+// The clipped law's driven-run default, t_col/25, and the time-step study's t_col/20
+// (bench/results/timestep-fig3-20261224/), under the rules at t_col/50: every
 // collision restitutes within 1e-3 of e_n whatever its phase, the 2D engine follows the 1D
 // reference integration at that dt, and a disk pair's contact lasts its exact time to 1 %.
 // The heavily damped wall contact outlasts its exact time by 1.8 % at t_col/25 and 2.7 % at
 // t_col/20 (as the 1D reference does: the integrator's, not the engine's); the textbook law
 // misses 1e-3 at t_col/25 for the wall contact and at t_col/20 for the pair (docs/dem.md).
-TEST(DemCollision, TheClippedLawAtTheLargerCandidateSteps) {
+TEST(DemCollision, TheClippedLawAtItsDefaultStepAndAtTwenty) {
   for (const bool wall : {false, true})
     for (const double n : {25.0, 20.0})
       expect_collision_rules(DampingMode::clipped, wall, kDefaultDt * 50.0 / n,

@@ -21,18 +21,20 @@ using namespace granwave::dem;
 namespace fs = std::filesystem;
 
 namespace {
-Case small_case(double speed = 0.5) {
+Case small_case(double speed = 0.5, Relaxation relaxation = Relaxation::dynamics) {
   Case c = parse_case(
       "[system]\nparticles = 300\nwidth_d = 20\nseed = 3\n[drive]\nwavelength_d = 20\nperiods = 3\n"
       "discard_periods = 1\n[sampling]\nnx = 8\nnz = 8\n[preparation]\ninitial_volume_fraction = 0.7\n"
       "relax_ke = 1e-7\n",
       "small.toml");
   c.preparation.compression_speed_d = speed;
+  c.preparation.relaxation = relaxation;
   return c;
 }
-const Packing& small_packing() {
-  static const Packing p = prepare_packing(small_case(), 2);
-  return p;
+const Packing& small_packing(Relaxation relaxation = Relaxation::dynamics) {
+  static const Packing dynamics = prepare_packing(small_case(), 2);
+  static const Packing fire = prepare_packing(small_case(0.5, Relaxation::fire), 2);
+  return relaxation == Relaxation::fire ? fire : dynamics;
 }
 }  // namespace
 
@@ -43,6 +45,22 @@ TEST(DemPrepare, ReachesTheTargetVolumeFractionAndRelaxes) {
   EXPECT_GT(p.pressure, 0.0);
   EXPECT_GT(p.mean_contacts, 3.0);  // a jammed 2D packing with friction
   EXPECT_EQ(p.mobile_count(), 300u);
+}
+
+TEST(DemPrepare, FireReachesTheSameCriterionInFewerSteps) {
+  // FIRE's chunks end when one starts below relax_ke, and the relaxation with a free chunk that
+  // ends below it: the same criterion as free relaxation, met in fewer steps (here 4-5 times
+  // fewer), after the same compression.
+  const auto& free = small_packing();
+  const auto& fire = small_packing(Relaxation::fire);
+  EXPECT_NEAR(fire.volume_fraction, 0.9, 1e-4);
+  EXPECT_LT(fire.kinetic_per_disk, small_case().preparation.relax_ke);
+  EXPECT_EQ(fire.compression_steps, free.compression_steps);
+  EXPECT_GE(fire.relaxation_steps, 2000);  // at least one FIRE chunk and the free one
+  EXPECT_EQ(fire.relaxation_steps % 1000, 0);
+  EXPECT_LT(2 * fire.relaxation_steps, free.relaxation_steps) << fire.relaxation_steps << " " << free.relaxation_steps;
+  EXPECT_GT(fire.mean_contacts, 3.0);
+  EXPECT_NE(packing_key(small_case(0.5, Relaxation::fire)), packing_key(small_case()));
 }
 
 TEST(DemPrepare, RecordsItsCompressionAndRelaxation) {
@@ -82,13 +100,15 @@ TEST(DemPrepare, AnInterruptedPreparationContinuesToTheSamePacking) {
   // Progress is called once after each chunk of 1,000 steps, so the chunks run before the
   // stop and after it add up to the uninterrupted preparation's (a restart from the beginning
   // would give the same packing, but run them all again).
-  const auto& ref = small_packing();
-  const Case c = small_case();
-  int full = 0;
-  prepare_packing(c, 2, [&](double) { return ++full > 0; });
-  const auto ck = fs::temp_directory_path() / "granwave_test_prepare.checkpoint";
+  // Both relaxations: FIRE's state starts afresh with each chunk, so a continued one too.
+  for (const auto relaxation : {Relaxation::dynamics, Relaxation::fire})
   for (const double stop_at : {0.2, 0.75}) {  // progress fractions: compression, relaxation
-    SCOPED_TRACE(stop_at);
+    SCOPED_TRACE(std::string(to_string(relaxation)) + " " + std::to_string(stop_at));
+    const auto& ref = small_packing(relaxation);
+    const Case c = small_case(0.5, relaxation);
+    int full = 0;
+    prepare_packing(c, 2, [&](double) { return ++full > 0; });
+    const auto ck = fs::temp_directory_path() / "granwave_test_prepare.checkpoint";
     fs::remove(ck);
     PrepareOptions o;
     o.checkpoint = ck;
@@ -166,20 +186,40 @@ TEST(DemPrepare, UsesThePreparationsSkinNotTheDrivenRuns) {
 }
 
 TEST(DemPrepare, ItsOwnStepKeepsThePackingWhileTheDrivenStepChanges) {
-  // preparation.steps_per_collision fixes the preparation's step: the driven run's step then
-  // changes without changing the packing or its key; naming the driven run's own value is the
-  // same as leaving it 0.
+  // By default the preparation runs at t_col / 50 and the driven run at its damping law's step;
+  // the driven run's step then changes without changing the packing or its key, and a
+  // preparation that follows the driven step (0) shares the packing of one naming that step.
   Case c = small_case();
+  ASSERT_EQ(c.preparation.steps_per_collision, 50);
   const std::string key = packing_key(c);
-  c.preparation.steps_per_collision = c.dem.steps_per_collision;
-  EXPECT_EQ(packing_key(c), key);
-  c.dem.steps_per_collision = 25;
+  c.dem.steps_per_collision = 35;
   EXPECT_EQ(packing_key(c), key);
   EXPECT_EQ(packing_case(c).dem.steps_per_collision, 50);
-  c.preparation.steps_per_collision = 0;  // the preparation follows the driven step again
+  c.preparation.steps_per_collision = 0;  // the preparation follows the driven step: 35
   EXPECT_NE(packing_key(c), key);
-  c.preparation.steps_per_collision = 25;
-  EXPECT_EQ(packing_key(c), packing_key([&] { Case d = c; d.preparation.steps_per_collision = 0; return d; }()));
+  EXPECT_EQ(packing_case(c).dem.steps_per_collision, 35);
+  c.dem.steps_per_collision = 0;  // ... which is now the clipped law's 25
+  EXPECT_EQ(packing_case(c).dem.steps_per_collision, 25);
+  EXPECT_EQ(packing_key(c), packing_key([&] { Case d = c; d.preparation.steps_per_collision = 25; return d; }()));
+  c.dem.steps_per_collision = 50;  // the old default's packing, named either way
+  EXPECT_EQ(packing_key(c), key);
+}
+
+TEST(DemSettings, TheDrivenStepIsTheDampingLawsUnlessGiven) {
+  // The defaults the two-disk tests validate (DemCollision.TheClippedLawAtItsDefaultStepAndAtTwenty):
+  // the clipped law keeps its restitution at t_col / 25, the textbook law needs t_col / 50.
+  Case c = small_case();
+  c.dem.steps_per_collision = 0;
+  c.contact.damping = DampingMode::clipped;
+  EXPECT_EQ(driven_steps_per_collision(c), 25);
+  const auto clipped = dem_settings(c, small_packing());
+  c.contact.damping = DampingMode::textbook;
+  EXPECT_EQ(driven_steps_per_collision(c), 50);
+  const auto textbook = dem_settings(c, small_packing());
+  // Twice the steps, up to the rounding to whole sampling intervals per window.
+  EXPECT_NEAR(static_cast<double>(textbook.steps_per_period) / static_cast<double>(clipped.steps_per_period), 2.0, 0.1);
+  c.dem.steps_per_collision = 35;
+  EXPECT_EQ(driven_steps_per_collision(c), 35);
 }
 
 TEST(Validation, DemCompressionSpeedsFourApartGiveTheSamePressure) {
@@ -298,7 +338,7 @@ TEST(DemRun, TheEnergyProfileHasTheDrivesPhaseWhereItIsExact) {
     Case c = parse_case(
         "[system]\nparticles = 8\nwidth_d = 8\n[drive]\nwavelength_d = 8\nfrequency_hz = 5\namplitude_d = 0.001\n"
         "periods = 5\ndiscard_periods = 1\n[contact]\nwall_en = 0.9\nwall_mu = 0.1\n[sampling]\nnx = 8\nnz = 5\n"
-        "blocks = 2\n[dem]\ncheckpoint_periods = 0\nsnapshot_period = -1\nsample_interval = " + std::to_string(si) +
+        "blocks = 2\n[dem]\nsteps_per_collision = 50\ncheckpoint_periods = 0\nsnapshot_period = -1\nsample_interval = " + std::to_string(si) +
             "\n[fit]\nwall_margin_d = 0\n",  // (its gap of 0.87 d leaves no interior at 5 d)
         "pockets.toml");
     const auto dir = fs::temp_directory_path() / ("granwave_dem_pockets_" + std::to_string(si));
@@ -312,8 +352,9 @@ TEST(DemRun, TheEnergyProfileHasTheDrivesPhaseWhereItIsExact) {
     ASSERT_EQ(e->profile.p.size(), 5u);
     const std::complex<double> expected(0.0, -c.contact.kn * delta0 * cos_theta * std::cos(M_PI / L) * A);
     const auto P = e->profile.p[2];  // the middle row holds the disks
-    // (measured: 4e-13 rad at both intervals; the modulus 6e-6 and, with six samples a window
-    // instead of the time mean that the phase lock's sinc correction assumes, 1.7e-4 off)
+    // (measured at t_col / 50: 4e-13 rad at both intervals; the modulus 6e-6 and, with six
+    // samples a window instead of the time mean that the phase lock's sinc correction assumes,
+    // 1.7e-4 off; at t_col / 25 three samples a window put it 7e-4 off)
     EXPECT_NEAR(std::arg(P / expected), 0.0, 1e-6) << "P = " << P << ", expected " << expected;
     EXPECT_NEAR(std::abs(P) / std::abs(expected), 1.0, 5e-4) << "P = " << P << ", expected " << expected;
     for (const std::size_t j : {0, 1, 3, 4}) EXPECT_EQ(std::abs(e->profile.p[j]), 0.0) << "row " << j;  // no disks there

@@ -51,8 +51,12 @@ TEST(TwoRanks, RunsOnTwoRanks) {
 }
 
 TEST(TwoRanks, TimeDomainFixedStepMatchesOneRank) {
+  // Both fixed-step integrators; the IMEX splits the grid in x only (whole columns per rank).
+  for (auto integrator : {Integrator::imex, Integrator::fixed})
   for (auto top : {TopBoundary::dirichlet, TopBoundary::absorbing}) {
+    SCOPED_TRACE(std::string(to_string(integrator)) + " " + std::string(to_string(top)));
     TimeOptions opt;
+    opt.integrator = integrator;
     opt.periods = 4;
     opt.discard_periods = 2;
     opt.blocks = 2;

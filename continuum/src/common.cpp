@@ -49,11 +49,12 @@ double relative_l2_error(const std::vector<double>& z, const std::vector<std::co
 
 namespace detail {
 
-DM create_strip_dm(MPI_Comm comm, const StripProblem& prob, PetscInt dof, const char* mat_type) {
+DM create_strip_dm(MPI_Comm comm, const StripProblem& prob, PetscInt dof, const char* mat_type,
+                     bool whole_columns) {
   DM da = nullptr;
   GW_PETSC(DMDACreate2d(comm, DM_BOUNDARY_PERIODIC, DM_BOUNDARY_NONE, DMDA_STENCIL_STAR,
                         static_cast<PetscInt>(prob.nx), static_cast<PetscInt>(prob.nz + 1),
-                        PETSC_DECIDE, PETSC_DECIDE, dof, 1, nullptr, nullptr, &da));
+                        PETSC_DECIDE, whole_columns ? 1 : PETSC_DECIDE, dof, 1, nullptr, nullptr, &da));
   if (mat_type) GW_PETSC(DMSetMatType(da, mat_type));  // a default; -dm_mat_type overrides
   GW_PETSC(DMSetFromOptions(da));
   GW_PETSC(DMSetUp(da));

@@ -63,9 +63,10 @@ class SunContext {
 
 inline MPI_Comm mpi_comm(Communicator c) { return c == Communicator::world ? PETSC_COMM_WORLD : PETSC_COMM_SELF; }
 
-// The strip's DMDA: nx nodes periodic in x, nz + 1 nodes in z, `dof` values per node.
+// The strip's DMDA: nx nodes periodic in x, nz + 1 nodes in z, `dof` values per node;
+// whole_columns: split over the ranks in x only (the IMEX solver's columns are whole).
 DM create_strip_dm(MPI_Comm comm, const StripProblem& prob, PetscInt dof,
-                     const char* mat_type = nullptr);
+                     const char* mat_type = nullptr, bool whole_columns = false);
 
 // Gathers a global DMDA vector to rank 0 in natural (z-major, x fastest, dof innermost) order.
 class GatherToZero {

@@ -34,7 +34,15 @@ std::string_view to_string(TopBoundary b) {
 std::string_view to_string(ContinuumMethod m) {
   return m == ContinuumMethod::time ? "time" : "frequency";
 }
-std::string_view to_string(Integrator i) { return i == Integrator::fixed ? "fixed" : "adaptive"; }
+std::string_view to_string(Relaxation r) { return r == Relaxation::dynamics ? "dynamics" : "fire"; }
+std::string_view to_string(Integrator i) {
+  switch (i) {
+    case Integrator::fixed: return "fixed";
+    case Integrator::adaptive: return "adaptive";
+    case Integrator::imex: return "imex";
+  }
+  return "?";
+}
 std::string_view to_string(DampingMode d) { return d == DampingMode::clipped ? "clipped" : "textbook"; }
 std::string_view to_string(FitModel m) { return m == FitModel::plane ? "plane" : "two-wave"; }
 
@@ -207,10 +215,10 @@ const std::vector<Entry>& schema() {
     e.push_back(integer("continuum", "discard_periods", GW_REF(continuum.discard_periods), 0, 100000,
                         "time domain: transient periods not projected"));
     e.push_back(choice("continuum", "integrator", GW_REF(continuum.integrator),
-                       std::vector{Integrator::fixed, Integrator::adaptive},
-                       "fixed-step or adaptive order-4 ERK (ARKODE Zonneveld 5-3-4)"));
+                       std::vector{Integrator::fixed, Integrator::adaptive, Integrator::imex},
+                       "fixed-step or adaptive order-4 ERK (ARKODE Zonneveld 5-3-4), or fixed-step IMEX ARK5(4)8L (z implicit)"));
     e.push_back(integer("continuum", "steps_per_period", GW_REF(continuum.steps_per_period), 0, 100000000,
-                        "fixed: steps per period, a multiple of 2*windows_per_period; 0 = auto"));
+                        "imex, fixed: steps per period (fixed: a multiple of 2*windows_per_period); 0 = 12 (imex), the CFL limit's (fixed)"));
     e.push_back(real("continuum", "cfl", GW_REF(continuum.cfl), {0.0, 1.0, true, false},
                      "fixed, auto step: fraction of the ERK stability limit"));
     e.push_back(integer("continuum", "samples_per_window", GW_REF(continuum.samples_per_window),
@@ -238,8 +246,8 @@ const std::vector<Entry>& schema() {
     // [dem]
     e.push_back(real("dem", "dt", GW_REF(dem.dt), at_least(0.0),
                      "time step [tau]; 0 = t_col / steps_per_collision; either moved to fit whole sampling intervals in a window"));
-    e.push_back(real("dem", "steps_per_collision", GW_REF(dem.steps_per_collision), {10.0, 1e6, false, false},
-                     "auto dt: steps per shortest textbook contact time"));
+    e.push_back(real("dem", "steps_per_collision", GW_REF(dem.steps_per_collision), {0.0, 1e6, false, false},
+                     "auto dt: steps per shortest textbook contact time (>= 10); 0 = the damping law's: 25 clipped, 50 textbook"));
     e.push_back(real("dem", "skin_d", GW_REF(dem.skin_d), positive(),
                      "Verlet skin of the driven run [d] (preparation.skin_d: the preparation's)"));
     e.push_back(real("dem", "max_overlap_d", GW_REF(dem.max_overlap_d), {0.0, 1.0, true, false},
@@ -265,6 +273,9 @@ const std::vector<Entry>& schema() {
                      "Verlet skin during the preparation [d]"));
     e.push_back(real("preparation", "steps_per_collision", GW_REF(preparation.steps_per_collision), {0.0, 1e6, false, false},
                      "the preparation's step t_col / this (>= 10); 0 = the driven run's (dem.dt or dem.steps_per_collision)"));
+    e.push_back(choice("preparation", "relaxation", GW_REF(preparation.relaxation),
+                       std::vector{Relaxation::dynamics, Relaxation::fire},
+                       "dynamics: free, damped by the contacts; fire: FIRE's mixing and freezes until below relax_ke, then free"));
     // [fit]
     e.push_back(choice("fit", "model", GW_REF(fit.model), std::vector{FitModel::two_wave, FitModel::plane},
                        "profile model whose c, D the run's continuum stage uses (both are fitted)"));
@@ -298,6 +309,11 @@ void plan_checks(const Case& c, const std::string& src, std::vector<Problem>& pr
                             " with system.diameter_mm = " + format_real(c.system.diameter_mm) + ")"});
     return;
   }
+  if (c.dem.steps_per_collision > 0.0 && c.dem.steps_per_collision < 10.0) {
+    problems.push_back({src, "dem.steps_per_collision", format_real(c.dem.steps_per_collision),
+                        "must be 0 (the damping law's validated step) or at least 10 for a resolved contact"});
+    return;  // the plan below would only repeat it
+  }
   if (c.preparation.steps_per_collision > 0.0 && c.preparation.steps_per_collision < 10.0)
     problems.push_back({src, "preparation.steps_per_collision", format_real(c.preparation.steps_per_collision),
                         "must be 0 (the driven run's step) or at least 10, as dem.steps_per_collision"});
@@ -318,7 +334,7 @@ void plan_checks(const Case& c, const std::string& src, std::vector<Problem>& pr
   }
   const double per_window =
       given ? std::max(si, std::round(period / (c.dem.dt * W) / si) * si)
-            : std::ceil(period / (t_min / c.dem.steps_per_collision * W) / si) * si;
+            : std::ceil(period / (t_min / driven_steps_per_collision(c) * W) / si) * si;
   const double per_period = per_window * W, dt = period / per_period;
   const std::string plan = " (drive.frequency_hz = " + format_real(c.drive.frequency_hz) +
                            ", sampling.windows_per_period = " + std::to_string(c.sampling.windows_per_period) +
@@ -369,11 +385,12 @@ void cross_checks(const Case& c, const std::string& src, std::vector<Problem>& p
   if (k.discard_periods >= k.periods)
     problems.push_back({src, "continuum.discard_periods", std::to_string(k.discard_periods),
                         "must be below continuum.periods = " + std::to_string(k.periods)});
-  if (k.steps_per_period != 0 && k.steps_per_period % (2 * c.sampling.windows_per_period) != 0)
+  if (k.integrator == Integrator::fixed && k.steps_per_period != 0 &&
+      k.steps_per_period % (2 * c.sampling.windows_per_period) != 0)
     problems.push_back({src, "continuum.steps_per_period", std::to_string(k.steps_per_period),
                         "must be 0 (auto) or a multiple of 2 * sampling.windows_per_period = " +
                             std::to_string(2 * c.sampling.windows_per_period) +
-                            " (Simpson's rule over each window)"});
+                            " (Simpson's rule over each window, sampled at the fixed ERK's step ends)"});
   if (k.samples_per_window % 2 != 0)
     problems.push_back({src, "continuum.samples_per_window", std::to_string(k.samples_per_window),
                         "must be even (Simpson's rule)"});
@@ -396,6 +413,11 @@ void cross_checks(const Case& c, const std::string& src, std::vector<Problem>& p
 }
 
 }  // namespace
+
+double driven_steps_per_collision(const Case& c) {
+  if (c.dem.steps_per_collision > 0.0) return c.dem.steps_per_collision;
+  return c.contact.damping == DampingMode::clipped ? 25.0 : 50.0;
+}
 
 CaseDerived derive(const Case& c) {
   const Units u(c.system.diameter_mm, c.system.width_d, c.drive.reference_frequency_hz);
@@ -497,8 +519,10 @@ std::string to_toml(const Case& c) {
 }
 
 std::string case_digest(const Case& c) {
-  const std::string text = to_toml(c);
-  const std::string body = text.substr(std::min(text.size(), text.find('[')));  // not the version line
+  // Of the keys and their values only: neither the version line nor the keys' descriptions,
+  // so that rewording a description keeps every run's and packing's key.
+  std::string body;
+  for (const auto& e : schema()) body += e.section + "." + e.key + " = " + e.get(c) + "\n";
   std::uint64_t h = 1469598103934665603ull;
   for (const unsigned char ch : body) {
     h ^= ch;

@@ -11,6 +11,53 @@
 
 namespace granwave::dem {
 
+namespace {
+
+// FIRE (Bitzek et al., Phys. Rev. Lett. 97, 170201 (2006)) over `steps` steps of the engine's
+// own dynamics: every kFireInterval steps, with P = F . v over the mobile disks, a positive P
+// turns the velocities towards the forces, v <- (1 - a) v + a |v| F / |F|, and a non-positive
+// one freezes every mobile disk (spin included) and resets a. a starts at 0.1 and shrinks by
+// 0.99 after 5 turns in a row; the step stays the preparation's, which the contacts set (FIRE's
+// growing step is left out), so the only change to the dynamics is these velocity updates.
+// Its state (a, the run of turns) starts afresh with each call, and the chunk ends with the
+// engine's own steps (no update after the last ones), so that a chunk's outcome depends only
+// on the state at its start and a checkpoint between chunks holds all of it (a checkpoint
+// right after an update would not: restored, the half-step velocities are rebuilt from the
+// full-step ones, and (v + dv) + (dt/2) a is not always v + (dt/2) a + dv).
+constexpr std::int64_t kFireInterval = 10;
+void fire_chunk(Engine& e, std::int64_t steps) {
+  constexpr double a0 = 0.1, f_a = 0.99;
+  constexpr int n_min = 5;
+  double a = a0;
+  int turns = 0;
+  const auto sp = e.species();
+  for (std::int64_t done = 0; done < steps; done += kFireInterval) {
+    e.run(std::min(kFireInterval, steps - done));  // its last step writes forces and velocities
+    if (done + kFireInterval >= steps) break;
+    const auto vx = e.vx(), vz = e.vz(), fx = e.fx(), fz = e.fz(), w = e.w();
+    double p = 0, v2 = 0, f2 = 0;
+    for (std::size_t i = 0; i < e.size(); ++i) {
+      if (sp[i] != kMobile) continue;
+      p += fx[i] * vx[i] + fz[i] * vz[i];
+      v2 += vx[i] * vx[i] + vz[i] * vz[i];
+      f2 += fx[i] * fx[i] + fz[i] * fz[i];
+    }
+    if (p > 0 && f2 > 0) {
+      const double mix = a * std::sqrt(v2 / f2);
+      for (std::size_t i = 0; i < e.size(); ++i)
+        if (sp[i] == kMobile) e.add_velocity(i, -a * vx[i] + mix * fx[i], -a * vz[i] + mix * fz[i]);
+      if (++turns > n_min) a *= f_a;
+    } else {
+      for (std::size_t i = 0; i < e.size(); ++i)
+        if (sp[i] == kMobile) e.add_velocity(i, -vx[i], -vz[i], -w[i]);
+      a = a0;
+      turns = 0;
+    }
+  }
+}
+
+}  // namespace
+
 Case packing_case(const Case& c) {
   Case p;
   p.source = c.source;
@@ -20,14 +67,14 @@ Case packing_case(const Case& c) {
   p.system.diameter_mm = SystemOptions{}.diameter_mm;
   p.contact = c.contact;
   p.preparation = c.preparation;
-  // The preparation's step: its own where given, else the driven run's. Normalised, so that a
-  // case naming the driven run's step as the preparation's shares its packing.
+  // The preparation's step: its own where given (t_col / 50 by default), else the driven run's.
+  // Normalised to the step it gives, so that cases naming the same step share their packing.
   if (c.preparation.steps_per_collision > 0) {
     p.dem.dt = 0;
     p.dem.steps_per_collision = c.preparation.steps_per_collision;
   } else {
     p.dem.dt = c.dem.dt;
-    p.dem.steps_per_collision = c.dem.steps_per_collision;
+    p.dem.steps_per_collision = c.dem.dt > 0 ? 0.0 : driven_steps_per_collision(c);
   }
   p.preparation.steps_per_collision = 0;
   // The preparation's own skin: its compression starts from loose packings, where a wider
@@ -158,6 +205,12 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
   // Relaxation, walls fixed at the target, until the translational kinetic energy per disk is
   // below the threshold: a rattler spinning in its cage touches nothing and keeps its spin
   // forever (no rolling resistance in this model), so rotation is left out of the criterion.
+  // relaxation = dynamics: free chunks until one ends below it (none if the compression did).
+  // relaxation = fire: a chunk that starts above it is a FIRE chunk (fire_chunk), one that
+  // starts below it is free, and the relaxation ends with a free chunk that ends below it, so
+  // the packing meets the same criterion after free dynamics. The kind of a chunk is a function
+  // of the state at its start, and nothing is checkpointed after the last chunk, so a continued
+  // relaxation takes the same steps.
   // Progress: the larger of the time used and the kinetic energy's way down to the threshold on
   // a log scale (the time fraction alone stood near 5 % of max_relax_time until the end), never
   // going back when the kinetic energy rises again.
@@ -165,16 +218,24 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
   std::int64_t relaxed = e.steps() - compress_steps;
   double ke = e.translational_kinetic_energy() / static_cast<double>(N);
   const double ke_start = ke, thr = c.preparation.relax_ke;
+  const bool fire = c.preparation.relaxation == Relaxation::fire;
   double shown = 0;
-  while (ke > thr && relaxed < relax_max) {
-    e.run(chunk);
-    relaxed += chunk;
-    ke = e.translational_kinetic_energy() / static_cast<double>(N);
-    periodic();
-    const double by_time = static_cast<double>(relaxed) / static_cast<double>(relax_max);
-    const double by_ke = ke_start > thr && ke > 0 ? std::log(ke_start / ke) / std::log(ke_start / thr) : 0.0;
-    shown = std::max(shown, std::clamp(std::max(by_time, by_ke), 0.0, 0.999));
-    if (progress && !progress(0.5 + 0.5 * shown)) stop("relaxation");
+  if (fire || ke > thr) {
+    while (relaxed < relax_max) {
+      const bool fire_now = fire && ke > thr;
+      if (fire_now)
+        fire_chunk(e, chunk);
+      else
+        e.run(chunk);
+      relaxed += chunk;
+      ke = e.translational_kinetic_energy() / static_cast<double>(N);
+      if (!fire_now && ke <= thr) break;
+      periodic();
+      const double by_time = static_cast<double>(relaxed) / static_cast<double>(relax_max);
+      const double by_ke = ke_start > thr && ke > 0 ? std::log(ke_start / ke) / std::log(ke_start / thr) : 0.0;
+      shown = std::max(shown, std::clamp(std::max(by_time, by_ke), 0.0, 0.999));
+      if (progress && !progress(0.5 + 0.5 * shown)) stop("relaxation");
+    }
   }
   if (ke > c.preparation.relax_ke)
     throw RunError("relaxation did not reach preparation.relax_ke = " + std::to_string(c.preparation.relax_ke) +

@@ -50,11 +50,10 @@ DemSettings dem_settings(const Case& c, const Packing& p) {
     if (dt > t_min / 10)
       throw InputError({{c.source, "dem.dt", std::to_string(dt),
                          "must be <= t_col / 10 = " + std::to_string(t_min / 10) +
-                             " tau for a stable, resolved contact (0 picks t_col / " +
-                             std::to_string(c.dem.steps_per_collision) + ")"}});
+                             " tau for a stable, resolved contact (0 picks t_col / dem.steps_per_collision)"}});
     s.steps_per_window = std::max<std::int64_t>(si, static_cast<std::int64_t>(std::llround(s.period / (dt * static_cast<double>(W)) / static_cast<double>(si))) * si);
   } else {
-    const double target = t_min / c.dem.steps_per_collision;
+    const double target = t_min / driven_steps_per_collision(c);
     s.steps_per_window = static_cast<std::int64_t>(std::ceil(s.period / (target * static_cast<double>(W)) / static_cast<double>(si))) * si;
   }
   s.steps_per_period = s.steps_per_window * W;

@@ -10,7 +10,8 @@
 // mode e^{iqz} satisfies it exactly, so the steady state has no reflection; other
 // frequencies in the start-up transient are partly reflected (docs/continuum.md).
 //   time       method of lines, y = (E, E_t), integrated from rest by ARKODE (SUNDIALS) on
-//              PETSc vectors: fixed-step or adaptive order-4 ERK (Zonneveld 5-3-4).
+//              PETSc vectors: fixed-step IMEX ARK5(4)8L (z implicit, solved exactly per
+//              column; x explicit), or fixed-step or adaptive order-4 ERK (Zonneveld 5-3-4).
 //   frequency  the steady state as a boundary value problem, real 2x2 block form
 //              (Re P, Im P), solved with a PETSc KSP (default: direct LU; MUMPS in parallel).
 // PETSc and SUNDIALS stay behind this header.
@@ -53,8 +54,8 @@ struct StripProblem {
 struct TimeOptions {
   std::int64_t periods = 50, discard_periods = 42;
   std::int64_t windows_per_period = 16, blocks = 8;
-  Integrator integrator = Integrator::fixed;
-  std::int64_t steps_per_period = 0;  // 0 = from the CFL limit
+  Integrator integrator = Integrator::imex;
+  std::int64_t steps_per_period = 0;  // 0 = imex: 12; fixed: from the CFL limit
   double cfl = 0.9;
   std::int64_t samples_per_window = 8;
   double rtol = 1e-9, atol = 1e-12;

@@ -18,9 +18,16 @@ namespace granwave {
 
 enum class TopBoundary { dirichlet, neumann, absorbing };
 enum class ContinuumMethod { time, frequency };
-enum class Integrator { fixed, adaptive };
+// The time-domain integrator: fixed-step or adaptive explicit ERK, or fixed-step IMEX ARK (the
+// z-coupling implicit, solved exactly per column; the x-coupling explicit).
+enum class Integrator { fixed, adaptive, imex };
+// How the preparation relaxes the compressed packing: free dynamics (contact damping only),
+// or FIRE's velocity mixing and freezes while the kinetic energy is above the threshold
+// (dem/src/prepare.cpp).
+enum class Relaxation { dynamics, fire };
 
 std::string_view to_string(TopBoundary b);
+std::string_view to_string(Relaxation r);
 std::string_view to_string(ContinuumMethod m);
 std::string_view to_string(Integrator i);
 
@@ -60,8 +67,8 @@ struct ContinuumOptions {
   ContinuumMethod method = ContinuumMethod::time;
   std::int64_t periods = 50;          // time domain: periods integrated from rest, >= 1
   std::int64_t discard_periods = 42;  // time domain: transient periods not projected
-  Integrator integrator = Integrator::fixed;
-  std::int64_t steps_per_period = 0;   // fixed: ERK steps per period; 0 = from the CFL limit
+  Integrator integrator = Integrator::imex;
+  std::int64_t steps_per_period = 0;   // imex, fixed: steps per period; 0 = 12 (imex), the CFL limit's (fixed)
   double cfl = 0.9;                    // fixed, auto step: fraction of the ERK stability limit
   std::int64_t samples_per_window = 8;  // adaptive: Simpson samples per window (even)
   double rtol = 1e-9;                  // adaptive: relative tolerance
@@ -81,7 +88,9 @@ struct ContactOptions {
 
 struct DemOptions {
   double dt = 0.0;               // time step [tau]; 0 = t_col/steps_per_collision, fitted to windows
-  double steps_per_collision = 50;  // auto dt: fraction of the shortest textbook contact time
+  // Auto dt: steps per shortest textbook contact time; 0 = the damping law's validated value
+  // (driven_steps_per_collision).
+  double steps_per_collision = 0;
   double skin_d = 0.5;           // Verlet skin of the driven run [d]
   double max_overlap_d = 0.2;    // sanity guard: a larger overlap stops the run [d]
   std::int64_t sample_interval = 4;  // steps between samples inside a window (must divide it)
@@ -98,7 +107,8 @@ struct PreparationOptions {
   double skin_d = 0.25;                  // Verlet skin during the preparation [d]
   // The preparation's own step, t_col / this; 0: the driven run's (dem.dt or
   // dem.steps_per_collision). Lets the driven run's step change with the packing kept.
-  double steps_per_collision = 0;
+  double steps_per_collision = 50;
+  Relaxation relaxation = Relaxation::dynamics;
 };
 
 struct FitOptions {
@@ -129,6 +139,12 @@ struct CaseDerived {
   double tau_seconds;   // DEM time unit [s]
 };
 CaseDerived derive(const Case& c);
+
+// The driven run's steps per contact time: dem.steps_per_collision where given, else the
+// largest that keeps the damping law's two-disk and wall restitution within 1e-3 of its target
+// (tests/test_dem.cpp): 25 for the clipped law, whose gamma_n is calibrated at the step, and 50
+// for the textbook law, whose wall restitution is off by more at 25.
+double driven_steps_per_collision(const Case& c);
 
 // Parse and validate; every problem is collected and thrown as one InputError.
 Case parse_case(std::string_view toml_text, const std::string& source_name);
