@@ -385,6 +385,7 @@ int cmd_dem(const std::string& case_file, const std::string& out, const std::str
     gd::write_packing(std::filesystem::path(out) / "packing.gwp", p);
   } else {
     p = gd::read_any_packing(packing_file);
+    gd::measure_packing(p, c);  // a LAMMPS data file's pressure and contacts
   }
   print_packing(p, packing_file.empty() ? "prepared" : packing_file);
   gd::DemRunOptions opt;

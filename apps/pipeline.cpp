@@ -261,9 +261,12 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   };
   if (!opt.packing.empty()) {
     packing = dem::read_any_packing(opt.packing);
+    const bool carried = packing.pressure != 0.0 || packing.mean_contacts != 0.0;
+    dem::measure_packing(packing, c);  // a LAMMPS data file's, under the case's contact law
     stage("packing", false, seconds_since(t0));
-    run["packing"] = {{"file", fs::absolute(opt.packing).string()}, {"source", "given"}};
-    record_packing(packing.pressure > 0);  // a granwave packing's; a LAMMPS data file carries neither
+    run["packing"] = {{"file", fs::absolute(opt.packing).string()}, {"source", "given"},
+                      {"state", carried ? "as the file records it" : "measured under the case's contact law"}};
+    record_packing(true);
     save_run();
   } else if (stage_done(dem_dir, hash) || (opt.resume && fs::exists(dem_dir / "checkpoint.bin"))) {
     packing = dem::read_packing(dem_dir / "packing.gwp");  // the run's own start

@@ -130,9 +130,9 @@ import json,sys; g=json.load(open('$tmp/given/run.json'))['packing']; c=json.loa
 sys.exit(0 if g['source']=='given' and g['file'].endswith('.gwp') and g['volume_fraction']==c['volume_fraction'] and g['pressure']==c['pressure'] and g['mean_contacts']==c['mean_contacts'] else 1)"
 "$gw" run "$case_file" --out "$tmp/given_data" --packing "$(ls "$cache"/*.data)" --no-report > /dev/null 2> "$tmp/given_data.err"
 check "a run from a given LAMMPS data file exits 0" test $? -eq 0
-check "its run.json: ν, and no pressure or contacts it could not know" "$py" -c "
-import json,sys; g=json.load(open('$tmp/given_data/run.json'))['packing']
-sys.exit(0 if g['source']=='given' and g['volume_fraction']>0.85 and 'pressure' not in g and 'mean_contacts' not in g else 1)"
+check "its run.json: ν, and the pressure and contacts measured, not taken as 0" "$py" -c "
+import json,sys; g=json.load(open('$tmp/given_data/run.json'))['packing']; c=json.load(open('$out/run.json'))['packing']
+sys.exit(0 if g['source']=='given' and g['state']=='measured under the case\'s contact law' and g['volume_fraction']>0.85 and g['mean_contacts']==c['mean_contacts'] and abs(g['pressure']/c['pressure']-1)<1e-3 else 1)"
 
 # Bad input: exit 2 with the file named, nothing run.
 "$gw" run "$tmp/none.toml" --out "$tmp/x" > /dev/null 2> "$tmp/bad.err"

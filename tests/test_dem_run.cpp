@@ -260,6 +260,26 @@ TEST(DemPackingIo, OwnFormatRoundTripsExactly) {
   EXPECT_EQ(q.preparation_dt, p.preparation_dt);
 }
 
+TEST(DemPackingIo, ALammpsDataFilesStateIsMeasuredNotTakenAsZero) {
+  // A LAMMPS data file carries no pressure nor contacts: read back, they are 0 until measured
+  // under the case's law at the file's positions and velocities, and then they are the
+  // preparation's own (the contacts exactly; the pressure up to the damping of the residual
+  // velocities, which the preparation's last step saw at other velocities: 1e-3 at most).
+  const auto& p = small_packing();
+  const auto f = fs::temp_directory_path() / "granwave_test_measured.data";
+  write_lammps_data(f, p);
+  auto q = read_any_packing(f);
+  EXPECT_EQ(q.pressure, 0.0);
+  EXPECT_EQ(q.mean_contacts, 0.0);
+  measure_packing(q, small_case());
+  EXPECT_EQ(q.mean_contacts, p.mean_contacts);
+  EXPECT_NEAR(q.pressure / p.pressure, 1.0, 1e-3);
+  EXPECT_NEAR(q.kinetic_per_disk / p.kinetic_per_disk, 1.0, 1e-9);
+  const double measured = q.pressure;
+  measure_packing(q, small_case());  // a packing that carries its state keeps it
+  EXPECT_EQ(q.pressure, measured);
+}
+
 TEST(DemPackingIo, LammpsDataRoundTripAndTheSharedPacking) {
   const auto& p = small_packing();
   const auto f = fs::temp_directory_path() / "granwave_test.data";

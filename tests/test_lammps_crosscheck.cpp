@@ -1,4 +1,5 @@
-// Opt-in (label "lammps"; needs Debian's lammps): the shared 10,000-disk packing driven by the
+// Opt-in (label "lammps"; needs Debian's lammps). The exported LAMMPS data file gives LAMMPS
+// granwave's masses. And the shared 10,000-disk packing driven by the
 // shared LAMMPS deck and by granwave's engine with the same (textbook, unclipped) law, dt and
 // drive; the kinetic and the elastic energy agree within 1 % over the first 2,000 steps. LAMMPS'
 // granular pair styles report no pair energy, so its elastic energy is computed here from its
@@ -15,6 +16,7 @@
 
 #include "granwave/dem/engine.hpp"
 #include "granwave/dem/packing_io.hpp"
+#include "test_packings.hpp"
 
 using namespace granwave::dem;
 namespace fs = std::filesystem;
@@ -109,4 +111,42 @@ TEST(Lammps, DrivenKineticAndElasticEnergiesAgree) {
   std::printf("largest relative difference from LAMMPS: kinetic %.3e, elastic %.3e (per disk)\n", worst_ke, worst_el);
   EXPECT_LT(worst_ke, kAgreement) << "kinetic energy per disk";
   EXPECT_LT(worst_el, kAgreement) << "elastic energy per disk";
+}
+
+TEST(Lammps, TheExportedDataFileGivesGranwavesMasses) {
+  // granwave's disks have m = d^2 (uniform areal density, the mean disk's mass 1); Debian's
+  // LAMMPS computes an atom_style sphere mass from the data file's density with the sphere's
+  // volume, so each disk's density is written as 6 / (pi d). Masses dumped after read_data.
+  if (std::system("command -v lmp > /dev/null 2>&1") != 0) GTEST_SKIP() << "lmp not installed";
+  const auto work = fs::temp_directory_path() / "granwave_lammps_masses";
+  fs::remove_all(work);
+  fs::create_directories(work);
+  Packing p;
+  p.width = 10;
+  p.z_bot = 0;
+  p.z_top = 6;
+  for (int i = 0; i < 10; ++i) {
+    add(p, i + 0.5, 0, 0, 0, 0.5, kBottomWall);
+    add(p, i + 0.5, 6, 0, 0, 0.5, kTopWall);
+    add(p, i + 0.5, 2 + 0.2 * (i % 3), 0.1, 0, 0.45 + 0.01 * i, kMobile);  // radii 0.45 .. 0.54
+  }
+  write_lammps_data(work / "p.data", p);
+  std::ofstream(work / "in.masses") << "units lj\ndimension 2\natom_style sphere\nboundary p f p\n"
+                                       "read_data p.data\ndump d all custom 1 masses.dump id mass radius\n"
+                                       "dump_modify d sort id format float %.17g\nrun 0\n";
+  const std::string cmd = "cd " + work.string() + " && lmp -in in.masses -log masses.log -screen none";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << "see " << (work / "masses.log");
+  std::ifstream in(work / "masses.dump");
+  std::string line;
+  while (std::getline(in, line) && line.rfind("ITEM: ATOMS", 0) != 0) {
+  }
+  std::size_t n = 0;
+  double id = 0, m = 0, r = 0;
+  while (in >> id >> m >> r) {
+    const double d = 2 * p.radius[static_cast<std::size_t>(id) - 1];
+    EXPECT_DOUBLE_EQ(r, d / 2);
+    EXPECT_NEAR(m / (d * d), 1.0, 1e-14) << "atom " << id;
+    ++n;
+  }
+  EXPECT_EQ(n, p.size());
 }

@@ -227,12 +227,21 @@ Packing read_lammps_data(const std::filesystem::path& file) {
 void write_lammps_data(const std::filesystem::path& file, const Packing& p) {
   std::ostringstream os;
   os.precision(17);
-  os << "LAMMPS data file written by " << version_string() << " (atom_style sphere; types: 1 disks, 2 bottom wall, 3 top wall)\n\n";
+  // The first line is LAMMPS' comment line: it carries the conventions. granwave's disks have
+  // mass m = d^2 (uniform areal density); LAMMPS' read_data makes a sphere's mass from its
+  // density and the sphere's volume, so the density written is 6 / (pi d): read back, each mass
+  // is granwave's (tests/test_lammps_crosscheck.cpp). Walls' masses are granwave's too, though
+  // granwave holds them fixed.
+  os << "LAMMPS data file written by " << version_string()
+     << " (atom_style sphere; types: 1 disks, 2 bottom wall, 3 top wall; density 6/(pi d), so that read_data's "
+        "sphere volume gives granwave's disk mass m = d^2; a disk's moment of inertia m R^2/2 needs fix nve/sphere "
+        "disc)\n\n";
   os << p.size() << " atoms\n3 atom types\n\n";
   os << 0.0 << " " << p.width << " xlo xhi\n" << p.z_bot - 2.0 << " " << p.z_top + 2.0 << " ylo yhi\n-0.5 0.5 zlo zhi\n\n";
   os << "Atoms # sphere\n\n";
   for (std::size_t i = 0; i < p.size(); ++i)
-    os << i + 1 << " " << int(p.species[i]) + 1 << " " << 2 * p.radius[i] << " " << 6.0 / M_PI << " " << p.x[i] << " " << p.z[i] << " 0 0 0 0\n";
+    os << i + 1 << " " << int(p.species[i]) + 1 << " " << 2 * p.radius[i] << " " << 6.0 / (M_PI * 2 * p.radius[i]) << " "
+       << p.x[i] << " " << p.z[i] << " 0 0 0 0\n";
   os << "\nVelocities\n\n";
   for (std::size_t i = 0; i < p.size(); ++i)
     os << i + 1 << " " << p.vx[i] << " " << p.vz[i] << " 0 0 0 " << p.w[i] << "\n";

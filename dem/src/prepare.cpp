@@ -86,6 +86,14 @@ Case packing_case(const Case& c) {
 
 std::string packing_key(const Case& c) { return case_digest(packing_case(c)); }
 
+void measure_packing(Packing& p, const Case& c) {
+  if (p.pressure != 0.0 || p.mean_contacts != 0.0) return;
+  const Engine e(p, dem_settings(c, p).params, 1);  // its constructor evaluates the forces
+  p.pressure = e.top_wall_force() / p.width;
+  p.mean_contacts = e.mean_contacts();
+  p.kinetic_per_disk = e.translational_kinetic_energy() / static_cast<double>(p.mobile_count());
+}
+
 Packing prepare_packing(const Case& case_in, int threads, const Progress& progress, const PrepareOptions& options) {
   const Case c = packing_case(case_in);
   const auto& s = c.system;

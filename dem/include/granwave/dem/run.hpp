@@ -28,9 +28,10 @@ struct DemSettings {
 DemSettings dem_settings(const Case& c, const Packing& p);
 
 // The part of a case that determines its packing: [system] (but the physical diameter),
-// [contact], [preparation] (its skin_d as the packing case's dem.skin_d) and the integration
-// keys of [dem] (dt, steps_per_collision; not the driven run's skin_d); everything else at its
-// default (the overlap guard too)
+// [contact], [preparation] (its skin_d as the packing case's dem.skin_d) and the preparation's
+// step (preparation.steps_per_collision, or where that is 0 the driven run's dem.dt or
+// steps_per_collision; never the driven run's skin_d); everything else at its default (the
+// overlap guard too)
 // (so the drive and the diameter, which set dt through the windows, do not change the packing). prepare_packing uses it, and
 // packing_key hashes it: cases of one study that differ only in the drive share a packing.
 Case packing_case(const Case& c);
@@ -49,6 +50,13 @@ struct PrepareOptions {
   std::int64_t checkpoint_every = kPrepareCheckpointSteps;  // steps between periodic checkpoints
 };
 Packing prepare_packing(const Case& c, int threads, const Progress& progress = {}, const PrepareOptions& options = {});
+
+// A packing read from a file that does not carry its state (a LAMMPS data file: pressure,
+// contacts and kinetic energy 0) gets them measured under the case's contact law, from one
+// force evaluation at its positions and velocities (no step): the pressure as the top wall's
+// force per length, the contacts per mobile disk and the translational kinetic energy per
+// disk. Only where pressure and contacts are both 0: a granwave packing keeps its own.
+void measure_packing(Packing& p, const Case& c);
 
 struct DemRunOptions {
   std::int64_t steps = -1;  // exactly this many steps instead of the case's periods
