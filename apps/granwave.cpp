@@ -540,6 +540,9 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--packing-cache", run_cache, "packing cache (default $GRANWAVE_CACHE or ~/.cache/granwave/packings)");
   run_cmd->add_option("--packing", run_packing, "use this packing (.gwp or LAMMPS data) instead of the cache");
   run_cmd->add_flag("--no-report", no_report, "skip the report (make it later with granwave report)");
+  run_cmd->add_flag("--drop-fields", run_opt.drop_fields,
+                    "remove each run's dem/fields.nc (0.7 GB for fig3) once its analysis is made: the profiles, "
+                    "spectra and fits stay, the DEM fields and the report's field figures go");
   run_cmd->add_option("--jobs", run_opt.jobs, "a study's runs at once, each its own process, the threads divided between them "
                                               "(default: as many as threads, one thread each, as memory allows)")
       ->check(CLI::Range(1, 256));

@@ -202,6 +202,46 @@ struct CaseOutcome {
   nlohmann::ordered_json stages = nlohmann::ordered_json::object();  // per stage, in order: ran (or kept), wall time
 };
 
+// The case's packing from the cache, prepared into it first if it is not there: one
+// preparation per key (a second process that needs it waits on the key's lock for the first),
+// continued from its checkpoint with resume.
+struct CachedPacking {
+  dem::Packing packing;
+  fs::path file, continued_from;
+  bool prepared = false;
+};
+CachedPacking cached_packing(const Case& c, const fs::path& cache, int threads, bool resume, const std::string& name) {
+  CachedPacking out;
+  const auto key = dem::packing_key(c);
+  out.file = cache / (key + ".gwp");
+  fs::create_directories(cache);
+  const FileLock key_lock = FileLock::wait_exclusive(
+      cache / (key + ".lock"),
+      [&](long pid) {
+        say(name, "waiting for granwave (pid " + std::to_string(pid) + "), which is preparing packing " + key);
+      },
+      [] { return !g_stop_requested; });
+  if (fs::exists(out.file)) {
+    out.packing = dem::read_packing(out.file);
+    say(name, "packing " + out.file.string() + " (cached)");
+    return out;
+  }
+  dem::PrepareOptions popt;
+  popt.checkpoint = cache / (key + ".checkpoint");
+  popt.resume = resume && fs::exists(popt.checkpoint);
+  say(name, std::string(popt.resume ? "continuing the preparation of " : "preparing ") + "a packing of " +
+                std::to_string(c.system.particles) + " disks -> " + out.file.string());
+  ProgressLine bar("prepare", "%", 100.0);
+  out.packing = dem::prepare_packing(c, threads, [&](double f) { return bar(f); }, popt);
+  bar(1.0);
+  dem::write_packing(out.file, out.packing);
+  dem::write_lammps_data(cache / (key + ".data"), out.packing);
+  out.prepared = true;
+  if (popt.resume) out.continued_from = popt.checkpoint;
+  say(name, "prepared: " + dem::describe_preparation(out.packing) + ", pressure " + short_number(out.packing.pressure) + " m g/d");
+  return out;
+}
+
 CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& dir, const RunOptions& opt,
                     int threads) {
   CaseOutcome out;
@@ -274,37 +314,16 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   } else {
     const auto cache = opt.packing_cache.empty() ? default_cache() : opt.packing_cache;
     const auto key = dem::packing_key(c);
-    const auto file = cache / (key + ".gwp");
-    // One preparation per key: a second run that needs the same packing waits for the first's.
-    fs::create_directories(cache);
-    const FileLock key_lock = FileLock::wait_exclusive(
-        cache / (key + ".lock"),
-        [&](long pid) {
-          say(name, "waiting for granwave (pid " + std::to_string(pid) + "), which is preparing packing " + key);
-        },
-        [] { return !g_stop_requested; });
-    if (fs::exists(file)) {
-      packing = dem::read_packing(file);
-      say(name, "packing " + file.string() + " (cached)");
+    const auto got = cached_packing(c, cache, threads, opt.resume, name);
+    packing = got.packing;
+    if (!got.prepared) {
       stage("packing", false, seconds_since(t0));
-      run["packing"] = {{"file", file.string()}, {"key", key}, {"source", "cache"}};
+      run["packing"] = {{"file", got.file.string()}, {"key", key}, {"source", "cache"}};
     } else {
-      dem::PrepareOptions popt;
-      popt.checkpoint = cache / (key + ".checkpoint");
-      popt.resume = opt.resume && fs::exists(popt.checkpoint);
-      say(name, std::string(popt.resume ? "continuing the preparation of " : "preparing ") + "a packing of " +
-                    std::to_string(c.system.particles) + " disks -> " + file.string());
-      fs::create_directories(cache);
-      ProgressLine bar("prepare", "%", 100.0);
-      packing = dem::prepare_packing(c, threads, [&](double f) { return bar(f); }, popt);
-      bar(1.0);
-      dem::write_packing(file, packing);
-      dem::write_lammps_data(cache / (key + ".data"), packing);
-      run["packing"] = {{"file", file.string()}, {"key", key}, {"source", "prepared"},
+      run["packing"] = {{"file", got.file.string()}, {"key", key}, {"source", "prepared"},
                         {"wall_seconds", seconds_since(t0)}};  // (the continued part's, if resumed)
-      if (popt.resume) run["packing"]["continued_from"] = popt.checkpoint.string();
+      if (!got.continued_from.empty()) run["packing"]["continued_from"] = got.continued_from.string();
       stage("packing", true, seconds_since(t0));
-      say(name, "prepared: " + dem::describe_preparation(packing) + ", pressure " + short_number(packing.pressure) + " m g/d");
     }
     record_packing(true);
     if (packing.compression_steps > 0) {  // granwave prepared it, now or for the cache
@@ -348,6 +367,14 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
     mark_done(an_dir, "analysis", hash, seconds_since(t0));
   } else {
     stage("analysis", false, 0);
+  }
+  // --drop-fields: the analysis holds all that the fit, the continuum loop and a study need;
+  // the DEM fields (most of a run's bytes) go once it is made. The stages stay done (their
+  // digests are of the case), so a rerun keeps them; only a changed DEM would make them again.
+  if (opt.drop_fields && fs::exists(dem_dir / "fields.nc")) {
+    fs::remove(dem_dir / "fields.nc");
+    run["fields"] = "dem/fields.nc removed after the analysis (--drop-fields)";
+    save_run();
   }
   out.e_profile = an_dir / "profile_E.csv";
   // A response mostly away from the drive frequency (analysis.json's "response"; docs/fit.md,
@@ -565,6 +592,24 @@ std::vector<CaseOutcome> run_parallel(const std::vector<fs::path>& files, const 
   const int per_job = std::max(1, threads / opt.jobs);
   const std::string self = fs::read_symlink("/proc/self/exe").string();
   const fs::path cache = opt.packing_cache.empty() ? default_cache() : opt.packing_cache;
+  // Packings that fewer runs than jobs would prepare: each on one thread while the runs that
+  // need it wait, and the other cores idle. They are made here first, one at a time on all
+  // the threads (the letter's six cases share one packing: 152 s on two threads instead of
+  // ~300 s on one). As many missing packings as jobs or more are left to the runs, which then
+  // prepare them side by side.
+  if (opt.packing.empty()) {
+    std::map<std::string, std::size_t> missing;  // key -> its first run
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto key = dem::packing_key(cases[i]);
+      if (!run_finished(out / files[i].stem(), cases[i]) && !fs::exists(cache / (key + ".gwp")))
+        missing.emplace(key, i);
+    }
+    if (!missing.empty() && missing.size() < static_cast<std::size_t>(opt.jobs))
+      for (const auto& [key, i] : missing) {
+        if (g_stop_requested) break;
+        cached_packing(cases[i], cache, threads, opt.resume, files[i].stem().string());
+      }
+  }
   std::vector<int> status(n, -1);
   std::map<pid_t, std::size_t> running;
   std::size_t next = 0, done = 0;
@@ -575,6 +620,7 @@ std::vector<CaseOutcome> run_parallel(const std::vector<fs::path>& files, const 
     std::vector<std::string> args{self, "run", (dir / "case.resolved.toml").string(), "--out", dir.string(),
                                   "--threads", std::to_string(per_job), "--packing-cache", cache.string(), "--no-report"};
     if (opt.resume) args.push_back("--resume");
+    if (opt.drop_fields) args.push_back("--drop-fields");
     if (!opt.packing.empty()) args.insert(args.end(), {"--packing", opt.packing.string()});
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());

@@ -40,6 +40,7 @@ struct RunOptions {
                                         // 0: as many as threads, one thread each, as memory allows
   int shard_index = 0, shard_count = 0; // --shard I/N: only the runs with index % N == I (0: all)
   bool gather = false;                  // run nothing: study.json from the finished runs, naming the rest
+  bool drop_fields = false;             // remove each run's dem/fields.nc once its analysis is made
 };
 
 // Returns the exit code (0, or 1 when a stage failed in a way that is not bad input).

@@ -225,11 +225,16 @@ sys.exit(0 if [p['ensemble'] for p in a['points']]==[p['ensemble'] for p in b['p
 fi
 
 # The same study with --jobs 4 (four granwave processes at once from an empty cache, two
-# sharing each packing): each packing prepared once, and the same numbers to the last digit.
+# sharing each packing): its two packings, fewer than the jobs, are prepared first by the
+# study itself on all the threads; every run takes its packing from the cache; the same
+# numbers to the last digit.
 "$gw" run "$tmp/amp.toml" --out "$tmp/amp4" --packing-cache "$tmp/amp4cache" --jobs 4 --no-report > /dev/null 2> "$tmp/amp4.err"
 check "a study with --jobs 4 exits 0" test $? -eq 0
-check "each of its two packings prepared once" test "$(cat "$tmp"/amp4/*/granwave.log | grep -c 'preparing a packing')" -eq 2
-check "and the others waited for them" test "$(cat "$tmp"/amp4/*/granwave.log | grep -c 'waiting for granwave')" -ge 1
+check "its two packings prepared first, once each, by the study" test "$(grep -c 'preparing a packing' "$tmp/amp4.err")" -eq 2
+check "and every run took its packing from the cache" test "$(cat "$tmp"/amp4/*/granwave.log | grep -c '(cached)')" -eq 4
+# With as many jobs as missing packings the runs prepare them, side by side.
+"$gw" run "$tmp/amp.toml" --out "$tmp/amp2" --packing-cache "$tmp/amp2cache" --jobs 2 --no-report > /dev/null 2> "$tmp/amp2.err"
+check "with --jobs 2 the runs prepare the two packings, once each" bash -c "! grep -q 'preparing a packing' '$tmp/amp2.err' && test \"\$(cat '$tmp'/amp2/*/granwave.log | grep -c 'preparing a packing')\" -eq 2"
 check "each run's log holds its messages once (its stderr is the log)" test "$(grep -c 'running the DEM' "$tmp/amp4/p00_s3/granwave.log")" -eq 1
 check "its points and joint fit are the serial run's to the last digit" "$py" -c "
 import json,sys
@@ -304,5 +309,17 @@ import json,sys
 a=json.load(open('$tmp/amp/study.json')); b=json.load(open('$tmp/ga/study.json'))
 sys.exit(0 if b['complete'] and [p['ensemble'] for p in a['points']]==[p['ensemble'] for p in b['points']] else 1)"
 check_rejects "a malformed --shard" "must be I/N" "$gw" run "$tmp/amp.toml" --out "$tmp/shbad" --shard 2/2
+
+# --drop-fields: each run's DEM fields go once its analysis is made; the study's numbers are
+# the same, and a second run keeps every stage.
+"$gw" run "$tmp/amp.toml" --out "$tmp/drop" --packing-cache "$tmp/shcache" --drop-fields --no-report > /dev/null 2>&1
+check "a study with --drop-fields exits 0" test $? -eq 0
+check "leaving no dem/fields.nc, the analysis kept" bash -c "! ls '$tmp'/drop/p*/dem/fields.nc 2> /dev/null && ls '$tmp'/drop/p*/analysis/profile_E.csv > /dev/null"
+check "with the serial run's points" "$py" -c "
+import json,sys
+a=json.load(open('$tmp/amp/study.json')); b=json.load(open('$tmp/drop/study.json'))
+sys.exit(0 if [p['ensemble'] for p in a['points']]==[p['ensemble'] for p in b['points']] else 1)"
+"$gw" run "$tmp/amp.toml" --out "$tmp/drop" --packing-cache "$tmp/shcache" --drop-fields --no-report > /dev/null 2> "$tmp/drop2.err"
+check "run again, it keeps every run's DEM and analysis" test "$(grep -l 'stage analysis: kept' "$tmp"/drop/p*/granwave.log | xargs grep -l 'stage dem: kept' | wc -l)" -eq 4
 
 finish
