@@ -228,9 +228,11 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
   const double ke_start = ke, thr = c.preparation.relax_ke;
   const bool fire = c.preparation.relaxation == Relaxation::fire;
   double shown = 0;
+  bool last_fire = false;  // the last chunk was FIRE's: the criterion is not met after one
   if (fire || ke > thr) {
     while (relaxed < relax_max) {
       const bool fire_now = fire && ke > thr;
+      last_fire = fire_now;
       if (fire_now)
         fire_chunk(e, chunk);
       else
@@ -245,10 +247,12 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
       if (progress && !progress(0.5 + 0.5 * shown)) stop("relaxation");
     }
   }
-  if (ke > c.preparation.relax_ke)
+  if (ke > c.preparation.relax_ke || last_fire)
     throw RunError("relaxation did not reach preparation.relax_ke = " + std::to_string(c.preparation.relax_ke) +
                    " (translational kinetic energy per disk " + std::to_string(ke) + " after " +
-                   std::to_string(c.preparation.max_relax_time) + " tau); raise preparation.max_relax_time");
+                   std::to_string(c.preparation.max_relax_time) + " tau" +
+                   (last_fire ? ", at the end of a FIRE chunk: no free chunk has ended below it" : "") +
+                   "); raise preparation.max_relax_time");
   Packing out = e.packing();
   out.seed = s.seed;
   out.z_top = z_target;
