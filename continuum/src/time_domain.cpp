@@ -159,7 +159,7 @@ struct ColumnSolver {
   double imp_v = 0, imp_e = 0;   // the top row's impedance: RhsContext's if absorbing, else 0
   PetscInt first = 1, last = 0;  // rows that move
   std::vector<double> lower, inv_pivot, upper;  // Thomas factors of rows first..last
-  std::vector<double> rhs;                      // scratch: one column block of b_V
+  std::vector<double> rhs;                      // scratch: the moving rows of every column, row-major
   void factor(double g) {
     gamma = g;
     const RhsContext& c = *cx;
