@@ -301,11 +301,10 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   };
   if (!opt.packing.empty()) {
     packing = dem::read_any_packing(opt.packing);
-    const bool carried = packing.pressure != 0.0 || packing.mean_contacts != 0.0;
-    dem::measure_packing(packing, c);  // a LAMMPS data file's, under the case's contact law
+    const bool measured = dem::measure_packing(packing, c);  // a LAMMPS data file's, under the case's law
     stage("packing", false, seconds_since(t0));
     run["packing"] = {{"file", fs::absolute(opt.packing).string()}, {"source", "given"},
-                      {"state", carried ? "as the file records it" : "measured under the case's contact law"}};
+                      {"state", measured ? "measured under the case's contact law" : "as the file records it"}};
     record_packing(true);
     save_run();
   } else if (stage_done(dem_dir, hash) || (opt.resume && fs::exists(dem_dir / "checkpoint.bin"))) {

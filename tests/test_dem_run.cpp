@@ -271,12 +271,12 @@ TEST(DemPackingIo, ALammpsDataFilesStateIsMeasuredNotTakenAsZero) {
   auto q = read_any_packing(f);
   EXPECT_EQ(q.pressure, 0.0);
   EXPECT_EQ(q.mean_contacts, 0.0);
-  measure_packing(q, small_case());
+  EXPECT_TRUE(measure_packing(q, small_case()));
   EXPECT_EQ(q.mean_contacts, p.mean_contacts);
   EXPECT_NEAR(q.pressure / p.pressure, 1.0, 1e-3);
   EXPECT_NEAR(q.kinetic_per_disk / p.kinetic_per_disk, 1.0, 1e-9);
   const double measured = q.pressure;
-  measure_packing(q, small_case());  // a packing that carries its state keeps it
+  EXPECT_FALSE(measure_packing(q, small_case()));  // a packing that carries its state keeps it
   EXPECT_EQ(q.pressure, measured);
 }
 

@@ -86,12 +86,13 @@ Case packing_case(const Case& c) {
 
 std::string packing_key(const Case& c) { return case_digest(packing_case(c)); }
 
-void measure_packing(Packing& p, const Case& c) {
-  if (p.pressure != 0.0 || p.mean_contacts != 0.0) return;
+bool measure_packing(Packing& p, const Case& c) {
+  if (p.pressure != 0.0 || p.mean_contacts != 0.0) return false;
   const Engine e(p, dem_settings(c, p).params, 1);  // its constructor evaluates the forces
   p.pressure = e.top_wall_force() / p.width;
   p.mean_contacts = e.mean_contacts();
   p.kinetic_per_disk = e.translational_kinetic_energy() / static_cast<double>(p.mobile_count());
+  return true;
 }
 
 Packing prepare_packing(const Case& case_in, int threads, const Progress& progress, const PrepareOptions& options) {

@@ -56,7 +56,8 @@ Packing prepare_packing(const Case& c, int threads, const Progress& progress = {
 // force evaluation at its positions and velocities (no step): the pressure as the top wall's
 // force per length, the contacts per mobile disk and the translational kinetic energy per
 // disk. Only where pressure and contacts are both 0: a granwave packing keeps its own.
-void measure_packing(Packing& p, const Case& c);
+// Returns whether it measured them.
+bool measure_packing(Packing& p, const Case& c);
 
 struct DemRunOptions {
   std::int64_t steps = -1;  // exactly this many steps instead of the case's periods
