@@ -24,6 +24,7 @@
 #include "granwave/core/format.hpp"
 #include "granwave/core/profile.hpp"
 #include "granwave/core/version.hpp"
+#include "granwave/dem/dump.hpp"
 #include "granwave/dem/packing_io.hpp"
 #include "granwave/dem/run.hpp"
 #include "granwave/fit/analyse.hpp"
@@ -414,6 +415,41 @@ int cmd_dem(const std::string& case_file, const std::string& out, const std::str
   return 0;
 }
 
+int cmd_coarse_grain(const gd::CoarseGrainOptions& o, const std::string& out, bool as_json) {
+  const auto lock = gw::lock_output_folder(out);
+  double mb = 0;  // the dumps' size on disk: the progress is in bytes read
+  for (const auto& d : o.dumps) {
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(d, ec);
+    if (!ec) mb += static_cast<double>(size) * 1e-6;
+  }
+  gw::app::ProgressLine bar("coarse-grain", "MB", mb);
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto r = gd::coarse_grain_dumps(o, out, [&](double f) { return bar(f); });
+  bar(1.0);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::string names;
+  for (const auto& f : r.fields) names += (names.empty() ? "" : ", ") + f;
+  const double periods = static_cast<double>(r.windows) / static_cast<double>(o.windows_per_period);
+  std::fprintf(stderr, "wrote %s: %lld windows (%.4g periods) from %lld frames every %lld steps, %zu particles, "
+               "%lld x %lld cells over L = %g (%.4g d) and z in [%g, %g]; fields %s (%s); %.2f s\n",
+               r.fields_file.c_str(), static_cast<long long>(r.windows), periods, static_cast<long long>(r.frames),
+               static_cast<long long>(r.interval), r.particles, static_cast<long long>(o.nx), static_cast<long long>(o.nz),
+               r.width, r.width / r.diameter, r.z_lo, r.z_hi, names.c_str(), r.kinetic_note.c_str(), wall);
+  json j{{"fields_file", r.fields_file.string()}, {"fields", r.fields}, {"windows", r.windows}, {"first_window", r.first_window},
+         {"periods", periods}, {"frames", r.frames}, {"dump_interval_steps", r.interval}, {"particles", r.particles},
+         {"width", r.width}, {"width_d", r.width / r.diameter}, {"z_lo", r.z_lo}, {"z_hi", r.z_hi},
+         {"kinetic", r.kinetic_note}, {"period_steps", o.period_steps}, {"omega", o.omega}, {"mode", o.mode},
+         {"windows_per_period", o.windows_per_period}, {"nx", o.nx}, {"nz", o.nz}, {"kn", o.kn},
+         {"wall_seconds", wall}, {"version", gw::version_string()}};
+  json files = json::array();
+  for (const auto& d : o.dumps) files.push_back(d.string());
+  j["dumps"] = files;
+  gw::write_file_atomic(std::filesystem::path(out) / "coarse-grain.json", j.dump(2) + "\n");
+  if (as_json) std::cout << j.dump(2) << "\n";
+  return 0;
+}
+
 int cmd_case(const std::string& case_file, bool keys_markdown, bool packing_key) {
   if (packing_key) {
     const auto c = case_file.empty() ? gw::Case{} : gw::read_case(case_file);
@@ -550,6 +586,29 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--shard", shard, "I/N: only the study's runs with index % N == I (a job array's task); "
                                         "the last shard to finish makes study.json");
   run_cmd->add_flag("--dry-run", run_opt.dry_run, "check the cases (or study), print each run, its packing and cost; run nothing");
+  gd::CoarseGrainOptions cg;
+  std::vector<std::string> cg_dumps;
+  std::vector<int> cg_walls{cg.bottom_type, cg.top_type};
+  auto* cg_cmd = app.add_subcommand(
+      "coarse-grain", "LAMMPS/LIGGGHTS text dumps of a driven 2D strip (plain or gzip) -> OUT/fields.nc for analyse and fit");
+  cg_cmd->add_option("DUMP", cg_dumps, "dump file(s), `dump custom ... id type radius x y [vx vy omegaz mass]`, frames in time order")
+      ->required();
+  cg_cmd->add_option("--out", out_dir, "output directory (fields.nc, coarse-grain.json)")->required();
+  cg_cmd->add_option("--period-steps", cg.period_steps, "the drive's period in time steps, 1 / (f dt); need not be whole")->required();
+  cg_cmd->add_option("--omega", cg.omega, "the drive's angular frequency [omega_p] (f / f_p)")->capture_default_str();
+  cg_cmd->add_option("--mode", cg.mode, "the drive's x mode m, sin(2 pi m x / L); 0: a flat piston")->capture_default_str();
+  cg_cmd->add_option("--windows-per-period", cg.windows_per_period, "time windows per drive period")->capture_default_str();
+  cg_cmd->add_option("--discard-periods", cg.discard_periods, "periods the analysis leaves out at the start")->capture_default_str();
+  cg_cmd->add_option("--blocks", cg.blocks, "blocks of periods for the analysis' standard errors")->capture_default_str();
+  cg_cmd->add_option("--nx", cg.nx, "cells across the strip")->capture_default_str();
+  cg_cmd->add_option("--nz", cg.nz, "cells between the walls' inner envelopes")->capture_default_str();
+  cg_cmd->add_option("--kn", cg.kn, "normal contact stiffness, in the dump's force per length")->capture_default_str();
+  cg_cmd->add_option("--density", cg.density, "the disks' area density, for K where the dump has velocities and no mass column (m = rho pi R^2)");
+  cg_cmd->add_option("--start-step", cg.start_step, "the step of the drive's phase zero (default: the first frame's)");
+  cg_cmd->add_option("--wall-types", cg_walls, "atom types of the bottom (driven) and the top wall rows; every other type is a disk")
+      ->expected(2)
+      ->capture_default_str();
+  cg_cmd->add_flag("--json", json_out, "print the summary (also in OUT/coarse-grain.json) on stdout");
   std::string report_dir;
   auto* report_cmd = app.add_subcommand("report", "report.html with figures for a run or study; a study's folder is gathered first "
                                                      "(study.json from the runs finished so far, naming the rest; exit 1 while runs are missing)");
@@ -621,6 +680,13 @@ int main(int argc, char** argv) {
     if (prep->parsed()) return cmd_prepare(case_file, out_dir, threads, prep_resume, json_out);
     if (dem->parsed()) return cmd_dem(case_file, out_dir, packing_file, dem_steps, threads, resume, json_out);
     if (fit->parsed()) return cmd_fit(fa);
+    if (cg_cmd->parsed()) {
+      gw::app::install_stop_handlers();
+      cg.dumps.assign(cg_dumps.begin(), cg_dumps.end());
+      cg.bottom_type = cg_walls[0];
+      cg.top_type = cg_walls[1];
+      return cmd_coarse_grain(cg, out_dir, json_out);
+    }
     if (report_cmd->parsed()) return gw::app::report_dir(report_dir);
     if (run_cmd->parsed()) {
       run_opt.out = run_out;

@@ -4,7 +4,7 @@
 # the shared deck (../shared/anchors/lammps: its N-disk packing, its law and drive, lambda = L,
 # f = F / tau: 0.3 by default, 0.74193 is the letter's 30 Hz at d = 6 mm), with its dump made
 # exact (`dump_modify ... format float %.17g`: the deck's default 6 digits would lose the
-# overlaps) every DUMP steps; examples/lammps_fields.py coarse-grains the dump on granwave's
+# overlaps) every DUMP steps; granwave coarse-grain coarse-grains the dump on granwave's
 # grid and windows; granwave drives the same packing with the deck's law
 # (bench/lammps_N<N>.toml, its frequency set to F) once per Verlet skin in GW_SKINS (0.5 and
 # 0.4 d): round-off realisations, whose differences are the scale any two runs of this chaotic
@@ -129,10 +129,10 @@ for ranks in $ranks_list; do
     $py -c "import sys; f, dt = map(float, sys.argv[1].split()); sys.exit(0 if abs(f / $f - 1) < 1e-12 and abs(dt / $dt - 1) < 1e-12 else 1)" "$logged" ||
       { echo "bench/lammps_profiles.sh: the deck ran f, dt = $logged, not $f and $dt" >&2; exit 1; }
     echo "coarse-graining the LAMMPS dump on granwave's $nx x $nz cells"
-    waited $py examples/lammps_fields.py "$work/deck/dump_cmp_N$n.lammpstrj" --out "$work/$name.nc" \
+    waited "$gw" coarse-grain "$work/deck/dump_cmp_N$n.lammpstrj" --out "$work/$name.cg" \
       --period-steps "$period_steps" --omega "$omega" --discard-periods "$discard" --nx "$nx" --nz "$nz"
     rm -f "$work/deck/dump_cmp_N$n.lammpstrj"
-    profile_of "$work/$name.nc" "$name"
+    profile_of "$work/$name.cg/fields.nc" "$name"
   done
 done
 $py - "$dest.part" "$periods" "$discard" "$every" "$rev" "$n" "$width" "$f" "${names[@]}" \

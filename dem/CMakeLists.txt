@@ -1,8 +1,8 @@
 find_package(OpenMP REQUIRED COMPONENTS CXX)
-add_library(granwave_dem src/contact.cpp src/packing.cpp src/engine.cpp src/neighbours.cpp src/pair_kernel.cpp src/contact_events.cpp src/sums.cpp src/integrate.cpp src/balance.cpp src/team.cpp src/packing_io.cpp src/measure.cpp src/prepare.cpp src/run.cpp src/checkpoint.cpp)
+add_library(granwave_dem src/contact.cpp src/packing.cpp src/engine.cpp src/neighbours.cpp src/pair_kernel.cpp src/contact_events.cpp src/sums.cpp src/integrate.cpp src/balance.cpp src/team.cpp src/packing_io.cpp src/measure.cpp src/dump.cpp src/prepare.cpp src/run.cpp src/checkpoint.cpp)
 add_library(granwave::dem ALIAS granwave_dem)
 target_include_directories(granwave_dem PUBLIC include PRIVATE src)
-target_link_libraries(granwave_dem PUBLIC granwave::core OpenMP::OpenMP_CXX PRIVATE granwave_warnings nlohmann_json::nlohmann_json)
+target_link_libraries(granwave_dem PUBLIC granwave::core OpenMP::OpenMP_CXX PRIVATE granwave_warnings nlohmann_json::nlohmann_json ZLIB::ZLIB)
 # g++ vectorises the pair loop only if the square root sets no errno and floating-point
 # operations may be assumed not to trap (otherwise the selects stay branches and if-conversion
 # gives up: "tree could trap"). Neither changes a result.

@@ -11,7 +11,7 @@ packages=(
   build-essential cmake pkg-config git
   libeigen3-dev libsundials-dev libfftw3-dev petsc-dev
   libgtest-dev libbenchmark-dev
-  libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev libnetcdf-dev netcdf-bin
+  libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev libnetcdf-dev netcdf-bin zlib1g-dev
   python3-matplotlib python3-numpy python3-netcdf4
   slurm-wlm munge  # the job-array test (tests/slurm_test.sh) starts its own daemons
 )

@@ -103,6 +103,12 @@ add_test(NAME cli.own_fields
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/own_fields_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
 set_tests_properties(cli.own_fields PROPERTIES LABELS "cli" TIMEOUT 120)
 
+# granwave coarse-grain (seconds): dumps with a known wave, gzip, bad input, and the dump of a
+# granwave run (also resumed) against that run's own fields.
+add_test(NAME cli.coarse_grain
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/coarse_grain_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli.coarse_grain PROPERTIES LABELS "cli" TIMEOUT 180)
+
 # bench/waited.sh (under a second): a TERM or INT to a bench script stops what it waits for and
 # that command's own children (a benchmark's LAMMPS run, /usr/bin/time's granwave).
 add_test(NAME bench.waited

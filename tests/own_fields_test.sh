@@ -3,9 +3,7 @@
 # (netCDF4 in Python, from particles carrying the exact damped plane wave with known c and D,
 # coarse-grained by its cell_means) is analysed and fitted by granwave back to c and D; its
 # cell means are the definition's; a file whose k disagrees with its mode is bad input (exit 2);
-# its contact search, LAMMPS dump reader and per-disk elastic energy (tests/own_fields_check.py);
-# examples/lammps_fields.py from a dump carrying a known wave to c and D, its K from velocities
-# and masses, and its bad input.
+# its contact search, LAMMPS dump reader and per-disk elastic energy (tests/own_fields_check.py).
 set -u
 gw=$1
 src=$2
@@ -102,77 +100,4 @@ sys.exit(0 if abs(got[0] - 1).max() < 1e-12 and abs(got[1] * np.exp(1j * delta) 
 snapshots=("$tmp"/d/snapshot_*.vtk)  # one: a quarter period in, whatever the step
 check "the tiny case's snapshot" test -s "${snapshots[0]}"
 check "contacts, read_lammps_dump and elastic_energy" "$py" "$src/tests/own_fields_check.py" "$src" "$tmp/d" "$tmp"
-# examples/lammps_fields.py: a LAMMPS dump whose disk pairs carry the exact damped plane wave in
-# their overlaps (tests/synthetic_dump.py, c = D = 0.05, noise-free) coarse-grained into fields
-# that analyse and fit give c and D back to round-off.
-lf=$src/examples/lammps_fields.py
-# fits_back NAME TOL [--period P]: a synthetic dump (c = D = 0.05) through lammps_fields,
-# analyse and fit --model plane; c and D within TOL of 0.05.
-fits_back() {
-  local name=$1 tol=$2 period=${4:-320}
-  "$py" "$src/tests/synthetic_dump.py" "$tmp/$name.dump" 0.05 0.05 "${@:3}"
-  check "$name: lammps_fields coarse-grains the dump" "$py" "$lf" "$tmp/$name.dump" --out "$tmp/$name.nc" \
-    --period-steps "$period" --discard-periods 1 --nx 8 --nz 12
-  "$gw" analyse "$tmp/$name.nc" --out "$tmp/$name" > /dev/null 2>&1
-  "$gw" fit "$tmp/$name/profile_E.csv" --model plane --json > "$tmp/$name.json" 2> /dev/null
-  check "$name: the dump's c and D come back to $tol" "$py" -c "
-import json, sys
-j = json.load(open('$tmp/$name.json'))
-print('c %.12g, D %.12g' % (j['c'], j['D']))
-sys.exit(0 if abs(j['c'] / 0.05 - 1) < $tol and abs(j['D'] / 0.05 - 1) < $tol else 1)"
-}
-fits_back wave 1e-9
-# The profile itself, not only its q: the dump's wave is sin(kx) Re[e^{i(qz + omega t)}], so
-# P(z) = e^{iqz} at the cells' centres, phase and all. Each frame stands for the dump interval
-# around it; the interval after it would turn the phase by omega * 5 / 2 steps = -0.049 rad.
-# The amplitude is 1 to the window's four-frame mean (8e-4 here).
-check "wave: the profile is e^{iqz}, phase to 1e-9 and amplitude to 2e-3" "$py" -c "
-import sys
-sys.path.insert(0, '$src/examples')
-import numpy as np
-from own_fields import plane_wave_q, read_profile
-q = plane_wave_q(0.05, 0.05, 1.0, 2 * np.pi)
-meta, prof = read_profile('$tmp/wave/profile_E.csv')
-z, re, im = prof[:, :3].T
-r = (re + 1j * im) / np.exp(1j * q * z)
-print('|P| / 1: %.6f-%.6f, phase %.2e-%.2e rad' % (abs(r).min(), abs(r).max(), np.angle(r).min(), np.angle(r).max()))
-sys.exit(0 if len(z) == 12 and np.abs(np.angle(r)).max() < 1e-9 and np.abs(abs(r) - 1).max() < 2e-3 else 1)"
-# A period of 317.3 steps: windows of 19.8 steps hold three or four frames, each weighted by the
-# time it stands for (unweighted means gave D 0.5 % off).
-fits_back frac 1e-4 --period 317.3
-# K: the disks of these dumps move and spin with a kinetic energy equal to their elastic energy
-# (half of it in rotation, I = m R^2 / 2), so the K field is the E field, to the overlaps'
-# round-off in the dump's 17 digits (~2e-13; a sphere's I = 2 m R^2 / 5 would put K 10 % low).
-for how in mass density; do
-  "$py" "$src/tests/synthetic_dump.py" "$tmp/k_$how.dump" 0.05 0.05 --velocities "$how"
-  rho=(); [ "$how" = density ] && rho=(--density 1.2732395447351628)  # 4 / pi: m = 1 for R = 1/2
-  check "K from the $how: lammps_fields writes it" "$py" "$lf" "$tmp/k_$how.dump" --out "$tmp/k_$how.nc" \
-    --period-steps 320 --discard-periods 1 --nx 8 --nz 12 "${rho[@]}"
-  check "K from the $how is the disks' kinetic energy, cell by cell and window by window" "$py" -c "
-import sys, netCDF4, numpy as np
-d = netCDF4.Dataset('$tmp/k_$how.nc')
-E, K = d['E'][:], d['K'][:]
-print('max |K - E| / max E: %.3g' % (np.abs(K - E).max() / E.max()))
-sys.exit(0 if E.shape == K.shape == (96, 12, 8) and np.abs(K - E).max() < 1e-11 * E.max() else 1)"
-done
-"$py" "$lf" "$tmp/k_density.dump" --out "$tmp/k_none.nc" --period-steps 320 --nx 8 --nz 12 > "$tmp/k_none.out"
-check "without masses K is left out, and the summary says why" grep -q "K left out: the dump has velocities but no mass column" \
-  "$tmp/k_none.out"
-check "... and the file has E and T only" "$py" -c "
-import sys, netCDF4
-sys.exit(0 if sorted(netCDF4.Dataset('$tmp/k_none.nc').variables) == ['E', 'T', 'time', 'time_bnds', 'x', 'z'] else 1)"
-check_rejects "--density for a dump without velocities" "--density is for the kinetic energy, and the dump has no column(s) vx" \
-  "$py" "$lf" "$tmp/wave.dump" --out "$tmp/x.nc" --period-steps 320 --density 1
-"$py" "$src/tests/synthetic_dump.py" "$tmp/gap.dump" 0.05 0.05 --gap
-check_rejects "a frame missing" "frames at steps 1990 and 2000: 10 steps apart where the dump's interval is 5" \
-  "$py" "$lf" "$tmp/gap.dump" --out "$tmp/gap.nc" --period-steps 320 --nx 8 --nz 12
-check_rejects "too few windows per period" "--windows-per-period 2: must be >= 3" \
-  "$py" "$lf" "$tmp/wave.dump" --out "$tmp/x.nc" --period-steps 320 --windows-per-period 2
-check_rejects "a dump interval longer than a window" "the dump interval of 5 steps is longer than a window" \
-  "$py" "$lf" "$tmp/wave.dump" --out "$tmp/x.nc" --period-steps 64
-check_rejects "a file that is no dump" "expected 'ITEM: TIMESTEP'" \
-  "$py" "$lf" "$src/tests/data/tiny_run.toml" --out "$tmp/x.nc" --period-steps 320
-check_rejects "no wall rows of the types given" "wall rows of types 5 (bottom)" \
-  "$py" "$lf" "$tmp/wave.dump" --out "$tmp/x.nc" --period-steps 320 --types 1 5 3
-check "nothing written for bad input" test ! -e "$tmp/gap.nc" -a ! -e "$tmp/x.nc"
 finish

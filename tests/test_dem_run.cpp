@@ -205,6 +205,19 @@ TEST(DemPrepare, ItsOwnStepKeepsThePackingWhileTheDrivenStepChanges) {
   EXPECT_EQ(packing_key(c), key);
 }
 
+TEST(DemPrepare, AKeyAddedLaterKeepsEveryDigestAtItsDefault) {
+  // dem.dump_interval came after the caches were keyed: at its default it is in no digest, so
+  // the default case's packing key is the one granwave gave before it (a cache keeps its
+  // packings across versions); set, it keys the run but not its packing.
+  const Case c;
+  EXPECT_EQ(packing_key(c), "e6b9c5fa5dc61ddf");
+  Case d = c;
+  d.dem.dump_interval = 8;
+  EXPECT_EQ(packing_key(d), packing_key(c));
+  EXPECT_NE(case_digest(d), case_digest(c));
+  EXPECT_NE(to_toml(d).find("dump_interval = 8"), std::string::npos);
+}
+
 TEST(DemSettings, TheDrivenStepIsTheDampingLawsUnlessGiven) {
   // The defaults the two-disk tests validate (DemCollision.TheClippedLawAtItsDefaultStepAndAtTwenty):
   // the clipped law keeps its restitution at t_col / 25, the textbook law needs t_col / 50.

@@ -85,6 +85,9 @@ struct Entry {
   std::string doc;
   std::function<std::optional<std::string>(Case&, const toml::node&)> set;
   std::function<std::string(const Case&)> get;
+  // A key added after the digests were first kept: at its default it stays out of the digest
+  // (case_digest), so that adding it keeps every run's and packing's key.
+  bool added_later = false;
 };
 
 std::string node_text(const toml::node& n) {
@@ -260,6 +263,9 @@ const std::vector<Entry>& schema() {
                      "first particle snapshot, in drive periods after the start; < 0 = none"));
     e.push_back(integer("dem", "snapshot_every_periods", GW_REF(dem.snapshot_every_periods), 0, 1000000,
                         "further snapshots every N periods; 0 = none"));
+    e.push_back(integer("dem", "dump_interval", GW_REF(dem.dump_interval), 0, 1000000000,
+                        "steps between frames of a LAMMPS text dump of the particles (dem/dump/, gzip); 0 = none"));
+    e.back().added_later = true;
     // [preparation]
     e.push_back(real("preparation", "initial_volume_fraction", GW_REF(preparation.initial_volume_fraction),
                      {0.0, 0.75, true, false}, "area fraction of the random start"));
@@ -520,9 +526,15 @@ std::string to_toml(const Case& c) {
 
 std::string case_digest(const Case& c) {
   // Of the keys and their values only: neither the version line nor the keys' descriptions,
-  // so that rewording a description keeps every run's and packing's key.
+  // so that rewording a description keeps every run's and packing's key; nor a key added later
+  // while it is at its default, so that adding a key keeps them too.
+  static const Case defaults{};
   std::string body;
-  for (const auto& e : schema()) body += e.section + "." + e.key + " = " + e.get(c) + "\n";
+  for (const auto& e : schema()) {
+    const std::string v = e.get(c);
+    if (e.added_later && v == e.get(defaults)) continue;
+    body += e.section + "." + e.key + " = " + v + "\n";
+  }
   std::uint64_t h = 1469598103934665603ull;
   for (const unsigned char ch : body) {
     h ^= ch;

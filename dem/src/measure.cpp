@@ -160,29 +160,52 @@ void FieldSampler::sample(const Engine& en) {
     std::fill(sums_.begin() + static_cast<std::ptrdiff_t>(8 * c0), sums_.begin() + static_cast<std::ptrdiff_t>(8 * c1), 0.0);
     const BinDisks bd{cell_.data(), block_lo_.data(), block_hi_.data(), e.data(), k.data(), f.data(), sxx.data(), sxz.data(), szz.data(), sums_.data(), n};
     bin_disks(bd, c0, c1);
-    // Each cell's sample values from its sums (two rows of four: one division by the area for
-    // the three stress components), added to its window sums beside its count of samples.
-    const double* __restrict sums = sums_.data();
-    double* __restrict acc = acc_.data();
-    for (auto c = static_cast<std::size_t>(c0); c < static_cast<std::size_t>(c1); ++c) {
-      const double* sc = sums + 8 * c;
-      if (sc[0] == 0) continue;
-      const double inv = 1.0 / sc[0];
-      V4 s_lo, s_hi, a_lo, a_hi;
-      __builtin_memcpy(&s_lo, sc, sizeof s_lo);      // count, e, e^2, k
-      __builtin_memcpy(&s_hi, sc + 4, sizeof s_hi);  // f, sxx, sxz, szz
-      const V4 mean = s_lo * inv;
-      const V4 stress = s_hi / area_;
-      const double me = mean[1];
-      __builtin_memcpy(&a_lo, acc + 8 * c, sizeof a_lo);
-      __builtin_memcpy(&a_hi, acc + 8 * c + 4, sizeof a_hi);
-      a_lo += V4{me, mean[2] - me * me, mean[3], s_hi[0] * inv};  // E, T, K, F
-      a_hi += V4{stress[1], stress[2], stress[3], 1.0};          // sxx, sxz, szz, samples
-      __builtin_memcpy(acc + 8 * c, &a_lo, sizeof a_lo);
-      __builtin_memcpy(acc + 8 * c + 4, &a_hi, sizeof a_hi);
-    }
+    accumulate(static_cast<std::size_t>(c0), static_cast<std::size_t>(c1), 1.0);
   });
   ++samples_;
+}
+
+void FieldSampler::sample(const ParticleValues& p, double weight) {
+  const std::size_t n = p.n;
+  cell_.resize(n);
+  const std::size_t blocks = (n + kBinBlock - 1) / kBinBlock;
+  block_lo_.resize(blocks);
+  block_hi_.resize(blocks);
+  const double sx = static_cast<double>(nx_) / width_, sz = static_cast<double>(nz_) / (z_hi_ - z_lo_);
+  const DiskCells dc{p.x, p.z, p.inv_mass, cell_.data(), block_lo_.data(), block_hi_.data(), sx, sz, z_lo_,
+                     static_cast<double>(nx_ - 1), static_cast<double>(nz_ - 1), static_cast<std::int32_t>(nx_)};
+  disk_cells(dc, 0, n);
+  const std::size_t cells = nx_ * nz_;
+  sums_.assign(8 * cells, 0.0);
+  const BinDisks bd{cell_.data(), block_lo_.data(), block_hi_.data(), p.e, p.k, p.f, p.sxx, p.sxz, p.szz, sums_.data(), n};
+  bin_disks(bd, 0, static_cast<std::int64_t>(cells));
+  accumulate(0, cells, weight);
+  ++samples_;
+}
+
+// Each cell's sample values from its sums (two rows of four: one division by the area for the
+// three stress components), added with weight w to its window sums beside its samples' weight.
+// (w = 1 multiplies exactly: the engine's windows are plain means.)
+void FieldSampler::accumulate(std::size_t c0, std::size_t c1, double w) {
+  const double* __restrict sums = sums_.data();
+  double* __restrict acc = acc_.data();
+  for (std::size_t c = c0; c < c1; ++c) {
+    const double* sc = sums + 8 * c;
+    if (sc[0] == 0) continue;
+    const double inv = 1.0 / sc[0];
+    V4 s_lo, s_hi, a_lo, a_hi;
+    __builtin_memcpy(&s_lo, sc, sizeof s_lo);      // count, e, e^2, k
+    __builtin_memcpy(&s_hi, sc + 4, sizeof s_hi);  // f, sxx, sxz, szz
+    const V4 mean = s_lo * inv;
+    const V4 stress = s_hi / area_;
+    const double me = mean[1];
+    __builtin_memcpy(&a_lo, acc + 8 * c, sizeof a_lo);
+    __builtin_memcpy(&a_hi, acc + 8 * c + 4, sizeof a_hi);
+    a_lo += V4{me, mean[2] - me * me, mean[3], s_hi[0] * inv} * w;  // E, T, K, F
+    a_hi += V4{stress[1], stress[2], stress[3], 1.0} * w;          // sxx, sxz, szz, samples
+    __builtin_memcpy(acc + 8 * c, &a_lo, sizeof a_lo);
+    __builtin_memcpy(acc + 8 * c + 4, &a_hi, sizeof a_hi);
+  }
 }
 
 void FieldSampler::finish_window(std::vector<std::vector<double>>& frames) {

@@ -13,11 +13,13 @@
 #include "granwave/core/memory.hpp"
 #include "granwave/core/units.hpp"
 #include "granwave/core/version.hpp"
+#include "granwave/dem/dump.hpp"
 #include "granwave/dem/measure.hpp"
 #include "granwave/dem/packing_io.hpp"
 #include "checkpoint.hpp"
 
 #include <fstream>
+#include <optional>
 
 namespace granwave::dem {
 
@@ -185,8 +187,29 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
     std::filesystem::remove(ckpt_file, ec);
   }
   std::ofstream frames_out(frames_file, std::ios::binary | std::ios::app);
+  // The particle dump, in segments that end at checkpoints: a resumed run removes the segments
+  // after its checkpoint (frames written before an interruption) and writes them again.
+  const std::int64_t dump_every = c.dem.dump_interval;
+  const auto dump_dir = out / "dump";
+  std::optional<DumpWriter> dump;
+  if (dump_every > 0) {
+    if (opt.resume)
+      remove_dumps_after(dump_dir, start_step);
+    else
+      std::filesystem::remove_all(dump_dir);
+    dump.emplace(dump_dir, start_step);
+    // The start at rest too: its wall rows give a coarse-graining of the dump the run's cells.
+    if (!opt.resume) dump->write(e, 0);
+  } else if (!opt.resume) {
+    std::error_code ec;
+    std::filesystem::remove_all(dump_dir, ec);  // (an earlier run's)
+  }
   auto checkpoint = [&]() {
     frames_out.flush();
+    if (dump) {
+      dump->close();
+      dump.emplace(dump_dir, e.steps());
+    }
     Checkpoint ck{case_text, e.steps(), e.time(), written, frames_crc, e.state()};
     write_checkpoint(ckpt_file, ck);
   };
@@ -201,11 +224,13 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
     // The full-step velocities and forces only where something reads them (a snapshot, a
     // checkpoint, the final state); on sampling steps the contact sums and kinetic energies,
     // within the force evaluation.
-    const bool state = snapshot || window_end || s == total_steps;
+    const bool dump_step = dump_every > 0 && s % dump_every == 0;
+    const bool state = snapshot || dump_step || window_end || s == total_steps;
     e.step(sample ? (state ? Engine::Output::contacts : Engine::Output::sample)
                   : (state ? Engine::Output::state : Engine::Output::dynamics));
     if (sample) sampler.sample(e);
     if (snapshot) write_snapshot_vtk((out / ("snapshot_" + std::to_string(s) + ".vtk")).string(), e);
+    if (dump_step) dump->write(e, s);
     if (window_end) {
       sampler.finish_window(frames);
       const double w0 = static_cast<double>(written) * settings.period / static_cast<double>(W);
@@ -230,6 +255,7 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
   }
   const double wall = std::chrono::duration<double>(clock::now() - t0).count();
   frames_out.close();
+  if (dump) dump->close();
   // The final state and what the summary needs of the engine; then the engine goes, so that
   // fields.nc (netCDF's and HDF5's buffers) is not written beside it: the stage's peak memory
   // stays the loop's.

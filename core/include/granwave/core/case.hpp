@@ -97,6 +97,7 @@ struct DemOptions {
   std::int64_t checkpoint_periods = 10;  // periods between checkpoints; 0 = none
   double snapshot_period = 0.25; // drive periods after the start of the first snapshot; < 0 = none
   std::int64_t snapshot_every_periods = 0;  // later snapshots every N periods; 0 = none
+  std::int64_t dump_interval = 0;  // steps between LAMMPS text dump frames (dem/dump/); 0 = none
 };
 
 struct PreparationOptions {

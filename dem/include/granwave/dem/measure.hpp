@@ -24,12 +24,24 @@
 
 namespace granwave::dem {
 
+// One sample's per-particle values from any source (an engine, another code's dump): arrays of
+// n, in any order. A particle of inv_mass 0 is a wall's and stays out of the cells.
+struct ParticleValues {
+  std::size_t n = 0;
+  const double *x = nullptr, *z = nullptr, *inv_mass = nullptr;
+  const double *e = nullptr, *k = nullptr, *f = nullptr, *sxx = nullptr, *sxz = nullptr, *szz = nullptr;
+};
+
 class FieldSampler {
  public:
   static const std::vector<FieldSpec>& specs();  // E, T, K, F, sxx, sxz, szz
 
   FieldSampler(std::size_t nx, std::size_t nz, double width, double z_lo, double z_hi);
   void sample(const Engine& e);
+  // One sample of weight w (the time it stands for, in any unit): a window's value is then its
+  // samples' weighted mean. Serial; the engine's overload gives the same cell sums in the same
+  // order for its disks (weight 1).
+  void sample(const ParticleValues& p, double weight = 1.0);
   // Window means, one nz*nx frame per field (specs() order); resets the accumulators.
   void finish_window(std::vector<std::vector<double>>& frames);
   [[nodiscard]] std::size_t samples() const { return samples_; }
@@ -42,7 +54,10 @@ class FieldSampler {
   std::vector<std::int32_t> cell_;  // cell of each slot in this sample (-1: a wall disk)
   std::vector<std::int32_t> block_lo_, block_hi_;  // per block of slots: its least and largest cell
   std::vector<double> acc_;      // per cell: the window's sums of its 7 fields, then its samples
-                                 // with a disk
+                                 // with a disk (their weights)
+
+  // Adds cells [c0, c1) of this sample's sums (sums_) to the window's, with weight w.
+  void accumulate(std::size_t c0, std::size_t c1, double w);
 };
 
 // A particle snapshot as legacy VTK polydata (ParaView, VisIt), BINARY (big-endian doubles,
