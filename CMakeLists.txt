@@ -32,6 +32,7 @@ find_package(nlohmann_json REQUIRED)
 find_package(fmt REQUIRED)
 find_package(netCDF REQUIRED)
 find_package(ZLIB REQUIRED)  # gzip dumps (granwave coarse-grain)
+find_package(LAMMPS QUIET)   # optional: the LAMMPS engine (dem.engine = "lammps")
 
 # --- version: release number plus the git revision of the tree at build time ---
 set(GRANWAVE_VERSION_CPP ${CMAKE_BINARY_DIR}/generated/version.cpp)

@@ -371,11 +371,26 @@ int cmd_prepare(const std::string& case_file, const std::string& out, int thread
   return 0;
 }
 
+// --engine over the case's dem.engine.
+void apply_engine(gw::Case& c, const std::string& engine) {
+  if (engine.empty()) return;
+  if (engine == "granwave")
+    c.dem.engine = gw::DemEngine::granwave;
+  else if (engine == "lammps")
+    c.dem.engine = gw::DemEngine::lammps;
+  else
+    throw gw::InputError({{"command line", "--engine", engine, "must be granwave or lammps"}});
+}
+
 int cmd_dem(const std::string& case_file, const std::string& out, const std::string& packing_file,
-            std::int64_t steps, int threads, bool resume, bool as_json) {
-  const auto c = gw::read_case(case_file);
+            std::int64_t steps, int threads, bool resume, bool as_json, const std::string& engine) {
+  auto c = gw::read_case(case_file);
+  apply_engine(c, engine);
   gw::check_memory(c, gw::Stages::dem, case_file);
-  const auto lock = gw::lock_output_folder(out);
+  // Under mpiexec with the LAMMPS engine every rank runs this; rank 0 alone writes and prints.
+  const bool root = gd::dem_rank(c) == 0;
+  std::optional<gw::FileLock> lock;
+  if (root) lock = gw::lock_output_folder(out);
   gd::Packing p;
   if (resume) {
     p = gd::read_packing(std::filesystem::path(out) / "packing.gwp");  // the run's own start
@@ -383,25 +398,27 @@ int cmd_dem(const std::string& case_file, const std::string& out, const std::str
     gw::app::ProgressLine bar("prepare", "%", 100.0);
     p = gd::prepare_packing(c, threads, [&](double f) { return bar(f); });
     std::filesystem::create_directories(out);
-    gd::write_packing(std::filesystem::path(out) / "packing.gwp", p);
+    if (root) gd::write_packing(std::filesystem::path(out) / "packing.gwp", p);
   } else {
     p = gd::read_any_packing(packing_file);
     gd::measure_packing(p, c);  // a LAMMPS data file's pressure and contacts
   }
-  print_packing(p, packing_file.empty() ? "prepared" : packing_file);
+  if (root) print_packing(p, packing_file.empty() ? "prepared" : packing_file);
   gd::DemRunOptions opt;
   opt.steps = steps;
   opt.threads = threads;
   opt.resume = resume;
   const auto settings = gd::dem_settings(c, p);
-  std::fprintf(stderr, "dt = %.6g tau (%lld steps/period), omega tau = %.5g; gamma_n %.5g (pair) %.5g (wall) 1/tau; "
-               "restitution at dt %.4f (pair) %.4f (wall); textbook t_col %.5g (pair) %.5g (wall) tau\n",
-               settings.params.dt, static_cast<long long>(settings.steps_per_period), settings.omega,
+  if (root)
+    std::fprintf(stderr, "engine %s; dt = %.6g tau (%lld steps/period), omega tau = %.5g; gamma_n %.5g (pair) %.5g (wall) 1/tau; "
+                 "restitution at dt %.4f (pair) %.4f (wall); textbook t_col %.5g (pair) %.5g (wall) tau\n",
+                 std::string(gw::to_string(c.dem.engine)).c_str(), settings.params.dt, static_cast<long long>(settings.steps_per_period), settings.omega,
                settings.gamma_n_pair, settings.gamma_n_wall, settings.e_pair, settings.e_wall,
                settings.t_col_pair, settings.t_col_wall);
   const double total = steps >= 0 ? static_cast<double>(steps) : static_cast<double>(c.drive.periods * settings.steps_per_period);
-  gw::app::ProgressLine bar("dem", "Mparticle-steps", total * static_cast<double>(p.mobile_count()) * 1e-6);
+  gw::app::ProgressLine bar("dem", "Mparticle-steps", total * static_cast<double>(p.mobile_count()) * 1e-6, root);
   const auto r = gd::run_dem(c, p, out, opt, [&](double f) { return bar(f); });
+  if (!root) return 0;
   std::fprintf(stderr, "%zu disks x %lld steps in %.2f s: %.3g particle-steps/s; %lld windows -> %s\n",
                r.particles, static_cast<long long>(r.steps), r.wall_seconds, r.particle_steps_per_second,
                static_cast<long long>(r.windows), (std::filesystem::path(out) / "fields.nc").c_str());
@@ -560,6 +577,8 @@ int main(int argc, char** argv) {
   dem->add_option("--threads", threads, "OpenMP threads (default: every core)")->check(CLI::Range(1, kMaxThreads));
   bool resume = false;
   dem->add_flag("--resume", resume, "continue an interrupted run from OUT/checkpoint.bin");
+  std::string engine;
+  dem->add_option("--engine", engine, "granwave | lammps: the driven run's engine over the case's dem.engine (docs/lammps.md)");
   dem->add_flag("--json", json_out, "print a JSON summary (particles, steps, wall_seconds, particle_steps_per_second)");
 
   std::vector<std::string> run_inputs;
@@ -678,7 +697,7 @@ int main(int argc, char** argv) {
     }
     if (run_cmd->parsed()) warn_oversubscription(run_opt.threads);
     if (prep->parsed()) return cmd_prepare(case_file, out_dir, threads, prep_resume, json_out);
-    if (dem->parsed()) return cmd_dem(case_file, out_dir, packing_file, dem_steps, threads, resume, json_out);
+    if (dem->parsed()) return cmd_dem(case_file, out_dir, packing_file, dem_steps, threads, resume, json_out, engine);
     if (fit->parsed()) return cmd_fit(fa);
     if (cg_cmd->parsed()) {
       gw::app::install_stop_handlers();

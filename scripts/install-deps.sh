@@ -12,6 +12,7 @@ packages=(
   libeigen3-dev libsundials-dev libfftw3-dev petsc-dev
   libgtest-dev libbenchmark-dev
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev libnetcdf-dev netcdf-bin zlib1g-dev
+  liblammps-dev  # the LAMMPS engine (dem.engine = "lammps"; its test engine.lammps)
   python3-matplotlib python3-numpy python3-netcdf4
   slurm-wlm munge  # the job-array test (tests/slurm_test.sh) starts its own daemons
 )

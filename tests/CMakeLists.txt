@@ -103,6 +103,13 @@ add_test(NAME cli.own_fields
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/own_fields_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
 set_tests_properties(cli.own_fields PROPERTIES LABELS "cli" TIMEOUT 120)
 
+# dem.engine = "lammps" (seconds): where the build found liblammps-dev (install-deps installs it).
+if(LAMMPS_FOUND)
+  add_test(NAME engine.lammps
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/lammps_engine_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR} ${MPIEXEC_EXECUTABLE})
+  set_tests_properties(engine.lammps PROPERTIES LABELS "engine" TIMEOUT 300)
+endif()
+
 # granwave coarse-grain (seconds): dumps with a known wave, gzip, bad input, and the dump of a
 # granwave run (also resumed) against that run's own fields.
 add_test(NAME cli.coarse_grain

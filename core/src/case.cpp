@@ -35,6 +35,7 @@ std::string_view to_string(ContinuumMethod m) {
   return m == ContinuumMethod::time ? "time" : "frequency";
 }
 std::string_view to_string(Relaxation r) { return r == Relaxation::dynamics ? "dynamics" : "fire"; }
+std::string_view to_string(DemEngine e) { return e == DemEngine::granwave ? "granwave" : "lammps"; }
 std::string_view to_string(Integrator i) {
   switch (i) {
     case Integrator::fixed: return "fixed";
@@ -265,6 +266,9 @@ const std::vector<Entry>& schema() {
                         "further snapshots every N periods; 0 = none"));
     e.push_back(integer("dem", "dump_interval", GW_REF(dem.dump_interval), 0, 1000000000,
                         "steps between frames of a LAMMPS text dump of the particles (dem/dump/, gzip); 0 = none"));
+    e.back().added_later = true;
+    e.push_back(choice("dem", "engine", GW_REF(dem.engine), std::vector{DemEngine::granwave, DemEngine::lammps},
+                       "the driven run's engine: granwave (its own) or lammps (LAMMPS through its library; docs/lammps.md)"));
     e.back().added_later = true;
     // [preparation]
     e.push_back(real("preparation", "initial_volume_fraction", GW_REF(preparation.initial_volume_fraction),

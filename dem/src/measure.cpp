@@ -165,7 +165,7 @@ void FieldSampler::sample(const Engine& en) {
   ++samples_;
 }
 
-void FieldSampler::sample(const ParticleValues& p, double weight) {
+void FieldSampler::sample(const ParticleValues& p, double weight, const std::function<void(std::vector<double>&)>& reduce) {
   const std::size_t n = p.n;
   cell_.resize(n);
   const std::size_t blocks = (n + kBinBlock - 1) / kBinBlock;
@@ -179,6 +179,7 @@ void FieldSampler::sample(const ParticleValues& p, double weight) {
   sums_.assign(8 * cells, 0.0);
   const BinDisks bd{cell_.data(), block_lo_.data(), block_hi_.data(), p.e, p.k, p.f, p.sxx, p.sxz, p.szz, sums_.data(), n};
   bin_disks(bd, 0, static_cast<std::int64_t>(cells));
+  if (reduce) reduce(sums_);
   accumulate(0, cells, weight);
   ++samples_;
 }

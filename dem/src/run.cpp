@@ -17,6 +17,7 @@
 #include "granwave/dem/measure.hpp"
 #include "granwave/dem/packing_io.hpp"
 #include "checkpoint.hpp"
+#include "run_internal.hpp"
 
 #include <fstream>
 #include <optional>
@@ -71,31 +72,29 @@ DemSettings dem_settings(const Case& c, const Packing& p) {
   return s;
 }
 
-DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesystem::path& out,
-                      const DemRunOptions& opt, const Progress& progress) {
-  using clock = std::chrono::steady_clock;
-  const auto settings = dem_settings(c, packing);
-  const Units u(c.system.diameter_mm, c.system.width_d, c.drive.reference_frequency_hz);
+void check_dem_run(const Case& c, const Packing& packing, const DemSettings& settings) {
   if (std::abs(packing.width - c.system.width_d) > 1e-9)
     throw InputError({{c.source, "system.width_d", std::to_string(c.system.width_d),
                        "must equal the packing's width " + std::to_string(packing.width) + " d"}});
   if (settings.amplitude >= packing.gap())
     throw InputError({{c.source, "drive.amplitude_d", std::to_string(settings.amplitude),
                        "must be below the packing's free gap " + std::to_string(packing.gap()) + " d"}});
-  std::filesystem::create_directories(out);
-  write_resolved_case(c, out);
-  // (held so that its memory, nearly all of the run's, goes before fields.nc is written)
-  auto engine = std::make_unique<Engine>(packing, settings.params, opt.threads);
-  Engine& e = *engine;
-  WallMotion m;
-  m.amplitude = settings.amplitude;
-  m.omega = settings.omega;
-  m.k = settings.k;
-  e.set_wall_motion(m);
+}
 
+std::int64_t dem_total_steps(const Case& c, const DemSettings& settings, const DemRunOptions& opt) {
+  const std::int64_t total_steps = opt.steps >= 0 ? opt.steps : c.drive.periods * settings.steps_per_period;
+  if (total_steps / settings.steps_per_window < 1)
+    throw InputError({{"command line", "--steps", std::to_string(total_steps),
+                       "must be at least one sampling window, " + std::to_string(settings.steps_per_window) +
+                           " steps (a period of " + std::to_string(settings.steps_per_period) + " steps over " +
+                           std::to_string(c.sampling.windows_per_period) + " windows)"}});
+  return total_steps;
+}
+
+FieldsLayout dem_fields_layout(const Case& c, const Packing& packing, const DemSettings& settings, std::int64_t windows) {
+  const Units u(c.system.diameter_mm, c.system.width_d, c.drive.reference_frequency_hz);
   const std::size_t nx = static_cast<std::size_t>(c.sampling.nx), nz = static_cast<std::size_t>(c.sampling.nz);
   const double z_lo = packing.z_bot + 0.5, z_hi = packing.z_top - 0.5;
-  FieldSampler sampler(nx, nz, packing.width, z_lo, z_hi);
   const auto d = derive(c);
   FieldsLayout lay;
   for (std::size_t i = 0; i < nx; ++i) lay.x.push_back((static_cast<double>(i) + 0.5) / static_cast<double>(nx));
@@ -109,15 +108,9 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
   // the letter's 30 Hz, 0.05 at si = 32).
   lay.time_offset = 0.5 * static_cast<double>(c.dem.sample_interval) * settings.params.dt * tm;
   const std::int64_t W = c.sampling.windows_per_period;
-  const std::int64_t total_steps = opt.steps >= 0 ? opt.steps : c.drive.periods * settings.steps_per_period;
-  const std::int64_t windows = total_steps / settings.steps_per_window;
-  if (windows < 1)
-    throw InputError({{"command line", "--steps", std::to_string(total_steps),
-                       "must be at least one sampling window, " + std::to_string(settings.steps_per_window) +
-                           " steps (a period of " + std::to_string(settings.steps_per_period) + " steps over " +
-                           std::to_string(W) + " windows)"}});
   lay.attributes = {{"title", std::string("granwave DEM coarse-grained fields")},
                     {"origin", std::string("dem")},
+                    {"engine", std::string(to_string(c.dem.engine))},
                     {"granwave_version", version_string()},
                     {"omega", d.omega},
                     {"k", d.k},
@@ -137,6 +130,33 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
                     {"time_unit_tau", 1.0 / tm},
                     {"temperature_sign", std::string("T = <e^2> - <e>^2 (the variance; the letter prints its negative)")},
                     {"case", to_toml(c)}};
+  return lay;
+}
+
+DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesystem::path& out,
+                      const DemRunOptions& opt, const Progress& progress) {
+  if (c.dem.engine == DemEngine::lammps) return run_dem_lammps(c, packing, out, opt, progress);
+  using clock = std::chrono::steady_clock;
+  const auto settings = dem_settings(c, packing);
+  const Units u(c.system.diameter_mm, c.system.width_d, c.drive.reference_frequency_hz);
+  check_dem_run(c, packing, settings);
+  std::filesystem::create_directories(out);
+  write_resolved_case(c, out);
+  // (held so that its memory, nearly all of the run's, goes before fields.nc is written)
+  auto engine = std::make_unique<Engine>(packing, settings.params, opt.threads);
+  Engine& e = *engine;
+  WallMotion m;
+  m.amplitude = settings.amplitude;
+  m.omega = settings.omega;
+  m.k = settings.k;
+  e.set_wall_motion(m);
+
+  const std::size_t nx = static_cast<std::size_t>(c.sampling.nx), nz = static_cast<std::size_t>(c.sampling.nz);
+  FieldSampler sampler(nx, nz, packing.width, packing.z_bot + 0.5, packing.z_top - 0.5);
+  const double tm = u.model_time_per_tau();
+  const std::int64_t W = c.sampling.windows_per_period;
+  const std::int64_t total_steps = dem_total_steps(c, settings, opt);
+  const FieldsLayout lay = dem_fields_layout(c, packing, settings, total_steps / settings.steps_per_window);
   const std::int64_t snap_step = c.dem.snapshot_period >= 0
                                      ? static_cast<std::int64_t>(std::llround(c.dem.snapshot_period * static_cast<double>(settings.steps_per_period)))
                                      : -1;

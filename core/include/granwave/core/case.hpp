@@ -25,9 +25,13 @@ enum class Integrator { fixed, adaptive, imex };
 // or FIRE's velocity mixing and freezes while the kinetic energy is above the threshold
 // (dem/src/prepare.cpp).
 enum class Relaxation { dynamics, fire };
+// The driven run's engine: granwave's own, or LAMMPS through its library (dem/src/lammps_run.cpp,
+// where the build found liblammps-dev).
+enum class DemEngine { granwave, lammps };
 
 std::string_view to_string(TopBoundary b);
 std::string_view to_string(Relaxation r);
+std::string_view to_string(DemEngine e);
 std::string_view to_string(ContinuumMethod m);
 std::string_view to_string(Integrator i);
 
@@ -98,6 +102,7 @@ struct DemOptions {
   double snapshot_period = 0.25; // drive periods after the start of the first snapshot; < 0 = none
   std::int64_t snapshot_every_periods = 0;  // later snapshots every N periods; 0 = none
   std::int64_t dump_interval = 0;  // steps between LAMMPS text dump frames (dem/dump/); 0 = none
+  DemEngine engine = DemEngine::granwave;  // the driven run's engine
 };
 
 struct PreparationOptions {

@@ -16,6 +16,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -40,8 +41,11 @@ class FieldSampler {
   void sample(const Engine& e);
   // One sample of weight w (the time it stands for, in any unit): a window's value is then its
   // samples' weighted mean. Serial; the engine's overload gives the same cell sums in the same
-  // order for its disks (weight 1).
-  void sample(const ParticleValues& p, double weight = 1.0);
+  // order for its disks (weight 1). reduce, where given, is applied to the sample's cell sums
+  // (per cell: count, e, e^2, k, f, sxx, sxz, szz) before they become means: under MPI, each
+  // rank samples its own particles and reduce adds the sums over the ranks.
+  void sample(const ParticleValues& p, double weight = 1.0,
+              const std::function<void(std::vector<double>&)>& reduce = {});
   // Window means, one nz*nx frame per field (specs() order); resets the accumulators.
   void finish_window(std::vector<std::vector<double>>& frames);
   [[nodiscard]] std::size_t samples() const { return samples_; }

@@ -81,5 +81,9 @@ struct DemRunSummary {
 // uninterrupted run; fields.nc and final.gwp are written only when the run is complete.
 DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesystem::path& out,
                       const DemRunOptions& options, const Progress& progress = {});
+// This process's MPI rank for the case's driven run: 0 for granwave's engine; for LAMMPS' (which
+// runs on every rank of MPI_COMM_WORLD) the rank, MPI started here if nothing has (finalized at
+// exit). Only rank 0 writes and prints.
+int dem_rank(const Case& c);
 
 }  // namespace granwave::dem

@@ -1,0 +1,316 @@
+// The driven run through LAMMPS' C library (dem.engine = "lammps"; docs/lammps.md). LAMMPS
+// integrates; granwave gives it the packing, the contact law, the walls and the drive, and
+// measures its state with the engines' FieldSampler, rank by rank: each rank bins its own
+// atoms (their contacts found among its atoms and ghosts) and the cells' sums are added over
+// the ranks, so no rank ever holds every particle.
+#include "run_internal.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "granwave/core/atomic_file.hpp"
+#include "granwave/core/errors.hpp"
+#include "granwave/core/units.hpp"
+#include "granwave/core/version.hpp"
+#include "granwave/dem/measure.hpp"
+#include "granwave/dem/packing_io.hpp"
+
+#ifdef GRANWAVE_HAVE_LAMMPS
+#define LAMMPS_LIB_MPI  // (else library.h declares no lammps_open)
+#include <mpi.h>
+#include <lammps/library.h>
+#endif
+
+namespace granwave::dem {
+
+#ifndef GRANWAVE_HAVE_LAMMPS
+
+int dem_rank(const Case&) { return 0; }
+
+DemRunSummary run_dem_lammps(const Case& c, const Packing&, const std::filesystem::path&, const DemRunOptions&,
+                             const Progress&) {
+  throw InputError({{c.source, "dem.engine", "\"lammps\"",
+                     "this granwave was built without LAMMPS' library: install liblammps-dev "
+                     "(scripts/install-deps.sh does) and build again (cmake finds it)"}});
+}
+
+#else
+
+namespace {
+
+// The log LAMMPS writes; a LAMMPS error (this Debian build has no exceptions) ends the
+// process inside the library, and this says where to read why.
+std::string g_lammps_log;
+void say_where_lammps_stopped() {
+  if (g_lammps_log.empty()) return;
+  std::fprintf(stderr, "granwave: LAMMPS stopped the run; its log: %s\n", g_lammps_log.c_str());
+  std::ifstream in(g_lammps_log);
+  std::vector<std::string> tail;
+  for (std::string line; std::getline(in, line);) {
+    tail.push_back(line);
+    if (tail.size() > 6) tail.erase(tail.begin());
+  }
+  for (const auto& l : tail) std::fprintf(stderr, "  %s\n", l.c_str());
+}
+
+std::string num(double v) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  return b;
+}
+
+// Per local mobile atom, its contacts with every atom it touches (local or ghost: the ghosts
+// are the periodic images and the neighbouring ranks' atoms, within LAMMPS' communication
+// cutoff, which covers a contact): the spring's half energy k_n delta^2 / 4 and the spring
+// force k_n delta. Each atom's own sums only, so each rank's are its atoms'.
+void contact_sums(std::size_t nlocal, std::size_t nall, double** x, const double* r, const int* type, double kn,
+                  std::vector<double>& e, std::vector<double>& f) {
+  e.assign(nlocal, 0.0);
+  f.assign(nlocal, 0.0);
+  if (nall == 0) return;
+  double xlo = x[0][0], xhi = x[0][0], ylo = x[0][1], yhi = x[0][1], rmax = 0;
+  for (std::size_t i = 0; i < nall; ++i) {
+    xlo = std::min(xlo, x[i][0]), xhi = std::max(xhi, x[i][0]);
+    ylo = std::min(ylo, x[i][1]), yhi = std::max(yhi, x[i][1]);
+    rmax = std::max(rmax, r[i]);
+  }
+  const double bin = std::max(2 * rmax, 1e-12);
+  const auto nbx = static_cast<std::int64_t>((xhi - xlo) / bin) + 1, nby = static_cast<std::int64_t>((yhi - ylo) / bin) + 1;
+  std::vector<std::int64_t> head(static_cast<std::size_t>(nbx * nby), -1), next(nall, -1), bi(nall), bj(nall);
+  for (std::size_t i = 0; i < nall; ++i) {
+    bi[i] = std::min<std::int64_t>(nbx - 1, static_cast<std::int64_t>((x[i][0] - xlo) / bin));
+    bj[i] = std::min<std::int64_t>(nby - 1, static_cast<std::int64_t>((x[i][1] - ylo) / bin));
+    const auto b = static_cast<std::size_t>(bj[i] * nbx + bi[i]);
+    next[i] = head[b];
+    head[b] = static_cast<std::int64_t>(i);
+  }
+  for (std::size_t i = 0; i < nlocal; ++i) {
+    if (type[i] != 1) continue;
+    for (std::int64_t dj = -1; dj <= 1; ++dj)
+      for (std::int64_t di = -1; di <= 1; ++di) {
+        const std::int64_t a = bi[i] + di, b = bj[i] + dj;
+        if (a < 0 || a >= nbx || b < 0 || b >= nby) continue;
+        for (std::int64_t j = head[static_cast<std::size_t>(b * nbx + a)]; j >= 0; j = next[static_cast<std::size_t>(j)]) {
+          const auto u = static_cast<std::size_t>(j);
+          if (u == i) continue;
+          const double dx = x[i][0] - x[u][0], dy = x[i][1] - x[u][1], reach = r[i] + r[u];
+          const double d2 = dx * dx + dy * dy;
+          if (d2 >= reach * reach) continue;
+          const double delta = reach - std::sqrt(d2);
+          e[i] += 0.25 * kn * delta * delta;
+          f[i] += kn * delta;
+        }
+      }
+  }
+}
+
+void finalize_mpi() {
+  int done = 0;
+  MPI_Finalized(&done);
+  if (!done) MPI_Finalize();
+}
+
+}  // namespace
+
+int dem_rank(const Case& c) {
+  if (c.dem.engine != DemEngine::lammps) return 0;
+  int on = 0;
+  MPI_Initialized(&on);
+  if (!on) {  // (granwave dem, alone or under mpiexec; granwave run has PETSc's)
+    MPI_Init(nullptr, nullptr);
+    std::atexit(finalize_mpi);
+  }
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  return rank;
+}
+
+DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::filesystem::path& out,
+                             const DemRunOptions& opt, const Progress& progress) {
+  using clock = std::chrono::steady_clock;
+  if (opt.resume)
+    throw InputError({{"command line", "--resume", "", "the LAMMPS engine does not resume yet: run it again without --resume"}});
+  const auto settings = dem_settings(c, packing);
+  check_dem_run(c, packing, settings);
+  const std::int64_t total_steps = dem_total_steps(c, settings, opt);
+  const int rank = dem_rank(c);
+  int ranks = 1;
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  const bool root = rank == 0;
+  const auto dir = out / "lammps";
+  if (root) {
+    std::filesystem::create_directories(dir);
+    write_resolved_case(c, out);
+    write_lammps_data(dir / "packing.data", packing);
+    write_packing(out / "packing.gwp", packing);
+  }
+  MPI_Barrier(MPI_COMM_WORLD);
+
+  g_lammps_log = (dir / "log.lammps").string();
+  static bool registered = false;
+  if (!registered) std::atexit(say_where_lammps_stopped), registered = true;
+  std::vector<std::string> args{"granwave", "-log", g_lammps_log, "-screen", "none", "-nocite"};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  void* lmp = lammps_open(static_cast<int>(argv.size()), argv.data(), MPI_COMM_WORLD, nullptr);
+  if (!lmp) throw RunError("LAMMPS did not start (its log: " + g_lammps_log + ")");
+  struct Closer {
+    void* l;
+    ~Closer() {
+      lammps_close(l);
+      g_lammps_log.clear();
+    }
+  } closer{lmp};
+
+  // The contact law: LAMMPS' hooke normal force with mass_velocity damping, F = k_n delta +
+  // gamma_n m_eff v_n, takes one gamma_n per pair of types, here the mean pair's (m_eff 1/2)
+  // and a wall contact's (m_eff, a disk's, 1); the own engine calibrates each pair from its
+  // own reduced mass (docs/lammps.md: what that changes in restitution). The clipped law is
+  // limit_damping. Tangential: linear_nohistory, dynamic friction without a spring.
+  const auto& k = c.contact;
+  const bool clipped = k.damping == DampingMode::clipped;
+  const std::string law_tail = std::string(" damping mass_velocity") + (clipped ? " limit_damping" : "");
+  const double dt = settings.params.dt;
+  // (k = 0: a flat piston, as the own engine drives it)
+  const std::string shape = settings.k == 0 ? std::string("1.0") : "sin(" + num(settings.k) + "*x)";
+  std::ostringstream in;
+  in << "units lj\ndimension 2\natom_style sphere\nboundary p f p\ncomm_modify vel yes\n"
+     << "read_data " << (dir / "packing.data").string() << "\n"
+     << "group sys type 1\ngroup bot type 2\ngroup walls type 2 3\n"
+     << "pair_style granular\n"
+     << "pair_coeff 1 1 hooke " << num(k.kn) << " " << num(settings.gamma_n_pair) << " tangential linear_nohistory "
+     << num(k.gt_over_gn) << " " << num(k.mu) << law_tail << "\n"
+     << "pair_coeff 1 2*3 hooke " << num(k.kn) << " " << num(settings.gamma_n_wall) << " tangential linear_nohistory "
+     << num(k.wall_gt_over_gn) << " " << num(k.wall_mu) << law_tail << "\n"
+     << "pair_coeff 2*3 2*3 hooke " << num(k.kn) << " " << num(settings.gamma_n_wall) << " tangential linear_nohistory "
+     << num(k.wall_gt_over_gn) << " " << num(k.wall_mu) << law_tail << "\n"
+     << "neighbor " << num(c.dem.skin_d) << " bin\n"
+     << "neigh_modify delay 0 every 1 check yes exclude type 2 2 exclude type 3 3 exclude type 2 3\n"
+     << "timestep " << num(dt) << "\n"
+     << "fix integ sys nve/sphere disc\n"
+     << "fix frz walls freeze\n"
+     << "velocity walls set 0.0 0.0 0.0\n"
+     // The drive: the bottom row at y0 + A sin(omega t) sin(k x), t from step 0, with the
+     // matching velocity, which the damping sees.
+     << "variable tt equal step*dt\nvariable zero atom 0.0\n"
+     << "variable dyb atom " << num(settings.amplitude) << "*sin(" << num(settings.omega) << "*v_tt)*" << shape << "\n"
+     << "variable vyb atom " << num(settings.amplitude * settings.omega) << "*cos(" << num(settings.omega) << "*v_tt)*" << shape << "\n"
+     << "fix drive bot move variable v_zero v_dyb NULL v_zero v_vyb NULL\n"
+     << "fix e2d all enforce2d\n"
+     // The contact stress moment per atom: stress/atom is -sum_j (1/2) r_ij (x) F_ij over the
+     // pair forces (tangential and damping included), tallied on the sampling steps because
+     // store/state asks for it there.
+     << "compute sa all stress/atom NULL pair\n"
+     << "fix sst all store/state " << c.dem.sample_interval << " c_sa[1] c_sa[2] c_sa[4]\n"
+     << "thermo 0\n";
+  // dem.dump_interval: LAMMPS' own dump, the columns of granwave's (dump.cpp), from step 0
+  // (plain text: one file, as LAMMPS writes it).
+  if (c.dem.dump_interval > 0) {
+    if (root) std::filesystem::create_directories(out / "dump");
+    in << "dump gwd all custom " << c.dem.dump_interval << " " << (out / "dump" / "dump.lammpstrj").string()
+       << " id type radius x y vx vy omegaz mass\n"
+       << "dump_modify gwd sort id format float %.17g\n";
+  }
+  in << "run 0 post no\n";
+  lammps_commands_string(lmp, in.str().c_str());
+
+  const std::size_t nx = static_cast<std::size_t>(c.sampling.nx), nz = static_cast<std::size_t>(c.sampling.nz);
+  FieldSampler sampler(nx, nz, packing.width, packing.z_bot + 0.5, packing.z_top - 0.5);
+  const std::int64_t windows_total = total_steps / settings.steps_per_window;
+  const FieldsLayout lay = dem_fields_layout(c, packing, settings, windows_total);
+  const Units u(c.system.diameter_mm, c.system.width_d, c.drive.reference_frequency_hz);
+  const double tm = u.model_time_per_tau();
+  const std::int64_t W = c.sampling.windows_per_period, si = c.dem.sample_interval;
+  std::unique_ptr<FieldsWriter> writer;
+  const auto fields_file = out / "fields.nc";
+  if (root) writer = std::make_unique<FieldsWriter>(fields_file, lay);
+
+  std::vector<double> px, pz, inv_m, e, kin, f, sxx, sxz, szz;
+  std::vector<std::vector<double>> frames;
+  std::vector<const double*> ptrs;
+  const auto reduce = [](std::vector<double>& sums) {
+    MPI_Allreduce(MPI_IN_PLACE, sums.data(), static_cast<int>(sums.size()), MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+  };
+  const double L = packing.width;
+  const auto t0 = clock::now();
+  std::int64_t written = 0;
+  const std::string chunk = "run " + std::to_string(si) + " pre no post no";
+  for (std::int64_t s = si; s <= total_steps; s += si) {
+    lammps_command(lmp, chunk.c_str());
+    const auto nlocal = static_cast<std::size_t>(lammps_extract_setting(lmp, "nlocal"));
+    const auto nall = nlocal + static_cast<std::size_t>(lammps_extract_setting(lmp, "nghost"));
+    auto** x = static_cast<double**>(lammps_extract_atom(lmp, "x"));
+    auto** v = static_cast<double**>(lammps_extract_atom(lmp, "v"));
+    auto** w = static_cast<double**>(lammps_extract_atom(lmp, "omega"));
+    const auto* r = static_cast<const double*>(lammps_extract_atom(lmp, "radius"));
+    const auto* m = static_cast<const double*>(lammps_extract_atom(lmp, "rmass"));
+    const auto* type = static_cast<const int*>(lammps_extract_atom(lmp, "type"));
+    auto** st = static_cast<double**>(lammps_extract_fix(lmp, "sst", LMP_STYLE_ATOM, LMP_TYPE_ARRAY, 0, 0));
+    if (!x || !v || !w || !r || !m || !type || !st) throw RunError("LAMMPS gave no per-atom arrays (its log: " + g_lammps_log + ")");
+    contact_sums(nlocal, nall, x, r, type, k.kn, e, f);
+    px.resize(nlocal), pz.resize(nlocal), inv_m.resize(nlocal), kin.resize(nlocal);
+    sxx.resize(nlocal), sxz.resize(nlocal), szz.resize(nlocal);
+    for (std::size_t i = 0; i < nlocal; ++i) {
+      double xi = std::fmod(x[i][0], L);  // (between rebuilds an atom may sit just outside)
+      if (xi < 0) xi += L;
+      px[i] = xi < L ? xi : 0.0;
+      pz[i] = x[i][1];
+      const bool mobile = type[i] == 1;
+      inv_m[i] = mobile ? 1.0 / m[i] : 0.0;
+      // I = m R^2 / 2, as fix nve/sphere disc integrates it
+      kin[i] = mobile ? 0.5 * m[i] * (v[i][0] * v[i][0] + v[i][1] * v[i][1]) + 0.25 * m[i] * r[i] * r[i] * w[i][2] * w[i][2] : 0.0;
+      sxx[i] = -st[i][0];
+      szz[i] = -st[i][1];
+      sxz[i] = -st[i][2];
+    }
+    const ParticleValues pv{nlocal, px.data(), pz.data(), inv_m.data(), e.data(), kin.data(), f.data(), sxx.data(), sxz.data(), szz.data()};
+    sampler.sample(pv, 1.0, reduce);
+    if (s % settings.steps_per_window == 0) {
+      sampler.finish_window(frames);
+      if (root) {
+        const double w0 = static_cast<double>(written) * settings.period / static_cast<double>(W);
+        ptrs.clear();
+        for (const auto& fr : frames) ptrs.push_back(fr.data());
+        writer->append(w0 * tm, (w0 + settings.period / static_cast<double>(W)) * tm, ptrs);
+      }
+      ++written;
+      int go = progress ? static_cast<int>(progress(static_cast<double>(s) / static_cast<double>(total_steps))) : 1;
+      MPI_Bcast(&go, 1, MPI_INT, 0, MPI_COMM_WORLD);  // every rank stops together
+      if (!go) throw RunError("interrupted at step " + std::to_string(s) + "; the LAMMPS engine keeps no checkpoint yet: run it again");
+    }
+  }
+  const double wall = std::chrono::duration<double>(clock::now() - t0).count();
+  lammps_command(lmp, ("write_data " + (dir / "final.data").string()).c_str());
+  const double nmobile = static_cast<double>(packing.mobile_count());
+  DemRunSummary sum;
+  sum.particles = packing.mobile_count();
+  sum.steps = total_steps;
+  sum.windows = written;
+  sum.wall_seconds = wall;
+  sum.particle_steps_per_second = wall > 0 ? nmobile * static_cast<double>(total_steps) / wall : 0;
+  sum.settings = settings;
+  if (root) {
+    writer->close();
+    nlohmann::json j{{"engine", "lammps"}, {"lammps_version", lammps_version(lmp)}, {"ranks", ranks},
+                     {"particles", sum.particles}, {"steps", sum.steps}, {"windows", sum.windows},
+                     {"wall_seconds", wall}, {"particle_steps_per_second", sum.particle_steps_per_second},
+                     {"dt", dt}, {"period_tau", settings.period}, {"steps_per_period", settings.steps_per_period},
+                     {"omega_tau", settings.omega}, {"gamma_n_pair", settings.gamma_n_pair}, {"gamma_n_wall", settings.gamma_n_wall},
+                     {"damping", std::string(to_string(k.damping))}, {"lammps_log", g_lammps_log},
+                     {"final_state", (dir / "final.data").string()}, {"version", version_string()}};
+    write_file_atomic(out / "dem.json", j.dump(2) + "\n");
+  }
+  return sum;
+}
+
+#endif
+
+}  // namespace granwave::dem

@@ -1,0 +1,25 @@
+// What the driven run's two engines share (run.cpp, lammps_run.cpp).
+#pragma once
+
+#include <cstdint>
+
+#include "granwave/core/case.hpp"
+#include "granwave/core/fields.hpp"
+#include "granwave/dem/run.hpp"
+
+namespace granwave::dem {
+
+// InputError where the packing cannot be driven by the case (its width, the drive's amplitude
+// against its gap).
+void check_dem_run(const Case& c, const Packing& packing, const DemSettings& settings);
+// The run's steps (the case's periods, or --steps); InputError below one window.
+std::int64_t dem_total_steps(const Case& c, const DemSettings& settings, const DemRunOptions& opt);
+// fields.nc's layout: cells between the wall rows' inner envelopes at rest, the windows'
+// times at their samples' mean time, the attributes the analysis reads.
+FieldsLayout dem_fields_layout(const Case& c, const Packing& packing, const DemSettings& settings, std::int64_t windows);
+// The driven run through LAMMPS' library (dem.engine = "lammps"); without it in the build,
+// InputError naming the key and how to enable it.
+DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::filesystem::path& out,
+                             const DemRunOptions& opt, const Progress& progress);
+
+}  // namespace granwave::dem

@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# dem.engine = "lammps" (seconds; built where liblammps-dev is): the tiny case driven through
+# LAMMPS' library on 1 and 2 MPI ranks against granwave's own engine on the same packing in the
+# textbook law: the whole strip's elastic and kinetic energy per window within 1 % over 2,048
+# steps (a period at the textbook law's t_col / 50; the remaining difference is LAMMPS' one gamma_n per type pair against
+# granwave's per-pair calibration); 1 against 2 ranks to 1e-9 (the decomposition changes only
+# the order of LAMMPS' force sums and of the cell sums' reduction: round-off, which this chaotic
+# system has not yet grown out of in 2,048 steps); the LAMMPS run's own dump coarse-grained
+# back to its E, T and K; and granwave run end to end through it.
+set -u
+gw=$1
+src=$2
+mpiexec=$3
+source "$(dirname "$0")/check_lib.sh"
+py=/usr/bin/python3
+{ cat "$src/tests/data/tiny_run.toml"; printf '\n[contact]\ndamping = "textbook"\n'; } |
+  sed 's/^checkpoint_periods = 4/checkpoint_periods = 4\ndump_interval = 4/' > "$tmp/case.toml"
+"$gw" prepare "$tmp/case.toml" --out "$tmp/p" --threads 2 > /dev/null 2>&1
+check "the packing" test -s "$tmp/p/packing.gwp"
+"$gw" dem "$tmp/case.toml" --out "$tmp/own" --packing "$tmp/p/packing.gwp" --steps 2048 --threads 2 > /dev/null 2>&1
+check "the own engine's run" test -s "$tmp/own/fields.nc"
+"$gw" dem "$tmp/case.toml" --out "$tmp/l1" --packing "$tmp/p/packing.gwp" --steps 2048 --engine lammps 2> "$tmp/l1.err" > /dev/null
+check "the LAMMPS engine's run exits 0" test $? -eq 0
+check "... says its engine" grep -q "^engine lammps" "$tmp/l1.err"
+"$mpiexec" --allow-run-as-root --oversubscribe -n 2 "$gw" dem "$tmp/case.toml" --out "$tmp/l2" --packing "$tmp/p/packing.gwp" \
+  --steps 2048 --engine lammps --threads 1 > /dev/null 2>&1
+check "the LAMMPS engine on 2 ranks exits 0" test $? -eq 0
+period=$("$py" -c "import json; print(json.load(open('$tmp/l1/dem.json'))['steps_per_period'])")
+check "dem.json names the engine and the ranks" "$py" -c "
+import json, sys
+j = json.load(open('$tmp/l2/dem.json'))
+sys.exit(0 if j['engine'] == 'lammps' and j['ranks'] == 2 and j['steps'] == 2048 else 1)"
+check "E and K per window within 1 % of the own engine's; 1 and 2 ranks alike to 1e-9" "$py" -c "
+import sys, netCDF4, numpy as np
+import json
+own, l1, l2 = (netCDF4.Dataset('$tmp/%s/fields.nc' % d) for d in ('own', 'l1', 'l2'))
+# (the textbook law's step: t_col / 50, 2,048 steps a period: one period of 16 windows)
+w = 2048 * 16 // json.load(open('$tmp/l1/dem.json'))['steps_per_period']
+ok = own['E'].shape == l1['E'].shape == l2['E'].shape == (w, 24, 4)
+for f in 'E', 'K':
+    a, b = own[f][:].mean(axis=(1, 2)), l1[f][:].mean(axis=(1, 2))
+    r = np.abs(b / a - 1).max()
+    r2 = np.abs(l2[f][:] - l1[f][:]).max() / np.abs(l1[f][:]).max()
+    print('%s: LAMMPS / own - 1 up to %.2g; 2 ranks against 1, cell by cell: %.2g' % (f, r, r2))
+    ok = ok and r < 0.01 and r2 < 1e-9
+sys.exit(0 if ok else 1)"
+"$gw" coarse-grain "$tmp/l1/dump/dump.lammpstrj" --out "$tmp/cg" --period-steps "$period" --nx 4 --nz 24 --discard-periods 0 \
+  --blocks 2 > /dev/null 2>&1
+check "the LAMMPS run's dump coarse-grains to its E, T and K" "$py" -c "
+import sys, netCDF4, numpy as np
+a, b = netCDF4.Dataset('$tmp/l1/fields.nc'), netCDF4.Dataset('$tmp/cg/fields.nc')
+ok = a['E'].shape == b['E'].shape and np.abs(a['time'][:] - b['time'][:]).max() < 1e-12
+for f in 'E', 'T', 'K':
+    r = np.abs(a[f][:] - b[f][:]).max() / np.abs(a[f][:]).max()
+    print('%s: %.2g' % (f, r), end='  ')
+    ok = ok and r < 1e-13
+print(); sys.exit(0 if ok else 1)"
+# The paired case end to end with the LAMMPS engine (the preparation stays granwave's).
+sed -i 's/^dump_interval = 4/dump_interval = 0\nengine = "lammps"/' "$tmp/case.toml"
+"$gw" run "$tmp/case.toml" --out "$tmp/run" --packing "$tmp/p/packing.gwp" --no-report > /dev/null 2> "$tmp/run.err"
+check "granwave run through the LAMMPS engine exits 0" test $? -eq 0
+check "... and fits c and D" "$py" -c "
+import json, sys
+j = json.load(open('$tmp/run/fit/fit.json')); d = json.load(open('$tmp/run/dem/dem.json'))
+e = j['E'][j['E']['preferred']]; print('c %.4g D %.4g' % (e['c'], e['D'])); sys.exit(0 if d['engine'] == 'lammps' and e['c'] > 0 and e['D'] > 0 else 1)"
+check_rejects "--resume with the LAMMPS engine" "the LAMMPS engine does not resume yet" \
+  "$gw" dem "$tmp/case.toml" --out "$tmp/l1" --resume
+check_rejects "an unknown engine" "--engine = lmp: must be granwave or lammps" \
+  "$gw" dem "$tmp/case.toml" --out "$tmp/x" --engine lmp
+finish
