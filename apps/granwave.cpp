@@ -604,6 +604,8 @@ int main(int argc, char** argv) {
   std::string shard;
   run_cmd->add_option("--shard", shard, "I/N: only the study's runs with index % N == I (a job array's task); "
                                         "the last shard to finish makes study.json");
+  std::string run_engine;
+  run_cmd->add_option("--engine", run_engine, "granwave | lammps: every run's driven engine over its case's dem.engine (docs/lammps.md)");
   run_cmd->add_flag("--dry-run", run_opt.dry_run, "check the cases (or study), print each run, its packing and cost; run nothing");
   gd::CoarseGrainOptions cg;
   std::vector<std::string> cg_dumps;
@@ -712,6 +714,11 @@ int main(int argc, char** argv) {
       run_opt.packing_cache = run_cache;
       run_opt.packing = run_packing;
       run_opt.report = !no_report;
+      if (!run_engine.empty()) {
+        gw::Case probe;
+        apply_engine(probe, run_engine);
+        run_opt.engine = probe.dem.engine;
+      }
       if (!shard.empty()) {
         const auto slash = shard.find('/');
         int i = -1, n = 0;

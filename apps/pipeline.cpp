@@ -745,6 +745,8 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     }
     if (!problems.empty()) throw InputError(problems);
   }
+  if (opt.engine)
+    for (auto& c : cases) c.dem.engine = *opt.engine;
   // --jobs 0 (the default): a study runs as many runs at once as there are threads, one thread
   // each, as memory allows (bench/results/jobs-default-20261225/: two one-thread runs beat one
   // two-thread run by 8-17 % here); one case, a shard or an MPI rank runs one at a time.

@@ -20,8 +20,11 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include "granwave/core/case.hpp"
 
 namespace granwave::app {
 
@@ -41,6 +44,7 @@ struct RunOptions {
   int shard_index = 0, shard_count = 0; // --shard I/N: only the runs with index % N == I (0: all)
   bool gather = false;                  // run nothing: study.json from the finished runs, naming the rest
   bool drop_fields = false;             // remove each run's dem/fields.nc once its analysis is made
+  std::optional<DemEngine> engine;      // --engine: every run's dem.engine, over its case's
 };
 
 // Returns the exit code (0, or 1 when a stage failed in a way that is not bad input).
