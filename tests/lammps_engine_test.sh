@@ -6,7 +6,7 @@
 # granwave's per-pair calibration); 1 against 2 ranks to 1e-9 (the decomposition changes only
 # the order of LAMMPS' force sums and of the cell sums' reduction: round-off, which this chaotic
 # system has not yet grown out of in 2,048 steps); the LAMMPS run's own dump coarse-grained
-# back to its E, T and K; and granwave run end to end through it.
+# back to its E, T and K; checkpoints and resume; and granwave run end to end through it.
 set -u
 gw=$1
 src=$2
@@ -44,7 +44,7 @@ for f in 'E', 'K':
     print('%s: LAMMPS / own - 1 up to %.2g; 2 ranks against 1, cell by cell: %.2g' % (f, r, r2))
     ok = ok and r < 0.01 and r2 < 1e-9
 sys.exit(0 if ok else 1)"
-"$gw" coarse-grain "$tmp/l1/dump/dump.lammpstrj" --out "$tmp/cg" --period-steps "$period" --nx 4 --nz 24 --discard-periods 0 \
+"$gw" coarse-grain "$tmp"/l1/dump/dump_*.lammpstrj --out "$tmp/cg" --period-steps "$period" --nx 4 --nz 24 --discard-periods 0 \
   --blocks 2 > /dev/null 2>&1
 check "the LAMMPS run's dump coarse-grains to its E, T and K" "$py" -c "
 import sys, netCDF4, numpy as np
@@ -63,8 +63,39 @@ check "... and fits c and D" "$py" -c "
 import json, sys
 j = json.load(open('$tmp/run/fit/fit.json')); d = json.load(open('$tmp/run/dem/dem.json'))
 e = j['E'][j['E']['preferred']]; print('c %.4g D %.4g' % (e['c'], e['D'])); sys.exit(0 if d['engine'] == 'lammps' and e['c'] > 0 and e['D'] > 0 else 1)"
-check_rejects "--resume with the LAMMPS engine" "the LAMMPS engine does not resume yet" \
-  "$gw" dem "$tmp/case.toml" --out "$tmp/l1" --resume
+# Checkpoints through LAMMPS' restart files: killed (-9) after the first (at step 1,024 of
+# 3,072) and resumed, the run's fields are the uninterrupted run's to the bit, its dump holds
+# each frame once; SIGINT writes a checkpoint and says how to resume.
+sed 's/^checkpoint_periods = 4/checkpoint_periods = 1\ndump_interval = 4/' "$src/tests/data/tiny_run.toml" > "$tmp/ck.toml"
+"$gw" dem "$tmp/ck.toml" --out "$tmp/full" --packing "$tmp/p/packing.gwp" --steps 3072 --engine lammps > /dev/null 2>&1
+"$gw" dem "$tmp/ck.toml" --out "$tmp/k" --packing "$tmp/p/packing.gwp" --steps 3072 --engine lammps > /dev/null 2>&1 &
+pid=$!
+for _ in $(seq 400); do [ -e "$tmp/k/lammps/checkpoint.json" ] && break; sleep 0.02; done
+kill -9 $pid 2> /dev/null
+wait $pid 2> /dev/null
+check "the killed LAMMPS run left a checkpoint and no fields.nc" test -e "$tmp/k/lammps/checkpoint.json" -a ! -e "$tmp/k/fields.nc"
+"$gw" dem "$tmp/ck.toml" --out "$tmp/k" --steps 3072 --engine lammps --resume > /dev/null 2>&1
+check "the resumed LAMMPS run exits 0" test $? -eq 0
+same_bits() {
+  [ "$(ncdump -v E,T,K,F,szz "$tmp/full/fields.nc" | sed -n '/^data:/,$p' | md5sum)" = \
+    "$(ncdump -v E,T,K,F,szz "$1/fields.nc" | sed -n '/^data:/,$p' | md5sum)" ]
+}
+check "... gives the uninterrupted run's fields to the bit" same_bits "$tmp/k"
+check "... and leaves no checkpoint" test ! -e "$tmp/k/lammps/checkpoint.json" -a ! -e "$tmp/k/frames.bin"
+"$gw" coarse-grain "$tmp"/k/dump/dump_*.lammpstrj --out "$tmp/kcg" --period-steps 1024 --nx 4 --nz 24 --discard-periods 0 \
+  --blocks 2 > /dev/null 2>&1
+check "... and its dump segments coarse-grain (each frame once)" test -s "$tmp/kcg/fields.nc"
+"$gw" dem "$tmp/ck.toml" --out "$tmp/i" --packing "$tmp/p/packing.gwp" --steps 3072 --engine lammps > /dev/null 2> "$tmp/i.err" &
+pid=$!
+for _ in $(seq 400); do [ -e "$tmp/i/frames.bin" ] && [ "$(stat -c %s "$tmp/i/frames.bin")" -gt 0 ] && break; sleep 0.02; done
+kill -INT $pid
+wait $pid
+check "SIGINT stops the LAMMPS run with exit 1" test $? -eq 1
+check "... saying how to resume" grep -q -- "continue with --resume" "$tmp/i.err"
+"$gw" dem "$tmp/ck.toml" --out "$tmp/i" --steps 3072 --engine lammps --resume > /dev/null 2>&1
+check "... and resumed, gives the uninterrupted run's fields to the bit" same_bits "$tmp/i"
+check_rejects "--resume without a checkpoint" "no checkpoint to resume from" \
+  "$gw" dem "$tmp/case.toml" --out "$tmp/l1" --engine lammps --resume
 check_rejects "an unknown engine" "--engine = lmp: must be granwave or lammps" \
   "$gw" dem "$tmp/case.toml" --out "$tmp/x" --engine lmp
 finish

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <numeric>
 
 #include "granwave/core/errors.hpp"
@@ -216,6 +217,30 @@ void remove_dumps_after(const std::filesystem::path& dir, std::int64_t step) {
     if (part || std::strtoll(name.c_str() + 5, nullptr, 10) >= step) gone.push_back(entry.path());
   }
   for (const auto& f : gone) std::filesystem::remove(f, ec);
+}
+
+void truncate_dump_at(const std::filesystem::path& file, std::int64_t step) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return;
+  std::string line;
+  std::uintmax_t offset = 0, cut = 0;
+  bool found = false, head = false;
+  std::uintmax_t head_at = 0;
+  while (std::getline(in, line)) {
+    const std::uintmax_t here = offset;
+    offset += line.size() + 1;
+    if (head) {
+      head = false;
+      if (std::strtoll(line.c_str(), nullptr, 10) >= step) {
+        cut = head_at;
+        found = true;
+        break;
+      }
+    }
+    if (line.rfind("ITEM: TIMESTEP", 0) == 0) head = true, head_at = here;
+  }
+  in.close();
+  if (found) std::filesystem::resize_file(file, cut);
 }
 
 namespace {

@@ -17,6 +17,8 @@
 #include <vector>
 
 #include "granwave/core/atomic_file.hpp"
+#include "granwave/core/checksum.hpp"
+#include "granwave/dem/dump.hpp"
 #include "granwave/core/errors.hpp"
 #include "granwave/core/units.hpp"
 #include "granwave/core/version.hpp"
@@ -136,8 +138,6 @@ int dem_rank(const Case& c) {
 DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::filesystem::path& out,
                              const DemRunOptions& opt, const Progress& progress) {
   using clock = std::chrono::steady_clock;
-  if (opt.resume)
-    throw InputError({{"command line", "--resume", "", "the LAMMPS engine does not resume yet: run it again without --resume"}});
   const auto settings = dem_settings(c, packing);
   check_dem_run(c, packing, settings);
   const std::int64_t total_steps = dem_total_steps(c, settings, opt);
@@ -146,11 +146,56 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
   MPI_Comm_size(MPI_COMM_WORLD, &ranks);
   const bool root = rank == 0;
   const auto dir = out / "lammps";
-  if (root) {
+  // The run's record while under way (rank 0's): frames.bin, the window means so far as the own
+  // engine writes them; at each checkpoint LAMMPS' restart file, then lammps/checkpoint.json
+  // (the case's digest, the step, the windows and their CRC-32), written last, so that a
+  // checkpoint it names is whole.
+  const auto frames_file = out / "frames.bin", ckpt_file = dir / "checkpoint.json", restart_file = dir / "restart.bin";
+  const std::string digest = case_digest(c);
+  std::int64_t start_step = 0, written = 0;
+  std::uint32_t frames_crc = 0;
+  const std::size_t frame_values = FieldSampler::specs().size() * static_cast<std::size_t>(c.sampling.nx * c.sampling.nz);
+  const std::size_t record_bytes = (2 + frame_values) * sizeof(double);
+  if (opt.resume) {
+    // Every rank reads the small record; rank 0 checks frames.bin against it.
+    nlohmann::json ck;
+    try {
+      std::ifstream f(ckpt_file);
+      if (!f) throw InputError({{ckpt_file.string(), "", "", "no checkpoint to resume from (run without --resume)"}});
+      ck = nlohmann::json::parse(f);
+    } catch (const nlohmann::json::exception&) {
+      throw InputError({{ckpt_file.string(), "", "", "is not a checkpoint record: run without --resume"}});
+    }
+    if (ck.value("case_digest", "") != digest)
+      throw InputError({{ckpt_file.string(), "case_digest", ck.value("case_digest", ""), "was written for a different case; resume with the same case file"}});
+    start_step = ck.at("step").get<std::int64_t>();
+    written = ck.at("windows").get<std::int64_t>();
+    frames_crc = ck.at("frames_crc").get<std::uint32_t>();
+    if (start_step > total_steps || written != start_step / settings.steps_per_window)
+      throw InputError({{ckpt_file.string(), "step", std::to_string(start_step), "must be a whole number of windows, at most the run's " +
+                                                                                   std::to_string(total_steps) + " steps; run without --resume"}});
+    if (root) {
+      std::ifstream fin(frames_file, std::ios::binary);
+      std::vector<char> rec(record_bytes);
+      std::uint32_t crc = 0;
+      for (std::int64_t wi = 0; wi < written && fin; ++wi) {
+        fin.read(rec.data(), static_cast<std::streamsize>(record_bytes));
+        crc = crc32(rec.data(), record_bytes, crc);
+      }
+      if (!fin || crc != frames_crc)
+        throw InputError({{frames_file.string(), "", "", "does not hold the checkpoint's windows as written (CRC-32): run without --resume"}});
+      fin.close();
+      std::filesystem::resize_file(frames_file, static_cast<std::uintmax_t>(written) * record_bytes);
+    }
+  } else if (root) {
     std::filesystem::create_directories(dir);
     write_resolved_case(c, out);
     write_lammps_data(dir / "packing.data", packing);
     write_packing(out / "packing.gwp", packing);
+    std::ofstream(frames_file, std::ios::binary | std::ios::trunc);
+    std::error_code ec;
+    std::filesystem::remove(ckpt_file, ec);
+    std::filesystem::remove(restart_file, ec);
   }
   MPI_Barrier(MPI_COMM_WORLD);
 
@@ -182,8 +227,14 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
   // (k = 0: a flat piston, as the own engine drives it)
   const std::string shape = settings.k == 0 ? std::string("1.0") : "sin(" + num(settings.k) + "*x)";
   std::ostringstream in;
-  in << "units lj\ndimension 2\natom_style sphere\nboundary p f p\ncomm_modify vel yes\n"
-     << "read_data " << (dir / "packing.data").string() << "\n"
+  // A resumed run reads LAMMPS' restart (atoms, their velocities, the step, the groups and
+  // fix move's reference positions) and is given everything else again, under the same IDs.
+  if (opt.resume)
+    in << "read_restart " << restart_file.string() << "\ncomm_modify vel yes\n";
+  else
+    in << "units lj\ndimension 2\natom_style sphere\nboundary p f p\ncomm_modify vel yes\n"
+       << "read_data " << (dir / "packing.data").string() << "\n";
+  in
      << "group sys type 1\ngroup bot type 2\ngroup walls type 2 3\n"
      << "pair_style granular\n"
      << "pair_coeff 1 1 hooke " << num(k.kn) << " " << num(settings.gamma_n_pair) << " tangential linear_nohistory "
@@ -197,25 +248,40 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
      << "timestep " << num(dt) << "\n"
      << "fix integ sys nve/sphere disc\n"
      << "fix frz walls freeze\n"
-     << "velocity walls set 0.0 0.0 0.0\n"
+
      // The drive: the bottom row at y0 + A sin(omega t) sin(k x), t from step 0, with the
      // matching velocity, which the damping sees.
      << "variable tt equal step*dt\nvariable zero atom 0.0\n"
      << "variable dyb atom " << num(settings.amplitude) << "*sin(" << num(settings.omega) << "*v_tt)*" << shape << "\n"
      << "variable vyb atom " << num(settings.amplitude * settings.omega) << "*cos(" << num(settings.omega) << "*v_tt)*" << shape << "\n"
      << "fix drive bot move variable v_zero v_dyb NULL v_zero v_vyb NULL\n"
+     // The walls' velocities, which the damping sees from the first force evaluation on: the
+     // drive's at step 0 (as the own engine prescribes them), or the restart's.
+     << (opt.resume ? "" : "velocity walls set 0.0 0.0 0.0\nvelocity bot set v_zero v_vyb NULL\n")
      << "fix e2d all enforce2d\n"
      // The contact stress moment per atom: stress/atom is -sum_j (1/2) r_ij (x) F_ij over the
      // pair forces (tangential and damping included), tallied on the sampling steps because
-     // store/state asks for it there.
+     // ave/atom asks for it there, also on a setup's step (store/state does not, and a run's
+     // setup on a sampling step then stops LAMMPS: "Per-atom virial was not tallied").
      << "compute sa all stress/atom NULL pair\n"
-     << "fix sst all store/state " << c.dem.sample_interval << " c_sa[1] c_sa[2] c_sa[4]\n"
+     << "fix sst all ave/atom 1 1 " << c.dem.sample_interval << " c_sa[1] c_sa[2] c_sa[4]\n"
      << "thermo 0\n";
   // dem.dump_interval: LAMMPS' own dump, the columns of granwave's (dump.cpp), from step 0
   // (plain text: one file, as LAMMPS writes it).
+  // (A resumed run's dump is a file of its own, from its first step.)
   if (c.dem.dump_interval > 0) {
     if (root) std::filesystem::create_directories(out / "dump");
-    in << "dump gwd all custom " << c.dem.dump_interval << " " << (out / "dump" / "dump.lammpstrj").string()
+    char name[64];
+    std::snprintf(name, sizeof name, "dump_%012lld.lammpstrj", static_cast<long long>(start_step));
+    if (root && !opt.resume) std::filesystem::remove_all(out / "dump"), std::filesystem::create_directories(out / "dump");
+    if (root && opt.resume) {
+      // The segments so far end before the checkpoint's step, whose frame the resumed run
+      // writes first; a segment begun after it (an earlier resume's) goes.
+      remove_dumps_after(out / "dump", start_step);
+      for (const auto& entry : std::filesystem::directory_iterator(out / "dump")) truncate_dump_at(entry.path(), start_step);
+    }
+    MPI_Barrier(MPI_COMM_WORLD);
+    in << "dump gwd all custom " << c.dem.dump_interval << " " << (out / "dump" / name).string()
        << " id type radius x y vx vy omegaz mass\n"
        << "dump_modify gwd sort id format float %.17g\n";
   }
@@ -229,9 +295,22 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
   const Units u(c.system.diameter_mm, c.system.width_d, c.drive.reference_frequency_hz);
   const double tm = u.model_time_per_tau();
   const std::int64_t W = c.sampling.windows_per_period, si = c.dem.sample_interval;
-  std::unique_ptr<FieldsWriter> writer;
   const auto fields_file = out / "fields.nc";
-  if (root) writer = std::make_unique<FieldsWriter>(fields_file, lay);
+  std::ofstream frames_out;
+  if (root) frames_out.open(frames_file, std::ios::binary | std::ios::app);
+  const std::int64_t ckpt_every = c.dem.checkpoint_periods * settings.steps_per_period;
+  const auto checkpoint = [&](std::int64_t step) {
+    // LAMMPS writes its restart (a collective command), rank 0 renames it into place, then the
+    // record that names it.
+    lammps_command(lmp, ("write_restart " + (dir / "restart.part").string()).c_str());
+    if (root) {
+      frames_out.flush();
+      std::filesystem::rename(dir / "restart.part", restart_file);
+      write_file_atomic(ckpt_file, nlohmann::json{{"case_digest", digest}, {"step", step}, {"windows", written},
+                                                  {"frames_crc", frames_crc}, {"restart", restart_file.string()}}.dump(2) + "\n");
+    }
+    MPI_Barrier(MPI_COMM_WORLD);
+  };
 
   std::vector<double> px, pz, inv_m, e, kin, f, sxx, sxz, szz;
   std::vector<std::vector<double>> frames;
@@ -241,10 +320,17 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
   };
   const double L = packing.width;
   const auto t0 = clock::now();
-  std::int64_t written = 0;
-  const std::string chunk = "run " + std::to_string(si) + " pre no post no";
-  for (std::int64_t s = si; s <= total_steps; s += si) {
-    lammps_command(lmp, chunk.c_str());
+  // Chunks of one sampling interval, LAMMPS' setup (a neighbour rebuild and a force evaluation)
+  // at the start of each window only. A checkpoint's write_restart re-initialises LAMMPS, and a
+  // run after it without a setup would step from a state the setup has not made consistent (the
+  // forces, the fixes' own); a resumed run starts with one. With one at every window start, an
+  // uninterrupted run and one resumed at any window take the same steps, to the bit (for ~2 %
+  // of the steps' time at 64 steps a window).
+  const std::string chunk = "run " + std::to_string(si) + " pre no post no", setup_chunk = "run " + std::to_string(si) + " post no";
+  bool fresh_setup = true;  // (the run 0 above made it)
+  for (std::int64_t s = start_step + si; s <= total_steps; s += si) {
+    lammps_command(lmp, (fresh_setup ? chunk : setup_chunk).c_str());
+    fresh_setup = true;
     const auto nlocal = static_cast<std::size_t>(lammps_extract_setting(lmp, "nlocal"));
     const auto nall = nlocal + static_cast<std::size_t>(lammps_extract_setting(lmp, "nghost"));
     auto** x = static_cast<double**>(lammps_extract_atom(lmp, "x"));
@@ -277,16 +363,26 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
       sampler.finish_window(frames);
       if (root) {
         const double w0 = static_cast<double>(written) * settings.period / static_cast<double>(W);
-        ptrs.clear();
-        for (const auto& fr : frames) ptrs.push_back(fr.data());
-        writer->append(w0 * tm, (w0 + settings.period / static_cast<double>(W)) * tm, ptrs);
+        const double bounds[2] = {w0 * tm, (w0 + settings.period / static_cast<double>(W)) * tm};
+        frames_out.write(reinterpret_cast<const char*>(bounds), sizeof bounds);
+        frames_crc = crc32(bounds, sizeof bounds, frames_crc);
+        for (const auto& fr : frames) {
+          frames_out.write(reinterpret_cast<const char*>(fr.data()), static_cast<std::streamsize>(fr.size() * sizeof(double)));
+          frames_crc = crc32(fr.data(), fr.size() * sizeof(double), frames_crc);
+        }
+        if (!frames_out.flush()) throw RunError("write failed for " + frames_file.string() + " (a full disk?)");
       }
       ++written;
       int go = progress ? static_cast<int>(progress(static_cast<double>(s) / static_cast<double>(total_steps))) : 1;
       MPI_Bcast(&go, 1, MPI_INT, 0, MPI_COMM_WORLD);  // every rank stops together
-      if (!go) throw RunError("interrupted at step " + std::to_string(s) + "; the LAMMPS engine keeps no checkpoint yet: run it again");
+      if (!go || (ckpt_every > 0 && s % ckpt_every == 0 && s < total_steps)) checkpoint(s);
+      fresh_setup = false;
+      if (!go)
+        throw RunError("interrupted at step " + std::to_string(s) + "; a checkpoint is in " + ckpt_file.string() +
+                       ": continue with --resume");
     }
   }
+  frames_out.close();
   const double wall = std::chrono::duration<double>(clock::now() - t0).count();
   lammps_command(lmp, ("write_data " + (dir / "final.data").string()).c_str());
   const double nmobile = static_cast<double>(packing.mobile_count());
@@ -295,11 +391,22 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
   sum.steps = total_steps;
   sum.windows = written;
   sum.wall_seconds = wall;
-  sum.particle_steps_per_second = wall > 0 ? nmobile * static_cast<double>(total_steps) / wall : 0;
+  sum.particle_steps_per_second = wall > 0 ? nmobile * static_cast<double>(total_steps - start_step) / wall : 0;
   sum.settings = settings;
   if (root) {
-    writer->close();
-    nlohmann::json j{{"engine", "lammps"}, {"lammps_version", lammps_version(lmp)}, {"ranks", ranks},
+    // fields.nc from frames.bin, then dem.json; the record of the run under way goes last.
+    FieldsWriter writer(fields_file, lay);
+    std::ifstream fin(frames_file, std::ios::binary);
+    std::vector<double> rec(2 + frame_values);
+    for (std::int64_t wi = 0; wi < written; ++wi) {
+      fin.read(reinterpret_cast<char*>(rec.data()), static_cast<std::streamsize>(rec.size() * sizeof(double)));
+      if (!fin) throw RunError(frames_file.string() + ": truncated at window " + std::to_string(wi));
+      ptrs.clear();
+      for (std::size_t fi = 0; fi < FieldSampler::specs().size(); ++fi) ptrs.push_back(rec.data() + 2 + fi * nx * nz);
+      writer.append(rec[0], rec[1], ptrs);
+    }
+    writer.close();
+    nlohmann::json j{{"engine", "lammps"}, {"lammps_version", lammps_version(lmp)}, {"ranks", ranks}, {"resumed_at_step", start_step},
                      {"particles", sum.particles}, {"steps", sum.steps}, {"windows", sum.windows},
                      {"wall_seconds", wall}, {"particle_steps_per_second", sum.particle_steps_per_second},
                      {"dt", dt}, {"period_tau", settings.period}, {"steps_per_period", settings.steps_per_period},
@@ -307,6 +414,8 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
                      {"damping", std::string(to_string(k.damping))}, {"lammps_log", g_lammps_log},
                      {"final_state", (dir / "final.data").string()}, {"version", version_string()}};
     write_file_atomic(out / "dem.json", j.dump(2) + "\n");
+    std::error_code ec;
+    for (const auto& done : {frames_file, ckpt_file, restart_file}) std::filesystem::remove(done, ec);
   }
   return sum;
 }

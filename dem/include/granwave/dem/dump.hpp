@@ -84,6 +84,9 @@ class DumpWriter {
 
 // Removes dir's dump segments that start at or after `step`, and any unfinished one.
 void remove_dumps_after(const std::filesystem::path& dir, std::int64_t step);
+// Cuts a plain-text dump before its first frame at or after `step` (LAMMPS' own dump of a run
+// resumed from that step, which writes that frame again).
+void truncate_dump_at(const std::filesystem::path& file, std::int64_t step);
 
 struct CoarseGrainOptions {
   std::vector<std::filesystem::path> dumps;  // frames in time order, across the files
