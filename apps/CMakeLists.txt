@@ -1,6 +1,6 @@
 add_executable(granwave granwave.cpp pipeline.cpp fit_json.cpp fitting.cpp study_results.cpp)
 target_link_libraries(granwave PRIVATE granwave::core granwave::continuum granwave::fit granwave::dem granwave_warnings
-  CLI11::CLI11 nlohmann_json::nlohmann_json)
+  CLI11::CLI11 nlohmann_json::nlohmann_json MPI::MPI_CXX)
 set_target_properties(granwave PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 # The report script: the installed copy first, then the source tree's.
 include(GNUInstallDirs)

@@ -3,6 +3,7 @@
 
 #include <omp.h>
 #include <fcntl.h>
+#include <mpi.h>
 #include <signal.h>
 #include <spawn.h>
 #include <unistd.h>
@@ -185,6 +186,55 @@ void say(const std::string& name, const std::string& what) {
 // A study spread over MPI ranks: each run is one rank's alone, its continuum solve too.
 bool g_one_rank_runs = false;
 
+// One case under mpiexec with the LAMMPS engine: rank 0 runs the case as it would alone; the
+// other ranks (the followers) take part in its driven DEM only, LAMMPS' domain decomposition,
+// and are told by rank 0 what to run: an order is a kind, a resume flag and the packing's file
+// (each rank reads it: the cache or the run's folder is on a shared file system, as for a
+// study's shards). The followers wait for an order without spinning (a nonblocking broadcast
+// polled every 20 ms), so that their cores stay free for rank 0's analysis, fit and continuum.
+class RankFollowers {
+ public:
+  enum Kind : int { dem = 1, done = 2 };
+  struct Order {
+    int kind = done;
+    int resume = 0;
+    std::string packing;
+  };
+  // Rank 0: the followers join this DEM.
+  void order_dem(const fs::path& packing, bool resume) { send({dem, resume ? 1 : 0, packing.string()}); }
+  // Rank 0: the followers are let go; at most once.
+  void release() {
+    if (released_) return;
+    released_ = true;
+    send({done, 0, ""});
+  }
+  // A follower: the next order.
+  static Order receive() {
+    int head[3] = {0, 0, 0};
+    bcast(head, 3, MPI_INT);
+    Order o{head[0], head[1], std::string(static_cast<std::size_t>(head[2]), '\0')};
+    if (head[2] > 0) bcast(o.packing.data(), head[2], MPI_CHAR);
+    return o;
+  }
+
+ private:
+  static void bcast(void* data, int count, MPI_Datatype type) {
+    MPI_Request req;
+    MPI_Ibcast(data, count, type, 0, MPI_COMM_WORLD, &req);
+    for (int flag = 0; !flag;) {
+      MPI_Test(&req, &flag, MPI_STATUS_IGNORE);
+      if (!flag) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
+  static void send(Order o) {
+    int head[3] = {o.kind, o.resume, static_cast<int>(o.packing.size())};
+    bcast(head, 3, MPI_INT);
+    if (head[2] > 0) bcast(o.packing.data(), head[2], MPI_CHAR);
+  }
+  bool released_ = false;
+};
+RankFollowers* g_followers = nullptr;  // rank 0's, while one case runs on several ranks
+
 // A number the terminal shows without an error beside it: six digits (files keep all).
 std::string short_number(double v) {
   char buf[32];
@@ -290,6 +340,7 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   // 1. Packing: the cached one, or prepared and cached.
   const auto dem_dir = dir / "dem";
   dem::Packing packing;
+  fs::path packing_file;  // where it was read from (what followers on other ranks read)
   auto t0 = clock_type::now();
   // What run.json says of the packing used: ν, and its pressure and contacts where known.
   auto record_packing = [&](bool pressure_known) {
@@ -301,20 +352,23 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   };
   if (!opt.packing.empty()) {
     packing = dem::read_any_packing(opt.packing);
+    packing_file = opt.packing;
     const bool measured = dem::measure_packing(packing, c);  // a LAMMPS data file's, under the case's law
     stage("packing", false, seconds_since(t0));
     run["packing"] = {{"file", fs::absolute(opt.packing).string()}, {"source", "given"},
                       {"state", measured ? "measured under the case's contact law" : "as the file records it"}};
     record_packing(true);
     save_run();
-  } else if (stage_done(dem_dir, hash) || (opt.resume && fs::exists(dem_dir / "checkpoint.bin"))) {
-    packing = dem::read_packing(dem_dir / "packing.gwp");  // the run's own start
+  } else if (stage_done(dem_dir, hash) || (opt.resume && dem::dem_checkpoint_exists(c, dem_dir))) {
+    packing_file = dem_dir / "packing.gwp";  // the run's own start
+    packing = dem::read_packing(packing_file);
     stage("packing", false, seconds_since(t0));
   } else {
     const auto cache = opt.packing_cache.empty() ? default_cache() : opt.packing_cache;
     const auto key = dem::packing_key(c);
     const auto got = cached_packing(c, cache, threads, opt.resume, name);
     packing = got.packing;
+    packing_file = got.file;
     if (!got.prepared) {
       stage("packing", false, seconds_since(t0));
       run["packing"] = {{"file", got.file.string()}, {"key", key}, {"source", "cache"}};
@@ -338,7 +392,8 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
     t0 = clock_type::now();
     dem::DemRunOptions dopt;
     dopt.threads = threads;
-    dopt.resume = opt.resume && fs::exists(dem_dir / "checkpoint.bin");
+    dopt.resume = opt.resume && dem::dem_checkpoint_exists(c, dem_dir);
+    if (g_followers) g_followers->order_dem(packing_file, dopt.resume);
     const auto settings = dem::dem_settings(c, packing);
     say(name, std::string(dopt.resume ? "resuming" : "running") + " the DEM: " +
                   std::to_string(packing.mobile_count()) + " disks, " + std::to_string(c.drive.periods) + " periods x " +
@@ -695,6 +750,24 @@ void print_plan(const std::vector<fs::path>& files, const std::vector<Case>& cas
                cases.size(), keys.size(), driven, driven / 5e7 / 3600.0);
 }
 
+// A follower rank of one case under mpiexec: each driven DEM rank 0 orders, until let go.
+int follow_rank0(const Case& c, const fs::path& dem_dir, int threads) {
+  for (;;) {
+    const auto order = RankFollowers::receive();
+    if (order.kind != RankFollowers::dem) return 0;
+    dem::Packing packing = dem::read_any_packing(order.packing);
+    dem::measure_packing(packing, c);  // as rank 0 did with a LAMMPS data file (a .gwp is kept)
+    dem::DemRunOptions dopt;
+    dopt.threads = threads;
+    dopt.resume = order.resume != 0;
+    try {
+      dem::run_dem(c, packing, dem_dir, dopt);
+    } catch (const std::exception&) {
+      // Stopped with rank 0 (a signal, a LAMMPS error it reports): rank 0 says why and lets go.
+    }
+  }
+}
+
 int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
   std::vector<fs::path> files;
   std::vector<Case> study_cases;  // a study file's runs, made by read_study
@@ -781,11 +854,28 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
   RunOptions ropt = opt;
   ropt.jobs = jobs;
   const int ranks = opt.gather ? 1 : continuum::PetscSession::size();  // (granwave report starts no MPI)
-  if (ranks > 1 && !opt.gather) {
-    if (!study)
+  if (ranks > 1 && !study) {
+    // One case on several ranks: its driven DEM through LAMMPS on all of them, the rest on rank 0.
+    if (cases[0].dem.engine != DemEngine::lammps)
       throw InputError({{"command line", "mpiexec -n " + std::to_string(ranks), "",
-                         "granwave run spreads a study's runs over MPI ranks; one case runs on one rank (run it without "
-                         "mpiexec, or give several cases, a folder or a study file)"}});
+                         "one case runs on several MPI ranks only through the LAMMPS engine (dem.engine = \"lammps\" "
+                         "or --engine lammps); granwave's own engine runs on one rank (give several cases, a folder or "
+                         "a study file to spread runs over ranks)"}});
+    if (opt.shard_count > 0 || opt.jobs > 1)
+      throw InputError({{"command line", "--shard/--jobs", "", "take a study; one case under mpiexec gives neither"}});
+    g_one_rank_runs = true;  // the continuum solve: rank 0's alone
+    if (continuum::PetscSession::rank() != 0) return follow_rank0(cases[0], out / "dem", threads);
+    static RankFollowers followers;
+    g_followers = &followers;
+  }
+  // Rank 0 lets its followers go however it ends (a throw too); their exit code is 0, rank 0's
+  // is the run's, and mpiexec returns the worst.
+  struct ReleaseFollowers {
+    ~ReleaseFollowers() {
+      if (g_followers) g_followers->release();
+    }
+  } release_followers;
+  if (ranks > 1 && !opt.gather && study) {
     if (opt.shard_count > 0 || ropt.jobs > 1)
       throw InputError({{"command line", "--shard/--jobs", "", "under mpiexec the ranks are the shards: give neither"}});
     ropt.shard_index = continuum::PetscSession::rank();

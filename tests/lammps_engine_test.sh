@@ -63,6 +63,38 @@ check "... and fits c and D" "$py" -c "
 import json, sys
 j = json.load(open('$tmp/run/fit/fit.json')); d = json.load(open('$tmp/run/dem/dem.json'))
 e = j['E'][j['E']['preferred']]; print('c %.4g D %.4g' % (e['c'], e['D'])); sys.exit(0 if d['engine'] == 'lammps' and e['c'] > 0 and e['D'] > 0 else 1)"
+# One case under mpiexec: the DEM on both ranks, the rest on rank 0. Its fields are the one-rank
+# run's up to round-off, which this chaotic system grows over the run's 16 periods into a
+# difference within the fits' errors (docs/lammps.md): c and D within 3 combined errors.
+"$mpiexec" --allow-run-as-root --oversubscribe -n 2 "$gw" run "$tmp/case.toml" --out "$tmp/run2" --packing "$tmp/p/packing.gwp" \
+  --no-report --threads 1 > /dev/null 2> "$tmp/run2.err"
+check "mpiexec -n 2 granwave run of one case exits 0" test $? -eq 0
+check "... prints its summary once" test "$(grep -c "granwave run: summary" "$tmp/run2.err")" -eq 1
+check "... its DEM on 2 ranks, c and D the one-rank run's within their errors" "$py" -c "
+import json, sys
+def fit(d):
+    j = json.load(open(d + '/fit/fit.json')); return j['E'][j['E']['preferred']]
+a, b = fit('$tmp/run'), fit('$tmp/run2'); ranks = json.load(open('$tmp/run2/dem/dem.json'))['ranks']
+ok = ranks == 2
+for k in ('c', 'D'):
+    z = abs(a[k] - b[k]) / (a[k + '_err']**2 + b[k + '_err']**2)**0.5; print(k, a[k], b[k], 'z %.2f' % z)
+    ok = ok and z < 3
+sys.exit(0 if ok else 1)"
+# granwave run killed in its LAMMPS DEM and run again with --resume: the DEM resumed from its
+# checkpoint, its fields the uninterrupted run's to the bit (checkpoints do not change the
+# trajectory: LAMMPS is set up at every window's start either way).
+sed 's/^checkpoint_periods = 4/checkpoint_periods = 1/' "$tmp/case.toml" > "$tmp/rk.toml"
+"$gw" run "$tmp/rk.toml" --out "$tmp/rk" --packing "$tmp/p/packing.gwp" --no-report > /dev/null 2>&1 &
+pid=$!
+for _ in $(seq 1000); do [ -e "$tmp/rk/dem/lammps/checkpoint.json" ] && break; sleep 0.02; done
+kill -9 $pid 2> /dev/null
+wait $pid 2> /dev/null
+check "the killed run left a LAMMPS checkpoint" test -e "$tmp/rk/dem/lammps/checkpoint.json" -a ! -e "$tmp/rk/dem/fields.nc"
+"$gw" run "$tmp/rk.toml" --out "$tmp/rk" --packing "$tmp/p/packing.gwp" --no-report --resume > /dev/null 2> "$tmp/rk.err"
+check "granwave run --resume exits 0" test $? -eq 0
+check "... resuming the DEM from it" grep -q "resuming the DEM" "$tmp/rk.err"
+check "... to the uninterrupted run's fields, to the bit" test "$(ncdump -v E,T,K,F,szz "$tmp/run/dem/fields.nc" |
+  sed -n '/^data:/,$p' | md5sum)" = "$(ncdump -v E,T,K,F,szz "$tmp/rk/dem/fields.nc" | sed -n '/^data:/,$p' | md5sum)"
 # Checkpoints through LAMMPS' restart files: killed (-9) after the first (at step 1,024 of
 # 3,072) and resumed, the run's fields are the uninterrupted run's to the bit, its dump holds
 # each frame once; SIGINT writes a checkpoint and says how to resume.

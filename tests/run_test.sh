@@ -259,7 +259,8 @@ sys.exit(0 if [p['ensemble'] for p in a['points']]==[p['ensemble'] for p in b['p
 "$gw" run "$tmp/amp.toml" --out "$tmp/sh" --packing-cache "$tmp/shcache" --shard 0/2 --no-report > /dev/null 2> "$tmp/sh0b.err"
 check "a shard started again keeps its finished runs" test "$(grep -c 'finished before (kept)' "$tmp/sh0b.err")" -eq 2
 # The same study spread over two MPI ranks (mpiexec, as under srun): each rank its shard, each
-# packing prepared once, the serial run's numbers; one case under mpiexec is refused.
+# packing prepared once, the serial run's numbers; one case of granwave's own engine under
+# mpiexec is refused (one case runs on several ranks through LAMMPS: engine.lammps tests it).
 if command -v mpiexec > /dev/null; then
   mpiexec --allow-run-as-root --oversubscribe -n 2 "$gw" run "$tmp/amp.toml" --out "$tmp/mpi" \
     --packing-cache "$tmp/mpicache" --no-report > /dev/null 2> "$tmp/mpi.err"
@@ -271,8 +272,8 @@ import json,sys
 a=json.load(open('$tmp/amp/study.json')); b=json.load(open('$tmp/mpi/study.json'))
 sys.exit(0 if [p['ensemble'] for p in a['points']]==[p['ensemble'] for p in b['points']] and a['joint']['c']==b['joint']['c'] else 1)"
   mpiexec --allow-run-as-root --oversubscribe -n 2 "$gw" run "$tmp/tiny.toml" --out "$tmp/mpi1" --no-report > /dev/null 2> "$tmp/mpi1.err"
-  check "one case under mpiexec exits 2" test $? -eq 2
-  check "saying the ranks take a study's runs" grep -q "spreads a study's runs over MPI ranks" "$tmp/mpi1.err"
+  check "one case of the own engine under mpiexec exits 2" test $? -eq 2
+  check "saying only the LAMMPS engine runs one case on several ranks" grep -q "one case runs on several MPI ranks only through the LAMMPS engine" "$tmp/mpi1.err"
 fi
 
 # A shard killed with SIGKILL after its first run and started again: the finished run is kept,

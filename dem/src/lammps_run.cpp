@@ -33,6 +33,11 @@
 
 namespace granwave::dem {
 
+bool dem_checkpoint_exists(const Case& c, const std::filesystem::path& out) {
+  return std::filesystem::exists(c.dem.engine == DemEngine::lammps ? out / "lammps" / "checkpoint.json"
+                                                                   : out / "checkpoint.bin");
+}
+
 #ifndef GRANWAVE_HAVE_LAMMPS
 
 int dem_rank(const Case&) { return 0; }

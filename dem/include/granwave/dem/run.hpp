@@ -85,5 +85,8 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
 // runs on every rank of MPI_COMM_WORLD) the rank, MPI started here if nothing has (finalized at
 // exit). Only rank 0 writes and prints.
 int dem_rank(const Case& c);
+// Whether out holds a checkpoint of the case's engine to resume from (granwave's checkpoint.bin;
+// LAMMPS' lammps/checkpoint.json, written after the restart file it names).
+bool dem_checkpoint_exists(const Case& c, const std::filesystem::path& out);
 
 }  // namespace granwave::dem
