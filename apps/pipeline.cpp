@@ -571,17 +571,28 @@ void print_summary(const std::vector<CaseOutcome>& outcomes) {
   }
 }
 
+// The report script: $GRANWAVE_REPORT_SCRIPT; else the copy installed beside this binary
+// (<prefix>/share/granwave/report.py from <prefix>/bin/granwave, found from the binary's own
+// path, so that a moved installation still finds its own); else, for the binary in the build
+// tree that made it, the source tree's. An installed binary never runs the source tree's.
+fs::path report_script() {
+  if (const char* e = std::getenv("GRANWAVE_REPORT_SCRIPT"); e && *e) {
+    if (!fs::exists(e)) throw RunError(std::string("GRANWAVE_REPORT_SCRIPT = ") + e + ": no such file");
+    return e;
+  }
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (ec) throw RunError("cannot read /proc/self/exe to find the report script; set GRANWAVE_REPORT_SCRIPT to its path");
+  const fs::path beside = (exe.parent_path() / GRANWAVE_REPORT_SCRIPT_FROM_BINDIR).lexically_normal();
+  if (fs::exists(beside)) return beside;
+  if (fs::equivalent(exe.parent_path(), GRANWAVE_BUILD_DIR, ec) && fs::exists(GRANWAVE_SOURCE_REPORT_SCRIPT))
+    return GRANWAVE_SOURCE_REPORT_SCRIPT;
+  throw RunError("the report script was not found at " + beside.string() +
+                 " (installed beside the binary by cmake --install); set GRANWAVE_REPORT_SCRIPT to its path");
+}
+
 int report_script_status(const fs::path& dir) {
-  fs::path script;
-  if (const char* e = std::getenv("GRANWAVE_REPORT_SCRIPT"); e && *e) script = e;
-#ifdef GRANWAVE_INSTALLED_REPORT_SCRIPT
-  if (script.empty() && fs::exists(GRANWAVE_INSTALLED_REPORT_SCRIPT)) script = GRANWAVE_INSTALLED_REPORT_SCRIPT;
-#endif
-#ifdef GRANWAVE_SOURCE_REPORT_SCRIPT
-  if (script.empty() && fs::exists(GRANWAVE_SOURCE_REPORT_SCRIPT)) script = GRANWAVE_SOURCE_REPORT_SCRIPT;
-#endif
-  if (script.empty() || !fs::exists(script))
-    throw RunError("the report script (report.py) was not found; set GRANWAVE_REPORT_SCRIPT to its path");
+  const fs::path script = report_script();
   if (!fs::exists("/usr/bin/python3")) throw RunError("/usr/bin/python3 is missing (apt-get install python3-matplotlib)");
   // Started with an argument vector, no shell: a path is one argument whatever it holds.
   const std::string python = "/usr/bin/python3", s = script.string(), d = dir.string();

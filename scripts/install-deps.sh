@@ -14,6 +14,7 @@ packages=(
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev libnetcdf-dev netcdf-bin zlib1g-dev
   liblammps-dev  # the LAMMPS engine (dem.engine = "lammps"; its test engine.lammps)
   python3-matplotlib python3-numpy python3-netcdf4
+  help2man  # the man page, made from the help text at build time
   slurm-wlm munge  # the job-array test (tests/slurm_test.sh) starts its own daemons
 )
 for arg in "$@"; do

@@ -116,6 +116,12 @@ add_test(NAME cli.coarse_grain
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/coarse_grain_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
 set_tests_properties(cli.coarse_grain PROPERTIES LABELS "cli" TIMEOUT 180)
 
+# cmake --install to a scratch prefix, moved, and the quick case run from it with its report
+# (about a minute); the man page and the bash completion.
+add_test(NAME cli.install
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli.install PROPERTIES LABELS "cli" TIMEOUT 600)
+
 # bench/waited.sh (under a second): a TERM or INT to a bench script stops what it waits for and
 # that command's own children (a benchmark's LAMMPS run, /usr/bin/time's granwave).
 add_test(NAME bench.waited
