@@ -212,20 +212,22 @@ def write_fields(path, x, z, t0, t1, fields, omega, mode, windows_per_period, di
             tv = nc.createVariable("time", "f8", ("time",))
             tv.long_name = ("time at the window centre, in units of 1/omega_p" if t is None else
                             "mean time of the window's samples, in units of 1/omega_p")
-            tv.units = "1"
-            tv.axis = "T"
+            tv.units = "1"  # a number of the scale granwave_units names, as in granwave's own files
+            tv.granwave_units = "1/omega_p"
             tv.bounds = "time_bnds"
             nc.createVariable("time_bnds", "f8", ("time", "nv"))[:] = np.stack([t0, t1], axis=1)
             tv[:] = 0.5 * (t0 + t1) if t is None else np.asarray(t, dtype=float)
             zv = nc.createVariable("z", "f8", ("z",))
             zv.long_name = "height above the driven wall's inner envelope, in units of L"
             zv.units = "1"
+            zv.granwave_units = "L"
             zv.axis = "Z"
             zv.positive = "up"
             zv[:] = z
             xv = nc.createVariable("x", "f8", ("x",))
             xv.long_name = "position across the periodic strip, in units of L"
             xv.units = "1"
+            xv.granwave_units = "L"
             xv.axis = "X"
             xv[:] = x
             for name, data in fields.items():
@@ -235,7 +237,8 @@ def write_fields(path, x, z, t0, t1, fields, omega, mode, windows_per_period, di
                                      f"{(len(t0), len(z), len(x))}")
                 v = nc.createVariable(name, "f8", ("time", "z", "x"), chunksizes=(1, len(z), len(x)))
                 v.long_name = name
-                v.units = (units or {}).get(name, "1")
+                v.units = "1"
+                v.granwave_units = (units or {}).get(name, "1")
                 v.cell_methods = "time: mean"
                 v[:] = data
             nc.Conventions = "CF-1.8"

@@ -15,6 +15,8 @@ packages=(
   liblammps-dev  # the LAMMPS engine (dem.engine = "lammps"; its test engine.lammps)
   python3-matplotlib python3-numpy python3-netcdf4
   help2man  # the man page, made from the help text at build time
+  python3-xarray python3-pint udunits-bin python3-pandas  # the outputs read as other tools read them (tests)
+  python3-vtk9 python3-meshio
   slurm-wlm munge  # the job-array test (tests/slurm_test.sh) starts its own daemons
 )
 for arg in "$@"; do

@@ -50,12 +50,20 @@ void put_text_att(int ncid, int var, const char* name, const std::string& value,
   check_write(nc_put_att_text(ncid, var, name, value.size(), value.c_str()), file, name);
 }
 
-int def_coord(int ncid, int dim, const char* name, const char* long_name, const char* units,
+// Every quantity is dimensionless, a number of its scale (L, 1/omega_p, m g d, ...): `units`
+// is "1", which UDUNITS, pint and xarray read as such, and `granwave_units` names the scale
+// (read as "m g d" in pint, that would be metre gram day).
+void put_units(int ncid, int var, const std::string& scale, const std::filesystem::path& file) {
+  put_text_att(ncid, var, "units", "1", file);
+  put_text_att(ncid, var, "granwave_units", scale, file);
+}
+
+int def_coord(int ncid, int dim, const char* name, const char* long_name, const char* scale,
               const std::filesystem::path& file) {
   int var = -1;
   check_write(nc_def_var(ncid, name, NC_DOUBLE, 1, &dim, &var), file, name);
   put_text_att(ncid, var, "long_name", long_name, file);
-  put_text_att(ncid, var, "units", units, file);
+  put_units(ncid, var, scale, file);
   return var;
 }
 
@@ -83,21 +91,21 @@ FieldsWriter::FieldsWriter(const std::filesystem::path& file, const FieldsLayout
                           time_offset_ == 0.0 ? "time at the window centre, in units of 1/omega_p"
                                               : "mean time of the window's samples (its centre + time_offset), "
                                                 "in units of 1/omega_p",
-                          "1", tmp_);
+                          "1/omega_p", tmp_);
     if (time_offset_ != 0.0)
       check_write(nc_put_att_double(ncid_, time_var_, "time_offset", NC_DOUBLE, 1, &time_offset_), tmp_,
                   "time_offset");
+    // No axis = "T": CF gives that to coordinates in units of time; this one is in 1/omega_p.
     put_text_att(ncid_, time_var_, "bounds", "time_bnds", tmp_);
-    put_text_att(ncid_, time_var_, "axis", "T", tmp_);
     const int bdims[2] = {dt, db};
     check_write(nc_def_var(ncid_, "time_bnds", NC_DOUBLE, 2, bdims, &bnds_var_), tmp_, "time_bnds");
     const int zv = def_coord(ncid_, dz, "z",
-                             "height above the driven wall's inner envelope, in units of L", "1",
+                             "height above the driven wall's inner envelope, in units of L", "L",
                              tmp_);
     put_text_att(ncid_, zv, "axis", "Z", tmp_);
     put_text_att(ncid_, zv, "positive", "up", tmp_);
     const int xv = def_coord(ncid_, dx, "x", "position across the periodic strip, in units of L",
-                             "1", tmp_);
+                             "L", tmp_);
     put_text_att(ncid_, xv, "axis", "X", tmp_);
     const int fdims[3] = {dt, dz, dx};
     for (const auto& f : layout.fields) {
@@ -111,7 +119,7 @@ FieldsWriter::FieldsWriter(const std::filesystem::path& file, const FieldsLayout
       check_write(nc_set_var_chunk_cache(ncid_, v, chunk[0] * chunk[1] * chunk[2] * sizeof(double), 1, 1.0f), tmp_,
                   "chunk cache");
       put_text_att(ncid_, v, "long_name", f.long_name, tmp_);
-      put_text_att(ncid_, v, "units", f.units, tmp_);
+      put_units(ncid_, v, f.units, tmp_);
       put_text_att(ncid_, v, "cell_methods", "time: mean", tmp_);
       vars_.push_back(v);
     }
@@ -192,8 +200,10 @@ FieldsReader::FieldsReader(const std::filesystem::path& file) : path_(file) {
       char name[NC_MAX_NAME + 1];
       nc_inq_var(ncid_, v, name, nullptr, &ndims, dims, nullptr);
       if (ndims == 3 && dims[0] == dt && dims[1] == dz && dims[2] == dx) {
-        fields_.push_back({name, read_text_att(ncid_, v, "long_name"),
-                           read_text_att(ncid_, v, "units")});
+        // The scale: granwave_units where a writer gave it, else units (another program's file).
+        std::string scale = read_text_att(ncid_, v, "granwave_units");
+        if (scale.empty()) scale = read_text_att(ncid_, v, "units");
+        fields_.push_back({name, read_text_att(ncid_, v, "long_name"), scale});
         // Frames are read in order, each chunk once: a cache of one chunk, not netCDF's
         // default 16 MB per variable, which would keep every field's last chunks resident.
         // (Only a saving: a file the call fails on is read as before.)

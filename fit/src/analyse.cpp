@@ -205,11 +205,16 @@ Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem
   auto text = [&](int var, const char* name, const std::string& v) {
     nc(nc_put_att_text(ncid, var, name, v.size(), v.c_str()), tmp_spec, "att");
   };
-  text(vz, "units", "1");
+  // Dimensionless numbers of their scale, named in granwave_units (as in fields.nc).
+  auto units = [&](int var, const std::string& scale) {
+    text(var, "units", "1");
+    text(var, "granwave_units", scale);
+  };
+  units(vz, "L");
   text(vz, "long_name", "height above the driven wall, in units of L");
-  text(vk, "units", "1");
+  units(vk, "1/L");
   text(vk, "long_name", "x wavenumber 2 pi m, in units of 1/L (m >= 0; -m is the conjugate)");
-  text(vw, "units", "1");
+  units(vw, "omega_p");
   text(vw, "long_name", "angular frequency, in units of omega_p");
   text(NC_GLOBAL, "Conventions", "CF-1.8");
   text(NC_GLOBAL, "source_file", file.string());
@@ -221,6 +226,7 @@ Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem
     const std::string name = "power_" + f.name;
     nc(nc_def_var(ncid, name.c_str(), NC_FLOAT, 3, sdims, &v), tmp_spec, "var");
     text(v, "long_name", "space-time power |F(k_m, omega_n)|^2 / (nx nt)^2 of " + f.name);
+    units(v, f.units.empty() ? "1" : "(" + f.units + ")^2");  // the square of the field's scale
     spec_vars.push_back(v);
   }
   nc(nc_enddef(ncid), tmp_spec, "enddef");

@@ -1,8 +1,10 @@
 // Space-time fields in NetCDF-4 (docs/cli.md, "fields.nc"): dimensions (time, z, x), one
 // variable per field, each sample the mean over one time window (CF cell_methods
 // "time: mean", bounds in time_bnds). Coordinates are in model units: z in L from the driven
-// wall's inner envelope, x in L, time in 1/omega_p. The DEM and the continuum solver write
-// the same layout so that one analysis serves both.
+// wall's inner envelope, x in L, time in 1/omega_p. Every variable's values are numbers of a
+// scale: its `units` is "1" (what UDUNITS, pint and xarray parse as dimensionless) and its
+// `granwave_units` names the scale ("m g d"). The DEM and the continuum solver write the same
+// layout so that one analysis serves both.
 //
 // Global attributes every writer sets (the analysis reads them): omega, k, mode,
 // windows_per_period, window_length, periods, discard_periods, origin (dem|continuum|...),
@@ -24,7 +26,7 @@ using Attribute = std::variant<double, std::int64_t, std::string>;
 struct FieldSpec {
   std::string name;       // variable name, e.g. "E"
   std::string long_name;  // CF long_name
-  std::string units;      // CF units string
+  std::string units;      // the scale ("m g d"): written as granwave_units, with units = "1"
 };
 
 struct FieldsLayout {

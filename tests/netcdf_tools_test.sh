@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# Every NetCDF file a run writes (the DEM's and the continuum's fields.nc, their spectrum.nc),
+# as other tools read it (seconds): xarray opens it with its default decoding; every variable's
+# units string is one UDUNITS (udunits2) and pint parse, and a number of a scale ("1") carries
+# that scale in granwave_units.
+set -u
+gw=$1
+src=$2
+source "$src/tests/check_lib.sh"
+py=/usr/bin/python3
+"$gw" run "$src/tests/data/tiny_run.toml" --out "$tmp/run" --no-report --threads 2 > /dev/null 2>&1
+check "the tiny run" test -s "$tmp/run/dem/fields.nc"
+mapfile -t files < <(find "$tmp/run" -name "*.nc" | sort)
+check "four NetCDF files (DEM and continuum fields, their spectra)" test ${#files[@]} -eq 4
+"$py" - "${files[@]}" > "$tmp/units.txt" 2> "$tmp/py.err" <<'PY'
+import sys
+import pint
+import xarray as xr
+ureg = pint.UnitRegistry()
+bad = []
+for f in sys.argv[1:]:
+    ds = xr.open_dataset(f)  # default decoding: times, CF attributes
+    for name, v in list(ds.variables.items()):
+        u = v.attrs.get("units")
+        if u is None:
+            if name != "time_bnds":
+                bad.append(f"{f}:{name}: no units")
+            continue
+        try:
+            ureg.Unit(u)
+        except Exception as e:
+            bad.append(f"{f}:{name}: pint cannot parse {u!r} ({e})")
+        # Every granwave quantity is a number of a model scale: units "1" ("m g d" would read
+        # as metre gram day), the scale in granwave_units.
+        if u != "1":
+            bad.append(f"{f}:{name}: units {u!r}: a model scale belongs in granwave_units")
+        elif not v.attrs.get("granwave_units"):
+            bad.append(f"{f}:{name}: units = 1 without granwave_units")
+        if v.attrs.get("axis") == "T":
+            bad.append(f"{f}:{name}: axis = T on a coordinate not in units of time")
+        print(u)
+    ds.close()
+for b in bad:
+    print(b, file=sys.stderr)
+sys.exit(1 if bad else 0)
+PY
+check "xarray opens every file; pint parses every units string; each scale named" test $? -eq 0
+cat "$tmp/py.err"
+check "UDUNITS parses every units string" bash -c "sort -u '$tmp/units.txt' | while read -r u; do
+  udunits2 -H \"\$u\" -W '' 2>&1 | grep -q \"Don't recognize\" && { echo \"udunits2: \$u\"; exit 1; }; done; exit 0"
+check "the fields' scales: E in m g d, its power in (m g d)^2" "$py" -c "
+import netCDF4, sys
+a = netCDF4.Dataset('$tmp/run/dem/fields.nc'); s = netCDF4.Dataset('$tmp/run/analysis/spectrum.nc')
+ok = a['E'].granwave_units == 'm g d' and a['szz'].granwave_units == 'm g / d' and a['z'].granwave_units == 'L' \
+     and a['time'].granwave_units == '1/omega_p' and s['power_E'].granwave_units == '(m g d)^2' and s['power_E'].units == '1'
+sys.exit(0 if ok else 1)"
+finish
