@@ -206,13 +206,44 @@ def read_vtk(path):
     return pts, scal
 
 
+def read_vtp(path):
+    """Points and point data of a VTK XML PolyData file with raw appended data (UInt64 block
+    headers, little-endian), as granwave dem writes its snapshots."""
+    import re
+    with open(path, "rb") as f:
+        data = f.read()
+    marker = b'<AppendedData encoding="raw">'
+    start = data.index(marker)
+    base = data.index(b"_", start) + 1
+    head = data[:start].decode("utf-8")
+    types = {"Float64": "<f8", "Float32": "<f4", "Int64": "<i8", "Int32": "<i4", "UInt8": "<u1"}
+    arrays = {}
+    for tag in re.findall(r"<DataArray [^>]*/>", head):
+        a = dict(re.findall(r'(\w+)="([^"]*)"', tag))
+        at = base + int(a["offset"])
+        nbytes = int(np.frombuffer(data, dtype="<u8", count=1, offset=at)[0])
+        dt = np.dtype(types[a["type"]])
+        v = np.frombuffer(data, dtype=dt, count=nbytes // dt.itemsize, offset=at + 8).astype(float)
+        comps = int(a.get("NumberOfComponents", "1"))
+        arrays[a["Name"]] = v.reshape(-1, comps) if comps > 1 else v
+    pts = arrays.pop("Points")
+    for k in ("connectivity", "offsets", "TimeValue"):
+        arrays.pop(k, None)
+    return pts, arrays
+
+
+def read_snapshot(path):
+    """A granwave snapshot: .vtp, or the legacy .vtk of runs before 2026-12-25."""
+    return read_vtp(path) if path.endswith(".vtp") else read_vtk(path)
+
+
 def fig_packing(case_dir, figdir):
     dem = os.path.join(case_dir, "dem")
-    snaps = sorted((f for f in os.listdir(dem) if f.startswith("snapshot_") and f.endswith(".vtk")),
+    snaps = sorted((f for f in os.listdir(dem) if f.startswith("snapshot_") and f[-4:] in (".vtp", ".vtk")),
                    key=lambda f: int(f[9:-4])) if os.path.isdir(dem) else []
     if not snaps:
         return None, "no particle snapshot (dem.snapshot_period < 0)"
-    pts, s = read_vtk(os.path.join(dem, snaps[0]))
+    pts, s = read_snapshot(os.path.join(dem, snaps[0]))
     x, z, r = pts[:, 0], pts[:, 1], s["radius"]
     col = s.get("force_over_mean", np.zeros_like(x))
     mobile = s["species"] == 0

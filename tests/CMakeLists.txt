@@ -122,10 +122,11 @@ add_test(NAME cli.install
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
 set_tests_properties(cli.install PROPERTIES LABELS "cli" TIMEOUT 600)
 
-# Every NetCDF output as xarray, pint and UDUNITS read it (seconds).
-add_test(NAME cli.netcdf_tools
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netcdf_tools_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
-set_tests_properties(cli.netcdf_tools PROPERTIES LABELS "cli" TIMEOUT 120)
+# A run's files as other tools read them (seconds): every NetCDF output with xarray, pint and
+# UDUNITS; the snapshots and their .pvd collection with VTK's reader.
+add_test(NAME cli.other_tools
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/other_tools_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli.other_tools PROPERTIES LABELS "cli" TIMEOUT 120)
 
 # bench/waited.sh (under a second): a TERM or INT to a bench script stops what it waits for and
 # that command's own children (a benchmark's LAMMPS run, /usr/bin/time's granwave).

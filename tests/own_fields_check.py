@@ -14,7 +14,7 @@ import numpy as np
 src, dem, work = sys.argv[1:4]
 sys.path[:0] = [src + "/examples", src + "/scripts"]
 from own_fields import contacts, elastic_energy, read_lammps_dump  # noqa: E402
-from report import read_vtk  # noqa: E402
+from report import read_snapshot  # noqa: E402
 
 ok = True
 
@@ -39,7 +39,7 @@ for width in (1.1, 2.5, 9.0):  # 1, 2 and 7 cell columns for radii up to 0.6
     expect(f"contacts in a strip {width} wide: {t.sum()} pairs, as a brute-force search",
            np.array_equal(i * n + j, bi[t] * n + bj[t]) and np.allclose(ov, bov[t], rtol=0, atol=1e-15))
 
-pts, s = read_vtk(glob.glob(dem + "/snapshot_*.vtk")[0])
+pts, s = read_snapshot(glob.glob(dem + "/snapshot_*.vtp")[0])
 n = len(pts)
 dump = work + "/dump.lammpstrj"
 with open(dump, "w") as f:

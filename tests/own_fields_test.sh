@@ -97,7 +97,7 @@ sys.exit(0 if abs(got[0] - 1).max() < 1e-12 and abs(got[1] * np.exp(1j * delta) 
 "$gw" prepare "$src/tests/data/tiny_run.toml" --out "$tmp/p" --threads 2 > /dev/null 2>&1
 "$gw" dem "$src/tests/data/tiny_run.toml" --out "$tmp/d" --packing "$tmp/p/packing.gwp" --steps 600 --threads 2 \
   > /dev/null 2>&1
-snapshots=("$tmp"/d/snapshot_*.vtk)  # one: a quarter period in, whatever the step
+snapshots=("$tmp"/d/snapshot_*.vtp)  # one: a quarter period in, whatever the step
 check "the tiny case's snapshot" test -s "${snapshots[0]}"
 check "contacts, read_lammps_dump and elastic_energy" "$py" "$src/tests/own_fields_check.py" "$src" "$tmp/d" "$tmp"
 finish

@@ -738,79 +738,98 @@ TEST(DemContactSums, ASampleWithoutTheFullStepStateReadsTheSame) {
     }
 }
 
-// A particle snapshot is legacy VTK polydata in BINARY form: read back as the format defines it
-// (text headers, big-endian doubles), it holds the engine's positions, velocities, spins,
-// radii, ids, species and per-disk sums exactly, in slot order.
-TEST(DemSnapshot, BinaryVtkHoldsTheStateExactly) {
+// A particle snapshot is VTK XML PolyData with its arrays appended raw: read back as the format
+// defines it (each DataArray's type, components and offset in the header; at offset + the
+// appended section's start a UInt64 byte count, then the values), it holds the engine's
+// positions, velocities, forces, spins, radii, ids, species and per-disk sums exactly, in slot
+// order, one vertex per disk, and its time as field data.
+TEST(DemSnapshot, VtpHoldsTheStateExactly) {
   Engine e = driven_gas(47, 2);
   e.run(300);
   e.step(Engine::Output::contacts);
-  const auto file = std::filesystem::temp_directory_path() / "granwave_test_snapshot.vtk";
-  write_snapshot_vtk(file.string(), e);
+  const auto file = std::filesystem::temp_directory_path() / "granwave_test_snapshot.vtp";
+  write_snapshot_vtp(file.string(), e);
   std::ifstream in(file, std::ios::binary);
   const std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   std::filesystem::remove(file);
-  std::size_t pos = 0;
-  auto line = [&] {
-    const std::size_t end = data.find('\n', pos);
-    EXPECT_NE(end, std::string::npos);
-    std::string l = data.substr(pos, end - pos);
-    pos = end + 1;
-    return l;
+  const std::size_t start = data.find("<AppendedData encoding=\"raw\">\n_");
+  ASSERT_NE(start, std::string::npos);
+  const std::string head = data.substr(0, start);
+  const std::size_t base = start + std::string("<AppendedData encoding=\"raw\">\n_").size();
+  EXPECT_NE(head.find("byte_order=\"LittleEndian\" header_type=\"UInt64\""), std::string::npos);
+  const std::string n = std::to_string(e.size());
+  EXPECT_NE(head.find("NumberOfPoints=\"" + n + "\" NumberOfVerts=\"" + n + "\""), std::string::npos);
+  auto attr = [](const std::string& tag, const std::string& key) {
+    const std::size_t p = tag.find(key + "=\"");
+    if (p == std::string::npos) return std::string();
+    const std::size_t q = p + key.size() + 2;
+    return tag.substr(q, tag.find('"', q) - q);
   };
-  auto values = [&](std::size_t count) {
-    std::vector<double> v(count);
-    EXPECT_LE(pos + 8 * count, data.size());
-    for (std::size_t k = 0; k < count && pos + 8 <= data.size(); ++k, pos += 8) {
-      std::uint64_t u = 0;
-      for (int b = 0; b < 8; ++b) u = (u << 8) | static_cast<unsigned char>(data[pos + static_cast<std::size_t>(b)]);
-      std::memcpy(&v[k], &u, sizeof u);
+  // name -> values (as doubles) and components
+  std::map<std::string, std::pair<std::vector<double>, int>> arrays;
+  for (std::size_t p = head.find("<DataArray "); p != std::string::npos; p = head.find("<DataArray ", p + 1)) {
+    const std::string tag = head.substr(p, head.find("/>", p) - p);
+    const std::string type = attr(tag, "type"), name = attr(tag, "Name");
+    const int comps = std::stoi(attr(tag, "NumberOfComponents"));
+    const std::size_t at = base + std::stoull(attr(tag, "offset"));
+    std::uint64_t bytes = 0;
+    ASSERT_LE(at + 8, data.size()) << name;
+    std::memcpy(&bytes, data.data() + at, 8);
+    const std::size_t size = type == "Int32" ? 4 : 8;
+    ASSERT_EQ(bytes % size, 0u) << name;
+    ASSERT_LE(at + 8 + bytes, data.size()) << name;
+    std::vector<double> v(bytes / size);
+    for (std::size_t k = 0; k < v.size(); ++k) {
+      const char* src = data.data() + at + 8 + k * size;
+      if (type == "Float64") {
+        std::memcpy(&v[k], src, 8);
+      } else if (type == "Int64") {
+        std::int64_t i = 0;
+        std::memcpy(&i, src, 8);
+        v[k] = static_cast<double>(i);
+      } else {
+        ASSERT_EQ(type, "Int32") << name;
+        std::int32_t i = 0;
+        std::memcpy(&i, src, 4);
+        v[k] = static_cast<double>(i);
+      }
     }
-    EXPECT_EQ(line(), "");  // each block ends with a newline
-    return v;
-  };
-  EXPECT_EQ(line(), "# vtk DataFile Version 3.0");
-  EXPECT_EQ(line().rfind("granwave DEM snapshot t = ", 0), 0u);
-  EXPECT_EQ(line(), "BINARY");
-  EXPECT_EQ(line(), "DATASET POLYDATA");
-  EXPECT_EQ(line(), "POINTS " + std::to_string(e.size()) + " double");
-  const std::vector<double> pts = values(3 * e.size());
-  EXPECT_EQ(line(), "POINT_DATA " + std::to_string(e.size()));
-  std::map<std::string, std::vector<double>> scalars;
-  std::vector<double> vel;
-  while (pos < data.size()) {
-    const std::string l = line();
-    if (l.rfind("SCALARS ", 0) == 0) {
-      const std::string name = l.substr(8, l.find(' ', 8) - 8);
-      EXPECT_EQ(l, "SCALARS " + name + " double 1");
-      EXPECT_EQ(line(), "LOOKUP_TABLE default");
-      scalars[name] = values(e.size());
-    } else {
-      EXPECT_EQ(l, "VECTORS velocity double");
-      vel = values(3 * e.size());
-    }
+    arrays[name] = {v, comps};
   }
+  ASSERT_EQ(arrays.size(), 14u);  // TimeValue, 10 point arrays, Points, connectivity, offsets
+  ASSERT_EQ(arrays["TimeValue"].first.size(), 1u);
+  EXPECT_EQ(arrays["TimeValue"].first[0], e.time());
   const Engine::ContactSums& cs = e.contact_sums();
   const std::vector<double>& ke = e.kinetic_energies();
-  ASSERT_EQ(scalars.size(), 8u);
+  const auto& pts = arrays["Points"].first;
+  const auto& vel = arrays["velocity"].first;
+  const auto& force = arrays["force"].first;
+  ASSERT_EQ(arrays["Points"].second, 3);
+  ASSERT_EQ(pts.size(), 3 * e.size());
   ASSERT_EQ(vel.size(), 3 * e.size());
+  ASSERT_EQ(force.size(), 3 * e.size());
   double touching = 0;
   for (std::size_t i = 0; i < e.size(); ++i) {
     ASSERT_EQ(pts[3 * i], e.x()[i]) << i;
     ASSERT_EQ(pts[3 * i + 1], e.z()[i]) << i;
+    ASSERT_EQ(pts[3 * i + 2], 0.0) << i;
     ASSERT_EQ(vel[3 * i], e.vx()[i]) << i;
     ASSERT_EQ(vel[3 * i + 1], e.vz()[i]) << i;
-    ASSERT_EQ(scalars["spin"][i], e.w()[i]) << i;
-    ASSERT_EQ(scalars["radius"][i], e.radius()[i]) << i;
-    ASSERT_EQ(scalars["id"][i], static_cast<double>(e.id()[i])) << i;
-    ASSERT_EQ(scalars["species"][i], static_cast<double>(e.species()[i])) << i;
-    ASSERT_EQ(scalars["force"][i], cs.f[i]) << i;
-    ASSERT_EQ(scalars["elastic_energy"][i], cs.e[i]) << i;
-    ASSERT_EQ(scalars["kinetic_energy"][i], ke[i]) << i;
+    ASSERT_EQ(force[3 * i], e.fx()[i]) << i;
+    ASSERT_EQ(force[3 * i + 1], e.fz()[i]) << i;
+    ASSERT_EQ(arrays["spin"].first[i], e.w()[i]) << i;
+    ASSERT_EQ(arrays["radius"].first[i], e.radius()[i]) << i;
+    ASSERT_EQ(arrays["id"].first[i], static_cast<double>(e.id()[i])) << i;
+    ASSERT_EQ(arrays["species"].first[i], static_cast<double>(e.species()[i])) << i;
+    ASSERT_EQ(arrays["contact_force_sum"].first[i], cs.f[i]) << i;
+    ASSERT_EQ(arrays["elastic_energy"].first[i], cs.e[i]) << i;
+    ASSERT_EQ(arrays["kinetic_energy"].first[i], ke[i]) << i;
+    ASSERT_EQ(arrays["connectivity"].first[i], static_cast<double>(i)) << i;
+    ASSERT_EQ(arrays["offsets"].first[i], static_cast<double>(i + 1)) << i;
     touching += cs.f[i];
   }
   EXPECT_GT(touching, 0.0);
-  EXPECT_GT(scalars["force_over_mean"].size(), 0u);
+  EXPECT_EQ(arrays["force_over_mean"].first.size(), e.size());
 }
 
 TEST(DemSums, EveryDiskSumsAllItsPairsPastTheTable) {

@@ -1,6 +1,8 @@
 #include "granwave/dem/measure.hpp"
 
 #include <algorithm>
+#include <bit>
+#include <filesystem>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -222,64 +224,101 @@ void FieldSampler::finish_window(std::vector<std::vector<double>>& frames) {
 }
 
 namespace {
-// Appends v as the big-endian IEEE double legacy VTK's BINARY format holds.
-void put_be(std::string& out, double v) {
-  std::uint64_t u = 0;
-  std::memcpy(&u, &v, sizeof u);
-  u = __builtin_bswap64(u);
-  char b[sizeof u];
-  std::memcpy(b, &u, sizeof u);
-  out.append(b, sizeof b);
-}
 }  // namespace
 
-void write_snapshot_vtk(const std::string& file, const Engine& en) {
-  en.require_full_state("write_snapshot_vtk");
+// VTK XML PolyData with the arrays' bytes appended raw (little-endian, exact; each block its
+// UInt64 byte count first): formatting ASCII numbers would cost hundreds of steps per
+// 40,000-disk snapshot while the other thread waits. The header is written last, once every
+// block's offset is known.
+void write_snapshot_vtp(const std::string& file, const Engine& en) {
+  static_assert(std::endian::native == std::endian::little, "the appended data is declared LittleEndian");
+  en.require_full_state("write_snapshot_vtp");
   const Engine::ContactSums& cs = en.contact_sums();
   const std::vector<double>& ke = en.kinetic_energies();
+  const std::size_t n = en.size();
   std::size_t m = 0;
   double fmean = 0;
-  for (std::size_t i = 0; i < en.size(); ++i)
+  for (std::size_t i = 0; i < n; ++i)
     if (en.species()[i] == kMobile) {
       ++m;
       fmean += cs.f[i];
     }
   fmean = m ? fmean / static_cast<double>(m) : 1.0;
-  // Binary (big-endian doubles, exact): formatting ASCII numbers costs hundreds of steps per
-  // 40,000-disk snapshot, while the other thread waits.
-  std::string out;
-  out.reserve(en.size() * 15 * sizeof(double) + 1024);
-  std::ostringstream head;
-  head.precision(17);
-  head << "# vtk DataFile Version 3.0\ngranwave DEM snapshot t = " << en.time() << " tau\nBINARY\nDATASET POLYDATA\n"
-       << "POINTS " << en.size() << " double\n";
-  out += head.str();
-  auto in_plane = [&](Engine::View a, Engine::View b) {  // (a, b, 0) per disk
-    for (std::size_t i = 0; i < en.size(); ++i) {
-      put_be(out, a[i]);
-      put_be(out, b[i]);
-      put_be(out, 0.0);
-    }
+  std::string blocks, arrays;
+  blocks.reserve(n * 20 * sizeof(double) + 64);
+  auto block = [&](const void* data, std::size_t bytes) {
+    const std::size_t offset = blocks.size();
+    const std::uint64_t count = bytes;
+    blocks.append(reinterpret_cast<const char*>(&count), sizeof count);
+    blocks.append(static_cast<const char*>(data), bytes);
+    return offset;
   };
-  in_plane(en.x(), en.z());
-  out += "\nPOINT_DATA " + std::to_string(en.size()) + "\n";
+  auto declare = [](const char* type, const std::string& name, int components, std::size_t offset) {
+    return "<DataArray type=\"" + std::string(type) + "\" Name=\"" + name + "\" NumberOfComponents=\"" +
+           std::to_string(components) + "\" format=\"appended\" offset=\"" + std::to_string(offset) + "\"/>\n";
+  };
+  std::vector<double> d(3 * n);
   auto scalar = [&](const char* name, auto get) {
-    out += std::string("SCALARS ") + name + " double 1\nLOOKUP_TABLE default\n";
-    for (std::size_t i = 0; i < en.size(); ++i) put_be(out, get(i));
-    out += "\n";
+    for (std::size_t i = 0; i < n; ++i) d[i] = get(i);
+    arrays += declare("Float64", name, 1, block(d.data(), n * sizeof(double)));
   };
-  scalar("id", [&](std::size_t i) { return static_cast<double>(en.id()[i]); });
+  auto vector = [&](const char* name, Engine::View a, Engine::View b) {  // (a, b, 0) per disk
+    for (std::size_t i = 0; i < n; ++i) d[3 * i] = a[i], d[3 * i + 1] = b[i], d[3 * i + 2] = 0.0;
+    return declare("Float64", name, 3, block(d.data(), 3 * n * sizeof(double)));
+  };
+  const double t = en.time();
+  std::string time_array = declare("Float64", "TimeValue", 1, block(&t, sizeof t));
+  time_array.insert(time_array.find(" format="), " NumberOfTuples=\"1\"");  // (field data need it)
   scalar("radius", [&](std::size_t i) { return en.radius()[i]; });
-  scalar("species", [&](std::size_t i) { return static_cast<double>(en.species()[i]); });
-  scalar("force", [&](std::size_t i) { return cs.f[i]; });
+  std::vector<std::int64_t> ints(n);
+  for (std::size_t i = 0; i < n; ++i) ints[i] = en.id()[i];
+  arrays += declare("Int64", "id", 1, block(ints.data(), n * sizeof(std::int64_t)));
+  std::vector<std::int32_t> species(n);
+  for (std::size_t i = 0; i < n; ++i) species[i] = en.species()[i];
+  arrays += declare("Int32", "species", 1, block(species.data(), n * sizeof(std::int32_t)));
+  arrays += vector("velocity", en.vx(), en.vz());
+  scalar("spin", [&](std::size_t i) { return en.w()[i]; });
+  arrays += vector("force", en.fx(), en.fz());
+  scalar("contact_force_sum", [&](std::size_t i) { return cs.f[i]; });
   scalar("force_over_mean", [&](std::size_t i) { return fmean == 0 ? 0.0 : cs.f[i] / fmean; });
   scalar("elastic_energy", [&](std::size_t i) { return cs.e[i]; });
   scalar("kinetic_energy", [&](std::size_t i) { return ke[i]; });
-  scalar("spin", [&](std::size_t i) { return en.w()[i]; });
-  out += "VECTORS velocity double\n";
-  in_plane(en.vx(), en.vz());
-  out += "\n";
-  write_file_atomic(file, out);
+  const std::string points = vector("Points", en.x(), en.z());
+  for (std::size_t i = 0; i < n; ++i) ints[i] = static_cast<std::int64_t>(i);  // one vertex per disk
+  const std::string connectivity = declare("Int64", "connectivity", 1, block(ints.data(), n * sizeof(std::int64_t)));
+  for (std::size_t i = 0; i < n; ++i) ints[i] = static_cast<std::int64_t>(i + 1);
+  const std::string offsets = declare("Int64", "offsets", 1, block(ints.data(), n * sizeof(std::int64_t)));
+  std::ostringstream head;
+  head.precision(17);
+  head << "<?xml version=\"1.0\"?>\n<!-- granwave DEM snapshot, t = " << t
+       << " tau: one vertex per disk (walls too: species 1 bottom, 2 top); lengths in d, time in tau -->\n"
+       << "<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<PolyData>\n"
+       << "<FieldData>\n" << time_array << "</FieldData>\n"
+       << "<Piece NumberOfPoints=\"" << n << "\" NumberOfVerts=\"" << n
+       << "\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n"
+       << "<PointData Scalars=\"radius\" Vectors=\"velocity\">\n" << arrays << "</PointData>\n"
+       << "<Points>\n" << points << "</Points>\n<Verts>\n" << connectivity << offsets << "</Verts>\n"
+       << "</Piece>\n</PolyData>\n<AppendedData encoding=\"raw\">\n_";
+  write_file_atomic(file, head.str() + blocks + "\n</AppendedData>\n</VTKFile>\n");
+}
+
+void write_snapshot_collection(const std::filesystem::path& dir, double dt) {
+  std::vector<std::int64_t> steps;
+  for (const auto& f : std::filesystem::directory_iterator(dir)) {
+    const std::string name = f.path().filename().string();
+    if (name.rfind("snapshot_", 0) != 0 || f.path().extension() != ".vtp") continue;
+    const std::string digits = name.substr(9, name.size() - 9 - 4);
+    if (!digits.empty() && digits.find_first_not_of("0123456789") == std::string::npos) steps.push_back(std::stoll(digits));
+  }
+  std::sort(steps.begin(), steps.end());
+  std::ostringstream out;
+  out.precision(17);
+  out << "<?xml version=\"1.0\"?>\n<!-- granwave DEM snapshots of this run; timestep in tau -->\n"
+      << "<VTKFile type=\"Collection\" version=\"1.0\" byte_order=\"LittleEndian\">\n<Collection>\n";
+  for (const auto s : steps)
+    out << "<DataSet timestep=\"" << static_cast<double>(s) * dt << "\" part=\"0\" file=\"snapshot_" << s << ".vtp\"/>\n";
+  out << "</Collection>\n</VTKFile>\n";
+  write_file_atomic(dir / "snapshots.pvd", out.str());
 }
 
 }  // namespace granwave::dem

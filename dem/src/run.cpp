@@ -249,7 +249,10 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
     e.step(sample ? (state ? Engine::Output::contacts : Engine::Output::sample)
                   : (state ? Engine::Output::state : Engine::Output::dynamics));
     if (sample) sampler.sample(e);
-    if (snapshot) write_snapshot_vtk((out / ("snapshot_" + std::to_string(s) + ".vtk")).string(), e);
+    if (snapshot) {
+      write_snapshot_vtp((out / ("snapshot_" + std::to_string(s) + ".vtp")).string(), e);
+      write_snapshot_collection(out, settings.params.dt);
+    }
     if (dump_step) dump->write(e, s);
     if (window_end) {
       sampler.finish_window(frames);

@@ -16,6 +16,7 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <string>
 #include <vector>
@@ -64,10 +65,15 @@ class FieldSampler {
   void accumulate(std::size_t c0, std::size_t c1, double w);
 };
 
-// A particle snapshot as legacy VTK polydata (ParaView, VisIt), BINARY (big-endian doubles,
-// the values exact): points with radius, velocity, spin, contact force |F| and |F| / <|F|>,
-// elastic and kinetic energy, species and the particle id (points are in the engine's slot
-// order).
-void write_snapshot_vtk(const std::string& file, const Engine& e);
+// A particle snapshot as VTK XML PolyData (.vtp: ParaView, VisIt, meshio), one vertex per disk
+// (walls' too), in the engine's slot order, the values exact (raw appended binary): point data
+// radius, id, species (0 mobile, 1 bottom wall, 2 top wall), velocity and force (the net force,
+// as 3-vectors with z = 0), spin, contact_force_sum (sum_j |F_ij|) and force_over_mean (it over
+// the mobile disks' mean), elastic and kinetic energy; the time in tau as field data TimeValue.
+void write_snapshot_vtp(const std::string& file, const Engine& e);
+// DIR/snapshots.pvd: the collection of DIR's snapshot_<step>.vtp, in step order, each at its
+// time step * dt (tau), for ParaView's time controls. Made again from the folder after each
+// snapshot, so a resumed run's collection holds every snapshot once.
+void write_snapshot_collection(const std::filesystem::path& dir, double dt);
 
 }  // namespace granwave::dem

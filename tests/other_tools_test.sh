@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# Every NetCDF file a run writes (the DEM's and the continuum's fields.nc, their spectrum.nc),
-# as other tools read it (seconds): xarray opens it with its default decoding; every variable's
-# units string is one UDUNITS (udunits2) and pint parse, and a number of a scale ("1") carries
-# that scale in granwave_units.
+# A run's files as other tools read them (seconds). Every NetCDF file (the DEM's and the
+# continuum's fields.nc, their spectrum.nc): xarray opens it with its default decoding; every
+# variable's units string is one UDUNITS (udunits2) and pint parse, and a number of a scale
+# ("1") carries that scale in granwave_units. The particle snapshots: VTK's own XML reader
+# (python3-vtk9) reads each .vtp with one vertex per disk and its arrays, and snapshots.pvd
+# lists them at their times.
 set -u
 gw=$1
 src=$2
@@ -54,4 +56,28 @@ a = netCDF4.Dataset('$tmp/run/dem/fields.nc'); s = netCDF4.Dataset('$tmp/run/ana
 ok = a['E'].granwave_units == 'm g d' and a['szz'].granwave_units == 'm g / d' and a['z'].granwave_units == 'L' \
      and a['time'].granwave_units == '1/omega_p' and s['power_E'].granwave_units == '(m g d)^2' and s['power_E'].units == '1'
 sys.exit(0 if ok else 1)"
+check "VTK reads the snapshot and its collection" "$py" - "$tmp/run/dem" <<'PY'
+import os, sys, xml.etree.ElementTree as ET
+import vtk
+d = sys.argv[1]
+sets = ET.parse(os.path.join(d, "snapshots.pvd")).getroot().find("Collection").findall("DataSet")
+assert len(sets) == 1, len(sets)  # the tiny case: a quarter period in, no later ones
+for ds in sets:
+    r = vtk.vtkXMLPolyDataReader()
+    r.SetFileName(os.path.join(d, ds.get("file")))
+    r.Update()
+    o = r.GetOutput()
+    n = o.GetNumberOfPoints()
+    assert n > 700 and o.GetNumberOfVerts() == n, (n, o.GetNumberOfVerts())  # 700 disks and the walls'
+    pd = o.GetPointData()
+    names = {pd.GetArrayName(i) for i in range(pd.GetNumberOfArrays())}
+    need = {"radius", "id", "species", "velocity", "spin", "force", "contact_force_sum", "force_over_mean",
+            "elastic_energy", "kinetic_energy"}
+    assert need <= names, need - names
+    assert pd.GetArray("velocity").GetNumberOfComponents() == 3 and pd.GetArray("force").GetNumberOfComponents() == 3
+    r0 = [pd.GetArray("radius").GetValue(i) for i in range(n)]
+    assert 0.45 < min(r0) and max(r0) < 0.55, (min(r0), max(r0))
+    t = o.GetFieldData().GetArray("TimeValue").GetValue(0)
+    assert abs(t - float(ds.get("timestep"))) <= 1e-12 * t, (t, ds.get("timestep"))
+PY
 finish
