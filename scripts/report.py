@@ -249,27 +249,44 @@ def fig_packing(case_dir, figdir):
     mobile = s["species"] == 0
     width = x.max() - x.min() + 1
     height = z.max() - z.min() + 1
-    fig_w = 10.0
-    fig_h = max(2.5, min(14.0, fig_w * height / width + 0.8))
+    # A strip much taller than wide (a column) lies on its side, the driven wall on the left,
+    # so that it fills the figure's width rather than a third of it.
+    sideways = height > 1.5 * width
+    h, v = (z, x) if sideways else (x, z)
+    span_h, span_v = (height, width) if sideways else (width, height)
+    fig_w = 11.0
+    # The axes' height at the figure's width, plus room for the title, labels and colour bar.
+    fig_h = max(2.5, min(12.0, 0.85 * fig_w * span_v / span_h + (2.4 if sideways else 1.0)))
     fig, ax = plt.subplots(figsize=(fig_w, fig_h))
     ec = EllipseCollection(2 * r[mobile], 2 * r[mobile], np.zeros(mobile.sum()), units="xy",
-                           offsets=np.column_stack([x[mobile], z[mobile]]), transOffset=ax.transData,
+                           offsets=np.column_stack([h[mobile], v[mobile]]), transOffset=ax.transData,
                            cmap="inferno", linewidths=0)
     ec.set_array(col[mobile])
-    ec.set_clim(0, np.percentile(col[mobile], 99.5) if mobile.any() else 1)
+    clip = np.percentile(col[mobile], 99.5) if mobile.any() else 1
+    ec.set_clim(0, clip)
     ax.add_collection(ec)
     ax.add_collection(EllipseCollection(2 * r[~mobile], 2 * r[~mobile], np.zeros((~mobile).sum()), units="xy",
-                                        offsets=np.column_stack([x[~mobile], z[~mobile]]),
+                                        offsets=np.column_stack([h[~mobile], v[~mobile]]),
                                         transOffset=ax.transData, facecolors="0.55", linewidths=0))
-    ax.set_xlim(x.min() - 0.6, x.max() + 0.6)
-    ax.set_ylim(z.min() - 0.6, z.max() + 0.6)
+    ax.set_xlim(h.min() - 0.6, h.max() + 0.6)
+    ax.set_ylim(v.min() - 0.6, v.max() + 0.6)
     ax.set_aspect("equal")
-    ax.set_xlabel("x [d]")
-    ax.set_ylabel("z [d]")
+    ax.set_xlabel("z [d] (height above the driven wall)" if sideways else "x [d]")
+    ax.set_ylabel("x [d]" if sideways else "z [d]")
     step = int(snaps[0][9:-4])
-    fig.colorbar(ec, ax=ax, label=r"$\sum_j |F_{ij}|$ / mean", shrink=0.8)
-    ax.set_title(f"Fig. 1 — contact forces soon after the drive starts (step {step}); walls grey")
-    return save(fig, figdir, "fig1_packing.png"), snaps[0]
+    fig.colorbar(ec, ax=ax, label=r"$\sum_j |F_{ij}|$ / mean (clipped at the 99.5th percentile)",
+                 extend="max", shrink=0.9, orientation="horizontal" if sideways else "vertical",
+                 pad=0.22 if sideways else 0.05, fraction=0.12 if sideways else 0.15)
+    ax.set_title(f"Fig. 1 — contact forces soon after the drive starts (step {step})")
+    caption = (f"The particle snapshot {snaps[0]} (dem/): each disk drawn to scale, coloured by the sum of its "
+               "contact forces' magnitudes over the mobile disks' mean; the colour scale stops at the 99.5th "
+               "percentile (the arrow: larger values). Wall disks grey. "
+               + ("The column lies on its side: the driven wall is on the left. " if sideways else "")
+               + "The strip is periodic in x.")
+    out = os.path.join(figdir, "fig1_packing.png")
+    fig.savefig(out, dpi=110, bbox_inches="tight")  # (an equal-aspect axes: cropped to what is drawn)
+    plt.close(fig)
+    return out, caption
 
 
 # ---------------------------------------------------------------------------------------------
@@ -300,12 +317,17 @@ def fig_energy(case_dir, figdir):
         ax.set_title(f"phase {n}/4 of a period")
         ax.set_xlabel("x [L]")
     axes[0].set_ylabel("z [L]")
-    fig.colorbar(im, ax=axes, label=r"$E - \langle E\rangle_{period}$  [m g d]", shrink=0.85)
+    fig.colorbar(im, ax=axes, label=r"$E - \langle E\rangle_{period}$  [m g d] (clipped)",
+                 shrink=0.85, extend="both")
     fig.suptitle("Fig. 2 — elastic energy per disk on the cell grid, minus its period mean (last period)")
     out = os.path.join(figdir, "fig2_energy.png")
     fig.savefig(out, dpi=110, bbox_inches="tight")
     plt.close(fig)
-    return out, None
+    caption = (f"dem/fields.nc: the elastic energy per disk E, cell means over each sampling window ({W} a period), "
+               "in the run's last whole period at four phases, minus that period's mean in each cell, so that the "
+               "travelling signal shows. x and z in units of the strip width L; the colour scale is symmetric and "
+               "stops at the 99th percentile of |E − mean| (arrows: beyond it).")
+    return out, caption
 
 
 # ---------------------------------------------------------------------------------------------
@@ -349,13 +371,25 @@ def fig_profiles(case_dir, figdir):
     for col, (field, colour) in enumerate((("E", "C0"), ("T", "C3"))):
         profile_panel(axes[0, col], axes[1, col], profs[field], fits[field].get(model),
                       cont if field == "E" else None, field, colour)
+        unit = FIELD_UNITS.get(field, "")
         axes[0, col].set_title(f"{field}: dominant mode P(z)")
-        axes[0, col].set_ylabel("Re P")
-        axes[1, col].set_ylabel("|P|")
+        axes[0, col].set_ylabel(f"Re P [{unit}]")
+        axes[1, col].set_ylabel(f"|P| [{unit}]")
         axes[1, col].set_xlabel("z [L] from the driven wall")
         axes[0, col].legend(fontsize=7)
         axes[0, col].axhline(0, color="0.8", lw=0.5)
-    return save(fig, figdir, "fig3_profiles.png", "Fig. 3 — dominant Fourier mode of E and T; bands: block standard errors")
+    path = save(fig, figdir, "fig3_profiles.png", "Fig. 3 — dominant Fourier mode of E and T; bands: block standard errors")
+    caption = ("analysis/profile_E.csv and profile_T.csv: the complex amplitude P(z) of each field's response at the "
+               "drive's (k, ω), phase-locked to the drive and averaged over x and the analysed periods (points), "
+               "with its standard error from the blocks of whole periods (bands); the fit fit.json's model with its "
+               f"(c, D) over its z range (lines; the {model} model drives the continuum); and, dashed, the continuum "
+               "solved with those c and D, scaled to the DEM profile by one complex factor (the continuum's drive "
+               "amplitude is arbitrary). z in units of L from the driven wall.")
+    return path, caption
+
+
+# The model scale each field is a number of (fields.nc's granwave_units).
+FIELD_UNITS = {"E": "m g d", "T": "(m g d)²", "K": "m g d", "F": "m g", "sxx": "m g/d", "sxz": "m g/d", "szz": "m g/d"}
 
 
 def fig_cases(study_dir, cases, figdir):
@@ -368,8 +402,8 @@ def fig_cases(study_dir, cases, figdir):
         r, k = 2 * (i // cols), i % cols
         profile_panel(axes[r, k], axes[r + 1, k], profs["E"], fits["E"].get(fits["primary"]["model"]), cont, "E", "C0")
         axes[r, k].set_title(c["name"], fontsize=9)
-        axes[r, k].set_ylabel("Re P")
-        axes[r + 1, k].set_ylabel("|P|")
+        axes[r, k].set_ylabel("Re P [m g d]")
+        axes[r + 1, k].set_ylabel("|P| [m g d]")
         axes[r + 1, k].set_xlabel("z [L]")
     for j in range(n, rows * cols):
         axes[2 * (j // cols), j % cols].axis("off")
@@ -393,9 +427,18 @@ def fig_spectrum(case_dir, figdir):
     im = ax.pcolormesh(om, kx, np.log10(mid + mid.max() * 1e-12), shading="nearest", cmap="viridis")
     ax.set_xlabel(r"$\omega$ [$\omega_p$]")
     ax.set_ylabel(r"$k_x$ [1/L]")
-    fig.colorbar(im, ax=ax, label=r"log$_{10}$ power of E (mean over the middle half in z)")
+    # Only m >= 0 is stored (-m is the conjugate): the axis starts at k = 0, whose row's lower
+    # half would otherwise be drawn below it.
+    ax.set_ylim(0, kx.max() + (kx[1] - kx[0]) / 2 if len(kx) > 1 else 1)
+    ax.set_xlim(om.min(), om.max())
+    fig.colorbar(im, ax=ax, label=r"log$_{10}$ power of E [(m g d)²] (mean over the middle half in z)")
     ax.set_title("space-time power spectrum of E (the mean, at ω = 0, included)")
-    return save(fig, figdir, "spectrum.png")
+    path = save(fig, figdir, "spectrum.png")
+    caption = ("analysis/spectrum.nc: |F(k_m, ω_n)|² of E over the analysed periods, averaged over the middle half "
+               "of the strip in z, on a log scale; k_x = 2π m / L for m ≥ 0 (negative m are the conjugates), ω in "
+               "units of ω_p. A linear response sits at the drive's (k, ω) and at ω = 0 (the mean); power at other "
+               "ω (subharmonics m ω / n, harmonics) is what analysis.json's response spectrum counts.")
+    return path, caption
 
 
 # ---------------------------------------------------------------------------------------------
@@ -596,8 +639,13 @@ LETTER_ROW = ["the letter (λ = L, 30 Hz)", "E", "plane", "", "", f"≈ {LETTER[
 
 CSS = """body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}
 table{border-collapse:collapse;font-size:0.85em;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 7px}
-th{background:#eee}img{max-width:100%;border:1px solid #ddd;margin:0.5em 0}.note{color:#555;font-size:0.9em}.warn{color:#a40;font-weight:bold}
+th{background:#eee}img{max-width:100%;border:1px solid #ddd;margin:0.5em 0}figure{margin:1.2em 0}figcaption{color:#444;font-size:0.9em;max-width:60em}.note{color:#555;font-size:0.9em}.warn{color:#a40;font-weight:bold}
 code{background:#f4f4f4;padding:0 3px}"""
+
+
+def figure(src, caption):
+    return (f'<figure><img src="{html.escape(src)}" alt="{html.escape(os.path.basename(src))}">'
+            f'<figcaption>{html.escape(caption or "")}</figcaption></figure>')
 
 
 def case_section(case_dir, figdir, rel):
@@ -607,8 +655,8 @@ def case_section(case_dir, figdir, rel):
     parts = []
     f1, note1 = fig_packing(case_dir, figdir)
     f2, note2 = fig_energy(case_dir, figdir)
-    f3 = fig_profiles(case_dir, figdir)
-    fs = fig_spectrum(case_dir, figdir)
+    f3, cap3 = fig_profiles(case_dir, figdir)
+    fs, caps = fig_spectrum(case_dir, figdir) or (None, None)
     dem = run.get("dem", {})
     pk = run.get("packing", {})
     facts = [["case file", run.get("case", "")], ["packing", f"{pk.get('file', '')} ({pk.get('source', '')})"],
@@ -646,9 +694,10 @@ def case_section(case_dir, figdir, rel):
                  '"at L = 250 d" columns restate c and D with the letter\'s L (c ∝ 1/L, D ∝ 1/L²). '
                  'Errors are statistical (block errors through the fit); a χ²/dof well above 1 '
                  'says the model does not describe the profile within them.</p>')
-    for f, cap in ((f1, note1), (f2, note2), (f3, None), (fs, None)):
+    # Each figure with its caption (what it shows and from which file); a figure left out says why.
+    for f, cap in ((f1, note1), (f2, note2), (f3, cap3), (fs, caps)):
         if f:
-            parts.append(f'<img src="{rel}/{os.path.basename(f)}" alt="{os.path.basename(f)}">')
+            parts.append(figure(f"{rel}/{os.path.basename(f)}", cap))
         elif cap:
             parts.append(f'<p class="note">(figure left out: {html.escape(cap)})</p>')
     return "\n".join(parts)
@@ -704,10 +753,21 @@ def main(argv):
                                 f"{fmt(x['c'], x['c_err'])}, D0 = {fmt(x['D0'], x['D0_err'])}{extra}; χ²/dof "
                                 f"{fmt(x['reduced_chi2'], digits=3)} (errors × {fmt(x['misfit_scale'], digits=3)} "
                                 "where above 1).</p>")
-            for f in (fig_map(st, figdir), fig_sweep(st, figdir), fig_amplitude_profiles(st, figdir)):
+            captions = (
+                "study.json dispersion_map: each point's measured Re q and Im q (ensemble mean ± its standard error "
+                "over the seeds) against ω, one colour per k, with the damped wave of the study's joint (c, D) and of "
+                "D = D0 ω^β (lines); below, each point's residual in units of its ensemble error.",
+                "study.json points: the fitted c, D and l = 3D/c_L of each point of the sweep, ensemble means ± their "
+                "standard errors over the seeds (the error that covers another packing); for ν also the packing's "
+                "pressure and contacts per disk, and c against the pressure.",
+                "study.json points: the replicas' mean E profile |P|(z) divided by the drive amplitude A, per amplitude: "
+                "where the curves lie on one another the response is linear in A.")
+            for f, cap in zip((fig_map(st, figdir), fig_sweep(st, figdir), fig_amplitude_profiles(st, figdir)), captions):
                 if f:
-                    body.append(f'<img src="figures/{os.path.basename(f)}" alt="{os.path.basename(f)}">')
-        body.append(f'<img src="figures/{os.path.basename(fig_cases(d, st["cases"], figdir))}" alt="fig4">')
+                    body.append(figure(f"figures/{os.path.basename(f)}", cap))
+        body.append(figure(f"figures/{os.path.basename(fig_cases(d, st['cases'], figdir))}",
+                           "Each case's E profile: the DEM's dominant mode (points, block-error bands), its fit (line) "
+                           "and the continuum with the fitted (c, D), scaled (dashed); units of Fig. 3."))
         for c in st["cases"]:
             sub = os.path.join(figdir, c["name"])
             os.makedirs(sub, exist_ok=True)
