@@ -214,6 +214,7 @@ def write_fields(path, x, z, t0, t1, fields, omega, mode, windows_per_period, di
                             "mean time of the window's samples, in units of 1/omega_p")
             tv.units = "1"  # a number of the scale granwave_units names, as in granwave's own files
             tv.granwave_units = "1/omega_p"
+            tv.axis = "T"
             tv.bounds = "time_bnds"
             nc.createVariable("time_bnds", "f8", ("time", "nv"))[:] = np.stack([t0, t1], axis=1)
             tv[:] = 0.5 * (t0 + t1) if t is None else np.asarray(t, dtype=float)

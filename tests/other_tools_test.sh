@@ -4,7 +4,9 @@
 # variable's units string is one UDUNITS (udunits2) and pint parse, and a number of a scale
 # ("1") carries that scale in granwave_units. The particle snapshots: VTK's own XML reader
 # (python3-vtk9) reads each .vtp with one vertex per disk and its arrays, and snapshots.pvd
-# lists them at their times.
+# lists them at their times. Where ParaView is installed (pvpython; not by install-deps: 540 MB),
+# its CF reader steps through fields.nc's windows and reads E as netCDF4 does, and it opens
+# the snapshots' collection.
 set -u
 gw=$1
 src=$2
@@ -38,8 +40,6 @@ for f in sys.argv[1:]:
             bad.append(f"{f}:{name}: units {u!r}: a model scale belongs in granwave_units")
         elif not v.attrs.get("granwave_units"):
             bad.append(f"{f}:{name}: units = 1 without granwave_units")
-        if v.attrs.get("axis") == "T":
-            bad.append(f"{f}:{name}: axis = T on a coordinate not in units of time")
         print(u)
     ds.close()
 for b in bad:
@@ -80,4 +80,31 @@ for ds in sets:
     t = o.GetFieldData().GetArray("TimeValue").GetValue(0)
     assert abs(t - float(ds.get("timestep"))) <= 1e-12 * t, (t, ds.get("timestep"))
 PY
+if command -v pvpython > /dev/null; then
+  timeout 300 pvpython --force-offscreen-rendering - "$tmp/run/dem" > "$tmp/pv.out" 2>&1 <<'PY'
+import os, sys
+import netCDF4
+from paraview.simple import NetCDFReader, OpenDataFile, UpdatePipeline, servermanager
+d = sys.argv[1]
+f = os.path.join(d, "fields.nc")
+r = NetCDFReader(FileName=[f])
+r.Dimensions = "(z, x)"
+r.UpdatePipelineInformation()
+times = list(r.TimestepValues)
+with netCDF4.Dataset(f) as nc:
+    t = nc["time"][:]
+    e = nc["E"][5]
+assert len(times) == len(t) and abs(times[5] - t[5]) < 1e-12, (len(times), len(t))
+UpdatePipeline(time=times[5], proxy=r)
+g = servermanager.Fetch(r)
+a = g.GetPointData().GetArray("E")
+vals = [a.GetValue(i) for i in range(a.GetNumberOfTuples())]
+assert len(vals) == e.size and max(abs(v - w) for v, w in zip(vals, e.ravel())) < 1e-12
+p = OpenDataFile(os.path.join(d, "snapshots.pvd"))
+UpdatePipeline(proxy=p)
+assert servermanager.Fetch(p).GetNumberOfPoints() > 700
+print("paraview ok")
+PY
+  check "ParaView's CF reader steps through fields.nc and reads E; it opens snapshots.pvd" grep -q "paraview ok" "$tmp/pv.out"
+fi
 finish

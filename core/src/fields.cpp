@@ -95,8 +95,10 @@ FieldsWriter::FieldsWriter(const std::filesystem::path& file, const FieldsLayout
     if (time_offset_ != 0.0)
       check_write(nc_put_att_double(ncid_, time_var_, "time_offset", NC_DOUBLE, 1, &time_offset_), tmp_,
                   "time_offset");
-    // No axis = "T": CF gives that to coordinates in units of time; this one is in 1/omega_p.
+    // axis = "T" says which coordinate is time to readers that cannot tell it from the units
+    // (it is in 1/omega_p): ParaView's CF reader steps through the windows by it.
     put_text_att(ncid_, time_var_, "bounds", "time_bnds", tmp_);
+    put_text_att(ncid_, time_var_, "axis", "T", tmp_);
     const int bdims[2] = {dt, db};
     check_write(nc_def_var(ncid_, "time_bnds", NC_DOUBLE, 2, bdims, &bnds_var_), tmp_, "time_bnds");
     const int zv = def_coord(ncid_, dz, "z",
