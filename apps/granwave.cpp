@@ -342,21 +342,40 @@ void print_packing(const gd::Packing& p, const std::string& label) {
     std::fprintf(stderr, "%s: %s\n", label.c_str(), prep.c_str());
 }
 
-int cmd_prepare(const std::string& case_file, const std::string& out, int threads, bool resume, bool as_json) {
-  const auto c = gw::read_case(case_file);
+int cmd_prepare(const std::string& case_file, const std::string& out, int threads, bool resume, bool as_json,
+                const std::string& engine) {
+  auto c = gw::read_case(case_file);
+  if (engine == "granwave")
+    c.preparation.engine = gw::DemEngine::granwave;
+  else if (engine == "lammps")
+    c.preparation.engine = gw::DemEngine::lammps;
+  else if (!engine.empty())
+    throw gw::InputError({{"command line", "--engine", engine, "must be granwave or lammps"}});
   gw::check_memory(c, gw::Stages::dem, case_file);
   gd::PrepareOptions popt;
   popt.checkpoint = std::filesystem::path(out) / "prepare.checkpoint";
   popt.resume = resume;
-  if (resume && !std::filesystem::exists(popt.checkpoint))
+  // Through LAMMPS: on every rank under mpiexec (rank 0 alone writes and prints), its data file
+  // and log in OUT/lammps/.
+  const bool lammps = c.preparation.engine == gw::DemEngine::lammps;
+  popt.lammps_dir = std::filesystem::path(out) / "lammps";
+  popt.lammps_world = true;
+  gw::Case driven = c;
+  driven.dem.engine = c.preparation.engine;
+  const bool root = !lammps || gd::dem_rank(driven) == 0;
+  if (resume && !lammps && !std::filesystem::exists(popt.checkpoint))
     throw gw::InputError({{popt.checkpoint.string(), "", "", "no checkpoint to resume from (prepare without --resume)"}});
-  const auto lock = gw::lock_output_folder(out);
-  gw::write_resolved_case(c, out);
-  gw::app::ProgressLine bar("prepare", "%", 100.0);
+  std::optional<gw::FileLock> lock;
+  if (root) {
+    lock = gw::lock_output_folder(out);
+    gw::write_resolved_case(c, out);
+  }
+  gw::app::ProgressLine bar("prepare", "%", 100.0, root);
   const auto t0 = std::chrono::steady_clock::now();
   const auto p = gd::prepare_packing(c, threads, [&](double f) { return bar(f); }, popt);
   bar(1.0);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!root) return 0;
   const auto file = std::filesystem::path(out) / "packing.gwp";
   gd::write_packing(file, p);
   gd::write_lammps_data(std::filesystem::path(out) / "packing.data", p);
@@ -568,6 +587,9 @@ int main(int argc, char** argv) {
   bool prep_resume = false;
   prep->add_flag("--resume", prep_resume, "continue an interrupted preparation from OUT/prepare.checkpoint");
   prep->add_flag("--json", json_out, "print a JSON summary on stdout");
+  std::string prep_engine;
+  prep->add_option("--engine", prep_engine,
+                   "granwave | lammps: the preparation's engine over the case's preparation.engine (docs/lammps.md)");
   auto* dem = app.add_subcommand("dem", "driven DEM run -> fields.nc, snapshots, dem.json");
   dem->add_option("CASE", case_file, "case file (TOML)")->required();
   dem->add_option("--out", out_dir, "output directory")->required();
@@ -698,7 +720,7 @@ int main(int argc, char** argv) {
       warn_oversubscription(threads);
     }
     if (run_cmd->parsed()) warn_oversubscription(run_opt.threads);
-    if (prep->parsed()) return cmd_prepare(case_file, out_dir, threads, prep_resume, json_out);
+    if (prep->parsed()) return cmd_prepare(case_file, out_dir, threads, prep_resume, json_out, prep_engine);
     if (dem->parsed()) return cmd_dem(case_file, out_dir, packing_file, dem_steps, threads, resume, json_out, engine);
     if (fit->parsed()) return cmd_fit(fa);
     if (cg_cmd->parsed()) {

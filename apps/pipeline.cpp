@@ -279,6 +279,10 @@ CachedPacking cached_packing(const Case& c, const fs::path& cache, int threads, 
   dem::PrepareOptions popt;
   popt.checkpoint = cache / (key + ".checkpoint");
   popt.resume = resume && fs::exists(popt.checkpoint);
+  // preparation.engine = "lammps": on this process alone (under mpiexec a run's preparation is
+  // rank 0's), its files beside the key's, removed once the packing is in the cache.
+  popt.lammps_dir = cache / (key + ".lammps");
+  popt.lammps_world = false;
   say(name, std::string(popt.resume ? "continuing the preparation of " : "preparing ") + "a packing of " +
                 std::to_string(c.system.particles) + " disks -> " + out.file.string());
   ProgressLine bar("prepare", "%", 100.0);
@@ -286,6 +290,8 @@ CachedPacking cached_packing(const Case& c, const fs::path& cache, int threads, 
   bar(1.0);
   dem::write_packing(out.file, out.packing);
   dem::write_lammps_data(cache / (key + ".data"), out.packing);
+  std::error_code ec;
+  fs::remove_all(popt.lammps_dir, ec);
   out.prepared = true;
   if (popt.resume) out.continued_from = popt.checkpoint;
   say(name, "prepared: " + dem::describe_preparation(out.packing) + ", pressure " + short_number(out.packing.pressure) + " m g/d");

@@ -126,6 +126,53 @@ check "SIGINT stops the LAMMPS run with exit 1" test $? -eq 1
 check "... saying how to resume" grep -q -- "continue with --resume" "$tmp/i.err"
 "$gw" dem "$tmp/ck.toml" --out "$tmp/i" --steps 3072 --engine lammps --resume > /dev/null 2>&1
 check "... and resumed, gives the uninterrupted run's fields to the bit" same_bits "$tmp/i"
+# The preparation through LAMMPS (preparation.engine = "lammps", --engine on prepare): the same
+# start, compression and free relaxation. Its packing is another realisation of the protocol,
+# so what is checked is what the protocol fixes: the volume fraction and the top wall at the
+# target, every disk between the walls, the kinetic energy below relax_ke and a jammed packing
+# (granwave's own evaluation of its contacts and pressure, within a factor of two of the own
+# engine's packing from the same start: one tiny packing's pressure moves by tens of per cent
+# with the relaxation's length); on 1 rank and under mpiexec on 2. Its packing key is not the
+# own engine's; a run takes it from the cache.
+"$gw" prepare "$src/tests/data/tiny_run.toml" --out "$tmp/own_prep" --threads 2 > /dev/null 2> "$tmp/own_prep.err"
+"$gw" prepare "$src/tests/data/tiny_run.toml" --out "$tmp/lp1" --engine lammps > /dev/null 2> "$tmp/lp1.err"
+check "granwave prepare --engine lammps exits 0" test $? -eq 0
+"$mpiexec" --allow-run-as-root --oversubscribe -n 2 "$gw" prepare "$src/tests/data/tiny_run.toml" --out "$tmp/lp2" \
+  --engine lammps > /dev/null 2>&1
+check "... and on 2 ranks" test $? -eq 0
+for d in lp1 lp2; do
+  check "$d: the protocol's geometry (nu and the top wall at the target, every disk between the walls)" \
+    "$py" - "$tmp/$d/packing.data" <<'PY'
+import sys
+text = open(sys.argv[1]).read()
+atoms = text.split("Atoms")[1].split("Velocities")[0].strip().splitlines()[1:]
+rows = [list(map(float, l.split()[:6])) for l in atoms if l.strip()]
+top = [r[5] for r in rows if r[1] == 3]; bot = [r[5] for r in rows if r[1] == 2]; mob = [r for r in rows if r[1] == 1]
+zt, zb = max(top), min(bot)
+area = sum(3.141592653589793 * (r[2] / 2) ** 2 for r in mob)
+nu = area / (10 * (zt - zb - 1))
+ok = max(top) - min(top) < 1e-9 and all(zb < r[5] < zt for r in mob) and abs(nu - 0.9) < 1e-6 and len(mob) == 700
+print(nu, len(mob)); sys.exit(0 if ok else 1)
+PY
+done
+check "relaxed below relax_ke and jammed, its pressure near the own engine's (granwave's evaluation)" "$py" -c "
+import re, sys
+def line(f):
+    t = open(f).read()
+    m = re.search(r'nu = ([0-9.]+), pressure ([0-9.e+-]+) m g/d, ([0-9.]+) contacts per disk, KE/disk ([0-9.e+-]+)', t)
+    return [float(g) for g in m.groups()]
+a = line('$tmp/lp1.err'); o = line('$tmp/own_prep.err'); print(a, o)
+nu, p, z, ke = a
+sys.exit(0 if abs(nu - 0.9) < 1e-6 and ke < 1e-4 and z > 4.0 and 0.5 < p / o[1] < 2 else 1)"
+sed 's/^\[preparation\]/[preparation]\nengine = "lammps"/' "$src/tests/data/tiny_run.toml" > "$tmp/lprep.toml"
+check "... its packing key is not the own engine's" test "$("$gw" case "$tmp/lprep.toml" --packing-key)" != \
+  "$("$gw" case "$src/tests/data/tiny_run.toml" --packing-key)"
+"$gw" run "$tmp/lprep.toml" --out "$tmp/lrun" --packing-cache "$tmp/lcache" --no-report > /dev/null 2> "$tmp/lrun.err"
+check "granwave run prepares it through LAMMPS into the cache" test $? -eq 0 -a -s "$tmp/lcache/$("$gw" case "$tmp/lprep.toml" --packing-key).gwp"
+check "... and leaves no LAMMPS folder in the cache" bash -c "! ls -d '$tmp'/lcache/*.lammps 2> /dev/null"
+sed 's/^\[preparation\]/[preparation]\nrelaxation = "fire"/' "$src/tests/data/tiny_run.toml" > "$tmp/fire.toml"
+check_rejects "the LAMMPS preparation with FIRE" "preparation.relaxation = \"fire\": is granwave's own engine's" \
+  "$gw" prepare "$tmp/fire.toml" --out "$tmp/fire" --engine lammps
 check_rejects "--resume without a checkpoint" "no checkpoint to resume from" \
   "$gw" dem "$tmp/case.toml" --out "$tmp/l1" --engine lammps --resume
 check_rejects "an unknown engine" "--engine = lmp: must be granwave or lammps" \

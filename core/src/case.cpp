@@ -286,6 +286,9 @@ const std::vector<Entry>& schema() {
     e.push_back(choice("preparation", "relaxation", GW_REF(preparation.relaxation),
                        std::vector{Relaxation::dynamics, Relaxation::fire},
                        "dynamics: free, damped by the contacts; fire: FIRE's mixing and freezes until below relax_ke, then free"));
+    e.push_back(choice("preparation", "engine", GW_REF(preparation.engine), std::vector{DemEngine::granwave, DemEngine::lammps},
+                       "the preparation's engine: granwave (its own) or lammps (LAMMPS through its library; docs/lammps.md)"));
+    e.back().added_later = true;
     // [fit]
     e.push_back(choice("fit", "model", GW_REF(fit.model), std::vector{FitModel::two_wave, FitModel::plane},
                        "profile model whose c, D the run's continuum stage uses (both are fitted)"));

@@ -49,6 +49,12 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing&, const std::filesyste
                      "(scripts/install-deps.sh does) and build again (cmake finds it)"}});
 }
 
+Packing prepare_packing_lammps(const Case& c, const Progress&, const PrepareOptions&) {
+  throw InputError({{c.source, "preparation.engine", "\"lammps\"",
+                     "this granwave was built without LAMMPS' library: install liblammps-dev "
+                     "(scripts/install-deps.sh does) and build again (cmake finds it)"}});
+}
+
 #else
 
 namespace {
@@ -72,6 +78,29 @@ std::string num(double v) {
   char b[40];
   std::snprintf(b, sizeof b, "%.17g", v);
   return b;
+}
+
+// The contact law as LAMMPS' granular pair style gives it (types: 1 disks, 2 bottom wall, 3 top
+// wall): one gamma_n per pair of types, the mean pair's (m_eff = 1/2) and a wall contact's
+// (m_eff = 1, a mean disk); the own engine calibrates each pair from its own reduced mass
+// (docs/lammps.md: what that changes in restitution). The clipped law is limit_damping.
+// Tangential: linear_nohistory, dynamic friction without a spring. With the case's skin
+// (c.dem.skin_d: a packing case's is the preparation's) and no pairs within the walls.
+std::string contact_commands(const Case& c, const DemSettings& settings) {
+  const auto& k = c.contact;
+  const bool clipped = k.damping == DampingMode::clipped;
+  const std::string law_tail = std::string(" damping mass_velocity") + (clipped ? " limit_damping" : "");
+  std::ostringstream in;
+  in << "pair_style granular\n"
+     << "pair_coeff 1 1 hooke " << num(k.kn) << " " << num(settings.gamma_n_pair) << " tangential linear_nohistory "
+     << num(k.gt_over_gn) << " " << num(k.mu) << law_tail << "\n"
+     << "pair_coeff 1 2*3 hooke " << num(k.kn) << " " << num(settings.gamma_n_wall) << " tangential linear_nohistory "
+     << num(k.wall_gt_over_gn) << " " << num(k.wall_mu) << law_tail << "\n"
+     << "pair_coeff 2*3 2*3 hooke " << num(k.kn) << " " << num(settings.gamma_n_wall) << " tangential linear_nohistory "
+     << num(k.wall_gt_over_gn) << " " << num(k.wall_mu) << law_tail << "\n"
+     << "neighbor " << num(c.dem.skin_d) << " bin\n"
+     << "neigh_modify delay 0 every 1 check yes exclude type 2 2 exclude type 3 3 exclude type 2 3\n";
+  return in.str();
 }
 
 // Per local mobile atom, its contacts with every atom it touches (local or ghost: the ghosts
@@ -221,13 +250,8 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
   } closer{lmp};
 
   // The contact law: LAMMPS' hooke normal force with mass_velocity damping, F = k_n delta +
-  // gamma_n m_eff v_n, takes one gamma_n per pair of types, here the mean pair's (m_eff 1/2)
-  // and a wall contact's (m_eff, a disk's, 1); the own engine calibrates each pair from its
-  // own reduced mass (docs/lammps.md: what that changes in restitution). The clipped law is
-  // limit_damping. Tangential: linear_nohistory, dynamic friction without a spring.
+  // gamma_n m_eff v_n (contact_commands).
   const auto& k = c.contact;
-  const bool clipped = k.damping == DampingMode::clipped;
-  const std::string law_tail = std::string(" damping mass_velocity") + (clipped ? " limit_damping" : "");
   const double dt = settings.params.dt;
   // (k = 0: a flat piston, as the own engine drives it)
   const std::string shape = settings.k == 0 ? std::string("1.0") : "sin(" + num(settings.k) + "*x)";
@@ -241,15 +265,7 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
        << "read_data " << (dir / "packing.data").string() << "\n";
   in
      << "group sys type 1\ngroup bot type 2\ngroup walls type 2 3\n"
-     << "pair_style granular\n"
-     << "pair_coeff 1 1 hooke " << num(k.kn) << " " << num(settings.gamma_n_pair) << " tangential linear_nohistory "
-     << num(k.gt_over_gn) << " " << num(k.mu) << law_tail << "\n"
-     << "pair_coeff 1 2*3 hooke " << num(k.kn) << " " << num(settings.gamma_n_wall) << " tangential linear_nohistory "
-     << num(k.wall_gt_over_gn) << " " << num(k.wall_mu) << law_tail << "\n"
-     << "pair_coeff 2*3 2*3 hooke " << num(k.kn) << " " << num(settings.gamma_n_wall) << " tangential linear_nohistory "
-     << num(k.wall_gt_over_gn) << " " << num(k.wall_mu) << law_tail << "\n"
-     << "neighbor " << num(c.dem.skin_d) << " bin\n"
-     << "neigh_modify delay 0 every 1 check yes exclude type 2 2 exclude type 3 3 exclude type 2 3\n"
+     << contact_commands(c, settings)
      << "timestep " << num(dt) << "\n"
      << "fix integ sys nve/sphere disc\n"
      << "fix frz walls freeze\n"
@@ -423,6 +439,138 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
     for (const auto& done : {frames_file, ckpt_file, restart_file}) std::filesystem::remove(done, ec);
   }
   return sum;
+}
+
+Packing prepare_packing_lammps(const Case& c, const Progress& progress, const PrepareOptions& opt) {
+  if (c.preparation.relaxation == Relaxation::fire)
+    throw InputError({{c.source, "preparation.relaxation", "\"fire\"",
+                       "is granwave's own engine's; with preparation.engine = \"lammps\" the relaxation is free (\"dynamics\")"}});
+  if (opt.resume)
+    throw InputError({{c.source, "preparation.engine", "\"lammps\"",
+                       "keeps no preparation checkpoints: prepare again without --resume"}});
+  if (opt.lammps_dir.empty()) throw RunError("the LAMMPS preparation was given no folder for its files");
+  int on = 0;
+  MPI_Initialized(&on);
+  if (!on) {
+    MPI_Init(nullptr, nullptr);
+    std::atexit(finalize_mpi);
+  }
+  MPI_Comm comm = opt.lammps_world ? MPI_COMM_WORLD : MPI_COMM_SELF;
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  const bool root = rank == 0;
+  auto [p, z_target] = starting_packing(c);
+  const auto settings = dem_settings(c, p);
+  const double dt = settings.params.dt, speed = c.preparation.compression_speed_d, travel = p.z_top - z_target;
+  const auto N = static_cast<double>(p.mobile_count());
+  // The own engine's schedule: the top wall at the compression speed until it reaches the
+  // target, over the same number of steps, then free relaxation in chunks of 1000 steps until
+  // one ends below relax_ke (translational kinetic energy per disk) or max_relax_time is used.
+  const auto compress_steps = static_cast<std::int64_t>(std::ceil(travel / speed / dt)) + 1;
+  const auto relax_max = static_cast<std::int64_t>(c.preparation.max_relax_time / dt);
+  const std::int64_t chunk = 1000;
+  const auto& dir = opt.lammps_dir;
+  if (root) {
+    std::filesystem::create_directories(dir);
+    write_lammps_data(dir / "start.data", p);
+  }
+  MPI_Barrier(comm);
+  g_lammps_log = (dir / "log.lammps").string();
+  static bool registered = false;
+  if (!registered) std::atexit(say_where_lammps_stopped), registered = true;
+  std::vector<std::string> args{"granwave", "-log", g_lammps_log, "-screen", "none", "-nocite"};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  void* lmp = lammps_open(static_cast<int>(argv.size()), argv.data(), comm, nullptr);
+  if (!lmp) throw RunError("LAMMPS did not start (its log: " + g_lammps_log + ")");
+  struct Closer {
+    void* l;
+    ~Closer() {
+      lammps_close(l);
+      g_lammps_log.clear();
+    }
+  } closer{lmp};
+  std::ostringstream in;
+  in << "units lj\ndimension 2\natom_style sphere\nboundary p f p\ncomm_modify vel yes\n"
+     << "read_data " << (dir / "start.data").string() << "\n"
+     << "group sys type 1\ngroup top type 3\n"
+     << contact_commands(c, settings)
+     << "timestep " << num(dt) << "\n"
+     << "fix integ sys nve/sphere disc\n"
+     // The top wall down at the compression speed, stopped at the target (the bottom one, not
+     // integrated, stays where it is).
+     << "variable tt equal step*dt\nvariable zero equal 0.0\n"
+     // (comparisons are 1 or 0 in LAMMPS' formulas; this Debian LAMMPS has no ternary())
+     << "variable moving equal " << num(speed) << "*v_tt<" << num(travel) << "\n"
+     << "variable dzt equal -" << num(speed) << "*v_tt*v_moving-" << num(travel) << "*(1-v_moving)\n"
+     << "variable vzt equal -" << num(speed) << "*v_moving\n"
+     << "fix mv top move variable v_zero v_dzt NULL v_zero v_vzt NULL\n"
+     << "fix e2d all enforce2d\n"
+     << "compute kt sys ke\n"
+     << "thermo_style custom step c_kt\nthermo " << chunk << "\n"
+     << "run 0 post no\n";
+  lammps_commands_string(lmp, in.str().c_str());
+  auto go_on = [&](double fraction) {
+    int go = progress ? static_cast<int>(progress(fraction)) : 1;
+    MPI_Bcast(&go, 1, MPI_INT, 0, comm);  // every rank stops together
+    if (!go)
+      throw RunError("preparation interrupted; the LAMMPS preparation keeps no checkpoints: prepare again");
+  };
+  const std::string run_chunk = "run " + std::to_string(chunk) + " pre no post no";
+  for (std::int64_t st = 0; st < compress_steps; st += chunk) {
+    const std::int64_t n = std::min(chunk, compress_steps - st);
+    lammps_command(lmp, ("run " + std::to_string(n) + " pre no post no").c_str());
+    go_on(0.5 * static_cast<double>(st + n) / static_cast<double>(compress_steps));
+  }
+  auto kinetic = [&] {
+    const auto* ke = static_cast<const double*>(lammps_extract_compute(lmp, "kt", LMP_STYLE_GLOBAL, LMP_TYPE_SCALAR));
+    if (!ke) throw RunError("LAMMPS gave no kinetic energy (its log: " + g_lammps_log + ")");
+    return *ke / N;
+  };
+  std::int64_t relaxed = 0;
+  double ke = kinetic();
+  const double ke_start = ke, thr = c.preparation.relax_ke;
+  double shown = 0;
+  while (ke > thr && relaxed < relax_max) {
+    lammps_command(lmp, run_chunk.c_str());
+    relaxed += chunk;
+    ke = kinetic();
+    const double by_time = static_cast<double>(relaxed) / static_cast<double>(relax_max);
+    const double by_ke = ke_start > thr && ke > 0 ? std::log(ke_start / ke) / std::log(ke_start / thr) : 0.0;
+    shown = std::max(shown, std::clamp(std::max(by_time, by_ke), 0.0, 0.999));
+    if (ke > thr) go_on(0.5 + 0.5 * shown);
+  }
+  if (ke > thr)
+    throw RunError("relaxation did not reach preparation.relax_ke = " + num(thr) + " (translational kinetic energy per disk " +
+                   num(ke) + " after " + num(c.preparation.max_relax_time) + " tau, LAMMPS); raise preparation.max_relax_time");
+  // The state back, by atom id (the data file's ids are the packing's order plus one).
+  const auto natoms = static_cast<std::size_t>(lammps_get_natoms(lmp));
+  if (natoms != p.size()) throw RunError("LAMMPS holds " + std::to_string(natoms) + " atoms, the packing " + std::to_string(p.size()));
+  std::vector<double> xs(3 * natoms), vs(3 * natoms), ws(3 * natoms);
+  lammps_gather_atoms(lmp, const_cast<char*>("x"), 1, 3, xs.data());
+  lammps_gather_atoms(lmp, const_cast<char*>("v"), 1, 3, vs.data());
+  lammps_gather_atoms(lmp, const_cast<char*>("omega"), 1, 3, ws.data());
+  Packing out = p;
+  const double L = p.width;
+  for (std::size_t i = 0; i < natoms; ++i) {
+    double x = std::fmod(xs[3 * i], L);  // (between rebuilds an atom may sit just outside)
+    if (x < 0) x += L;
+    out.x[i] = x < L ? x : 0.0;
+    out.z[i] = xs[3 * i + 1];
+    out.vx[i] = vs[3 * i];
+    out.vz[i] = vs[3 * i + 1];
+    out.w[i] = ws[3 * i + 2];
+    if (out.species[i] == kTopWall) out.z[i] = z_target;  // (the move's end, without its round-off)
+  }
+  out.seed = c.system.seed;
+  out.z_top = z_target;
+  out.volume_fraction = out.mobile_area() / (L * out.gap());
+  out.pressure = out.mean_contacts = 0;
+  measure_packing(out, c);  // pressure, contacts and kinetic energy under the same law, as the own engine's
+  out.compression_steps = compress_steps;
+  out.relaxation_steps = relaxed;
+  out.preparation_dt = dt;
+  return out;
 }
 
 #endif

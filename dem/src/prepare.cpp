@@ -95,8 +95,7 @@ bool measure_packing(Packing& p, const Case& c) {
   return true;
 }
 
-Packing prepare_packing(const Case& case_in, int threads, const Progress& progress, const PrepareOptions& options) {
-  const Case c = packing_case(case_in);
+StartingPacking starting_packing(const Case& c) {
   const auto& s = c.system;
   const double L = s.width_d;
   const auto n_wall = static_cast<std::size_t>(std::llround(L));
@@ -152,13 +151,23 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
     p.radius.push_back(radii[k]);
     p.species.push_back(kMobile);
   }
-  const auto settings = dem_settings(c, p);
-  Engine e(p, settings.params, threads);
   const double gap_target = area / (L * s.volume_fraction);
   const double z_target = p.z_bot + 1.0 + gap_target;
   if (z_target > p.z_top)
     throw InputError({{c.source, "preparation.initial_volume_fraction", std::to_string(c.preparation.initial_volume_fraction),
                        "must be below system.volume_fraction"}});
+  return {std::move(p), z_target};
+}
+
+Packing prepare_packing(const Case& case_in, int threads, const Progress& progress, const PrepareOptions& options) {
+  const Case c = packing_case(case_in);
+  if (c.preparation.engine == DemEngine::lammps) return prepare_packing_lammps(c, progress, options);
+  const auto& s = c.system;
+  const double L = s.width_d;
+  const auto N = static_cast<std::size_t>(s.particles);
+  auto [p, z_target] = starting_packing(c);
+  const auto settings = dem_settings(c, p);
+  Engine e(p, settings.params, threads);
   WallMotion m;
   m.top_speed = c.preparation.compression_speed_d;
   m.top_stop = z_target;

@@ -115,6 +115,10 @@ struct PreparationOptions {
   // dem.steps_per_collision). Lets the driven run's step change with the packing kept.
   double steps_per_collision = 50;
   Relaxation relaxation = Relaxation::dynamics;
+  // The preparation's engine: granwave's own, or LAMMPS through its library (the same random
+  // start, compression and free relaxation; dem/src/lammps_prepare.cpp). Part of the packing
+  // key: the two engines' packings are two realisations.
+  DemEngine engine = DemEngine::granwave;
 };
 
 struct FitOptions {

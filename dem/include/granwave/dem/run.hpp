@@ -48,8 +48,26 @@ struct PrepareOptions {
   std::filesystem::path checkpoint;  // empty: none
   bool resume = false;
   std::int64_t checkpoint_every = kPrepareCheckpointSteps;  // steps between periodic checkpoints
+  // preparation.engine = "lammps": LAMMPS' folder (its data file and log; on every rank's
+  // file system), and whether LAMMPS runs on every rank of MPI_COMM_WORLD (granwave prepare
+  // under mpiexec) or on this process alone (a packing a run prepares for its cache).
+  std::filesystem::path lammps_dir;
+  bool lammps_world = false;
 };
 Packing prepare_packing(const Case& c, int threads, const Progress& progress = {}, const PrepareOptions& options = {});
+
+// The preparation's random start, the walls and the disks on a jittered lattice at
+// preparation.initial_volume_fraction with the case's seed, and the top wall's height at the
+// target volume fraction (for either engine's compression).
+struct StartingPacking {
+  Packing packing;
+  double z_target = 0;
+};
+StartingPacking starting_packing(const Case& packing_case);
+// preparation.engine = "lammps": the same start, compression and free relaxation through
+// LAMMPS' library (no checkpoints: an interrupted one is prepared again); its packing's
+// pressure and contacts measured under the case's law.
+Packing prepare_packing_lammps(const Case& packing_case, const Progress& progress, const PrepareOptions& options);
 
 // A packing read from a file that does not carry its state (a LAMMPS data file: pressure,
 // contacts and kinetic energy 0) gets them measured under the case's contact law, from one
