@@ -31,6 +31,7 @@
 #include "granwave/fit/derived.hpp"
 #include "granwave/fit/profile_fit.hpp"
 #include "fit_json.hpp"
+#include "run_log.hpp"
 #include "granwave/core/lock.hpp"
 #include "granwave/core/resources.hpp"
 #include "fitting.hpp"
@@ -334,12 +335,34 @@ void warn_oversubscription(int threads) {
                  "which is much slower (the results are the same)\n", threads, cpus);
 }
 
-void print_packing(const gd::Packing& p, const std::string& label) {
-  std::fprintf(stderr, "%s: %zu disks, L = %g d, gap %.4f d, nu = %.6f, pressure %.4g m g/d, %.3f contacts per disk, KE/disk %.3g\n",
-               label.c_str(), p.mobile_count(), p.width, p.gap(), p.volume_fraction, p.pressure,
-               p.mean_contacts, p.kinetic_per_disk);
-  if (const auto prep = gd::describe_preparation(p); !prep.empty())
+// Prints the packing's state (and its preparation's), each line also into the log.
+void print_packing(const gd::Packing& p, const std::string& label, gw::app::RunLog* log = nullptr) {
+  char b[512];
+  std::snprintf(b, sizeof b, "%s: %zu disks, L = %g d, gap %.4f d, nu = %.6f, pressure %.4g m g/d, %.3f contacts per disk, KE/disk %.3g",
+                label.c_str(), p.mobile_count(), p.width, p.gap(), p.volume_fraction, p.pressure, p.mean_contacts,
+                p.kinetic_per_disk);
+  std::fprintf(stderr, "%s\n", b);
+  if (log) log->line(b);
+  if (const auto prep = gd::describe_preparation(p); !prep.empty()) {
     std::fprintf(stderr, "%s: %s\n", label.c_str(), prep.c_str());
+    if (log) log->line(label + ": " + prep);
+  }
+}
+
+// A subcommand's log (OUT/granwave.log, as granwave run's): how it ended, an error's message
+// included, written as the error passes on.
+template <class F>
+int logged(gw::app::RunLog& log, F body) {
+  try {
+    const int rc = body();
+    log.line(rc == 0 ? "finished: ok" : "finished: exit " + std::to_string(rc));
+    log.close();
+    return rc;
+  } catch (const std::exception& e) {
+    log.line(std::string("stopped: ") + e.what());
+    log.close();
+    throw;
+  }
 }
 
 int cmd_prepare(const std::string& case_file, const std::string& out, int threads, bool resume, bool as_json,
@@ -366,10 +389,14 @@ int cmd_prepare(const std::string& case_file, const std::string& out, int thread
   if (resume && !lammps && !std::filesystem::exists(popt.checkpoint))
     throw gw::InputError({{popt.checkpoint.string(), "", "", "no checkpoint to resume from (prepare without --resume)"}});
   std::optional<gw::FileLock> lock;
+  gw::app::RunLog log;
   if (root) {
     lock = gw::lock_output_folder(out);
     gw::write_resolved_case(c, out);
+    log.open(out, c, threads, resume);
+    log.line(std::string("preparation: ") + std::string(gw::to_string(c.preparation.engine)) + "'s engine");
   }
+  return logged(log, [&] {
   gw::app::ProgressLine bar("prepare", "%", 100.0, root);
   const auto t0 = std::chrono::steady_clock::now();
   const auto p = gd::prepare_packing(c, threads, [&](double f) { return bar(f); }, popt);
@@ -379,7 +406,8 @@ int cmd_prepare(const std::string& case_file, const std::string& out, int thread
   const auto file = std::filesystem::path(out) / "packing.gwp";
   gd::write_packing(file, p);
   gd::write_lammps_data(std::filesystem::path(out) / "packing.data", p);
-  print_packing(p, file.string());
+  print_packing(p, file.string(), &log);
+  log.line("wall time " + std::to_string(wall) + " s");
   if (as_json) {
     json j{{"packing", file.string()}, {"particles", p.mobile_count()}, {"volume_fraction", p.volume_fraction},
            {"pressure", p.pressure}, {"mean_contacts", p.mean_contacts}, {"kinetic_per_disk", p.kinetic_per_disk},
@@ -388,6 +416,7 @@ int cmd_prepare(const std::string& case_file, const std::string& out, int thread
     std::cout << j.dump(2) << "\n";
   }
   return 0;
+  });
 }
 
 // --engine over the case's dem.engine.
@@ -409,7 +438,14 @@ int cmd_dem(const std::string& case_file, const std::string& out, const std::str
   // Under mpiexec with the LAMMPS engine every rank runs this; rank 0 alone writes and prints.
   const bool root = gd::dem_rank(c) == 0;
   std::optional<gw::FileLock> lock;
-  if (root) lock = gw::lock_output_folder(out);
+  gw::app::RunLog log;
+  if (root) {
+    lock = gw::lock_output_folder(out);
+    std::filesystem::create_directories(out);
+    log.open(out, c, threads, resume);
+    log.line(std::string("engine: ") + std::string(gw::to_string(c.dem.engine)));
+  }
+  return logged(log, [&] {
   gd::Packing p;
   if (resume) {
     p = gd::read_packing(std::filesystem::path(out) / "packing.gwp");  // the run's own start
@@ -422,25 +458,32 @@ int cmd_dem(const std::string& case_file, const std::string& out, const std::str
     p = gd::read_any_packing(packing_file);
     gd::measure_packing(p, c);  // a LAMMPS data file's pressure and contacts
   }
-  if (root) print_packing(p, packing_file.empty() ? "prepared" : packing_file);
+  if (root) print_packing(p, packing_file.empty() ? "prepared" : packing_file, &log);
   gd::DemRunOptions opt;
   opt.steps = steps;
   opt.threads = threads;
   opt.resume = resume;
   const auto settings = gd::dem_settings(c, p);
-  if (root)
-    std::fprintf(stderr, "engine %s; dt = %.6g tau (%lld steps/period), omega tau = %.5g; gamma_n %.5g (pair) %.5g (wall) 1/tau; "
-                 "restitution at dt %.4f (pair) %.4f (wall); textbook t_col %.5g (pair) %.5g (wall) tau\n",
-                 std::string(gw::to_string(c.dem.engine)).c_str(), settings.params.dt, static_cast<long long>(settings.steps_per_period), settings.omega,
-               settings.gamma_n_pair, settings.gamma_n_wall, settings.e_pair, settings.e_wall,
-               settings.t_col_pair, settings.t_col_wall);
+  if (root) {
+    char b[512];
+    std::snprintf(b, sizeof b, "engine %s; dt = %.6g tau (%lld steps/period), omega tau = %.5g; gamma_n %.5g (pair) %.5g (wall) 1/tau; "
+                  "restitution at dt %.4f (pair) %.4f (wall); textbook t_col %.5g (pair) %.5g (wall) tau",
+                  std::string(gw::to_string(c.dem.engine)).c_str(), settings.params.dt,
+                  static_cast<long long>(settings.steps_per_period), settings.omega, settings.gamma_n_pair,
+                  settings.gamma_n_wall, settings.e_pair, settings.e_wall, settings.t_col_pair, settings.t_col_wall);
+    std::fprintf(stderr, "%s\n", b);
+    log.line(b);
+  }
   const double total = steps >= 0 ? static_cast<double>(steps) : static_cast<double>(c.drive.periods * settings.steps_per_period);
   gw::app::ProgressLine bar("dem", "Mparticle-steps", total * static_cast<double>(p.mobile_count()) * 1e-6, root);
   const auto r = gd::run_dem(c, p, out, opt, [&](double f) { return bar(f); });
   if (!root) return 0;
-  std::fprintf(stderr, "%zu disks x %lld steps in %.2f s: %.3g particle-steps/s; %lld windows -> %s\n",
-               r.particles, static_cast<long long>(r.steps), r.wall_seconds, r.particle_steps_per_second,
-               static_cast<long long>(r.windows), (std::filesystem::path(out) / "fields.nc").c_str());
+  char done[512];
+  std::snprintf(done, sizeof done, "%zu disks x %lld steps in %.2f s: %.3g particle-steps/s; %lld windows -> %s",
+                r.particles, static_cast<long long>(r.steps), r.wall_seconds, r.particle_steps_per_second,
+                static_cast<long long>(r.windows), (std::filesystem::path(out) / "fields.nc").c_str());
+  std::fprintf(stderr, "%s\n", done);
+  log.line(done);
   if (as_json) {
     json j{{"particles", r.particles}, {"steps", r.steps}, {"wall_seconds", r.wall_seconds},
            {"particle_steps_per_second", r.particle_steps_per_second}, {"threads", threads},
@@ -449,6 +492,7 @@ int cmd_dem(const std::string& case_file, const std::string& out, const std::str
     std::cout << j.dump(2) << "\n";
   }
   return 0;
+  });
 }
 
 int cmd_coarse_grain(const gd::CoarseGrainOptions& o, const std::string& out, bool as_json) {

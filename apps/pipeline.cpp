@@ -48,6 +48,7 @@
 #include "granwave/fit/ensemble.hpp"
 #include "granwave/fit/profile_fit.hpp"
 #include "progress.hpp"
+#include "run_log.hpp"
 
 namespace granwave::app {
 
@@ -136,46 +137,6 @@ json fits_json(const FieldFits& fits, const Case& c, const fit::Reference& ref) 
   return j;
 }
 
-// A run's log, DIR/granwave.log, as LAMMPS users find log.lammps: the command line, version,
-// case, machine, and every message the run prints, each with its time; the stages' outcomes
-// and how the run ended. A study's run started with --jobs has its stderr there already (the
-// parent opens it): the log is then stderr itself, not a second copy.
-class RunLog {
- public:
-  void open(const fs::path& dir, const Case& c, int threads) {
-    close();
-    const fs::path file = dir / "granwave.log";
-    struct stat a {}, b {};
-    const bool is_stderr = ::fstat(STDERR_FILENO, &a) == 0 && ::stat(file.c_str(), &b) == 0 &&
-                           a.st_dev == b.st_dev && a.st_ino == b.st_ino;
-    f_ = is_stderr ? stderr : std::fopen(file.c_str(), "w");
-    if (!f_) return;  // a log that cannot be written does not stop the run
-    char host[256] = "?";
-    ::gethostname(host, sizeof host - 1);
-    std::fprintf(f_, "granwave.log: %s\ncommand: %s\ncase: %s (as run: %s)\nmachine: %s, %d CPUs, %d threads\n",
-                 version_string().c_str(), g_command_line.c_str(), c.source.c_str(),
-                 (dir / "case.resolved.toml").c_str(), host, omp_get_num_procs(), threads);
-    line("started");
-  }
-  void line(const std::string& text) {
-    if (!f_) return;
-    const std::time_t now = std::time(nullptr);
-    char when[32];
-    std::strftime(when, sizeof when, "%Y-%m-%d %H:%M:%S", std::localtime(&now));
-    std::fprintf(f_, "[%s] %s\n", when, text.c_str());
-    std::fflush(f_);
-  }
-  // A line for the log alone (the terminal already has its own form of it).
-  [[nodiscard]] bool mirrors() const { return f_ && f_ != stderr; }
-  void close() {
-    if (f_ && f_ != stderr) std::fclose(f_);
-    f_ = nullptr;
-  }
-  ~RunLog() { close(); }
-
- private:
-  std::FILE* f_ = nullptr;
-};
 RunLog g_log;  // the run in progress: one at a time in a process
 
 void say(const std::string& name, const std::string& what) {
@@ -320,7 +281,7 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   run["version"] = version_string();
   run["threads"] = threads;
   auto save_run = [&] { write_file_atomic(dir / "run.json", run.dump(2) + "\n"); };
-  g_log.open(dir, c, threads);
+  g_log.open(dir, c, threads, opt.resume);
   // What the run did with each stage (run.json "stages", the log, and the summary granwave
   // run ends with).
   auto stage = [&](const char* which, bool ran, double seconds) {

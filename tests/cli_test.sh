@@ -98,6 +98,18 @@ check "fit of a missing file exits 2" test $? -eq 2
 "$gw" analyse /nonexistent.nc --out "$tmp/x" > /dev/null 2>&1
 check "analyse of a missing file exits 2" test $? -eq 2
 
+# granwave dem and prepare write OUT/granwave.log as granwave run does: the command, the
+# version, the machine, each summary line and how it ended; a resumed run's goes on after the
+# interrupted one's; an error's message is its last line.
+"$gw" prepare "$src/tests/data/tiny_run.toml" --out "$tmp/logp" --threads 2 > /dev/null 2>&1
+check "prepare's granwave.log: the command, the packing, the end" bash -c "grep -q '^command: .* prepare ' '$tmp/logp/granwave.log' &&
+  grep -q 'packing.gwp: 700 disks' '$tmp/logp/granwave.log' && tail -1 '$tmp/logp/granwave.log' | grep -q 'finished: ok'"
+"$gw" dem "$src/tests/data/tiny_run.toml" --out "$tmp/logd" --packing "$tmp/logp/packing.gwp" --steps 512 > /dev/null 2>&1
+check "dem's granwave.log: the engine's settings, the run, the end" bash -c "grep -q 'dt = .* steps/period' '$tmp/logd/granwave.log' &&
+  grep -q '700 disks x 512 steps' '$tmp/logd/granwave.log' && tail -1 '$tmp/logd/granwave.log' | grep -q 'finished: ok'"
+"$gw" dem "$src/tests/data/tiny_run.toml" --out "$tmp/logd" --resume > /dev/null 2>&1
+check "... a failed resume appends its reason to it" bash -c "[ \$(grep -c '^command:' '$tmp/logd/granwave.log') -eq 2 ] &&
+  tail -1 '$tmp/logd/granwave.log' | grep -q 'stopped: .*no checkpoint to resume from'"
 "$gw" prepare "$src/cases/quick.toml" --out "$tmp/prep-none" --resume > /dev/null 2> "$tmp/e"
 check "prepare --resume without a checkpoint exits 2" test $? -eq 2
 check "its message names the checkpoint" grep -q "prep-none/prepare.checkpoint: no checkpoint to resume from" "$tmp/e"
