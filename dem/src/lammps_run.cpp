@@ -74,6 +74,32 @@ void say_where_lammps_stopped() {
   for (const auto& l : tail) std::fprintf(stderr, "  %s\n", l.c_str());
 }
 
+// LAMMPS opened on a communicator with its log in a file and nothing on the screen, closed
+// when this goes; while open, a LAMMPS error (which ends the process) says where the log is.
+class LammpsSession {
+ public:
+  LammpsSession(const std::filesystem::path& log, MPI_Comm comm) {
+    g_lammps_log = log.string();
+    static bool registered = false;
+    if (!registered) std::atexit(say_where_lammps_stopped), registered = true;
+    std::vector<std::string> args{"granwave", "-log", g_lammps_log, "-screen", "none", "-nocite"};
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    lmp_ = lammps_open(static_cast<int>(argv.size()), argv.data(), comm, nullptr);
+    if (!lmp_) throw RunError("LAMMPS did not start (its log: " + g_lammps_log + ")");
+  }
+  LammpsSession(const LammpsSession&) = delete;
+  LammpsSession& operator=(const LammpsSession&) = delete;
+  ~LammpsSession() {
+    lammps_close(lmp_);
+    g_lammps_log.clear();
+  }
+  [[nodiscard]] void* handle() const { return lmp_; }
+
+ private:
+  void* lmp_ = nullptr;
+};
+
 std::string num(double v) {
   char b[40];
   std::snprintf(b, sizeof b, "%.17g", v);
@@ -233,21 +259,8 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
   }
   MPI_Barrier(MPI_COMM_WORLD);
 
-  g_lammps_log = (dir / "log.lammps").string();
-  static bool registered = false;
-  if (!registered) std::atexit(say_where_lammps_stopped), registered = true;
-  std::vector<std::string> args{"granwave", "-log", g_lammps_log, "-screen", "none", "-nocite"};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  void* lmp = lammps_open(static_cast<int>(argv.size()), argv.data(), MPI_COMM_WORLD, nullptr);
-  if (!lmp) throw RunError("LAMMPS did not start (its log: " + g_lammps_log + ")");
-  struct Closer {
-    void* l;
-    ~Closer() {
-      lammps_close(l);
-      g_lammps_log.clear();
-    }
-  } closer{lmp};
+  const LammpsSession session(dir / "log.lammps", MPI_COMM_WORLD);
+  void* lmp = session.handle();
 
   // The contact law: LAMMPS' hooke normal force with mass_velocity damping, F = k_n delta +
   // gamma_n m_eff v_n (contact_commands).
@@ -475,21 +488,8 @@ Packing prepare_packing_lammps(const Case& c, const Progress& progress, const Pr
     write_lammps_data(dir / "start.data", p);
   }
   MPI_Barrier(comm);
-  g_lammps_log = (dir / "log.lammps").string();
-  static bool registered = false;
-  if (!registered) std::atexit(say_where_lammps_stopped), registered = true;
-  std::vector<std::string> args{"granwave", "-log", g_lammps_log, "-screen", "none", "-nocite"};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  void* lmp = lammps_open(static_cast<int>(argv.size()), argv.data(), comm, nullptr);
-  if (!lmp) throw RunError("LAMMPS did not start (its log: " + g_lammps_log + ")");
-  struct Closer {
-    void* l;
-    ~Closer() {
-      lammps_close(l);
-      g_lammps_log.clear();
-    }
-  } closer{lmp};
+  const LammpsSession session(dir / "log.lammps", comm);
+  void* lmp = session.handle();
   std::ostringstream in;
   in << "units lj\ndimension 2\natom_style sphere\nboundary p f p\ncomm_modify vel yes\n"
      << "read_data " << (dir / "start.data").string() << "\n"
