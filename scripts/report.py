@@ -99,13 +99,42 @@ def save(fig, figdir, name, title=None, dpi=110):
     return out
 
 
+def _round(x):
+    """Half away from zero, as C++'s std::round (Python's round() goes to even)."""
+    return math.copysign(math.floor(abs(x) + 0.5), x)
+
+
+def with_error(v, e):
+    """granwave's one rule for a value with its error (core/format.hpp, with_error): the error to
+    two significant digits and the value to the same place, `0.5401 ± 0.0011`; a shared power of
+    ten where plain decimals would be long, `(5.401 ± 0.011)e-05`; without a finite positive
+    error, the value to six digits."""
+    if not math.isfinite(v):
+        return f"{v:g}"
+    if e is None or not math.isfinite(e) or not e > 0:
+        return f"{v:.6g}"
+    last = math.floor(math.log10(e)) - 1
+    if _round(e / 10.0 ** last) >= 100:  # 0.0996 -> 0.10, not 0.100
+        last += 1
+    place = 10.0 ** last
+    er, vr = _round(e / place) * place, _round(v / place) * place
+    top = math.floor(math.log10(max(abs(vr), er)))
+    if -8 <= last < 0 and -3 <= top < 6:
+        return f"{vr:.{-last}f} ± {er:.{-last}f}"
+    if last >= 0 and top < 6:
+        return f"{vr:.0f} ± {er:.0f}"
+    s = 10.0 ** top
+    dec = max(0, top - last)
+    return f"({vr / s:.{dec}f} ± {er / s:.{dec}f})e{top:+03d}"
+
+
 def fmt(v, err=None, digits=4):
+    """A value alone to `digits` digits; with an error, by granwave's rule (with_error)."""
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "–"
-    s = f"{v:.{digits}g}"
-    if err is not None and isinstance(err, (int, float)) and math.isfinite(err):
-        s += f" ± {err:.2g}"
-    return s
+    if err is not None and isinstance(err, (int, float)) and math.isfinite(err) and err > 0:
+        return with_error(float(v), float(err))
+    return f"{v:.{digits}g}"
 
 
 def fmt_scaled(f, key, err_key=None):

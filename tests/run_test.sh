@@ -31,6 +31,18 @@ check "report.html shows every figure, the letter's values and the jackknife err
 import sys; h=open('$out/report.html').read()
 need=['figures/fig1_packing.png','figures/fig2_energy.png','figures/fig3_profiles.png','figures/spectrum.png','0.025','0.01','[± ','jackknife']
 sys.exit(0 if all(n in h for n in need) else 1)"
+# The report's numbers follow granwave's one rule (core/format.hpp): the cases of its C++ test,
+# and the primary c in report.html as with_error prints it from fit.json.
+check "report.py's with_error is the C++ rule, and report.html uses it" "$py" -c "
+import json, sys; sys.path.insert(0, '$src/scripts'); import report as r
+cases = [((0.5400645231078186, 0.00106), '0.5401 ± 0.0011'), ((0.78001, 0.0074), '0.7800 ± 0.0074'),
+         ((1.0689882, 0.0788), '1.069 ± 0.079'), ((0.0996, 0.0996), '0.10 ± 0.10'), ((-1.868, 0.25), '-1.87 ± 0.25'),
+         ((12345.6, 123), '12350 ± 120'), ((5.4012e-5, 1.1e-7), '(5.401 ± 0.011)e-05'),
+         ((3.2e7, 4.1e5), '(3.200 ± 0.041)e+07'), ((0.041, 0.0), '0.041'), ((0.041, float('nan')), '0.041')]
+bad = [(a, r.with_error(*a), w) for a, w in cases if r.with_error(*a) != w]
+j = json.load(open('$out/fit/fit.json')); p = j['E'][j['primary']['model']]
+shown = r.with_error(p['c'], p['c_err']) in open('$out/report.html').read()
+print(bad, shown); sys.exit(0 if not bad and shown else 1)"
 check "fit.json: E and T, plane and two-wave, a converged primary with c, D and errors" "$py" -c "
 import json,sys; j=json.load(open('$out/fit/fit.json'))
 p=j['E'][j['primary']['model']]
