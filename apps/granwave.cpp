@@ -349,6 +349,14 @@ void print_packing(const gd::Packing& p, const std::string& label, gw::app::RunL
   }
 }
 
+// --engine's value: none where not given; a name other than the engines' exits 2.
+std::optional<gw::DemEngine> parse_engine(const std::string& engine) {
+  if (engine.empty()) return std::nullopt;
+  for (const auto e : {gw::DemEngine::granwave, gw::DemEngine::lammps})
+    if (engine == gw::to_string(e)) return e;
+  throw gw::InputError({{"command line", "--engine", engine, "must be granwave or lammps"}});
+}
+
 // A subcommand's log (OUT/granwave.log, as granwave run's): how it ended, an error's message
 // included, written as the error passes on.
 template <class F>
@@ -368,12 +376,7 @@ int logged(gw::app::RunLog& log, F body) {
 int cmd_prepare(const std::string& case_file, const std::string& out, int threads, bool resume, bool as_json,
                 const std::string& engine) {
   auto c = gw::read_case(case_file);
-  if (engine == "granwave")
-    c.preparation.engine = gw::DemEngine::granwave;
-  else if (engine == "lammps")
-    c.preparation.engine = gw::DemEngine::lammps;
-  else if (!engine.empty())
-    throw gw::InputError({{"command line", "--engine", engine, "must be granwave or lammps"}});
+  if (const auto e = parse_engine(engine)) c.preparation.engine = *e;
   gw::check_memory(c, gw::Stages::dem, case_file);
   gd::PrepareOptions popt;
   popt.checkpoint = std::filesystem::path(out) / "prepare.checkpoint";
@@ -383,9 +386,7 @@ int cmd_prepare(const std::string& case_file, const std::string& out, int thread
   const bool lammps = c.preparation.engine == gw::DemEngine::lammps;
   popt.lammps_dir = std::filesystem::path(out) / "lammps";
   popt.lammps_world = true;
-  gw::Case driven = c;
-  driven.dem.engine = c.preparation.engine;
-  const bool root = !lammps || gd::dem_rank(driven) == 0;
+  const bool root = gd::engine_rank(c.preparation.engine) == 0;
   if (resume && !lammps && !std::filesystem::exists(popt.checkpoint))
     throw gw::InputError({{popt.checkpoint.string(), "", "", "no checkpoint to resume from (prepare without --resume)"}});
   std::optional<gw::FileLock> lock;
@@ -419,29 +420,17 @@ int cmd_prepare(const std::string& case_file, const std::string& out, int thread
   });
 }
 
-// --engine over the case's dem.engine.
-void apply_engine(gw::Case& c, const std::string& engine) {
-  if (engine.empty()) return;
-  if (engine == "granwave")
-    c.dem.engine = gw::DemEngine::granwave;
-  else if (engine == "lammps")
-    c.dem.engine = gw::DemEngine::lammps;
-  else
-    throw gw::InputError({{"command line", "--engine", engine, "must be granwave or lammps"}});
-}
-
 int cmd_dem(const std::string& case_file, const std::string& out, const std::string& packing_file,
             std::int64_t steps, int threads, bool resume, bool as_json, const std::string& engine) {
   auto c = gw::read_case(case_file);
-  apply_engine(c, engine);
+  if (const auto e = parse_engine(engine)) c.dem.engine = *e;
   gw::check_memory(c, gw::Stages::dem, case_file);
   // Under mpiexec with the LAMMPS engine every rank runs this; rank 0 alone writes and prints.
   const bool root = gd::dem_rank(c) == 0;
   std::optional<gw::FileLock> lock;
   gw::app::RunLog log;
   if (root) {
-    lock = gw::lock_output_folder(out);
-    std::filesystem::create_directories(out);
+    lock = gw::lock_output_folder(out);  // (which makes the folder)
     log.open(out, c, threads, resume);
     log.line(std::string("engine: ") + std::string(gw::to_string(c.dem.engine)));
   }
@@ -780,11 +769,7 @@ int main(int argc, char** argv) {
       run_opt.packing_cache = run_cache;
       run_opt.packing = run_packing;
       run_opt.report = !no_report;
-      if (!run_engine.empty()) {
-        gw::Case probe;
-        apply_engine(probe, run_engine);
-        run_opt.engine = probe.dem.engine;
-      }
+      run_opt.engine = parse_engine(run_engine);
       if (!shard.empty()) {
         const auto slash = shard.find('/');
         int i = -1, n = 0;

@@ -733,8 +733,9 @@ int follow_rank0(const Case& c, const fs::path& dem_dir, int threads) {
   for (;;) {
     const auto order = RankFollowers::receive();
     if (order.kind != RankFollowers::dem) return 0;
-    dem::Packing packing = dem::read_any_packing(order.packing);
-    dem::measure_packing(packing, c);  // as rank 0 did with a LAMMPS data file (a .gwp is kept)
+    // (Its pressure and contacts, which rank 0 measures for a LAMMPS data file, are no input of
+    // the DEM: not measured again here.)
+    const dem::Packing packing = dem::read_any_packing(order.packing);
     dem::DemRunOptions dopt;
     dopt.threads = threads;
     dopt.resume = order.resume != 0;

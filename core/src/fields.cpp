@@ -50,20 +50,12 @@ void put_text_att(int ncid, int var, const char* name, const std::string& value,
   check_write(nc_put_att_text(ncid, var, name, value.size(), value.c_str()), file, name);
 }
 
-// Every quantity is dimensionless, a number of its scale (L, 1/omega_p, m g d, ...): `units`
-// is "1", which UDUNITS, pint and xarray read as such, and `granwave_units` names the scale
-// (read as "m g d" in pint, that would be metre gram day).
-void put_units(int ncid, int var, const std::string& scale, const std::filesystem::path& file) {
-  put_text_att(ncid, var, "units", "1", file);
-  put_text_att(ncid, var, "granwave_units", scale, file);
-}
-
 int def_coord(int ncid, int dim, const char* name, const char* long_name, const char* scale,
               const std::filesystem::path& file) {
   int var = -1;
   check_write(nc_def_var(ncid, name, NC_DOUBLE, 1, &dim, &var), file, name);
   put_text_att(ncid, var, "long_name", long_name, file);
-  put_units(ncid, var, scale, file);
+  put_model_units(ncid, var, scale, file);
   return var;
 }
 
@@ -76,6 +68,11 @@ std::string read_text_att(int ncid, int var, const char* name) {
 }
 
 }  // namespace
+
+void put_model_units(int ncid, int var, const std::string& scale, const std::filesystem::path& file) {
+  put_text_att(ncid, var, "units", "1", file);
+  put_text_att(ncid, var, "granwave_units", scale, file);
+}
 
 FieldsWriter::FieldsWriter(const std::filesystem::path& file, const FieldsLayout& layout)
     : target_(file), tmp_(temporary_path_for(file)), nx_(layout.x.size()), nz_(layout.z.size()),
@@ -121,7 +118,7 @@ FieldsWriter::FieldsWriter(const std::filesystem::path& file, const FieldsLayout
       check_write(nc_set_var_chunk_cache(ncid_, v, chunk[0] * chunk[1] * chunk[2] * sizeof(double), 1, 1.0f), tmp_,
                   "chunk cache");
       put_text_att(ncid_, v, "long_name", f.long_name, tmp_);
-      put_units(ncid_, v, f.units, tmp_);
+      put_model_units(ncid_, v, f.units, tmp_);
       put_text_att(ncid_, v, "cell_methods", "time: mean", tmp_);
       vars_.push_back(v);
     }

@@ -16,6 +16,7 @@
 #include "granwave/core/version.hpp"
 #include "granwave/dem/engine.hpp"
 #include "granwave/dem/measure.hpp"
+#include "run_internal.hpp"
 
 namespace granwave::dem {
 
@@ -533,9 +534,7 @@ CoarseGrainResult coarse_grain_dumps(const CoarseGrainOptions& o, const std::fil
     for (std::size_t r = 0; r < n; ++r) {
       const auto type = static_cast<int>(f.at(r, ctype));
       wall[r] = type == o.bottom_type || type == o.top_type;
-      double x = std::fmod(f.at(r, cx) - x0, res.width);
-      if (x < 0) x += res.width;
-      fv.x[r] = x < res.width ? x : 0.0;
+      fv.x[r] = wrap_periodic(f.at(r, cx) - x0, res.width);
       fv.z[r] = f.at(r, cz);
       fv.r[r] = radius(f, r);
       double m = 1;

@@ -40,19 +40,23 @@ bool dem_checkpoint_exists(const Case& c, const std::filesystem::path& out) {
 
 #ifndef GRANWAVE_HAVE_LAMMPS
 
-int dem_rank(const Case&) { return 0; }
+int engine_rank(DemEngine) { return 0; }
 
-DemRunSummary run_dem_lammps(const Case& c, const Packing&, const std::filesystem::path&, const DemRunOptions&,
-                             const Progress&) {
-  throw InputError({{c.source, "dem.engine", "\"lammps\"",
+namespace {
+[[noreturn]] void not_built(const Case& c, const char* key) {
+  throw InputError({{c.source, key, "\"lammps\"",
                      "this granwave was built without LAMMPS' library: install liblammps-dev "
                      "(scripts/install-deps.sh does) and build again (cmake finds it)"}});
 }
+}  // namespace
+
+DemRunSummary run_dem_lammps(const Case& c, const Packing&, const std::filesystem::path&, const DemRunOptions&,
+                             const Progress&) {
+  not_built(c, "dem.engine");
+}
 
 Packing prepare_packing_lammps(const Case& c, const Progress&, const PrepareOptions&) {
-  throw InputError({{c.source, "preparation.engine", "\"lammps\"",
-                     "this granwave was built without LAMMPS' library: install liblammps-dev "
-                     "(scripts/install-deps.sh does) and build again (cmake finds it)"}});
+  not_built(c, "preparation.engine");
 }
 
 #else
@@ -182,11 +186,11 @@ void finalize_mpi() {
 
 }  // namespace
 
-int dem_rank(const Case& c) {
-  if (c.dem.engine != DemEngine::lammps) return 0;
+int engine_rank(DemEngine engine) {
+  if (engine != DemEngine::lammps) return 0;
   int on = 0;
   MPI_Initialized(&on);
-  if (!on) {  // (granwave dem, alone or under mpiexec; granwave run has PETSc's)
+  if (!on) {  // (granwave dem or prepare, alone or under mpiexec; granwave run has PETSc's)
     MPI_Init(nullptr, nullptr);
     std::atexit(finalize_mpi);
   }
@@ -201,7 +205,7 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
   const auto settings = dem_settings(c, packing);
   check_dem_run(c, packing, settings);
   const std::int64_t total_steps = dem_total_steps(c, settings, opt);
-  const int rank = dem_rank(c);
+  const int rank = engine_rank(c.dem.engine);
   int ranks = 1;
   MPI_Comm_size(MPI_COMM_WORLD, &ranks);
   const bool root = rank == 0;
@@ -379,9 +383,7 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
     px.resize(nlocal), pz.resize(nlocal), inv_m.resize(nlocal), kin.resize(nlocal);
     sxx.resize(nlocal), sxz.resize(nlocal), szz.resize(nlocal);
     for (std::size_t i = 0; i < nlocal; ++i) {
-      double xi = std::fmod(x[i][0], L);  // (between rebuilds an atom may sit just outside)
-      if (xi < 0) xi += L;
-      px[i] = xi < L ? xi : 0.0;
+      px[i] = wrap_periodic(x[i][0], L);
       pz[i] = x[i][1];
       const bool mobile = type[i] == 1;
       inv_m[i] = mobile ? 1.0 / m[i] : 0.0;
@@ -462,12 +464,7 @@ Packing prepare_packing_lammps(const Case& c, const Progress& progress, const Pr
     throw InputError({{c.source, "preparation.engine", "\"lammps\"",
                        "keeps no preparation checkpoints: prepare again without --resume"}});
   if (opt.lammps_dir.empty()) throw RunError("the LAMMPS preparation was given no folder for its files");
-  int on = 0;
-  MPI_Initialized(&on);
-  if (!on) {
-    MPI_Init(nullptr, nullptr);
-    std::atexit(finalize_mpi);
-  }
+  engine_rank(DemEngine::lammps);  // MPI started, if nothing has
   MPI_Comm comm = opt.lammps_world ? MPI_COMM_WORLD : MPI_COMM_SELF;
   int rank = 0;
   MPI_Comm_rank(comm, &rank);
@@ -553,9 +550,7 @@ Packing prepare_packing_lammps(const Case& c, const Progress& progress, const Pr
   Packing out = p;
   const double L = p.width;
   for (std::size_t i = 0; i < natoms; ++i) {
-    double x = std::fmod(xs[3 * i], L);  // (between rebuilds an atom may sit just outside)
-    if (x < 0) x += L;
-    out.x[i] = x < L ? x : 0.0;
+    out.x[i] = wrap_periodic(xs[3 * i], L);
     out.z[i] = xs[3 * i + 1];
     out.vx[i] = vs[3 * i];
     out.vz[i] = vs[3 * i + 1];
@@ -565,8 +560,9 @@ Packing prepare_packing_lammps(const Case& c, const Progress& progress, const Pr
   out.seed = c.system.seed;
   out.z_top = z_target;
   out.volume_fraction = out.mobile_area() / (L * out.gap());
-  out.pressure = out.mean_contacts = 0;
-  measure_packing(out, c);  // pressure, contacts and kinetic energy under the same law, as the own engine's
+  // (The start carries no pressure or contacts, so these are measured: under the same law, by
+  // the own engine's force evaluation.)
+  measure_packing(out, c);
   out.compression_steps = compress_steps;
   out.relaxation_steps = relaxed;
   out.preparation_dt = dt;

@@ -1,6 +1,7 @@
-// What the driven run's two engines share (run.cpp, lammps_run.cpp).
+// What the driven run's two engines and the dump reader share (run.cpp, lammps_run.cpp, dump.cpp).
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 
 #include "granwave/core/case.hpp"
@@ -8,6 +9,14 @@
 #include "granwave/dem/run.hpp"
 
 namespace granwave::dem {
+
+// x brought into the periodic strip [0, L) (another code's atom, or LAMMPS' between its
+// rebuilds, may sit just outside it; fmod's L - epsilon + rounding may give L itself: 0).
+inline double wrap_periodic(double x, double L) {
+  double w = std::fmod(x, L);
+  if (w < 0) w += L;
+  return w < L ? w : 0.0;
+}
 
 // InputError where the packing cannot be driven by the case (its width, the drive's amplitude
 // against its gap).

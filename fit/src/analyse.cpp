@@ -206,10 +206,7 @@ Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem
     nc(nc_put_att_text(ncid, var, name, v.size(), v.c_str()), tmp_spec, "att");
   };
   // Dimensionless numbers of their scale, named in granwave_units (as in fields.nc).
-  auto units = [&](int var, const std::string& scale) {
-    text(var, "units", "1");
-    text(var, "granwave_units", scale);
-  };
+  auto units = [&](int var, const std::string& scale) { put_model_units(ncid, var, scale, tmp_spec); };
   units(vz, "L");
   text(vz, "long_name", "height above the driven wall, in units of L");
   units(vk, "1/L");

@@ -23,6 +23,11 @@ namespace granwave {
 
 using Attribute = std::variant<double, std::int64_t, std::string>;
 
+// A variable's units as every granwave NetCDF file writes them: `units` "1" (a number of a model
+// scale: what UDUNITS, pint and xarray parse as dimensionless; "m g d" would read as metre gram
+// day) and `granwave_units` the scale. InputError naming the file where netCDF fails.
+void put_model_units(int ncid, int var, const std::string& scale, const std::filesystem::path& file);
+
 struct FieldSpec {
   std::string name;       // variable name, e.g. "E"
   std::string long_name;  // CF long_name

@@ -99,10 +99,11 @@ struct DemRunSummary {
 // uninterrupted run; fields.nc and final.gwp are written only when the run is complete.
 DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesystem::path& out,
                       const DemRunOptions& options, const Progress& progress = {});
-// This process's MPI rank for the case's driven run: 0 for granwave's engine; for LAMMPS' (which
-// runs on every rank of MPI_COMM_WORLD) the rank, MPI started here if nothing has (finalized at
-// exit). Only rank 0 writes and prints.
-int dem_rank(const Case& c);
+// This process's MPI rank for work on an engine: 0 for granwave's; for LAMMPS' (which runs on
+// every rank of MPI_COMM_WORLD) the rank, MPI started here if nothing has (finalized at exit).
+// Only rank 0 writes and prints. dem_rank: the case's driven run's.
+int engine_rank(DemEngine engine);
+inline int dem_rank(const Case& c) { return engine_rank(c.dem.engine); }
 // Whether out holds a checkpoint of the case's engine to resume from (granwave's checkpoint.bin;
 // LAMMPS' lammps/checkpoint.json, written after the restart file it names).
 bool dem_checkpoint_exists(const Case& c, const std::filesystem::path& out);
