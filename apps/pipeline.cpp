@@ -660,7 +660,9 @@ std::vector<CaseOutcome> run_parallel(const std::vector<fs::path>& files, const 
     posix_spawn_file_actions_t fa;
     posix_spawn_file_actions_init(&fa);
     const std::string log = (dir / "granwave.log").string();
-    posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    // A resumed run's log goes on after the interrupted one's.
+    posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, log.c_str(),
+                                     O_WRONLY | O_CREAT | (opt.resume ? O_APPEND : O_TRUNC), 0644);
     pid_t pid = 0;
     const int e = posix_spawn(&pid, self.c_str(), &fa, nullptr, argv.data(), environ);
     posix_spawn_file_actions_destroy(&fa);
@@ -670,8 +672,20 @@ std::vector<CaseOutcome> run_parallel(const std::vector<fs::path>& files, const 
                                       " threads; its log: " + log + ")");
   };
   bool forwarded = false;
+  // A run finished before for the same case (its digest) has nothing to redo: it is not started
+  // again, so that its log and run.json keep the record of the run that made it.
+  auto start_or_keep = [&](std::size_t i) {
+    if (opt.resume && run_finished(out / files[i].stem(), cases[i])) {
+      status[i] = 0;
+      ++done;
+      say(files[i].stem().string(), "finished before (kept)");
+      return;
+    }
+    start(i);
+  };
   while (done < n) {
-    while (!g_stop_requested && running.size() < static_cast<std::size_t>(opt.jobs) && next < n) start(next++);
+    while (!g_stop_requested && running.size() < static_cast<std::size_t>(opt.jobs) && next < n) start_or_keep(next++);
+    if (done == n) break;
     if (running.empty()) break;  // stopped before the rest started
     // A stop (SIGINT/SIGTERM to this process): each run is told, checkpoints and ends as it
     // would alone. (Polled: the handlers restart system calls, so a wait would not return.)
@@ -946,7 +960,12 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
         // A study goes on past a run that fails (a packing that does not relax near jamming,
         // say): it is named, kept out of the fits, and the study exits 1. A stop still ends it.
         try {
-          outcomes.push_back(run_logged(files[i], cases[i], dir, opt, threads));
+          if (opt.resume && run_finished(dir, cases[i])) {  // nothing to redo (as with --jobs)
+            say(files[i].stem().string(), "finished before (kept)");
+            outcomes.push_back(outcome_from_files(dir, cases[i]));
+          } else {
+            outcomes.push_back(run_logged(files[i], cases[i], dir, opt, threads));
+          }
         } catch (const RunError& e) {
           if (g_stop_requested) throw;
           say(files[i].stem().string(), std::string("failed: ") + e.what() + "; the study goes on without it");

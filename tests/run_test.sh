@@ -244,6 +244,13 @@ fi
 check "a study with --jobs 4 exits 0" test $? -eq 0
 check "its two packings prepared first, once each, by the study" test "$(grep -c 'preparing a packing' "$tmp/amp4.err")" -eq 2
 check "and every run took its packing from the cache" test "$(cat "$tmp"/amp4/*/granwave.log | grep -c '(cached)')" -eq 4
+# Resumed when finished, a study with --jobs starts none of its runs again: their logs and
+# run.json keep the record of the runs that made them (the DEM's cost among it).
+cp "$tmp/amp4/p00_s3/granwave.log" "$tmp/amp4.log.before"
+cp "$tmp/amp4/p00_s3/run.json" "$tmp/amp4.run.before"
+"$gw" run "$tmp/amp.toml" --out "$tmp/amp4" --packing-cache "$tmp/amp4cache" --jobs 4 --no-report --resume > /dev/null 2> "$tmp/amp4r.err"
+check "a finished study resumed with --jobs exits 0 and keeps its four runs" bash -c "test \"\$(grep -c 'finished before (kept)' '$tmp/amp4r.err')\" -eq 4 && ! grep -q started '$tmp/amp4r.err'"
+check "and each run's log and run.json are as they were" bash -c "cmp -s '$tmp/amp4.log.before' '$tmp/amp4/p00_s3/granwave.log' && cmp -s '$tmp/amp4.run.before' '$tmp/amp4/p00_s3/run.json'"
 # With as many jobs as missing packings the runs prepare them, side by side.
 "$gw" run "$tmp/amp.toml" --out "$tmp/amp2" --packing-cache "$tmp/amp2cache" --jobs 2 --no-report > /dev/null 2> "$tmp/amp2.err"
 check "with --jobs 2 the runs prepare the two packings, once each" bash -c "! grep -q 'preparing a packing' '$tmp/amp2.err' && test \"\$(cat '$tmp'/amp2/*/granwave.log | grep -c 'preparing a packing')\" -eq 2"
