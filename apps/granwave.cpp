@@ -338,9 +338,15 @@ void warn_oversubscription(int threads) {
 // Prints the packing's state (and its preparation's), each line also into the log.
 void print_packing(const gd::Packing& p, const std::string& label, gw::app::RunLog* log = nullptr) {
   char b[512];
-  std::snprintf(b, sizeof b, "%s: %zu disks, L = %g d, gap %.4f d, nu = %.6f, pressure %.4g m g/d, %.3f contacts per disk, KE/disk %.3g",
-                label.c_str(), p.mobile_count(), p.width, p.gap(), p.volume_fraction, p.pressure, p.mean_contacts,
-                p.kinetic_per_disk);
+  if (p.is_slab())  // (its pressure a force per area of the wall)
+    std::snprintf(b, sizeof b, "%s: %zu spheres, L = %g d, depth %g d, gap %.4f d, nu = %.6f, pressure %.4g m g/d^2, "
+                  "%.3f contacts per sphere, KE/sphere %.3g",
+                  label.c_str(), p.mobile_count(), p.width, p.depth, p.gap(), p.volume_fraction, p.pressure, p.mean_contacts,
+                  p.kinetic_per_disk);
+  else
+    std::snprintf(b, sizeof b, "%s: %zu disks, L = %g d, gap %.4f d, nu = %.6f, pressure %.4g m g/d, %.3f contacts per disk, KE/disk %.3g",
+                  label.c_str(), p.mobile_count(), p.width, p.gap(), p.volume_fraction, p.pressure, p.mean_contacts,
+                  p.kinetic_per_disk);
   std::fprintf(stderr, "%s\n", b);
   if (log) log->line(b);
   if (const auto prep = gd::describe_preparation(p); !prep.empty()) {

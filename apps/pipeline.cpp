@@ -245,7 +245,7 @@ CachedPacking cached_packing(const Case& c, const fs::path& cache, int threads, 
   popt.lammps_dir = cache / (key + ".lammps");
   popt.lammps_world = false;
   say(name, std::string(popt.resume ? "continuing the preparation of " : "preparing ") + "a packing of " +
-                std::to_string(c.system.particles) + " disks -> " + out.file.string());
+                std::to_string(c.system.particles) + (c.system.dimension == 3 ? " spheres -> " : " disks -> ") + out.file.string());
   ProgressLine bar("prepare", "%", 100.0);
   out.packing = dem::prepare_packing(c, threads, [&](double f) { return bar(f); }, popt);
   bar(1.0);
@@ -255,7 +255,7 @@ CachedPacking cached_packing(const Case& c, const fs::path& cache, int threads, 
   fs::remove_all(popt.lammps_dir, ec);
   out.prepared = true;
   if (popt.resume) out.continued_from = popt.checkpoint;
-  say(name, "prepared: " + dem::describe_preparation(out.packing) + ", pressure " + short_number(out.packing.pressure) + " m g/d");
+  say(name, "prepared: " + dem::describe_preparation(out.packing) + ", pressure " + short_number(out.packing.pressure) + (out.packing.is_slab() ? " m g/d^2" : " m g/d"));
   return out;
 }
 
@@ -312,6 +312,10 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
   // What run.json says of the packing used: ν, and its pressure and contacts where known.
   auto record_packing = [&](bool pressure_known) {
     run["packing"]["volume_fraction"] = packing.volume_fraction;
+    if (packing.is_slab()) {  // (its pressure: force per wall area, m g / d^2)
+      run["packing"]["dimension"] = 3;
+      run["packing"]["depth_d"] = packing.depth;
+    }
     if (pressure_known) {
       run["packing"]["pressure"] = packing.pressure;
       run["packing"]["mean_contacts"] = packing.mean_contacts;
@@ -363,7 +367,7 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
     if (g_followers) g_followers->order_dem(packing_file, dopt.resume);
     const auto settings = dem::dem_settings(c, packing);
     say(name, std::string(dopt.resume ? "resuming" : "running") + " the DEM: " +
-                  std::to_string(packing.mobile_count()) + " disks, " + std::to_string(c.drive.periods) + " periods x " +
+                  std::to_string(packing.mobile_count()) + (packing.is_slab() ? " spheres, " : " disks, ") + std::to_string(c.drive.periods) + " periods x " +
                   std::to_string(settings.steps_per_period) + " steps, " + std::to_string(threads) + " threads");
     ProgressLine bar("dem", "Mparticle-steps",
                      static_cast<double>(c.drive.periods * settings.steps_per_period) *

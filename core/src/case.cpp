@@ -176,6 +176,12 @@ const std::vector<Entry>& schema() {
     e.push_back(integer("system", "seed", GW_REF(system.seed), 0, 4000000000, "random seed of the packing"));
     e.push_back(real("system", "diameter_mm", GW_REF(system.diameter_mm), positive(),
                      "physical mean diameter d_phys; sets tau = sqrt(d_phys/g) [mm]"));
+    e.push_back(integer("system", "dimension", GW_REF(system.dimension), 2, 3,
+                        "2: disks in a strip; 3: spheres in a slab periodic in x and y (LAMMPS engine only)"));
+    e.back().added_later = true;
+    e.push_back(real("system", "depth_d", GW_REF(system.depth_d), at_least(3.0),
+                     "dimension 3: the slab's depth in y, a whole number of wall spheres [d]"));
+    e.back().added_later = true;
     // [drive]
     e.push_back(real("drive", "amplitude_d", GW_REF(drive.amplitude_d), positive(),
                      "bottom-wall displacement amplitude A [d]"));
@@ -330,7 +336,7 @@ void plan_checks(const Case& c, const std::string& src, std::vector<Problem>& pr
   if (c.preparation.steps_per_collision > 0.0 && c.preparation.steps_per_collision < 10.0)
     problems.push_back({src, "preparation.steps_per_collision", format_real(c.preparation.steps_per_collision),
                         "must be 0 (the driven run's step) or at least 10, as dem.steps_per_collision"});
-  const double rmin = 0.5 * (1.0 - c.system.polydispersity), mmin = 4.0 * rmin * rmin;
+  const double rmin = 0.5 * (1.0 - c.system.polydispersity), mmin = particle_mass(c.system.dimension, rmin);
   auto t_col = [&](double e, double mbar) {  // textbook: pi / (omega_0 sqrt(1 - zeta^2))
     const double l = std::log(e), zeta = -l / std::sqrt(kPi * kPi + l * l);
     return kPi / std::sqrt(1.0 - zeta * zeta) / std::sqrt(c.contact.kn / mbar);
@@ -394,6 +400,19 @@ void cross_checks(const Case& c, const std::string& src, std::vector<Problem>& p
                               std::to_string(2 * std::llround(m)) +
                               " to resolve the drive mode"});
   }
+  if (c.system.dimension == 3) {
+    // granwave's own engine is 2D; a slab is prepared and driven by LAMMPS.
+    if (c.dem.engine != DemEngine::lammps)
+      problems.push_back({src, "dem.engine", std::string(to_string(c.dem.engine)),
+                          "must be \"lammps\" with system.dimension = 3 (granwave's own engine is 2D)"});
+    if (c.preparation.engine != DemEngine::lammps)
+      problems.push_back({src, "preparation.engine", std::string(to_string(c.preparation.engine)),
+                          "must be \"lammps\" with system.dimension = 3 (granwave's own engine is 2D)"});
+    const double D = c.system.depth_d;
+    if (std::abs(D - std::round(D)) > 1e-9)
+      problems.push_back({src, "system.depth_d", format_real(D),
+                          "must be a whole number of wall-sphere diameters (the walls are square lattices of touching unit spheres)"});
+  }
   const auto& k = c.continuum;
   if (k.discard_periods >= k.periods)
     problems.push_back({src, "continuum.discard_periods", std::to_string(k.discard_periods),
@@ -435,10 +454,13 @@ double driven_steps_per_collision(const Case& c) {
 CaseDerived derive(const Case& c) {
   const Units u(c.system.diameter_mm, c.system.width_d, c.drive.reference_frequency_hz);
   const double p = c.system.polydispersity;
-  // Radii uniform in R(1 +- p): <R^2> = R^2 (1 + p^2/3); H = sum(pi R_i^2) / (L nu).
-  const double area = static_cast<double>(c.system.particles) * kPi / 4.0 * (1.0 + p * p / 3.0);
+  // Radii uniform in R(1 +- p): <R^2> = R^2 (1 + p^2/3), <R^3> = R^3 (1 + p^2);
+  // H = sum(pi R_i^2) / (L nu) in 2D, sum(4/3 pi R_i^3) / (L D nu) in 3D.
+  const double n = static_cast<double>(c.system.particles);
+  const bool slab = c.system.dimension == 3;
+  const double solid = slab ? n * kPi / 6.0 * (1.0 + p * p) : n * kPi / 4.0 * (1.0 + p * p / 3.0);
   CaseDerived d{};
-  d.gap_d = area / (c.system.width_d * c.system.volume_fraction);
+  d.gap_d = solid / (c.system.width_d * (slab ? c.system.depth_d : 1.0) * c.system.volume_fraction);
   d.height_L = c.continuum.height > 0.0 ? c.continuum.height : u.length_d_to_model(d.gap_d);
   d.omega = u.omega_model(c.drive.frequency_hz);
   d.k = u.k_model(c.drive.wavelength_d);

@@ -43,6 +43,7 @@ Engine::Engine(const Packing& pk, const EngineParams& params, int threads)
   n_ = pk.size();
   n_mobile_ = pk.mobile_count();
   if (n_ >= std::numeric_limits<std::uint32_t>::max()) throw InputError("too many particles");
+  if (pk.is_slab()) throw InputError("granwave's own engine is 2D: a slab of spheres runs through LAMMPS (dem.engine = \"lammps\")");
   x_ = pk.x;
   z_ = pk.z;
   vx_ = pk.vx;

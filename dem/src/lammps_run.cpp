@@ -136,47 +136,69 @@ std::string contact_commands(const Case& c, const DemSettings& settings) {
 // Per local mobile atom, its contacts with every atom it touches (local or ghost: the ghosts
 // are the periodic images and the neighbouring ranks' atoms, within LAMMPS' communication
 // cutoff, which covers a contact): the spring's half energy k_n delta^2 / 4 and the spring
-// force k_n delta. Each atom's own sums only, so each rank's are its atoms'.
+// force k_n delta. Each atom's own sums only, so each rank's are its atoms'. In 3 dimensions
+// (a 2D run's z is 0: one layer of bins).
 void contact_sums(std::size_t nlocal, std::size_t nall, double** x, const double* r, const int* type, double kn,
                   std::vector<double>& e, std::vector<double>& f) {
   e.assign(nlocal, 0.0);
   f.assign(nlocal, 0.0);
   if (nall == 0) return;
-  double xlo = x[0][0], xhi = x[0][0], ylo = x[0][1], yhi = x[0][1], rmax = 0;
+  double lo[3] = {x[0][0], x[0][1], x[0][2]}, hi[3] = {x[0][0], x[0][1], x[0][2]}, rmax = 0;
   for (std::size_t i = 0; i < nall; ++i) {
-    xlo = std::min(xlo, x[i][0]), xhi = std::max(xhi, x[i][0]);
-    ylo = std::min(ylo, x[i][1]), yhi = std::max(yhi, x[i][1]);
+    for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], x[i][a]), hi[a] = std::max(hi[a], x[i][a]);
     rmax = std::max(rmax, r[i]);
   }
   const double bin = std::max(2 * rmax, 1e-12);
-  const auto nbx = static_cast<std::int64_t>((xhi - xlo) / bin) + 1, nby = static_cast<std::int64_t>((yhi - ylo) / bin) + 1;
-  std::vector<std::int64_t> head(static_cast<std::size_t>(nbx * nby), -1), next(nall, -1), bi(nall), bj(nall);
+  std::int64_t nb[3];
+  for (int a = 0; a < 3; ++a) nb[a] = static_cast<std::int64_t>((hi[a] - lo[a]) / bin) + 1;
+  std::vector<std::int64_t> head(static_cast<std::size_t>(nb[0] * nb[1] * nb[2]), -1), next(nall, -1), bins(3 * nall);
   for (std::size_t i = 0; i < nall; ++i) {
-    bi[i] = std::min<std::int64_t>(nbx - 1, static_cast<std::int64_t>((x[i][0] - xlo) / bin));
-    bj[i] = std::min<std::int64_t>(nby - 1, static_cast<std::int64_t>((x[i][1] - ylo) / bin));
-    const auto b = static_cast<std::size_t>(bj[i] * nbx + bi[i]);
+    for (int a = 0; a < 3; ++a)
+      bins[3 * i + a] = std::min<std::int64_t>(nb[a] - 1, static_cast<std::int64_t>((x[i][a] - lo[a]) / bin));
+    const auto b = static_cast<std::size_t>((bins[3 * i + 2] * nb[1] + bins[3 * i + 1]) * nb[0] + bins[3 * i]);
     next[i] = head[b];
     head[b] = static_cast<std::int64_t>(i);
   }
   for (std::size_t i = 0; i < nlocal; ++i) {
     if (type[i] != 1) continue;
-    for (std::int64_t dj = -1; dj <= 1; ++dj)
-      for (std::int64_t di = -1; di <= 1; ++di) {
-        const std::int64_t a = bi[i] + di, b = bj[i] + dj;
-        if (a < 0 || a >= nbx || b < 0 || b >= nby) continue;
-        for (std::int64_t j = head[static_cast<std::size_t>(b * nbx + a)]; j >= 0; j = next[static_cast<std::size_t>(j)]) {
-          const auto u = static_cast<std::size_t>(j);
-          if (u == i) continue;
-          const double dx = x[i][0] - x[u][0], dy = x[i][1] - x[u][1], reach = r[i] + r[u];
-          const double d2 = dx * dx + dy * dy;
-          if (d2 >= reach * reach) continue;
-          const double delta = reach - std::sqrt(d2);
-          e[i] += 0.25 * kn * delta * delta;
-          f[i] += kn * delta;
+    for (std::int64_t dk = -1; dk <= 1; ++dk)
+      for (std::int64_t dj = -1; dj <= 1; ++dj)
+        for (std::int64_t di = -1; di <= 1; ++di) {
+          const std::int64_t a = bins[3 * i] + di, b = bins[3 * i + 1] + dj, cz = bins[3 * i + 2] + dk;
+          if (a < 0 || a >= nb[0] || b < 0 || b >= nb[1] || cz < 0 || cz >= nb[2]) continue;
+          for (std::int64_t j = head[static_cast<std::size_t>((cz * nb[1] + b) * nb[0] + a)]; j >= 0;
+               j = next[static_cast<std::size_t>(j)]) {
+            const auto u = static_cast<std::size_t>(j);
+            if (u == i) continue;
+            const double dx = x[i][0] - x[u][0], dy = x[i][1] - x[u][1], dz = x[i][2] - x[u][2], reach = r[i] + r[u];
+            const double d2 = dx * dx + dy * dy + dz * dz;
+            if (d2 >= reach * reach) continue;
+            const double delta = reach - std::sqrt(d2);
+            e[i] += 0.25 * kn * delta * delta;
+            f[i] += kn * delta;
+          }
         }
-      }
   }
 }
+
+// The geometry's commands: a strip (2D in LAMMPS' x-y, its y granwave's z) or a slab (3D: x and
+// y periodic, z wall-normal), with the integrator of disks or of spheres.
+struct Geometry {
+  bool slab;
+  [[nodiscard]] std::string header() const {
+    return slab ? "units lj\ndimension 3\natom_style sphere\nboundary p p f\ncomm_modify vel yes\n"
+                : "units lj\ndimension 2\natom_style sphere\nboundary p f p\ncomm_modify vel yes\n";
+  }
+  [[nodiscard]] std::string integrator() const {
+    return slab ? "fix integ sys nve/sphere\n" : "fix integ sys nve/sphere disc\n";
+  }
+  [[nodiscard]] std::string plane() const { return slab ? "" : "fix e2d all enforce2d\n"; }
+  // fix move's six variables (displacement, velocity) with the wall-normal ones given.
+  [[nodiscard]] std::string move(const std::string& dn, const std::string& vn) const {
+    return slab ? "v_zero v_zero " + dn + " v_zero v_zero " + vn : "v_zero " + dn + " NULL v_zero " + vn + " NULL";
+  }
+  [[nodiscard]] int normal() const { return slab ? 2 : 1; }  // LAMMPS' wall-normal coordinate
+};
 
 void finalize_mpi() {
   int done = 0;
@@ -269,6 +291,7 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
   // The contact law: LAMMPS' hooke normal force with mass_velocity damping, F = k_n delta +
   // gamma_n m_eff v_n (contact_commands).
   const auto& k = c.contact;
+  const Geometry geo{packing.is_slab()};
   const double dt = settings.params.dt;
   // (k = 0: a flat piston, as the own engine drives it)
   const std::string shape = settings.k == 0 ? std::string("1.0") : "sin(" + num(settings.k) + "*x)";
@@ -278,13 +301,12 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
   if (opt.resume)
     in << "read_restart " << restart_file.string() << "\ncomm_modify vel yes\n";
   else
-    in << "units lj\ndimension 2\natom_style sphere\nboundary p f p\ncomm_modify vel yes\n"
-       << "read_data " << (dir / "packing.data").string() << "\n";
+    in << geo.header() << "read_data " << (dir / "packing.data").string() << "\n";
   in
      << "group sys type 1\ngroup bot type 2\ngroup walls type 2 3\n"
      << contact_commands(c, settings)
      << "timestep " << num(dt) << "\n"
-     << "fix integ sys nve/sphere disc\n"
+     << geo.integrator()
      << "fix frz walls freeze\n"
 
      // The drive: the bottom row at y0 + A sin(omega t) sin(k x), t from step 0, with the
@@ -292,17 +314,19 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
      << "variable tt equal step*dt\nvariable zero atom 0.0\n"
      << "variable dyb atom " << num(settings.amplitude) << "*sin(" << num(settings.omega) << "*v_tt)*" << shape << "\n"
      << "variable vyb atom " << num(settings.amplitude * settings.omega) << "*cos(" << num(settings.omega) << "*v_tt)*" << shape << "\n"
-     << "fix drive bot move variable v_zero v_dyb NULL v_zero v_vyb NULL\n"
+     << "fix drive bot move variable " << geo.move("v_dyb", "v_vyb") << "\n"
      // The walls' velocities, which the damping sees from the first force evaluation on: the
      // drive's at step 0 (as the own engine prescribes them), or the restart's.
-     << (opt.resume ? "" : "velocity walls set 0.0 0.0 0.0\nvelocity bot set v_zero v_vyb NULL\n")
-     << "fix e2d all enforce2d\n"
+     << (opt.resume ? "" : std::string("velocity walls set 0.0 0.0 0.0\nvelocity bot set ") +
+                                 (geo.slab ? "v_zero v_zero v_vyb\n" : "v_zero v_vyb NULL\n"))
+     << geo.plane()
      // The contact stress moment per atom: stress/atom is -sum_j (1/2) r_ij (x) F_ij over the
      // pair forces (tangential and damping included), tallied on the sampling steps because
      // ave/atom asks for it there, also on a setup's step (store/state does not, and a run's
      // setup on a sampling step then stops LAMMPS: "Per-atom virial was not tallied").
      << "compute sa all stress/atom NULL pair\n"
-     << "fix sst all ave/atom 1 1 " << c.dem.sample_interval << " c_sa[1] c_sa[2] c_sa[4]\n"
+     // (xx, the wall-normal component and the shear between them: 2D's xx yy xy, 3D's xx zz xz)
+     << "fix sst all ave/atom 1 1 " << c.dem.sample_interval << (geo.slab ? " c_sa[1] c_sa[3] c_sa[5]\n" : " c_sa[1] c_sa[2] c_sa[4]\n")
      << "thermo 0\n";
   // dem.dump_interval: LAMMPS' own dump, the columns of granwave's (dump.cpp), from step 0
   // (plain text: one file, as LAMMPS writes it).
@@ -320,7 +344,7 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
     }
     MPI_Barrier(MPI_COMM_WORLD);
     in << "dump gwd all custom " << c.dem.dump_interval << " " << (out / "dump" / name).string()
-       << " id type radius x y vx vy omegaz mass\n"
+       << (geo.slab ? " id type radius x y z vx vy vz omegax omegay omegaz mass\n" : " id type radius x y vx vy omegaz mass\n")
        << "dump_modify gwd sort id format float %.17g\n";
   }
   in << "run 0 post no\n";
@@ -382,16 +406,22 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
     contact_sums(nlocal, nall, x, r, type, k.kn, e, f);
     px.resize(nlocal), pz.resize(nlocal), inv_m.resize(nlocal), kin.resize(nlocal);
     sxx.resize(nlocal), sxz.resize(nlocal), szz.resize(nlocal);
+    // A slab's cells are columns through its depth: the stress moments per unit depth make
+    // the cells' stress per volume (the sampler divides by the cell's area in x-z).
+    const double per_depth = geo.slab ? 1.0 / packing.depth : 1.0;
     for (std::size_t i = 0; i < nlocal; ++i) {
       px[i] = wrap_periodic(x[i][0], L);
-      pz[i] = x[i][1];
+      pz[i] = x[i][geo.normal()];
       const bool mobile = type[i] == 1;
       inv_m[i] = mobile ? 1.0 / m[i] : 0.0;
-      // I = m R^2 / 2, as fix nve/sphere disc integrates it
-      kin[i] = mobile ? 0.5 * m[i] * (v[i][0] * v[i][0] + v[i][1] * v[i][1]) + 0.25 * m[i] * r[i] * r[i] * w[i][2] * w[i][2] : 0.0;
-      sxx[i] = -st[i][0];
-      szz[i] = -st[i][1];
-      sxz[i] = -st[i][2];
+      const double v2 = v[i][0] * v[i][0] + v[i][1] * v[i][1] + v[i][2] * v[i][2];
+      // I = m R^2 / 2 for a disk (fix nve/sphere disc), 2 m R^2 / 5 for a sphere
+      const double spin = geo.slab ? 0.2 * m[i] * r[i] * r[i] * (w[i][0] * w[i][0] + w[i][1] * w[i][1] + w[i][2] * w[i][2])
+                                   : 0.25 * m[i] * r[i] * r[i] * w[i][2] * w[i][2];
+      kin[i] = mobile ? 0.5 * m[i] * v2 + spin : 0.0;
+      sxx[i] = -st[i][0] * per_depth;
+      szz[i] = -st[i][1] * per_depth;
+      sxz[i] = -st[i][2] * per_depth;
     }
     const ParticleValues pv{nlocal, px.data(), pz.data(), inv_m.data(), e.data(), kin.data(), f.data(), sxx.data(), sxz.data(), szz.data()};
     sampler.sample(pv, 1.0, reduce);
@@ -443,6 +473,7 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
     }
     writer.close();
     nlohmann::json j{{"engine", "lammps"}, {"lammps_version", lammps_version(lmp)}, {"ranks", ranks}, {"resumed_at_step", start_step},
+                     {"dimension", packing.dimension()},
                      {"particles", sum.particles}, {"steps", sum.steps}, {"windows", sum.windows},
                      {"wall_seconds", wall}, {"particle_steps_per_second", sum.particle_steps_per_second},
                      {"dt", dt}, {"period_tau", settings.period}, {"steps_per_period", settings.steps_per_period},
@@ -487,13 +518,14 @@ Packing prepare_packing_lammps(const Case& c, const Progress& progress, const Pr
   MPI_Barrier(comm);
   const LammpsSession session(dir / "log.lammps", comm);
   void* lmp = session.handle();
+  const Geometry geo{p.is_slab()};
   std::ostringstream in;
-  in << "units lj\ndimension 2\natom_style sphere\nboundary p f p\ncomm_modify vel yes\n"
+  in << geo.header()
      << "read_data " << (dir / "start.data").string() << "\n"
      << "group sys type 1\ngroup top type 3\n"
      << contact_commands(c, settings)
      << "timestep " << num(dt) << "\n"
-     << "fix integ sys nve/sphere disc\n"
+     << geo.integrator()
      // The top wall down at the compression speed, stopped at the target (the bottom one, not
      // integrated, stays where it is).
      << "variable tt equal step*dt\nvariable zero equal 0.0\n"
@@ -501,9 +533,13 @@ Packing prepare_packing_lammps(const Case& c, const Progress& progress, const Pr
      << "variable moving equal " << num(speed) << "*v_tt<" << num(travel) << "\n"
      << "variable dzt equal -" << num(speed) << "*v_tt*v_moving-" << num(travel) << "*(1-v_moving)\n"
      << "variable vzt equal -" << num(speed) << "*v_moving\n"
-     << "fix mv top move variable v_zero v_dzt NULL v_zero v_vzt NULL\n"
-     << "fix e2d all enforce2d\n"
+     << "fix mv top move variable " << geo.move("v_dzt", "v_vzt") << "\n"
+     << geo.plane()
      << "compute kt sys ke\n"
+     // A slab's pressure and contacts, which the own engine (2D) cannot measure: the
+     // particles' force on the top wall (fix move leaves its atoms' forces as the pair style
+     // made them) and the contacts of each sphere, walls' included.
+     << (geo.slab ? "compute ftop top reduce sum fz\ncompute cn sys contact/atom\ncompute cnsum sys reduce sum c_cn\n" : "")
      << "thermo_style custom step c_kt\nthermo " << chunk << "\n"
      << "run 0 post no\n";
   lammps_commands_string(lmp, in.str().c_str());
@@ -551,18 +587,36 @@ Packing prepare_packing_lammps(const Case& c, const Progress& progress, const Pr
   const double L = p.width;
   for (std::size_t i = 0; i < natoms; ++i) {
     out.x[i] = wrap_periodic(xs[3 * i], L);
-    out.z[i] = xs[3 * i + 1];
-    out.vx[i] = vs[3 * i];
-    out.vz[i] = vs[3 * i + 1];
-    out.w[i] = ws[3 * i + 2];
+    if (geo.slab) {
+      out.y[i] = wrap_periodic(xs[3 * i + 1], p.depth);
+      out.z[i] = xs[3 * i + 2];
+      out.vx[i] = vs[3 * i], out.vy[i] = vs[3 * i + 1], out.vz[i] = vs[3 * i + 2];
+      out.wx[i] = ws[3 * i], out.w[i] = ws[3 * i + 1], out.wz[i] = ws[3 * i + 2];
+    } else {
+      out.z[i] = xs[3 * i + 1];
+      out.vx[i] = vs[3 * i];
+      out.vz[i] = vs[3 * i + 1];
+      out.w[i] = ws[3 * i + 2];
+    }
     if (out.species[i] == kTopWall) out.z[i] = z_target;  // (the move's end, without its round-off)
   }
   out.seed = c.system.seed;
   out.z_top = z_target;
-  out.volume_fraction = out.mobile_area() / (L * out.gap());
-  // (The start carries no pressure or contacts, so these are measured: under the same law, by
-  // the own engine's force evaluation.)
-  measure_packing(out, c);
+  out.volume_fraction = out.packing_fraction();
+  if (geo.slab) {
+    auto scalar = [&](const char* id) {
+      const auto* v = static_cast<const double*>(lammps_extract_compute(lmp, id, LMP_STYLE_GLOBAL, LMP_TYPE_SCALAR));
+      if (!v) throw RunError(std::string("LAMMPS gave no ") + id + " (its log: " + g_lammps_log + ")");
+      return *v;
+    };
+    out.pressure = scalar("ftop") / (L * p.depth);  // force per area of the wall
+    out.mean_contacts = scalar("cnsum") / N;
+    out.kinetic_per_disk = ke;
+  } else {
+    // (The start carries no pressure or contacts, so these are measured: under the same law,
+    // by the own engine's force evaluation.)
+    measure_packing(out, c);
+  }
   out.compression_steps = compress_steps;
   out.relaxation_steps = relaxed;
   out.preparation_dt = dt;

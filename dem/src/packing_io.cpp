@@ -21,12 +21,17 @@ namespace granwave::dem {
 namespace {
 constexpr const char* kMagic = "granwave-packing 2";    // the header with payload_bytes and crc32
 constexpr const char* kMagicV1 = "granwave-packing 1";  // without them
+constexpr const char* kMagicSlab = "granwave-packing 3";  // version 2's, with depth and y, vy, wx, wz
 
 void check_consistent(const Packing& p, const std::string& where) {
   const std::size_t n = p.x.size();
   if (p.z.size() != n || p.vx.size() != n || p.vz.size() != n || p.w.size() != n ||
       p.radius.size() != n || p.species.size() != n)
     throw InputError({{where, "", "", "inconsistent array sizes"}});
+  if (p.is_slab() ? (p.y.size() != n || p.vy.size() != n || p.wx.size() != n || p.wz.size() != n)
+                  : !(p.y.empty() && p.vy.empty() && p.wx.empty() && p.wz.empty()))
+    throw InputError({{where, "", "", "inconsistent array sizes (a slab's y, vy, wx, wz)"}});
+  if (!(p.depth >= 0 && std::isfinite(p.depth))) throw InputError({{where, "depth", std::to_string(p.depth), "must be finite and >= 0"}});
   if (!(p.width > 0 && std::isfinite(p.width))) throw InputError({{where, "width", std::to_string(p.width), "must be finite and > 0"}});
   for (std::size_t i = 0; i < n; ++i) {
     if (!(p.radius[i] > 0 && p.radius[i] < p.width) || !std::isfinite(p.x[i]) || !std::isfinite(p.z[i]) ||
@@ -48,8 +53,8 @@ void check_consistent(const Packing& p, const std::string& where) {
 void write_packing(const std::filesystem::path& file, const Packing& p) {
   std::string payload;
   payload.append(reinterpret_cast<const char*>(p.species.data()), p.size());
-  for (const auto* v : {&p.radius, &p.x, &p.z, &p.vx, &p.vz, &p.w})
-    payload.append(reinterpret_cast<const char*>(v->data()), v->size() * sizeof(double));
+  for (const auto* v : {&p.radius, &p.x, &p.z, &p.vx, &p.vz, &p.w, &p.y, &p.vy, &p.wx, &p.wz})
+    payload.append(reinterpret_cast<const char*>(v->data()), v->size() * sizeof(double));  // (a strip's last four: empty)
   nlohmann::json j{{"width", p.width}, {"z_bot", p.z_bot}, {"z_top", p.z_top}, {"count", p.size()},
                    {"mobile", p.mobile_count()}, {"volume_fraction", p.volume_fraction},
                    {"pressure", p.pressure}, {"mean_contacts", p.mean_contacts},
@@ -57,7 +62,8 @@ void write_packing(const std::filesystem::path& file, const Packing& p) {
                    {"compression_steps", p.compression_steps}, {"relaxation_steps", p.relaxation_steps},
                    {"preparation_dt", p.preparation_dt}, {"version", version_string()},
                    {"payload_bytes", payload.size()}, {"crc32", crc32(payload.data(), payload.size())}};
-  write_file_atomic(file, std::string(kMagic) + "\n" + j.dump() + "\n" + payload);
+  if (p.is_slab()) j["depth"] = p.depth;
+  write_file_atomic(file, std::string(p.is_slab() ? kMagicSlab : kMagic) + "\n" + j.dump() + "\n" + payload);
 }
 
 std::string describe_preparation(const Packing& p) {
@@ -77,8 +83,8 @@ Packing read_packing(const std::filesystem::path& file) {
   std::string magic, meta;
   std::getline(in, magic);
   // Version 1 (before the checksum) is read as well: packings cached by earlier revisions.
-  const bool v1 = magic == kMagicV1;
-  if (magic != kMagic && !v1)
+  const bool v1 = magic == kMagicV1, slab = magic == kMagicSlab;
+  if (magic != kMagic && !v1 && !slab)
     throw InputError({{where, "", magic.substr(0, 40), "not a granwave packing (first line must be '" + std::string(kMagic) + "')"}});
   std::getline(in, meta);
   const std::string payload((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -98,7 +104,7 @@ Packing read_packing(const std::filesystem::path& file) {
     if (!v.is_number()) throw InputError({{where, key, v.dump().substr(0, 40), "must be a number"}});
     return &v;
   };
-  constexpr std::size_t kBytesPerDisk = 1 + 6 * sizeof(double);
+  const std::size_t kBytesPerDisk = 1 + (slab ? 10 : 6) * sizeof(double);
   const auto& count = *number("count", true);
   if (!count.is_number_unsigned() || count.get<std::uint64_t>() != payload.size() / kBytesPerDisk ||
       payload.size() % kBytesPerDisk != 0)
@@ -136,11 +142,17 @@ Packing read_packing(const std::filesystem::path& file) {
   p.compression_steps = integer("compression_steps");
   p.relaxation_steps = integer("relaxation_steps");
   p.preparation_dt = real("preparation_dt", false);
+  if (slab) {
+    p.depth = real("depth", true);
+    if (!(p.depth > 0)) throw InputError({{where, "depth", std::to_string(p.depth), "must be > 0 in a slab's packing (version 3)"}});
+  }
   if (!std::isfinite(p.z_bot) || !std::isfinite(p.z_top) || !(p.z_top > p.z_bot))
     throw InputError({{where, "z_bot, z_top", std::to_string(p.z_bot) + ", " + std::to_string(p.z_top), "must be finite, z_top > z_bot"}});
   p.species.assign(payload.begin(), payload.begin() + static_cast<std::ptrdiff_t>(n));
   std::size_t off = n;
-  for (auto* v : {&p.radius, &p.x, &p.z, &p.vx, &p.vz, &p.w}) {
+  std::vector<std::vector<double>*> arrays{&p.radius, &p.x, &p.z, &p.vx, &p.vz, &p.w};
+  if (slab) arrays.insert(arrays.end(), {&p.y, &p.vy, &p.wx, &p.wz});
+  for (auto* v : arrays) {
     v->resize(n);
     std::memcpy(v->data(), payload.data() + off, n * sizeof(double));
     off += n * sizeof(double);
@@ -184,6 +196,10 @@ Packing read_lammps_data(const std::filesystem::path& file) {
     const std::string at = where + ":" + std::to_string(lineno);
     if (tok.size() >= 2 && tok[1] == "atoms") natoms = token<std::size_t>(tok[0], at, "atoms");
     else if (tok.size() >= 4 && tok[2] == "xlo") { xlo = token<double>(tok[0], at, "xlo"); xhi = token<double>(tok[1], at, "xhi"); }
+    else if (tok.size() >= 4 && tok[2] == "zlo" && token<double>(tok[1], at, "zhi") - token<double>(tok[0], at, "zlo") > 1.0)
+      throw InputError({{at, "zlo zhi", tok[0] + " " + tok[1],
+                         "a 2D data file's z range is at most 1 d (LAMMPS y is granwave's z); a 3D slab is read from its "
+                         "granwave packing (.gwp)"}});
     else if (tok[0] == "Atoms" || tok[0] == "Velocities" || tok[0] == "Masses" || tok[0] == "Bonds") section = tok[0];
     else if (section == "Atoms") {
       if (tok.size() < 7) throw InputError({{where + ":" + std::to_string(lineno), "Atoms", body, "atom_style sphere needs: id type diameter density x y z"}});
@@ -224,7 +240,32 @@ Packing read_lammps_data(const std::filesystem::path& file) {
   return p;
 }
 
+namespace {
+// A slab (3D) as LAMMPS reads it: x and y periodic, z wall-normal as granwave's; density 6/pi,
+// so that a sphere's mass is granwave's m = d^3.
+void write_lammps_slab(const std::filesystem::path& file, const Packing& p) {
+  std::ostringstream os;
+  os.precision(17);
+  os << "LAMMPS data file written by " << version_string()
+     << " (atom_style sphere, 3D slab: x, y periodic, z wall-normal; types: 1 spheres, 2 bottom wall, 3 top wall; "
+        "density 6/pi, so that a sphere's mass is granwave's m = d^3)\n\n";
+  os << p.size() << " atoms\n3 atom types\n\n";
+  os << 0.0 << " " << p.width << " xlo xhi\n" << 0.0 << " " << p.depth << " ylo yhi\n"
+     << p.z_bot - 2.0 << " " << p.z_top + 2.0 << " zlo zhi\n\n";
+  os << "Atoms # sphere\n\n";
+  for (std::size_t i = 0; i < p.size(); ++i)
+    os << i + 1 << " " << int(p.species[i]) + 1 << " " << 2 * p.radius[i] << " " << 6.0 / M_PI << " " << p.x[i] << " "
+       << p.y[i] << " " << p.z[i] << " 0 0 0\n";
+  os << "\nVelocities\n\n";
+  for (std::size_t i = 0; i < p.size(); ++i)
+    os << i + 1 << " " << p.vx[i] << " " << p.vy[i] << " " << p.vz[i] << " " << p.wx[i] << " " << p.w[i] << " " << p.wz[i]
+       << "\n";
+  write_file_atomic(file, os.str());
+}
+}  // namespace
+
 void write_lammps_data(const std::filesystem::path& file, const Packing& p) {
+  if (p.is_slab()) return write_lammps_slab(file, p);
   std::ostringstream os;
   os.precision(17);
   // The first line is LAMMPS' comment line: it carries the conventions. granwave's disks have
@@ -253,7 +294,7 @@ Packing read_any_packing(const std::filesystem::path& file) {
   if (!in) throw InputError({{file.string(), "", "", "cannot open the packing file"}});
   std::string first;
   std::getline(in, first);
-  return first == kMagic ? read_packing(file) : read_lammps_data(file);
+  return first == kMagic || first == kMagicSlab ? read_packing(file) : read_lammps_data(file);
 }
 
 }  // namespace granwave::dem

@@ -87,7 +87,8 @@ Case packing_case(const Case& c) {
 std::string packing_key(const Case& c) { return case_digest(packing_case(c)); }
 
 bool measure_packing(Packing& p, const Case& c) {
-  if (p.pressure != 0.0 || p.mean_contacts != 0.0) return false;
+  // (a slab's are measured by LAMMPS, which prepares it: the own engine is 2D)
+  if (p.pressure != 0.0 || p.mean_contacts != 0.0 || p.is_slab()) return false;
   const Engine e(p, dem_settings(c, p).params, 1);  // its constructor evaluates the forces
   p.pressure = e.top_wall_force() / p.width;
   p.mean_contacts = e.mean_contacts();
@@ -95,7 +96,77 @@ bool measure_packing(Packing& p, const Case& c) {
   return true;
 }
 
+// A slab's start (system.dimension = 3), as the strip's in one more direction: spheres on a
+// jittered simple cubic lattice with random vacancies, between walls that are square lattices
+// of touching unit spheres (the rough walls' 3D form).
+StartingPacking starting_slab(const Case& c) {
+  const auto& s = c.system;
+  const double L = s.width_d, D = s.depth_d;
+  const auto n_wx = static_cast<std::size_t>(std::llround(L)), n_wy = static_cast<std::size_t>(std::llround(D));
+  if (std::abs(static_cast<double>(n_wx) - L) > 1e-9)
+    throw InputError({{c.source, "system.width_d", std::to_string(L),
+                       "must be a whole number of wall-sphere diameters (walls are lattices of touching unit spheres)"}});
+  std::mt19937_64 rng(static_cast<std::uint64_t>(s.seed));
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  std::normal_distribution<double> gauss(0.0, 0.05);
+  const auto N = static_cast<std::size_t>(s.particles);
+  std::vector<double> radii(N);
+  double volume = 0;
+  for (auto& r : radii) {
+    r = 0.5 * (1.0 + s.polydispersity * (2.0 * uni(rng) - 1.0));
+    volume += 4.0 / 3.0 * M_PI * r * r * r;
+  }
+  const double dmax = 1.0 + s.polydispersity;
+  const double a = std::max(dmax * 1.02, std::cbrt(volume / c.preparation.initial_volume_fraction / static_cast<double>(N)));
+  const auto ncx = static_cast<std::size_t>(std::floor(L / a)), ncy = static_cast<std::size_t>(std::floor(D / a));
+  if (ncx == 0 || ncy == 0)
+    throw InputError({{c.source, "system.depth_d", std::to_string(D), "leaves no room for a column of spheres"}});
+  const double ax = L / static_cast<double>(ncx), ay = D / static_cast<double>(ncy);
+  const std::size_t layer = ncx * ncy;
+  std::size_t nlayers = (N + layer - 1) / layer;
+  if (nlayers * layer - N < layer / 4) ++nlayers;  // some vacancies randomise the structure
+  std::vector<std::size_t> sites(nlayers * layer);
+  for (std::size_t i = 0; i < sites.size(); ++i) sites[i] = i;
+  std::shuffle(sites.begin(), sites.end(), rng);
+  sites.resize(N);
+  std::sort(sites.begin(), sites.end());
+  Packing p;
+  p.width = L;
+  p.depth = D;
+  p.seed = s.seed;
+  p.z_bot = 0.0;
+  const double z0 = 0.5 + 0.5 * dmax + 0.02;
+  p.z_top = z0 + static_cast<double>(nlayers - 1) * a + 0.5 * dmax + 0.52;
+  auto add = [&](double x, double y, double z, double r, Species sp, double vx, double vy, double vz) {
+    p.x.push_back(x), p.y.push_back(y), p.z.push_back(z);
+    p.vx.push_back(vx), p.vy.push_back(vy), p.vz.push_back(vz);
+    p.w.push_back(0), p.wx.push_back(0), p.wz.push_back(0);
+    p.radius.push_back(r);
+    p.species.push_back(sp);
+  };
+  for (std::size_t j = 0; j < n_wy; ++j)
+    for (std::size_t i = 0; i < n_wx; ++i)
+      for (auto [zw, sp] : {std::pair{p.z_bot, kBottomWall}, std::pair{p.z_top, kTopWall}})
+        add(static_cast<double>(i) + 0.5, static_cast<double>(j) + 0.5, zw, 0.5, sp, 0, 0, 0);
+  const double jit = 0.45 * (std::min({ax, ay, a}) - dmax);
+  for (std::size_t k = 0; k < N; ++k) {
+    const std::size_t lz = sites[k] / layer, in = sites[k] % layer, row = in / ncx, col = in % ncx;
+    const double x = (static_cast<double>(col) + 0.5) * ax + jit * (2 * uni(rng) - 1);
+    const double y = (static_cast<double>(row) + 0.5) * ay + jit * (2 * uni(rng) - 1);
+    const double z = z0 + static_cast<double>(lz) * a + jit * (2 * uni(rng) - 1);
+    const double vx = gauss(rng), vy = gauss(rng), vz = gauss(rng);
+    add(x, y, z, radii[k], kMobile, vx, vy, vz);
+  }
+  const double gap_target = volume / (L * D * s.volume_fraction);
+  const double z_target = p.z_bot + 1.0 + gap_target;
+  if (z_target > p.z_top)
+    throw InputError({{c.source, "preparation.initial_volume_fraction", std::to_string(c.preparation.initial_volume_fraction),
+                       "must be below system.volume_fraction"}});
+  return {std::move(p), z_target};
+}
+
 StartingPacking starting_packing(const Case& c) {
+  if (c.system.dimension == 3) return starting_slab(c);
   const auto& s = c.system;
   const double L = s.width_d;
   const auto n_wall = static_cast<std::size_t>(std::llround(L));
@@ -266,7 +337,7 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
   Packing out = e.packing();
   out.seed = s.seed;
   out.z_top = z_target;
-  out.volume_fraction = out.mobile_area() / (L * out.gap());
+  out.volume_fraction = out.packing_fraction();
   out.pressure = e.top_wall_force() / L;
   out.mean_contacts = e.mean_contacts();
   out.kinetic_per_disk = ke;

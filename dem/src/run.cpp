@@ -38,7 +38,7 @@ DemSettings dem_settings(const Case& c, const Packing& p) {
   for (std::size_t i = 0; i < p.size(); ++i)
     if (p.species[i] == kMobile) rmin = std::min(rmin, p.radius[i]);
   if (p.size() == 0) rmin = 0.5 * (1 - c.system.polydispersity);
-  const double mmin = 4 * rmin * rmin;
+  const double mmin = particle_mass(c.system.dimension, rmin);
   auto t_col = [&](double e, double mbar) {
     const double z = damping_ratio(e, DampingMode::textbook);
     return collision_outcome(z, DampingMode::textbook).duration / std::sqrt(k.kn / mbar);
@@ -73,6 +73,16 @@ DemSettings dem_settings(const Case& c, const Packing& p) {
 }
 
 void check_dem_run(const Case& c, const Packing& packing, const DemSettings& settings) {
+  if (packing.dimension() != c.system.dimension)
+    throw InputError({{c.source, "system.dimension", std::to_string(c.system.dimension),
+                       "must be the packing's, " + std::to_string(packing.dimension()) +
+                           (packing.is_slab() ? " (a slab of spheres)" : " (a strip of disks)")}});
+  if (packing.is_slab() && c.dem.engine != DemEngine::lammps)  // (--engine granwave on a slab's case)
+    throw InputError({{c.source, "dem.engine", std::string(to_string(c.dem.engine)),
+                       "must be \"lammps\" with system.dimension = 3 (granwave's own engine is 2D)"}});
+  if (packing.is_slab() && std::abs(packing.depth - c.system.depth_d) > 1e-9)
+    throw InputError({{c.source, "system.depth_d", std::to_string(c.system.depth_d),
+                       "must equal the packing's depth " + std::to_string(packing.depth) + " d"}});
   if (std::abs(packing.width - c.system.width_d) > 1e-9)
     throw InputError({{c.source, "system.width_d", std::to_string(c.system.width_d),
                        "must equal the packing's width " + std::to_string(packing.width) + " d"}});
@@ -101,6 +111,9 @@ FieldsLayout dem_fields_layout(const Case& c, const Packing& packing, const DemS
   for (std::size_t j = 0; j < nz; ++j)
     lay.z.push_back(u.length_d_to_model((static_cast<double>(j) + 0.5) * (z_hi - z_lo) / static_cast<double>(nz)));
   lay.fields = FieldSampler::specs();
+  if (packing.is_slab())  // cells are columns through the slab's depth: its stress is per volume
+    for (auto& f : lay.fields)
+      if (f.name[0] == 's') f.units = "m g / d^2", f.long_name += ", per volume of the cell's column through the depth";
   const double tm = u.model_time_per_tau();
   // A window's samples are the states after steps wS + si, wS + 2 si, ..., wS + S: their mean
   // time is the window's centre plus half a sampling interval, and the time coordinate says so
@@ -130,6 +143,10 @@ FieldsLayout dem_fields_layout(const Case& c, const Packing& packing, const DemS
                     {"time_unit_tau", 1.0 / tm},
                     {"temperature_sign", std::string("T = <e^2> - <e>^2 (the variance; the letter prints its negative)")},
                     {"case", to_toml(c)}};
+  if (packing.is_slab()) {  // (a strip's files stay as they were)
+    lay.attributes["dimension"] = std::int64_t{3};
+    lay.attributes["depth_d"] = packing.depth;
+  }
   return lay;
 }
 

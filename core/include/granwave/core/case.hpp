@@ -42,6 +42,9 @@ struct SystemOptions {
   double polydispersity = 0.05;    // radii uniform in mean*(1 +- polydispersity), [0, 0.5)
   std::int64_t seed = 1;           // random seed of the initial configuration, >= 0
   double diameter_mm = 6.0;        // physical mean diameter d_phys [mm], > 0
+  // 3: spheres in a slab periodic in x and y (depth_d deep), through LAMMPS only; 2: disks.
+  std::int64_t dimension = 2;
+  double depth_d = 10.0;  // the slab's depth in y [d] (dimension 3), a whole number >= 3
 };
 
 struct DriveOptions {
@@ -155,6 +158,13 @@ CaseDerived derive(const Case& c);
 // (tests/test_dem.cpp): 25 for the clipped law, whose gamma_n is calibrated at the step, and 50
 // for the textbook law, whose wall restitution is off by more at 25.
 double driven_steps_per_collision(const Case& c);
+
+// A particle's mass in DEM units, m = rho d^dimension with the density that gives the unit
+// diameter's particle m = 1: a disk's d^2, a sphere's d^3 (system.dimension).
+inline double particle_mass(std::int64_t dimension, double radius) {
+  const double d = 2.0 * radius;
+  return dimension == 3 ? d * d * d : d * d;
+}
 
 // Parse and validate; every problem is collected and thrown as one InputError.
 Case parse_case(std::string_view toml_text, const std::string& source_name);

@@ -17,11 +17,17 @@ inline double min_image(double dx, double L) {
 }
 
 // A packing: every disk, walls included, in DEM units (d, tau). z is wall-normal.
+// A 3D slab (depth > 0: spheres, periodic in x and y) also has y, vy and the spin's x and z
+// parts; w is the spin about y in both (a disk's spin, in the x-z plane).
 struct Packing {
   double width = 250;         // L [d]
   double z_bot = 0, z_top = 0;  // wall-row centres [d]
   std::vector<double> x, z, vx, vz, w, radius;
   std::vector<std::uint8_t> species;
+  double depth = 0;                  // the slab's depth D in y [d]; 0: a 2D strip
+  std::vector<double> y, vy, wx, wz;  // 3D only (empty in 2D)
+  [[nodiscard]] bool is_slab() const { return depth > 0; }
+  [[nodiscard]] int dimension() const { return is_slab() ? 3 : 2; }
   // metadata of a prepared packing
   double volume_fraction = 0, pressure = 0, mean_contacts = 0, kinetic_per_disk = 0;
   std::int64_t seed = 0;
@@ -33,7 +39,9 @@ struct Packing {
   [[nodiscard]] std::size_t mobile_count() const;
   // Free gap between the walls' inner envelopes (wall disks of diameter 1).
   [[nodiscard]] double gap() const { return z_top - z_bot - 1.0; }
-  [[nodiscard]] double mobile_area() const;
+  [[nodiscard]] double mobile_area() const;  // sum of pi r^2 (2D) or 4/3 pi r^3 (3D)
+  // The mobile particles' share of the space between the walls' inner envelopes.
+  [[nodiscard]] double packing_fraction() const { return mobile_area() / (width * (is_slab() ? depth : 1.0) * gap()); }
 };
 
 }  // namespace granwave::dem

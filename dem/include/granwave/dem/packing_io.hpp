@@ -6,10 +6,13 @@
 //           packing granwave did not prepare), payload_bytes and crc32 (CRC-32 of the rest)
 //   then    little-endian binary: uint8 species[count], then double radius, x, z, vx, vz, w
 //           (count values each). species: 0 mobile, 1 bottom wall, 2 top wall.
+//   A 3D slab's packing is "granwave-packing 3": the header also holds depth, and the payload
+//   goes on with double y, vy, wx, wz (w is the spin about y).
 // read_packing also reads version 1 (no payload_bytes, crc32), and refuses a count that is
 // not what the file holds, or a CRC that does not match, as bad input.
 // LAMMPS data files (atom_style sphere, 2D in x-y): atom types 1 mobile, 2 bottom wall,
-// 3 top wall; LAMMPS y is granwave's z.
+// 3 top wall; LAMMPS y is granwave's z. A slab's is 3D (x, y periodic, z wall-normal as
+// granwave's); read_lammps_data reads 2D files only.
 #pragma once
 
 #include <filesystem>
