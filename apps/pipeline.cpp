@@ -726,7 +726,7 @@ std::vector<CaseOutcome> run_parallel(const std::vector<fs::path>& files, const 
 void print_plan(const std::vector<fs::path>& files, const std::vector<Case>& cases,
                 const std::vector<std::string>& labels) {
   std::set<std::string> keys;
-  double driven = 0;
+  double driven = 0, driven_lammps = 0;
   std::fprintf(stderr, "%-24s %-16s %12s  %s\n", "run", "packing key", "particle-steps", "case");
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const auto key = dem::packing_key(cases[i]);
@@ -737,13 +737,21 @@ void print_plan(const std::vector<fs::path>& files, const std::vector<Case>& cas
     const double ps = static_cast<double>(cases[i].system.particles) * static_cast<double>(cases[i].drive.periods) *
                       static_cast<double>(s.steps_per_period);
     driven += ps;
+    if (cases[i].dem.engine == DemEngine::lammps) driven_lammps += ps;
     std::fprintf(stderr, "%-24s %-16s %12.3g  %s\n", files[i].stem().c_str(), key.c_str(), ps, labels[i].c_str());
   }
+  // The rates measured here: the own engine's on two threads at fig3's scale, LAMMPS' through
+  // granwave on one rank with the sampling (2D quick case and 3D quick3d: 1.5-2.5e6).
+  const double own = driven - driven_lammps;
   std::fprintf(stderr,
                "%zu runs, %zu distinct packings to prepare or take from the cache; the driven runs %.3g particle-steps "
-               "(%.2g h at 5e7 particle-steps/s, this 2-core machine's two-thread rate at 40,000 disks), each "
-               "preparation more (the letter's protocol: ~4.5e5 steps of the packing's disks)\n",
-               cases.size(), keys.size(), driven, driven / 5e7 / 3600.0);
+               "(%.2g h at 5e7 particle-steps/s, this 2-core machine's two-thread rate at 40,000 disks, for granwave's "
+               "engine",
+               cases.size(), keys.size(), driven, own / 5e7 / 3600.0);
+  if (driven_lammps > 0)
+    std::fprintf(stderr, "; %.2g h for the LAMMPS engine's %.3g at 2e6 particle-steps/s, its one-rank rate here, divided "
+                 "by the ranks", driven_lammps / 2e6 / 3600.0, driven_lammps);
+  std::fprintf(stderr, "), each preparation more (the letter's protocol: ~4.5e5 steps of the packing's particles)\n");
 }
 
 // A follower rank of one case under mpiexec: each driven DEM rank 0 orders, until let go.

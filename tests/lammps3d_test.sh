@@ -73,7 +73,8 @@ ok = abs(F / (L * D) / p - 1) < 2e-3 and abs(szz / (S / (L * D * gap)) - 1) < 2e
 ok = ok and d['szz'].granwave_units == 'm g / d^2' and d.dimension == 3
 sys.exit(0 if ok else 1)
 PY
-"$gw" dem "$case" --out "$tmp/l1" --packing "$tmp/p/packing.gwp" --steps 1088 > /dev/null 2>&1
+sed 's/^checkpoint_periods = 2/checkpoint_periods = 2\ndump_interval = 4/' "$case" > "$tmp/dump.toml"
+"$gw" dem "$tmp/dump.toml" --out "$tmp/l1" --packing "$tmp/p/packing.gwp" --steps 1088 > /dev/null 2>&1
 "$mpiexec" --allow-run-as-root --oversubscribe -n 2 "$gw" dem "$case" --out "$tmp/l2" --packing "$tmp/p/packing.gwp" \
   --steps 1088 --threads 1 > /dev/null 2>&1
 check "on 2 ranks it exits 0" test $? -eq 0
@@ -85,6 +86,17 @@ for f in 'E', 'K', 'szz':
     r = np.abs(a[f][:] - b[f][:]).max() / np.abs(a[f][:]).max(); print(f, '%.2g' % r)
     ok = ok and a[f].shape == b[f].shape and r < 1e-9
 sys.exit(0 if ok else 1)"
+"$gw" coarse-grain "$tmp"/l1/dump/dump_*.lammpstrj --out "$tmp/cg" --period-steps 1088 --nx 4 --nz 16 --discard-periods 0 \
+  --blocks 2 > /dev/null 2> "$tmp/cg.err"
+check "the slab run's dump (x y z) coarse-grains to its E, T and K, y averaged" "$py" -c "
+import sys, netCDF4, numpy as np
+a, b = netCDF4.Dataset('$tmp/l1/fields.nc'), netCDF4.Dataset('$tmp/cg/fields.nc')
+ok = a['E'].shape == b['E'].shape and np.abs(a['time'][:] - b['time'][:]).max() < 1e-12 and b.dimension == 3
+for f in 'E', 'T', 'K':
+    r = np.abs(a[f][:] - b[f][:]).max() / np.abs(a[f][:]).max()
+    print('%s: %.2g' % (f, r), end='  ')
+    ok = ok and r < 1e-13
+print(); sys.exit(0 if ok else 1)"
 # Killed after its first checkpoint and resumed: the uninterrupted run's fields to the bit.
 sed 's/^checkpoint_periods = 2/checkpoint_periods = 1/' "$case" > "$tmp/ck.toml"
 "$gw" dem "$tmp/ck.toml" --out "$tmp/full" --packing "$tmp/p/packing.gwp" --steps 3264 > /dev/null 2>&1

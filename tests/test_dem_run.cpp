@@ -273,6 +273,48 @@ TEST(DemPackingIo, OwnFormatRoundTripsExactly) {
   EXPECT_EQ(q.preparation_dt, p.preparation_dt);
 }
 
+TEST(DemPackingIo, ASlabsStartRoundTripsAndItsGeometryIsTheProtocols) {
+  // A slab's start (system.dimension = 3): walls square lattices of touching unit spheres,
+  // every sphere between them and inside the periodic box, the target gap from the spheres'
+  // volume; written as format 3 and read back bit for bit; the own engine refuses it.
+  Case c;
+  c.system.dimension = 3;
+  c.system.depth_d = 4;
+  c.system.width_d = 6;
+  c.system.particles = 300;
+  c.system.volume_fraction = 0.62;
+  c.preparation.initial_volume_fraction = 0.4;
+  const auto [p, z_target] = starting_packing(c);
+  ASSERT_TRUE(p.is_slab());
+  EXPECT_EQ(p.size(), 300u + 2u * 24u);
+  EXPECT_EQ(p.mobile_count(), 300u);
+  double volume = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.species[i] != kMobile) {
+      EXPECT_EQ(p.radius[i], 0.5);
+      EXPECT_EQ(p.z[i], p.species[i] == kBottomWall ? p.z_bot : p.z_top);
+      EXPECT_EQ(p.x[i] - std::floor(p.x[i]), 0.5);
+      EXPECT_EQ(p.y[i] - std::floor(p.y[i]), 0.5);
+      continue;
+    }
+    volume += 4.0 / 3.0 * M_PI * std::pow(p.radius[i], 3);
+    EXPECT_GT(p.z[i] - p.radius[i], p.z_bot + 0.5);
+    EXPECT_LT(p.z[i] + p.radius[i], p.z_top - 0.5);
+    EXPECT_TRUE(p.x[i] >= 0 && p.x[i] < 6 && p.y[i] >= 0 && p.y[i] < 4) << i;
+  }
+  EXPECT_NEAR(volume / (6.0 * 4.0 * (z_target - p.z_bot - 1.0)), 0.62, 1e-12);
+  const auto f = fs::temp_directory_path() / "granwave_test_slab.gwp";
+  write_packing(f, p);
+  const auto q = read_any_packing(f);
+  EXPECT_EQ(q.depth, 4.0);
+  EXPECT_EQ(q.y, p.y);
+  EXPECT_EQ(q.vy, p.vy);
+  EXPECT_EQ(q.wx, p.wx);
+  EXPECT_EQ(q.wz, p.wz);
+  EXPECT_EQ(q.z, p.z);
+  EXPECT_THROW(Engine(q, dem_settings(c, q).params, 1), InputError);
+}
+
 TEST(DemPackingIo, ALammpsDataFilesStateIsMeasuredNotTakenAsZero) {
   // A LAMMPS data file carries no pressure nor contacts: read back, they are 0 until measured
   // under the case's law at the file's positions and velocities, and then they are the

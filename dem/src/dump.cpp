@@ -248,9 +248,9 @@ namespace {
 
 // One frame's per-particle values for the sampler.
 struct FrameValues {
-  std::vector<double> x, z, r, inv_mass, e, k, f, sxx, sxz, szz;
+  std::vector<double> x, y, z, r, inv_mass, e, k, f, sxx, sxz, szz;  // (y: a slab's only)
   void resize(std::size_t n) {
-    for (auto* a : {&x, &z, &r, &inv_mass, &k}) a->resize(n);
+    for (auto* a : {&x, &y, &z, &r, &inv_mass, &k}) a->resize(n);
     for (auto* a : {&e, &f, &sxx, &sxz, &szz}) a->assign(n, 0.0);  // contacts() adds to them
   }
   [[nodiscard]] ParticleValues view() const {
@@ -311,6 +311,63 @@ void contacts(FrameValues& v, const std::vector<char>& wall, double width, doubl
       }
     }
   }
+}
+
+// A slab's contacts (3D, periodic in x and y), as contacts() makes a strip's: bins at least a
+// largest diameter wide, each pair once, the same per-pair shares.
+void slab_contacts(FrameValues& v, const std::vector<char>& wall, double width, double depth, double kn) {
+  const std::size_t n = v.x.size();
+  if (n == 0) return;
+  const double rmax = *std::max_element(v.r.begin(), v.r.end());
+  const double zmin = *std::min_element(v.z.begin(), v.z.end()), zmax = *std::max_element(v.z.begin(), v.z.end());
+  const double bin = std::max(2.0 * rmax, 1e-12);
+  const auto nbx = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(width / bin)));
+  const auto nby = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(depth / bin)));
+  const auto nbz = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor((zmax - zmin) / bin)) + 1);
+  const double bx = width / static_cast<double>(nbx), by = depth / static_cast<double>(nby);
+  std::vector<std::int64_t> head(static_cast<std::size_t>(nbx * nby * nbz), -1), nxt(n, -1), bi(n), bj(n), bk(n);
+  const auto slot = [&](std::int64_t i, std::int64_t j, std::int64_t k) { return static_cast<std::size_t>((k * nby + j) * nbx + i); };
+  for (std::size_t i = 0; i < n; ++i) {
+    bi[i] = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(v.x[i] / bx)), 0, nbx - 1);
+    bj[i] = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(v.y[i] / by)), 0, nby - 1);
+    bk[i] = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor((v.z[i] - zmin) / bin)), 0, nbz - 1);
+    const auto b = slot(bi[i], bj[i], bk[i]);
+    nxt[i] = head[b];
+    head[b] = static_cast<std::int64_t>(i);
+  }
+  // (fewer than three bins across a periodic direction: each distinct bin once)
+  const std::int64_t sx = std::min<std::int64_t>(nbx, 3), sy = std::min<std::int64_t>(nby, 3);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::int64_t dk = -1; dk <= 1; ++dk) {
+      const std::int64_t k0 = bk[i] + dk;
+      if (k0 < 0 || k0 >= nbz) continue;
+      for (std::int64_t dj = 0; dj < sy; ++dj) {
+        const std::int64_t j0 = ((bj[i] + dj - (sy == 3 ? 1 : 0)) % nby + nby) % nby;
+        for (std::int64_t di = 0; di < sx; ++di) {
+          const std::int64_t i0 = ((bi[i] + di - (sx == 3 ? 1 : 0)) % nbx + nbx) % nbx;
+          for (std::int64_t j = head[slot(i0, j0, k0)]; j >= 0; j = nxt[static_cast<std::size_t>(j)]) {
+            const auto u = static_cast<std::size_t>(j);
+            if (u <= i || (wall[i] && wall[u])) continue;  // each pair once
+            double dx = v.x[i] - v.x[u], dy = v.y[i] - v.y[u];
+            dx -= width * std::round(dx / width);
+            dy -= depth * std::round(dy / depth);
+            const double dz = v.z[i] - v.z[u];
+            const double reach = v.r[i] + v.r[u], d2 = dx * dx + dy * dy + dz * dz;
+            if (d2 >= reach * reach || d2 == 0) continue;
+            const double dist = std::sqrt(d2), delta = reach - dist;
+            const double half = 0.25 * kn * delta * delta, force = kn * delta;
+            const double fx = force * dx / dist, fz = force * dz / dist;
+            for (const std::size_t a : {i, u}) {
+              v.e[a] += half;
+              v.f[a] += force;
+              v.sxx[a] += 0.5 * dx * fx;
+              v.sxz[a] += 0.5 * dx * fz;
+              v.szz[a] += 0.5 * dz * fz;
+            }
+          }
+        }
+      }
+    }
 }
 
 std::string num(double v) { return format_number(v); }
@@ -380,10 +437,20 @@ CoarseGrainResult coarse_grain_dumps(const CoarseGrainOptions& o, const std::fil
   if (!st.next(first)) throw InputError({{o.dumps.front().string(), "", "", "holds no frame"}});
   const std::string fname = o.dumps.front().string();
 
-  // The first frame sets the columns, the box, the wall rows and so the cells.
+  // The first frame sets the columns, the box, the wall rows and so the cells. A slab's dump
+  // (3D: a z column that is not constant) is wall-normal in z and periodic in x and y; its
+  // cells are columns through the depth, the fields y averages.
   CoarseGrainResult res;
-  const int cx = first.column("x"), cz = first.column("y"), crad = first.column("radius"),
-            cdiam = first.column("diameter"), ctype = first.column("type");
+  const int c_z = first.column("z");
+  bool slab = false;
+  if (c_z >= 0 && first.rows > 0) {
+    double lo = first.at(0, c_z), hi = lo;
+    for (std::size_t r = 0; r < first.rows; ++r) lo = std::min(lo, first.at(r, c_z)), hi = std::max(hi, first.at(r, c_z));
+    slab = hi - lo > 1e-9;
+  }
+  res.depth = slab ? first.box[1][1] - first.box[1][0] : 0.0;
+  const int cx = first.column("x"), cz = slab ? c_z : first.column("y"), cy = slab ? first.column("y") : -1,
+            crad = first.column("radius"), cdiam = first.column("diameter"), ctype = first.column("type");
   {
     std::string need;
     for (const auto& [c, name] : {std::pair{cx, "x"}, {cz, "y"}, {ctype, "type"}})
@@ -393,17 +460,21 @@ CoarseGrainResult coarse_grain_dumps(const CoarseGrainOptions& o, const std::fil
       throw InputError({{fname, "ITEM: ATOMS", "", "the dump has no column(s) " + need +
                                                        " (dump custom ... id type radius x y [vx vy omegaz mass])"}});
   }
-  const int cvx = first.column("vx"), cvz = first.column("vy"), cw = first.column("omegaz"), cmass = first.column("mass");
-  const bool velocities = cvx >= 0 && cvz >= 0;
+  // (a slab's spin: omegax omegay omegaz, all three or none)
+  const int cvx = first.column("vx"), cvz = first.column(slab ? "vz" : "vy"), cvy = slab ? first.column("vy") : -1,
+            cw = first.column("omegaz"), cwx = first.column("omegax"), cwy = first.column("omegay"), cmass = first.column("mass");
+  const bool velocities = cvx >= 0 && cvz >= 0 && (!slab || cvy >= 0);
   if (o.density > 0 && !velocities)
     throw InputError({{"command line", "--density", num(o.density), "is for the kinetic energy, and " + fname + " has no columns vx vy"}});
   if (o.density > 0 && cmass >= 0)
     throw InputError({{"command line", "--density", num(o.density), "is for a dump without masses, and " + fname + " has a mass column"}});
-  const bool kinetic = velocities && (cmass >= 0 || o.density > 0), rotation = kinetic && cw >= 0;
-  res.kinetic_note = !velocities ? "K left out: the dump has no columns vx vy"
+  const bool kinetic = velocities && (cmass >= 0 || o.density > 0),
+             rotation = kinetic && cw >= 0 && (!slab || (cwx >= 0 && cwy >= 0));
+  res.kinetic_note = !velocities ? (slab ? "K left out: the dump has no columns vx vy vz" : "K left out: the dump has no columns vx vy")
                      : !kinetic  ? "K left out: the dump has velocities but no mass column (give --density)"
                                  : std::string("K from ") + (cmass >= 0 ? "the mass column" : "--density " + num(o.density)) +
-                                      (rotation ? "" : ", translational only (the dump has no omegaz column)");
+                                      (rotation ? "" : slab ? ", translational only (the dump has no omegax omegay omegaz columns)"
+                                                            : ", translational only (the dump has no omegaz column)");
   const auto radius = [&](const DumpFrame& f, std::size_t r) { return crad >= 0 ? f.at(r, crad) : 0.5 * f.at(r, cdiam); };
   res.width = first.box[0][1] - first.box[0][0];
   {
@@ -453,8 +524,9 @@ CoarseGrainResult coarse_grain_dumps(const CoarseGrainOptions& o, const std::fil
   for (std::size_t j = 0; j < nz; ++j)
     lay.z.push_back((static_cast<double>(j) + 0.5) / static_cast<double>(nz) * (res.z_hi - res.z_lo) / res.width);
   // In the dump's own units (the energies kn times a length squared).
+  const std::string stress_units = slab ? "dump force / length^2" : "dump force / length";
   const std::vector<std::string> units{"dump energy", "dump energy^2", "dump energy", "dump force",
-                                       "dump force / length", "dump force / length", "dump force / length"};
+                                       stress_units, stress_units, stress_units};
   const std::vector<std::string> note{"", "", "", " (the springs kn delta: a dump has no tangential or damping forces)",
                                       " (the springs only)", " (the springs only)", " (the springs only)"};
   std::vector<std::size_t> field_index;
@@ -490,6 +562,10 @@ CoarseGrainResult coarse_grain_dumps(const CoarseGrainOptions& o, const std::fil
                     {"start_step", start},
                     {"dump_interval_steps", I},
                     {"temperature_sign", std::string("T = <e^2> - <e>^2 (the variance; the letter prints its negative)")}};
+  if (slab) {
+    lay.attributes["dimension"] = std::int64_t{3};
+    lay.attributes["depth_d"] = res.depth / res.diameter;
+  }
   res.fields_file = out / "fields.nc";
   std::filesystem::create_directories(out);
   FieldsWriter writer(res.fields_file, lay);
@@ -530,25 +606,39 @@ CoarseGrainResult coarse_grain_dumps(const CoarseGrainOptions& o, const std::fil
     const std::size_t n = f.rows;
     fv.resize(n);
     wall.resize(n);
-    const double x0 = first.box[0][0];
+    const double x0 = first.box[0][0], y0 = first.box[1][0];
     for (std::size_t r = 0; r < n; ++r) {
       const auto type = static_cast<int>(f.at(r, ctype));
       wall[r] = type == o.bottom_type || type == o.top_type;
       fv.x[r] = wrap_periodic(f.at(r, cx) - x0, res.width);
+      fv.y[r] = slab ? wrap_periodic(f.at(r, cy) - y0, res.depth) : 0.0;
       fv.z[r] = f.at(r, cz);
       fv.r[r] = radius(f, r);
       double m = 1;
-      if (kinetic) m = cmass >= 0 ? f.at(r, cmass) : o.density * M_PI * fv.r[r] * fv.r[r];
+      if (kinetic)
+        m = cmass >= 0 ? f.at(r, cmass)
+                       : o.density * M_PI * fv.r[r] * fv.r[r] * (slab ? 4.0 / 3.0 * fv.r[r] : 1.0);
       if (!wall[r] && !(m > 0))
         throw InputError({{where, "mass", num(m), "must be > 0 (a disk of the frame at step " + std::to_string(f.step) + ")"}});
       fv.inv_mass[r] = wall[r] ? 0.0 : 1.0 / m;
       fv.k[r] = 0;
-      if (kinetic && !wall[r]) {
+      if (kinetic && !wall[r] && slab) {  // a sphere's I = 2 m R^2 / 5
+        const double vx = f.at(r, cvx), vy = f.at(r, cvy), vz = f.at(r, cvz);
+        const double w2 = rotation ? f.at(r, cwx) * f.at(r, cwx) + f.at(r, cwy) * f.at(r, cwy) + f.at(r, cw) * f.at(r, cw) : 0.0;
+        fv.k[r] = 0.5 * m * (vx * vx + vy * vy + vz * vz) + 0.2 * m * fv.r[r] * fv.r[r] * w2;
+      } else if (kinetic && !wall[r]) {
         const double vx = f.at(r, cvx), vz = f.at(r, cvz), w = rotation ? f.at(r, cw) : 0.0;
         fv.k[r] = 0.5 * m * (vx * vx + vz * vz) + 0.25 * m * fv.r[r] * fv.r[r] * w * w;
       }
     }
-    contacts(fv, wall, res.width, o.kn);
+    if (slab) {
+      slab_contacts(fv, wall, res.width, res.depth, o.kn);
+      // per unit depth, so that the cells' stress is per volume of their column
+      for (auto* a : {&fv.sxx, &fv.sxz, &fv.szz})
+        for (auto& val : *a) val /= res.depth;
+    } else {
+      contacts(fv, wall, res.width, o.kn);
+    }
     // The first window written is the first that the frames cover whole.
     const auto w_first = static_cast<std::int64_t>(std::ceil(std::max(lo, 0.0) / S - 1e-9));
     for (auto w = static_cast<std::int64_t>(std::floor(std::max(lo, 0.0) / S + 1e-9)); static_cast<double>(w) * S < u - 1e-9; ++w) {

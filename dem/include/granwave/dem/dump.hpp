@@ -96,7 +96,7 @@ struct CoarseGrainOptions {
   std::int64_t windows_per_period = 16, discard_periods = 10, blocks = 8;
   std::int64_t nx = 64, nz = 64;
   double kn = 4000;                          // normal stiffness, the dump's force per length
-  double density = 0;                        // area density for masses m = rho pi R^2 (0: none)
+  double density = 0;                        // density for masses m = rho pi R^2, a slab's rho 4/3 pi R^3 (0: none)
   std::int64_t start_step = -1;              // the drive's phase zero (-1: the first frame's step)
   int bottom_type = 2, top_type = 3;         // the wall rows' atom types; every other type is a disk
 };
@@ -106,6 +106,7 @@ struct CoarseGrainResult {
   std::int64_t frames = 0, windows = 0, interval = 0, first_window = 0;
   std::size_t particles = 0;
   double width = 0, z_lo = 0, z_hi = 0, diameter = 0;
+  double depth = 0;  // a slab's (3D dump: x, y periodic, z wall-normal); 0 for a strip
   std::vector<std::string> fields;
   std::string kinetic_note;  // how K was made, or why it was left out
 };
