@@ -743,13 +743,13 @@ void print_plan(const std::vector<fs::path>& files, const std::vector<Case>& cas
   // The rates measured here: the own engine's on two threads at fig3's scale, LAMMPS' through
   // granwave on one rank with the sampling (2D quick case and 3D quick3d: 1.5-2.5e6).
   const double own = driven - driven_lammps;
-  std::fprintf(stderr,
-               "%zu runs, %zu distinct packings to prepare or take from the cache; the driven runs %.3g particle-steps "
-               "(%.2g h at 5e7 particle-steps/s, this 2-core machine's two-thread rate at 40,000 disks, for granwave's "
-               "engine",
-               cases.size(), keys.size(), driven, own / 5e7 / 3600.0);
+  std::fprintf(stderr, "%zu runs, %zu distinct packings to prepare or take from the cache; the driven runs %.3g particle-steps (",
+               cases.size(), keys.size(), driven);
+  if (own > 0)
+    std::fprintf(stderr, "%.2g h at 5e7 particle-steps/s, this 2-core machine's two-thread rate at 40,000 disks, for "
+                 "granwave's engine%s", own / 5e7 / 3600.0, driven_lammps > 0 ? "; " : "");
   if (driven_lammps > 0)
-    std::fprintf(stderr, "; %.2g h for the LAMMPS engine's %.3g at 2e6 particle-steps/s, its one-rank rate here, divided "
+    std::fprintf(stderr, "%.2g h for the LAMMPS engine's %.3g at 2e6 particle-steps/s, its one-rank rate here, divided "
                  "by the ranks", driven_lammps / 2e6 / 3600.0, driven_lammps);
   std::fprintf(stderr, "), each preparation more (the letter's protocol: ~4.5e5 steps of the packing's particles)\n");
 }

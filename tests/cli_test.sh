@@ -170,6 +170,9 @@ check "a study's dry run exits 0" test $? -eq 0
 check "listing its four runs and two packings" grep -q "^4 runs, 2 distinct packings" "$tmp/st.err"
 check "naming each run's point and seed" grep -q "p01_s.*drive.frequency_hz = 30" "$tmp/st.err"
 check "and writing nothing" test ! -e "$tmp/st"
+"$gw" run "$tmp/st.toml" --out "$tmp/st" --dry-run --engine lammps > /dev/null 2> "$tmp/stl.err"
+check "a LAMMPS study's dry run prices it at LAMMPS' one-rank rate, not the own engine's" bash -c \
+  "grep -q 'h for the LAMMPS engine' '$tmp/stl.err' && ! grep -q 'for granwave.s engine' '$tmp/stl.err'"
 printf '[study]\nbase = "base.toml"\n[sweep]\n"drive.frequency_hz" = [20, -30]\n' > "$tmp/badst.toml"
 check_rejects "a study value its key refuses" "p01, drive.frequency_hz = -30" "$gw" run "$tmp/badst.toml" --out "$tmp/badst" --dry-run
 check "and it writes nothing" test ! -e "$tmp/badst"
