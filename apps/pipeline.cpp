@@ -207,6 +207,7 @@ struct CaseOutcome {
   fs::path dir, e_profile;
   Case c;
   bool ok = true;
+  bool missing = false;  // gathered (granwave report) before the run finished
   std::optional<fit::ProfileFit> primary;  // the E profile's fit with a (c, D), where it gave one
   std::optional<fit::BlockErrors> primary_blocks;  // its jackknife over the run's blocks
   std::string loop = "-";                          // the continuum loop's check: ok, off, skipped
@@ -536,7 +537,7 @@ void print_summary(const std::vector<CaseOutcome>& outcomes) {
         std::snprintf(b, sizeof b, "%s kept", name.c_str());
       st += (st.empty() ? "" : ", ") + std::string(b);
     }
-    if (st.empty()) st = o.ok ? "(another process's)" : "failed";
+    if (st.empty()) st = o.missing ? "not finished" : o.ok ? "(another process's)" : "failed";
     std::fprintf(stderr, "  %-16s %s %s %9s %-7s %s\n", o.dir.filename().c_str(), pad(c, 34).c_str(),
                  pad(D, 34).c_str(), chi.c_str(), o.loop.c_str(), st.c_str());
   }
@@ -916,7 +917,7 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
       } else {
         missing_runs.push_back(files[i].stem().string());
         CaseOutcome m;
-        m.dir = dir, m.c = cases[i], m.ok = false;
+        m.dir = dir, m.c = cases[i], m.ok = false, m.missing = true;
         outcomes.push_back(m);
       }
     }

@@ -317,6 +317,8 @@ sys.exit(0 if [p['ensemble'] for p in a['points']]==[p['ensemble'] for p in b['p
 "$gw" report "$tmp/ga" > /dev/null 2> "$tmp/ga.err"
 check "a half-finished study's report exits 1" test $? -eq 1
 check "naming the runs not finished" grep -q "2 of 4 runs not finished (p00_s3, p01_s3)" "$tmp/ga.err"
+check "its summary lists them as not finished, not failed" bash -c \
+  "grep -q '^  p00_s3 .* not finished$' '$tmp/ga.err' && ! grep -q 'failed$' '$tmp/ga.err'"
 check "and its study.json says so, each point with its finished replica" "$py" -c "
 import json,sys
 st=json.load(open('$tmp/ga/study.json'))
