@@ -328,6 +328,8 @@ def fig_energy(case_dir, figdir):
         return None, "no dem/fields.nc"
     with Dataset(path) as ds:
         W = int(ds.getncattr("windows_per_period"))
+        # a slab's (system.dimension = 3) cells are columns through its depth: y averages
+        slab = "dimension" in ds.ncattrs() and int(ds.getncattr("dimension")) == 3
         E = ds.variables["E"]
         nt = E.shape[0]
         if nt < W:
@@ -348,11 +350,13 @@ def fig_energy(case_dir, figdir):
     axes[0].set_ylabel("z [L]")
     fig.colorbar(im, ax=axes, label=r"$E - \langle E\rangle_{period}$  [m g d] (clipped)",
                  shrink=0.85, extend="both")
-    fig.suptitle("Fig. 2 — elastic energy per disk on the cell grid, minus its period mean (last period)")
+    particle = "sphere" if slab else "disk"
+    fig.suptitle(f"Fig. 2 — elastic energy per {particle} on the cell grid, minus its period mean (last period)")
     out = os.path.join(figdir, "fig2_energy.png")
     fig.savefig(out, dpi=110, bbox_inches="tight")
     plt.close(fig)
-    caption = (f"dem/fields.nc: the elastic energy per disk E, cell means over each sampling window ({W} a period), "
+    caption = (f"dem/fields.nc: the elastic energy per {particle} E, cell means over each sampling window ({W} a period), "
+               + ("each cell a column through the slab's depth (a y average), " if slab else "") +
                "in the run's last whole period at four phases, minus that period's mean in each cell, so that the "
                "travelling signal shows. x and z in units of the strip width L; the colour scale is symmetric and "
                "stops at the 99th percentile of |E − mean| (arrows: beyond it).")
