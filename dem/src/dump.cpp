@@ -258,11 +258,23 @@ struct FrameValues {
   }
 };
 
+// One contact's shares, the same for both particles (r and F both change sign): half the
+// spring's energy, the spring force kn delta for F, and half of r_ij (x) F_ij.
+void add_contact(FrameValues& v, std::size_t i, std::size_t u, double dx, double dz, double dist, double delta, double kn) {
+  const double half = 0.25 * kn * delta * delta, force = kn * delta;
+  const double fx = force * dx / dist, fz = force * dz / dist;
+  for (const std::size_t a : {i, u}) {
+    v.e[a] += half;
+    v.f[a] += force;
+    v.sxx[a] += 0.5 * dx * fx;
+    v.sxz[a] += 0.5 * dx * fz;
+    v.szz[a] += 0.5 * dz * fz;
+  }
+}
+
 // The contacts of every pair with at least one disk (walls are frozen: their mutual overlaps
-// belong to no disk), on a grid of bins at least a largest diameter wide, periodic in x.
-// Per pair, as the engine's force evaluation gives them: each of the two gets half the
-// spring's energy, the spring force kn delta for F, and half of r_ij (x) F_ij for the stress
-// moment (the same for both: r and F both change sign).
+// belong to no disk), on a grid of bins at least a largest diameter wide, periodic in x;
+// each pair's shares as the engine's force evaluation gives them (add_contact).
 void contacts(FrameValues& v, const std::vector<char>& wall, double width, double kn) {
   const std::size_t n = v.x.size();
   if (n == 0) return;
@@ -297,16 +309,8 @@ void contacts(FrameValues& v, const std::vector<char>& wall, double width, doubl
           const double dz = v.z[i] - v.z[u];
           const double reach = v.r[i] + v.r[u], d2 = dx * dx + dz * dz;
           if (d2 >= reach * reach || d2 == 0) continue;
-          const double dist = std::sqrt(d2), delta = reach - dist;
-          const double half = 0.25 * kn * delta * delta, force = kn * delta;
-          const double fx = force * dx / dist, fz = force * dz / dist;
-          for (const std::size_t a : {i, u}) {
-            v.e[a] += half;
-            v.f[a] += force;
-            v.sxx[a] += 0.5 * dx * fx;
-            v.sxz[a] += 0.5 * dx * fz;
-            v.szz[a] += 0.5 * dz * fz;
-          }
+          const double dist = std::sqrt(d2);
+          add_contact(v, i, u, dx, dz, dist, reach - dist, kn);
         }
       }
     }
@@ -314,7 +318,7 @@ void contacts(FrameValues& v, const std::vector<char>& wall, double width, doubl
 }
 
 // A slab's contacts (3D, periodic in x and y), as contacts() makes a strip's: bins at least a
-// largest diameter wide, each pair once, the same per-pair shares.
+// largest diameter wide, each pair once, the same per-pair shares (add_contact).
 void slab_contacts(FrameValues& v, const std::vector<char>& wall, double width, double depth, double kn) {
   const std::size_t n = v.x.size();
   if (n == 0) return;
@@ -354,16 +358,8 @@ void slab_contacts(FrameValues& v, const std::vector<char>& wall, double width, 
             const double dz = v.z[i] - v.z[u];
             const double reach = v.r[i] + v.r[u], d2 = dx * dx + dy * dy + dz * dz;
             if (d2 >= reach * reach || d2 == 0) continue;
-            const double dist = std::sqrt(d2), delta = reach - dist;
-            const double half = 0.25 * kn * delta * delta, force = kn * delta;
-            const double fx = force * dx / dist, fz = force * dz / dist;
-            for (const std::size_t a : {i, u}) {
-              v.e[a] += half;
-              v.f[a] += force;
-              v.sxx[a] += 0.5 * dx * fx;
-              v.sxz[a] += 0.5 * dx * fz;
-              v.szz[a] += 0.5 * dz * fz;
-            }
+            const double dist = std::sqrt(d2);
+            add_contact(v, i, u, dx, dz, dist, reach - dist, kn);
           }
         }
       }

@@ -96,26 +96,64 @@ bool measure_packing(Packing& p, const Case& c) {
   return true;
 }
 
+// The start's first draws from the seed's generator: the radii, uniform in R(1 +- p), and
+// the mobile particles' total area (a strip's disks) or volume (a slab's spheres); and the
+// walls' count of unit particles across the width, which must be whole.
+struct StartRadii {
+  std::vector<double> r;
+  double measure = 0;
+  std::size_t n_wall = 0;
+};
+StartRadii start_radii(const Case& c, std::mt19937_64& rng) {
+  const auto& s = c.system;
+  const bool slab = s.dimension == 3;
+  StartRadii out;
+  out.n_wall = static_cast<std::size_t>(std::llround(s.width_d));
+  if (std::abs(static_cast<double>(out.n_wall) - s.width_d) > 1e-9)
+    throw InputError({{c.source, "system.width_d", std::to_string(s.width_d),
+                       slab ? "must be a whole number of wall-sphere diameters (walls are lattices of touching unit spheres)"
+                            : "must be a whole number of wall-disk diameters (walls are rows of touching unit disks)"}});
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  out.r.resize(static_cast<std::size_t>(s.particles));
+  for (auto& r : out.r) {
+    r = 0.5 * (1.0 + s.polydispersity * (2.0 * uni(rng) - 1.0));
+    out.measure += slab ? 4.0 / 3.0 * M_PI * r * r * r : M_PI * r * r;
+  }
+  return out;
+}
+
+// N lattice sites of rows (layers) of `per_row`, with some vacancies to randomise the
+// structure: a shuffle of one row more than N needs where fewer than a quarter row would be
+// left empty; in lattice order, with the number of rows.
+struct LatticeSites {
+  std::vector<std::size_t> sites;
+  std::size_t rows = 0;
+};
+LatticeSites vacant_lattice_sites(std::size_t N, std::size_t per_row, std::mt19937_64& rng) {
+  LatticeSites out;
+  out.rows = (N + per_row - 1) / per_row;
+  if (out.rows * per_row - N < per_row / 4) ++out.rows;
+  auto& sites = out.sites;
+  sites.resize(out.rows * per_row);
+  for (std::size_t i = 0; i < sites.size(); ++i) sites[i] = i;
+  std::shuffle(sites.begin(), sites.end(), rng);
+  sites.resize(N);
+  std::sort(sites.begin(), sites.end());
+  return out;
+}
+
 // A slab's start (system.dimension = 3), as the strip's in one more direction: spheres on a
 // jittered simple cubic lattice with random vacancies, between walls that are square lattices
 // of touching unit spheres (the rough walls' 3D form).
 StartingPacking starting_slab(const Case& c) {
   const auto& s = c.system;
   const double L = s.width_d, D = s.depth_d;
-  const auto n_wx = static_cast<std::size_t>(std::llround(L)), n_wy = static_cast<std::size_t>(std::llround(D));
-  if (std::abs(static_cast<double>(n_wx) - L) > 1e-9)
-    throw InputError({{c.source, "system.width_d", std::to_string(L),
-                       "must be a whole number of wall-sphere diameters (walls are lattices of touching unit spheres)"}});
   std::mt19937_64 rng(static_cast<std::uint64_t>(s.seed));
+  const auto [radii, volume, n_wx] = start_radii(c, rng);
+  const auto n_wy = static_cast<std::size_t>(std::llround(D));
   std::uniform_real_distribution<double> uni(0.0, 1.0);
   std::normal_distribution<double> gauss(0.0, 0.05);
-  const auto N = static_cast<std::size_t>(s.particles);
-  std::vector<double> radii(N);
-  double volume = 0;
-  for (auto& r : radii) {
-    r = 0.5 * (1.0 + s.polydispersity * (2.0 * uni(rng) - 1.0));
-    volume += 4.0 / 3.0 * M_PI * r * r * r;
-  }
+  const auto N = radii.size();
   const double dmax = 1.0 + s.polydispersity;
   const double a = std::max(dmax * 1.02, std::cbrt(volume / c.preparation.initial_volume_fraction / static_cast<double>(N)));
   const auto ncx = static_cast<std::size_t>(std::floor(L / a)), ncy = static_cast<std::size_t>(std::floor(D / a));
@@ -123,13 +161,7 @@ StartingPacking starting_slab(const Case& c) {
     throw InputError({{c.source, "system.depth_d", std::to_string(D), "leaves no room for a column of spheres"}});
   const double ax = L / static_cast<double>(ncx), ay = D / static_cast<double>(ncy);
   const std::size_t layer = ncx * ncy;
-  std::size_t nlayers = (N + layer - 1) / layer;
-  if (nlayers * layer - N < layer / 4) ++nlayers;  // some vacancies randomise the structure
-  std::vector<std::size_t> sites(nlayers * layer);
-  for (std::size_t i = 0; i < sites.size(); ++i) sites[i] = i;
-  std::shuffle(sites.begin(), sites.end(), rng);
-  sites.resize(N);
-  std::sort(sites.begin(), sites.end());
+  const auto [sites, nlayers] = vacant_lattice_sites(N, layer, rng);
   Packing p;
   p.width = L;
   p.depth = D;
@@ -169,31 +201,16 @@ StartingPacking starting_packing(const Case& c) {
   if (c.system.dimension == 3) return starting_slab(c);
   const auto& s = c.system;
   const double L = s.width_d;
-  const auto n_wall = static_cast<std::size_t>(std::llround(L));
-  if (std::abs(static_cast<double>(n_wall) - L) > 1e-9)
-    throw InputError({{c.source, "system.width_d", std::to_string(L),
-                       "must be a whole number of wall-disk diameters (walls are rows of touching unit disks)"}});
   std::mt19937_64 rng(static_cast<std::uint64_t>(s.seed));
+  const auto [radii, area, n_wall] = start_radii(c, rng);
   std::uniform_real_distribution<double> uni(0.0, 1.0);
   std::normal_distribution<double> gauss(0.0, 0.05);
-  const auto N = static_cast<std::size_t>(s.particles);
-  std::vector<double> radii(N);
-  double area = 0;
-  for (auto& r : radii) {
-    r = 0.5 * (1.0 + s.polydispersity * (2.0 * uni(rng) - 1.0));
-    area += M_PI * r * r;
-  }
+  const auto N = radii.size();
   const double dmax = 1.0 + s.polydispersity;
   const double a = std::max(dmax * 1.02, std::sqrt(L * (area / (L * c.preparation.initial_volume_fraction)) / static_cast<double>(N)));
   const auto ncols = static_cast<std::size_t>(std::floor(L / a));
   const double ax = L / static_cast<double>(ncols);
-  std::size_t nrows = (N + ncols - 1) / ncols;
-  if (nrows * ncols - N < ncols / 4) ++nrows;  // some vacancies randomise the structure
-  std::vector<std::size_t> sites(nrows * ncols);
-  for (std::size_t i = 0; i < sites.size(); ++i) sites[i] = i;
-  std::shuffle(sites.begin(), sites.end(), rng);
-  sites.resize(N);
-  std::sort(sites.begin(), sites.end());
+  const auto [sites, nrows] = vacant_lattice_sites(N, ncols, rng);
   Packing p;
   p.width = L;
   p.seed = s.seed;
