@@ -16,6 +16,7 @@ fit::Reference reference(const Case& c) {
   r.diameter_mm = c.system.diameter_mm;
   r.reference_frequency_hz = c.drive.reference_frequency_hz;
   r.kn = c.contact.kn;
+  r.dimension = static_cast<int>(c.system.dimension);
   return r;
 }
 

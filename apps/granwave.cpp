@@ -216,6 +216,7 @@ int cmd_fit(const FitArgs& args) {
     if (p.get("diameter_mm")) ref.diameter_mm = p.number("diameter_mm", file);
     if (p.get("reference_frequency_hz")) ref.reference_frequency_hz = p.number("reference_frequency_hz", file);
     if (p.get("kn")) ref.kn = p.number("kn", file);
+    if (p.get("dimension")) ref.dimension = static_cast<int>(p.number("dimension", file));  // (a slab's)
     // Default z-range: leave out the case files' default wall margin next to each wall
     // (docs/physics.md §8).
     data.push_back(args.z_range.empty()

@@ -21,6 +21,7 @@
 #include "granwave/core/fields.hpp"
 #include "granwave/core/profile.hpp"
 #include "granwave/fit/analyse.hpp"
+#include "granwave/fit/derived.hpp"
 #include "granwave/fit/profile_fit.hpp"
 #include <nlohmann/json.hpp>
 
@@ -820,4 +821,47 @@ TEST(EndToEnd, ContinuumOutputFitsBackToItsSpeedAndDiffusivity) {
     EXPECT_NEAR(f.c, 0.04, 0.005 * 0.04) << to_string(method);
     EXPECT_NEAR(f.D, 0.004, 0.005 * 0.004) << to_string(method);
   }
+}
+
+// The spring-network speed against the lattices' elastic constants summed bond by bond: the
+// triangular lattice (disks) and the fcc lattice (spheres) of touching unit particles of mass 1
+// with nearest-neighbour springs k, C_ijkl = (1 / (2 Omega)) sum_bonds k r_i r_j r_k r_l / r^2
+// over one particle's bonds (Omega its volume), made isotropic by the Voigt average, then
+// c_L = sqrt((lambda + 2 mu) / rho).
+TEST(Derived, SpringNetworkSpeedIsTheLatticesLongitudinalSpeed) {
+  const double k = 4000;
+  auto voigt_cl = [&](const std::vector<Eigen::Vector3d>& bonds, double omega, int dim) {
+    auto C = [&](int i, int j, int a, int b) {
+      double s = 0;
+      for (const auto& r : bonds) s += k * r[i] * r[j] * r[a] * r[b] / r.squaredNorm();
+      return s / (2.0 * omega);
+    };
+    double lambda = 0, mu = 0;
+    if (dim == 2) {  // (a triangular lattice is isotropic: C11 = lambda + 2 mu, C12 = lambda)
+      lambda = C(0, 0, 1, 1);
+      mu = 0.5 * (C(0, 0, 0, 0) - lambda);
+    } else {
+      const double c11 = C(0, 0, 0, 0), c12 = C(0, 0, 1, 1), c44 = C(0, 1, 0, 1);
+      lambda = (c11 + 4 * c12 - 2 * c44) / 5;
+      mu = (c11 - c12 + 3 * c44) / 5;
+    }
+    return std::sqrt((lambda + 2 * mu) * omega);  // rho = 1 / omega
+  };
+  std::vector<Eigen::Vector3d> tri, fcc;
+  for (int n = 0; n < 6; ++n) tri.emplace_back(std::cos(n * M_PI / 3), std::sin(n * M_PI / 3), 0.0);
+  for (int a = 0; a < 3; ++a)
+    for (int sa : {-1, 1})
+      for (int sb : {-1, 1}) {
+        Eigen::Vector3d r = Eigen::Vector3d::Zero();
+        r[a] = sa / std::sqrt(2.0), r[(a + 1) % 3] = sb / std::sqrt(2.0);
+        fcc.push_back(r);
+      }
+  const double tri_cell = std::sqrt(3.0) / 2, fcc_cell = 1 / std::sqrt(2.0);  // area, volume per particle
+  granwave::fit::Reference r2, r3;
+  r2.kn = r3.kn = k;
+  r3.dimension = 3;
+  // (model units: the same factor for both)
+  const double unit = granwave::fit::spring_network_speed(r2) / std::sqrt(9.0 / 8.0 * k);
+  EXPECT_NEAR(granwave::fit::spring_network_speed(r2) / unit, voigt_cl(tri, tri_cell, 2), 1e-9);
+  EXPECT_NEAR(granwave::fit::spring_network_speed(r3) / unit, voigt_cl(fcc, fcc_cell, 3), 1e-9);
 }

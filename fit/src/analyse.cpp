@@ -337,7 +337,7 @@ Analysis analyse_fields(const std::filesystem::path& file, const std::filesystem
     prof.set("source", origin.empty() ? "unknown" : origin);
     prof.set("omega", a.omega);
     prof.set("k", a.k);
-    for (const char* key : {"c", "D", "height", "width_d", "diameter_mm", "reference_frequency_hz", "kn"})
+    for (const char* key : {"c", "D", "height", "width_d", "diameter_mm", "reference_frequency_hz", "kn", "dimension"})
       if (in.has_attribute(key)) prof.set(key, in.number(key));
     if (in.has_attribute("top_boundary")) prof.set("top_boundary", in.text("top_boundary"));
     prof.set("periods", static_cast<double>(M));

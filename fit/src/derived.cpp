@@ -8,7 +8,8 @@ namespace granwave::fit {
 
 double spring_network_speed(const Reference& r) {
   const Units u(r.diameter_mm, r.width_d, r.reference_frequency_hz);
-  return u.speed_dem_to_model(std::sqrt(9.0 * r.kn / 8.0));  // [d/tau] -> [L omega_p]
+  // [d/tau] -> [L omega_p]
+  return u.speed_dem_to_model(std::sqrt((r.dimension == 3 ? 6.0 / 5.0 : 9.0 / 8.0) * r.kn));
 }
 
 double material_speed(const Reference& r, double youngs_pa, double poisson, double density) {
