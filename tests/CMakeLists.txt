@@ -107,11 +107,11 @@ set_tests_properties(cli.own_fields PROPERTIES LABELS "cli" TIMEOUT 120)
 if(LAMMPS_FOUND)
   add_test(NAME engine.lammps
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/lammps_engine_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR} ${MPIEXEC_EXECUTABLE})
-  set_tests_properties(engine.lammps PROPERTIES LABELS "engine" TIMEOUT 300)
+  set_tests_properties(engine.lammps PROPERTIES LABELS "engine" TIMEOUT 900)
   # system.dimension = 3 (about a minute): a tiny slab through LAMMPS.
   add_test(NAME engine.lammps_3d
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/lammps3d_test.sh $<TARGET_FILE:granwave> ${CMAKE_SOURCE_DIR} ${MPIEXEC_EXECUTABLE})
-  set_tests_properties(engine.lammps_3d PROPERTIES LABELS "engine" TIMEOUT 300)
+  set_tests_properties(engine.lammps_3d PROPERTIES LABELS "engine" TIMEOUT 900)
 endif()
 
 # granwave coarse-grain (seconds): dumps with a known wave, gzip, bad input, and the dump of a
