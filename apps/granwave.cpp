@@ -339,15 +339,14 @@ void warn_oversubscription(int threads) {
 // Prints the packing's state (and its preparation's), each line also into the log.
 void print_packing(const gd::Packing& p, const std::string& label, gw::app::RunLog* log = nullptr) {
   char b[512];
-  if (p.is_slab())  // (its pressure a force per area of the wall)
-    std::snprintf(b, sizeof b, "%s: %zu spheres, L = %g d, depth %g d, gap %.4f d, nu = %.6f, pressure %.4g m g/d^2, "
-                  "%.3f contacts per sphere, KE/sphere %.3g",
-                  label.c_str(), p.mobile_count(), p.width, p.depth, p.gap(), p.volume_fraction, p.pressure, p.mean_contacts,
-                  p.kinetic_per_disk);
-  else
-    std::snprintf(b, sizeof b, "%s: %zu disks, L = %g d, gap %.4f d, nu = %.6f, pressure %.4g m g/d, %.3f contacts per disk, KE/disk %.3g",
-                  label.c_str(), p.mobile_count(), p.width, p.gap(), p.volume_fraction, p.pressure, p.mean_contacts,
-                  p.kinetic_per_disk);
+  // (a slab's pressure is a force per area of the wall)
+  const bool slab = p.is_slab();
+  const char* one = slab ? "sphere" : "disk";
+  char depth[48] = "";
+  if (slab) std::snprintf(depth, sizeof depth, ", depth %g d", p.depth);
+  std::snprintf(b, sizeof b, "%s: %zu %ss, L = %g d%s, gap %.4f d, nu = %.6f, pressure %.4g m g/d%s, %.3f contacts per %s, KE/%s %.3g",
+                label.c_str(), p.mobile_count(), one, p.width, depth, p.gap(), p.volume_fraction, p.pressure,
+                slab ? "^2" : "", p.mean_contacts, one, one, p.kinetic_per_disk);
   std::fprintf(stderr, "%s\n", b);
   if (log) log->line(b);
   if (const auto prep = gd::describe_preparation(p); !prep.empty()) {

@@ -594,6 +594,14 @@ void make_report(const fs::path& dir) {
 // Whether the run of `c` in `dir` is finished (its DIR/stage.json, written last).
 bool run_finished(const fs::path& dir, const Case& c) { return stage_done(dir, case_digest(c)); }
 
+// A study's run finished before for the same case (its digest) has nothing to redo: it is kept
+// as it is, its log and run.json the record of the run that made it, and the study says so.
+bool kept_as_finished(const fs::path& dir, const Case& c, const std::string& name) {
+  if (!run_finished(dir, c)) return false;
+  say(name, "finished before (kept)");
+  return true;
+}
+
 // A finished run's outcome from its files (another process may have made it): its E profile,
 // whether it succeeded (run.json), and its primary fit, redone from its profiles as the run
 // itself made it.
@@ -677,13 +685,10 @@ std::vector<CaseOutcome> run_parallel(const std::vector<fs::path>& files, const 
                                       " threads; its log: " + log + ")");
   };
   bool forwarded = false;
-  // A run finished before for the same case (its digest) has nothing to redo: it is not started
-  // again, so that its log and run.json keep the record of the run that made it.
   auto start_or_keep = [&](std::size_t i) {
-    if (opt.resume && run_finished(out / files[i].stem(), cases[i])) {
+    if (opt.resume && kept_as_finished(out / files[i].stem(), cases[i], files[i].stem().string())) {
       status[i] = 0;
       ++done;
-      say(files[i].stem().string(), "finished before (kept)");
       return;
     }
     start(i);
@@ -926,10 +931,7 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
     for (std::size_t i = 0; i < files.size(); ++i) {
       if (static_cast<int>(i % static_cast<std::size_t>(ropt.shard_count)) != ropt.shard_index) continue;
       const fs::path dir = out / files[i].stem();
-      if (run_finished(dir, cases[i])) {
-        say(files[i].stem().string(), "finished before (kept)");
-        continue;
-      }
+      if (kept_as_finished(dir, cases[i], files[i].stem().string())) continue;
       const FileLock run_lock = lock_output_folder(dir);
       try {  // as a serial study, a shard goes on past a run that fails (it stays unfinished)
         ok = run_logged(files[i], cases[i], dir, opt, threads).ok && ok;
@@ -973,8 +975,7 @@ int run_cases(const std::vector<fs::path>& inputs, const RunOptions& opt) {
         // A study goes on past a run that fails (a packing that does not relax near jamming,
         // say): it is named, kept out of the fits, and the study exits 1. A stop still ends it.
         try {
-          if (opt.resume && run_finished(dir, cases[i])) {  // nothing to redo (as with --jobs)
-            say(files[i].stem().string(), "finished before (kept)");
+          if (opt.resume && kept_as_finished(dir, cases[i], files[i].stem().string())) {
             outcomes.push_back(outcome_from_files(dir, cases[i]));
           } else {
             outcomes.push_back(run_logged(files[i], cases[i], dir, opt, threads));

@@ -273,62 +273,20 @@ void add_contact(FrameValues& v, std::size_t i, std::size_t u, double dx, double
 }
 
 // The contacts of every pair with at least one disk (walls are frozen: their mutual overlaps
-// belong to no disk), on a grid of bins at least a largest diameter wide, periodic in x;
-// each pair's shares as the engine's force evaluation gives them (add_contact).
-void contacts(FrameValues& v, const std::vector<char>& wall, double width, double kn) {
+// belong to no disk), on a grid of bins at least a largest diameter wide, periodic in x and, in
+// a slab (depth > 0), in y; a strip (depth 0) has one bin across y, where every y is 0. Each
+// pair once, its shares as the engine's force evaluation gives them (add_contact).
+void contacts(FrameValues& v, const std::vector<char>& wall, double width, double depth, double kn) {
   const std::size_t n = v.x.size();
   if (n == 0) return;
+  const bool slab = depth > 0;
   const double rmax = *std::max_element(v.r.begin(), v.r.end());
   const double zmin = *std::min_element(v.z.begin(), v.z.end()), zmax = *std::max_element(v.z.begin(), v.z.end());
   const double bin = std::max(2.0 * rmax, 1e-12);
   const auto nbx = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(width / bin)));
+  const auto nby = slab ? std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(depth / bin))) : std::int64_t{1};
   const auto nbz = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor((zmax - zmin) / bin)) + 1);
-  const double bx = width / static_cast<double>(nbx);
-  std::vector<std::int64_t> head(static_cast<std::size_t>(nbx * nbz), -1), nxt(n, -1);
-  std::vector<std::int64_t> bi(n), bj(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    bi[i] = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(v.x[i] / bx)), 0, nbx - 1);
-    bj[i] = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor((v.z[i] - zmin) / bin)), 0, nbz - 1);
-    const auto b = static_cast<std::size_t>(bj[i] * nbx + bi[i]);
-    nxt[i] = head[b];
-    head[b] = static_cast<std::int64_t>(i);
-  }
-  for (std::size_t i = 0; i < n; ++i) {
-    for (std::int64_t dj = -1; dj <= 1; ++dj) {
-      const std::int64_t j0 = bj[i] + dj;
-      if (j0 < 0 || j0 >= nbz) continue;
-      // (fewer than three bins across: each distinct bin once)
-      const std::int64_t span = std::min<std::int64_t>(nbx, 3);
-      for (std::int64_t di = 0; di < span; ++di) {
-        const std::int64_t i0 = ((bi[i] + di - (span == 3 ? 1 : 0)) % nbx + nbx) % nbx;
-        for (std::int64_t j = head[static_cast<std::size_t>(j0 * nbx + i0)]; j >= 0; j = nxt[static_cast<std::size_t>(j)]) {
-          const auto u = static_cast<std::size_t>(j);
-          if (u <= i || (wall[i] && wall[u])) continue;  // each pair once
-          double dx = v.x[i] - v.x[u];
-          dx -= width * std::round(dx / width);
-          const double dz = v.z[i] - v.z[u];
-          const double reach = v.r[i] + v.r[u], d2 = dx * dx + dz * dz;
-          if (d2 >= reach * reach || d2 == 0) continue;
-          const double dist = std::sqrt(d2);
-          add_contact(v, i, u, dx, dz, dist, reach - dist, kn);
-        }
-      }
-    }
-  }
-}
-
-// A slab's contacts (3D, periodic in x and y), as contacts() makes a strip's: bins at least a
-// largest diameter wide, each pair once, the same per-pair shares (add_contact).
-void slab_contacts(FrameValues& v, const std::vector<char>& wall, double width, double depth, double kn) {
-  const std::size_t n = v.x.size();
-  if (n == 0) return;
-  const double rmax = *std::max_element(v.r.begin(), v.r.end());
-  const double zmin = *std::min_element(v.z.begin(), v.z.end()), zmax = *std::max_element(v.z.begin(), v.z.end());
-  const double bin = std::max(2.0 * rmax, 1e-12);
-  const auto nbx = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(width / bin)));
-  const auto nby = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(depth / bin)));
-  const auto nbz = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor((zmax - zmin) / bin)) + 1);
-  const double bx = width / static_cast<double>(nbx), by = depth / static_cast<double>(nby);
+  const double bx = width / static_cast<double>(nbx), by = slab ? depth / static_cast<double>(nby) : 1.0;
   std::vector<std::int64_t> head(static_cast<std::size_t>(nbx * nby * nbz), -1), nxt(n, -1), bi(n), bj(n), bk(n);
   const auto slot = [&](std::int64_t i, std::int64_t j, std::int64_t k) { return static_cast<std::size_t>((k * nby + j) * nbx + i); };
   for (std::size_t i = 0; i < n; ++i) {
@@ -354,8 +312,9 @@ void slab_contacts(FrameValues& v, const std::vector<char>& wall, double width, 
             if (u <= i || (wall[i] && wall[u])) continue;  // each pair once
             double dx = v.x[i] - v.x[u], dy = v.y[i] - v.y[u];
             dx -= width * std::round(dx / width);
-            dy -= depth * std::round(dy / depth);
+            if (slab) dy -= depth * std::round(dy / depth);
             const double dz = v.z[i] - v.z[u];
+            // (a strip's dy is 0: its d2 is dx^2 + dz^2 to the bit)
             const double reach = v.r[i] + v.r[u], d2 = dx * dx + dy * dy + dz * dz;
             if (d2 >= reach * reach || d2 == 0) continue;
             const double dist = std::sqrt(d2);
@@ -627,14 +586,10 @@ CoarseGrainResult coarse_grain_dumps(const CoarseGrainOptions& o, const std::fil
         fv.k[r] = 0.5 * m * (vx * vx + vz * vz) + 0.25 * m * fv.r[r] * fv.r[r] * w * w;
       }
     }
-    if (slab) {
-      slab_contacts(fv, wall, res.width, res.depth, o.kn);
-      // per unit depth, so that the cells' stress is per volume of their column
+    contacts(fv, wall, res.width, res.depth, o.kn);
+    if (slab)  // per unit depth, so that the cells' stress is per volume of their column
       for (auto* a : {&fv.sxx, &fv.sxz, &fv.szz})
         for (auto& val : *a) val /= res.depth;
-    } else {
-      contacts(fv, wall, res.width, o.kn);
-    }
     // The first window written is the first that the frames cover whole.
     const auto w_first = static_cast<std::int64_t>(std::ceil(std::max(lo, 0.0) / S - 1e-9));
     for (auto w = static_cast<std::int64_t>(std::floor(std::max(lo, 0.0) / S + 1e-9)); static_cast<double>(w) * S < u - 1e-9; ++w) {
