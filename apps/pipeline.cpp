@@ -376,6 +376,8 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
     const auto r = dem::run_dem(c, packing, dem_dir, dopt, [&](double f) { return bar(f); });
     run["dem"] = {{"wall_seconds", r.wall_seconds}, {"particle_steps_per_second", r.particle_steps_per_second},
                   {"steps", r.steps}, {"particles", r.particles}};
+    // A resumed run's wall time and rate are of the part this process ran, from that step on.
+    if (r.resumed_at_step > 0) run["dem"]["resumed_at_step"] = r.resumed_at_step;
     stage("dem", true, seconds_since(t0));
     save_run();
     mark_done(dem_dir, "dem", hash, seconds_since(t0));

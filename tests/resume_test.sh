@@ -27,6 +27,9 @@ check "resume after kill -9 exits 0" test $? -eq 0
 check "resume after kill -9 is bitwise identical" same "$tmp/k"
 counts() { /usr/bin/python3 -c "import json,sys; j=json.load(open(sys.argv[1])); print(j['neighbour_rebuilds'], j['contact_events_per_pair_step'])" "$1/dem.json"; }
 check "and its dem.json counts the whole run's rebuilds and contact events" test "$(counts "$tmp/k")" = "$(counts "$tmp/full")"
+at_step() { /usr/bin/python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['resumed_at_step'])" "$1/dem.json"; }
+check "its dem.json says where it resumed (its wall time is that part's)" test "$(at_step "$tmp/k")" -gt 0
+check "an uninterrupted run's says 0" test "$(at_step "$tmp/full")" -eq 0
 check "resume cleans up frames and checkpoint" test ! -e "$tmp/k/frames.bin" -a ! -e "$tmp/k/checkpoint.bin"
 # SIGINT: the run writes a checkpoint and exits 1
 "$gw" dem "$tmp/case.toml" --out "$tmp/i" --packing "$tmp/p/packing.gwp" > /dev/null 2> "$tmp/i.err" &

@@ -456,6 +456,7 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
   sum.particles = packing.mobile_count();
   sum.steps = total_steps;
   sum.windows = written;
+  sum.resumed_at_step = start_step;
   sum.wall_seconds = wall;
   sum.particle_steps_per_second = wall > 0 ? nmobile * static_cast<double>(total_steps - start_step) / wall : 0;
   sum.settings = settings;

@@ -339,12 +339,14 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
   sum.particles = n_mobile;
   sum.steps = total_steps;
   sum.windows = written;
+  sum.resumed_at_step = start_step;
   sum.wall_seconds = wall;
   // The rate counts the steps this process ran (a resumed run ran fewer than total_steps).
   sum.particle_steps_per_second = wall > 0 ? static_cast<double>(n_mobile) * static_cast<double>(total_steps - start_step) / wall : 0;
   sum.settings = settings;
   sum.profile = profile;
   nlohmann::json j{{"particles", sum.particles}, {"steps", sum.steps}, {"windows", sum.windows},
+                   {"resumed_at_step", sum.resumed_at_step},
                    {"wall_seconds", wall}, {"particle_steps_per_second", sum.particle_steps_per_second},
                    {"threads", opt.threads}, {"dt", settings.params.dt}, {"period_tau", settings.period},
                    {"steps_per_period", settings.steps_per_period}, {"omega_tau", settings.omega},

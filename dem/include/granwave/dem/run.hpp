@@ -86,6 +86,7 @@ struct DemRunOptions {
 struct DemRunSummary {
   std::size_t particles = 0;
   std::int64_t steps = 0, windows = 0;
+  std::int64_t resumed_at_step = 0;  // > 0: resumed there; wall_seconds is then this part's
   double wall_seconds = 0, particle_steps_per_second = 0;
   DemSettings settings;
   StepProfile profile;
