@@ -22,6 +22,9 @@ check "the own engine's run" test -s "$tmp/own/fields.nc"
 "$gw" dem "$tmp/case.toml" --out "$tmp/l1" --packing "$tmp/p/packing.gwp" --steps 2048 --engine lammps 2> "$tmp/l1.err" > /dev/null
 check "the LAMMPS engine's run exits 0" test $? -eq 0
 check "... says its engine" grep -q "^engine lammps" "$tmp/l1.err"
+check "... its log.lammps holds the input and the end, not a record per sampling chunk" bash -c "
+  [ \$(grep -c '^Loop time' '$tmp/l1/lammps/log.lammps') -le 2 ] && grep -q '^write_data' '$tmp/l1/lammps/log.lammps' &&
+  [ \$(grep -c '^Loop time' '$tmp/l1/lammps/log.loop.lammps') -gt 10 ]"
 "$mpiexec" --allow-run-as-root --oversubscribe -n 2 "$gw" dem "$tmp/case.toml" --out "$tmp/l2" --packing "$tmp/p/packing.gwp" \
   --steps 2048 --engine lammps --threads 1 > /dev/null 2>&1
 check "the LAMMPS engine on 2 ranks exits 0" test $? -eq 0

@@ -389,6 +389,12 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
   // uninterrupted run and one resumed at any window take the same steps, to the bit (for ~2 %
   // of the steps' time at 64 steps a window).
   const std::string chunk = "run " + std::to_string(si) + " pre no post no", setup_chunk = "run " + std::to_string(si) + " post no";
+  // Each chunk prints a run's record (~75 kB a period at 4 steps a sample): the loop's records go
+  // to a log of their own, begun again at every checkpoint, so that it holds the records since
+  // the last one (where a LAMMPS error would be) and log.lammps the input, setup and end.
+  const std::string main_log = g_lammps_log, loop_log = (dir / "log.loop.lammps").string();
+  lammps_command(lmp, ("log " + loop_log).c_str());
+  g_lammps_log = loop_log;
   bool fresh_setup = true;  // (the run 0 above made it)
   for (std::int64_t s = start_step + si; s <= total_steps; s += si) {
     lammps_command(lmp, (fresh_setup ? chunk : setup_chunk).c_str());
@@ -441,7 +447,10 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
       ++written;
       int go = progress ? static_cast<int>(progress(static_cast<double>(s) / static_cast<double>(total_steps))) : 1;
       MPI_Bcast(&go, 1, MPI_INT, 0, MPI_COMM_WORLD);  // every rank stops together
-      if (!go || (ckpt_every > 0 && s % ckpt_every == 0 && s < total_steps)) checkpoint(s);
+      if (!go || (ckpt_every > 0 && s % ckpt_every == 0 && s < total_steps)) {
+        checkpoint(s);
+        lammps_command(lmp, ("log " + loop_log).c_str());
+      }
       fresh_setup = false;
       if (!go)
         throw RunError("interrupted at step " + std::to_string(s) + "; a checkpoint is in " + ckpt_file.string() +
@@ -450,6 +459,8 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
   }
   frames_out.close();
   const double wall = std::chrono::duration<double>(clock::now() - t0).count();
+  lammps_command(lmp, ("log " + main_log + " append").c_str());
+  g_lammps_log = main_log;
   lammps_command(lmp, ("write_data " + (dir / "final.data").string()).c_str());
   const double nmobile = static_cast<double>(packing.mobile_count());
   DemRunSummary sum;
