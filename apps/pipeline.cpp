@@ -355,6 +355,7 @@ CaseOutcome run_one(const fs::path& case_file, Case case_read, const fs::path& d
       run["packing"]["compression_steps"] = packing.compression_steps;
       run["packing"]["relaxation_steps"] = packing.relaxation_steps;
       run["packing"]["preparation_dt"] = packing.preparation_dt;
+      if (packing.relaxation_dt > 0) run["packing"]["relaxation_dt"] = packing.relaxation_dt;
     }
     save_run();
   }

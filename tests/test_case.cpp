@@ -213,6 +213,14 @@ TEST(CaseReader, APreparationStepIsZeroOrAtLeastTenPerCollision) {
   expect_problem("[preparation]\nsteps_per_collision = -1\n", "preparation.steps_per_collision", "-1", "must be in [0, 1e+06]");
 }
 
+TEST(CaseReader, ARelaxationStepIsZeroOrAtLeastTenPerCollisionAndTheOwnEnginesOnly) {
+  expect_problem("[preparation]\nrelax_steps_per_collision = 5\n", "preparation.relax_steps_per_collision", "5",
+                 "must be 0 (the compression's step) or at least 10");
+  expect_problem("[preparation]\nrelax_steps_per_collision = 25\nengine = \"lammps\"\n",
+                 "preparation.relax_steps_per_collision", "25", "must be 0 with preparation.engine = \"lammps\"");
+  EXPECT_EQ(parse_case("[preparation]\nrelax_steps_per_collision = 25\n", "x.toml").preparation.relax_steps_per_collision, 25);
+}
+
 TEST(CaseReader, ATimeStepGivingTooManyStepsPerPeriodIsRefused) {
   expect_problem("[dem]\ndt = 1e-300\n", "dem.dt", "1e-300", "DEM steps per drive period, more than 1e+08");
 }

@@ -125,6 +125,39 @@ TEST(DemPrepare, AnInterruptedPreparationContinuesToTheSamePacking) {
   }
 }
 
+TEST(DemPrepare, ARelaxationAtItsOwnStepStartsFromTheCompressionAndContinuesBitForBit) {
+  // preparation.relax_steps_per_collision: the compression is the default protocol's, step for
+  // step; the relaxation runs at t_col/25 in chunks of the same time, to the same criterion.
+  Case c = small_case();
+  c.preparation.relax_steps_per_collision = 25;
+  EXPECT_NE(packing_key(c), packing_key(small_case()));
+  const auto& ref = small_packing();
+  int full = 0;
+  const Packing p = prepare_packing(c, 2, [&](double) { return ++full > 0; });
+  EXPECT_EQ(p.compression_steps, ref.compression_steps);
+  EXPECT_DOUBLE_EQ(p.preparation_dt, ref.preparation_dt);
+  EXPECT_NEAR(p.relaxation_dt / p.preparation_dt, 2.0, 0.05);
+  EXPECT_LT(p.kinetic_per_disk, c.preparation.relax_ke);
+  EXPECT_NEAR(p.volume_fraction, 0.9, 1e-4);
+  // The same relaxed state by another integration: its pressure within a few per cent (the
+  // 300 disks' own realisation scatter is larger), its relaxation about half the steps.
+  EXPECT_NEAR(p.pressure / ref.pressure, 1.0, 0.1);
+  EXPECT_LT(p.relaxation_steps, ref.relaxation_steps * 3 / 4);
+  // Stopped in the relaxation and continued on another thread count: bit for bit.
+  const auto ck = fs::temp_directory_path() / "granwave_test_prepare_relax_dt.checkpoint";
+  fs::remove(ck);
+  PrepareOptions o;
+  o.checkpoint = ck;
+  int before = 0, after = 0;
+  EXPECT_THROW(prepare_packing(c, 2, [&](double f) { ++before; return f < 0.75; }, o), RunError);
+  ASSERT_TRUE(fs::exists(ck));
+  o.resume = true;
+  const Packing q = prepare_packing(c, 1, [&](double) { return ++after > 0; }, o);
+  expect_same_packing(q, p);
+  EXPECT_DOUBLE_EQ(q.relaxation_dt, p.relaxation_dt);
+  EXPECT_EQ(before + after, full);
+}
+
 TEST(DemPrepare, AKilledPreparationContinuesFromItsLastPeriodicCheckpoint) {
   const auto& ref = small_packing();
   const Case c = small_case();

@@ -289,6 +289,10 @@ const std::vector<Entry>& schema() {
                      "Verlet skin during the preparation [d]"));
     e.push_back(real("preparation", "steps_per_collision", GW_REF(preparation.steps_per_collision), {0.0, 1e6, false, false},
                      "the preparation's step t_col / this (>= 10); 0 = the driven run's (dem.dt or dem.steps_per_collision)"));
+    e.push_back(real("preparation", "relax_steps_per_collision", GW_REF(preparation.relax_steps_per_collision),
+                     {0.0, 1e6, false, false},
+                     "the relaxation's step t_col / this (>= 10); 0 = the compression's (preparation.steps_per_collision)"));
+    e.back().added_later = true;
     e.push_back(choice("preparation", "relaxation", GW_REF(preparation.relaxation),
                        std::vector{Relaxation::dynamics, Relaxation::fire},
                        "dynamics: free, damped by the contacts; fire: FIRE's mixing and freezes until below relax_ke, then free"));
@@ -333,6 +337,12 @@ void plan_checks(const Case& c, const std::string& src, std::vector<Problem>& pr
                         "must be 0 (the damping law's validated step) or at least 10 for a resolved contact"});
     return;  // the plan below would only repeat it
   }
+  if (c.preparation.relax_steps_per_collision > 0.0 && c.preparation.relax_steps_per_collision < 10.0)
+    problems.push_back({src, "preparation.relax_steps_per_collision", format_real(c.preparation.relax_steps_per_collision),
+                        "must be 0 (the compression's step) or at least 10, as dem.steps_per_collision"});
+  if (c.preparation.relax_steps_per_collision > 0.0 && c.preparation.engine == DemEngine::lammps)
+    problems.push_back({src, "preparation.relax_steps_per_collision", format_real(c.preparation.relax_steps_per_collision),
+                        "must be 0 with preparation.engine = \"lammps\" (its preparation keeps one step)"});
   if (c.preparation.steps_per_collision > 0.0 && c.preparation.steps_per_collision < 10.0)
     problems.push_back({src, "preparation.steps_per_collision", format_real(c.preparation.steps_per_collision),
                         "must be 0 (the driven run's step) or at least 10, as dem.steps_per_collision"});

@@ -63,6 +63,7 @@ void write_packing(const std::filesystem::path& file, const Packing& p) {
                    {"preparation_dt", p.preparation_dt}, {"version", version_string()},
                    {"payload_bytes", payload.size()}, {"crc32", crc32(payload.data(), payload.size())}};
   if (p.is_slab()) j["depth"] = p.depth;
+  if (p.relaxation_dt > 0) j["relaxation_dt"] = p.relaxation_dt;
   write_file_atomic(file, std::string(p.is_slab() ? kMagicSlab : kMagic) + "\n" + j.dump() + "\n" + payload);
 }
 
@@ -71,8 +72,13 @@ std::string describe_preparation(const Packing& p) {
   char line[200];
   std::snprintf(line, sizeof line, "compression %.4g tau (%lld steps), relaxation %.4g tau (%lld steps), dt %.4g tau",
                 static_cast<double>(p.compression_steps) * p.preparation_dt, static_cast<long long>(p.compression_steps),
-                static_cast<double>(p.relaxation_steps) * p.preparation_dt, static_cast<long long>(p.relaxation_steps),
+                static_cast<double>(p.relaxation_steps) * p.relaxation_step(), static_cast<long long>(p.relaxation_steps),
                 p.preparation_dt);
+  if (p.relaxation_dt > 0) {
+    char more[80];
+    std::snprintf(more, sizeof more, " (the relaxation's %.4g tau)", p.relaxation_dt);
+    return line + std::string(more);
+  }
   return line;
 }
 
@@ -142,6 +148,7 @@ Packing read_packing(const std::filesystem::path& file) {
   p.compression_steps = integer("compression_steps");
   p.relaxation_steps = integer("relaxation_steps");
   p.preparation_dt = real("preparation_dt", false);
+  p.relaxation_dt = real("relaxation_dt", false);
   if (slab) {
     p.depth = real("depth", true);
     if (!(p.depth > 0)) throw InputError({{where, "depth", std::to_string(p.depth), "must be > 0 in a slab's packing (version 3)"}});

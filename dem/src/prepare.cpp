@@ -3,6 +3,7 @@
 // then relaxation with both walls fixed until the kinetic energy per disk is below a threshold.
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <random>
 
 #include "checkpoint.hpp"
@@ -263,8 +264,20 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
   const double t_compress = (p.z_top - z_target) / m.top_speed;
   const double dt = settings.params.dt;
   const auto compress_steps = static_cast<std::int64_t>(std::ceil(t_compress / dt)) + 1;
-  const auto relax_max = static_cast<std::int64_t>(c.preparation.max_relax_time / dt);
   const std::int64_t chunk = 1000;
+  // The relaxation's own step (preparation.relax_steps_per_collision): its chunks span the
+  // time of the compression's, so the kinetic energy is checked at the same times.
+  const bool own_relax_step = c.preparation.relax_steps_per_collision > 0;
+  DemSettings relax_settings = settings;
+  if (own_relax_step) {
+    Case rc = c;
+    rc.dem.dt = 0;
+    rc.dem.steps_per_collision = c.preparation.relax_steps_per_collision;
+    relax_settings = dem_settings(rc, p);
+  }
+  const double relax_dt = relax_settings.params.dt;
+  const std::int64_t relax_chunk = std::max<std::int64_t>(1, std::llround(static_cast<double>(chunk) * dt / relax_dt));
+  const auto relax_max = static_cast<std::int64_t>(c.preparation.max_relax_time / relax_dt);
   // Checkpoints (PrepareOptions): the engine's state at the end of a chunk (whose last step
   // writes the full state), by particle id, with the packing case's text. The chunks restart
   // where they stopped, so a continued preparation takes the same steps.
@@ -288,20 +301,21 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
       std::filesystem::remove(ck_file, ec);
     }
   }
+  Engine* active = &e;  // the engine of the phase under way (the relaxation may have its own)
   auto save = [&] {
     if (ck_file.empty()) return;
-    write_checkpoint(ck_file, Checkpoint{case_text, e.steps(), e.time(), 0, 0, e.state()});
-    last_ck = e.steps();
+    write_checkpoint(ck_file, Checkpoint{case_text, active->steps(), active->time(), 0, 0, active->state()});
+    last_ck = active->steps();
   };
   auto stop = [&](const char* phase) {
     save();
     throw RunError(std::string("preparation interrupted during ") + phase +
                    (ck_file.empty() ? std::string()
-                                    : " at step " + std::to_string(e.steps()) + "; its state is in " + ck_file.string() +
+                                    : " at step " + std::to_string(active->steps()) + "; its state is in " + ck_file.string() +
                                           ": continue with --resume"));
   };
   auto periodic = [&] {
-    if (!ck_file.empty() && options.checkpoint_every > 0 && e.steps() - last_ck >= options.checkpoint_every) save();
+    if (!ck_file.empty() && options.checkpoint_every > 0 && active->steps() - last_ck >= options.checkpoint_every) save();
   };
   for (std::int64_t st = std::min(e.steps(), compress_steps); st < compress_steps; st += chunk) {
     e.run(std::min(chunk, compress_steps - st));
@@ -321,8 +335,18 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
   // a log scale (the time fraction alone stood near 5 % of max_relax_time until the end), never
   // going back when the kinetic energy rises again.
   // (A continued relaxation's progress counts its kinetic energy's way from where it resumed.)
-  std::int64_t relaxed = e.steps() - compress_steps;
-  double ke = e.translational_kinetic_energy() / static_cast<double>(N);
+  // With its own step the relaxation runs in an engine of that step, from the compression's
+  // last full state (a checkpoint's, if continued; both engines' steps count on from it).
+  std::optional<Engine> relax_engine;
+  if (own_relax_step) {
+    relax_engine.emplace(p, relax_settings.params, threads);
+    relax_engine->set_wall_motion(m);
+    relax_engine->restore(e.time(), e.steps(), e.state());
+  }
+  Engine& r = relax_engine ? *relax_engine : e;
+  active = &r;
+  std::int64_t relaxed = r.steps() - compress_steps;
+  double ke = r.translational_kinetic_energy() / static_cast<double>(N);
   const double ke_start = ke, thr = c.preparation.relax_ke;
   const bool fire = c.preparation.relaxation == Relaxation::fire;
   double shown = 0;
@@ -332,11 +356,11 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
       const bool fire_now = fire && ke > thr;
       last_fire = fire_now;
       if (fire_now)
-        fire_chunk(e, chunk);
+        fire_chunk(r, relax_chunk);
       else
-        e.run(chunk);
-      relaxed += chunk;
-      ke = e.translational_kinetic_energy() / static_cast<double>(N);
+        r.run(relax_chunk);
+      relaxed += relax_chunk;
+      ke = r.translational_kinetic_energy() / static_cast<double>(N);
       if (!fire_now && ke <= thr) break;
       periodic();
       const double by_time = static_cast<double>(relaxed) / static_cast<double>(relax_max);
@@ -351,16 +375,17 @@ Packing prepare_packing(const Case& case_in, int threads, const Progress& progre
                    std::to_string(c.preparation.max_relax_time) + " tau" +
                    (last_fire ? ", at the end of a FIRE chunk: no free chunk has ended below it" : "") +
                    "); raise preparation.max_relax_time");
-  Packing out = e.packing();
+  Packing out = r.packing();
   out.seed = s.seed;
   out.z_top = z_target;
   out.volume_fraction = out.packing_fraction();
-  out.pressure = e.top_wall_force() / L;
-  out.mean_contacts = e.mean_contacts();
+  out.pressure = r.top_wall_force() / L;
+  out.mean_contacts = r.mean_contacts();
   out.kinetic_per_disk = ke;
   out.compression_steps = compress_steps;
   out.relaxation_steps = relaxed;
   out.preparation_dt = dt;
+  if (own_relax_step) out.relaxation_dt = relax_dt;
   if (!ck_file.empty()) {
     std::error_code ec;
     std::filesystem::remove(ck_file, ec);

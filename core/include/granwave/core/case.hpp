@@ -117,6 +117,8 @@ struct PreparationOptions {
   // The preparation's own step, t_col / this; 0: the driven run's (dem.dt or
   // dem.steps_per_collision). Lets the driven run's step change with the packing kept.
   double steps_per_collision = 50;
+  // The relaxation's own step, t_col / this; 0: the compression's (steps_per_collision above).
+  double relax_steps_per_collision = 0;
   Relaxation relaxation = Relaxation::dynamics;
   // The preparation's engine: granwave's own, or LAMMPS through its library (the same random
   // start, compression and free relaxation; dem/src/lammps_prepare.cpp). Part of the packing

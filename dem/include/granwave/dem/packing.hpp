@@ -32,9 +32,11 @@ struct Packing {
   double volume_fraction = 0, pressure = 0, mean_contacts = 0, kinetic_per_disk = 0;
   std::int64_t seed = 0;
   // how the preparation went (0 for a packing from elsewhere): the steps of its compression
-  // and of its relaxation, and its time step [tau]
+  // and of its relaxation, and its time step [tau]; relaxation_dt the relaxation's where it
+  // had its own (preparation.relax_steps_per_collision), else 0: preparation_dt
   std::int64_t compression_steps = 0, relaxation_steps = 0;
-  double preparation_dt = 0;
+  double preparation_dt = 0, relaxation_dt = 0;
+  [[nodiscard]] double relaxation_step() const { return relaxation_dt > 0 ? relaxation_dt : preparation_dt; }
   [[nodiscard]] std::size_t size() const { return x.size(); }
   [[nodiscard]] std::size_t mobile_count() const;
   // Free gap between the walls' inner envelopes (wall disks of diameter 1).
