@@ -97,7 +97,8 @@ check "... writes nothing" test ! -e "$tmp/cut"
 # run's own to round-off (the sums run in id order, the run's in slot order) and the windows'
 # times are the run's. F and the stress are the springs' only, and differ (the run's have the
 # tangential and damping forces).
-sed 's/^checkpoint_periods = 4/checkpoint_periods = 1\ndump_interval = 4/' "$src/tests/data/tiny_run.toml" > "$tmp/dump.toml"
+# (the dump every sampling interval: a frame per sample)
+sed 's/^checkpoint_periods = 4/checkpoint_periods = 1\ndump_interval = 4\nsample_interval = 4/' "$src/tests/data/tiny_run.toml" > "$tmp/dump.toml"
 "$gw" prepare "$tmp/dump.toml" --out "$tmp/p" --threads 2 > /dev/null 2>&1
 "$gw" dem "$tmp/dump.toml" --out "$tmp/d" --packing "$tmp/p/packing.gwp" --steps 2048 --threads 2 > /dev/null 2>&1
 check "the run writes its dump in two segments" test -s "$tmp/d/dump/dump_000000000000.lammpstrj.gz" -a \

@@ -73,7 +73,7 @@ ok = abs(F / (L * D) / p - 1) < 2e-3 and abs(szz / (S / (L * D * gap)) - 1) < 2e
 ok = ok and d['szz'].granwave_units == 'm g / d^2' and d.dimension == 3
 sys.exit(0 if ok else 1)
 PY
-sed 's/^checkpoint_periods = 2/checkpoint_periods = 2\ndump_interval = 4/' "$case" > "$tmp/dump.toml"
+sed 's/^checkpoint_periods = 2/checkpoint_periods = 2\ndump_interval = 4\nsample_interval = 4/' "$case" > "$tmp/dump.toml"
 "$gw" dem "$tmp/dump.toml" --out "$tmp/l1" --packing "$tmp/p/packing.gwp" --steps 1088 > /dev/null 2>&1
 "$mpiexec" --allow-run-as-root --oversubscribe -n 2 "$gw" dem "$case" --out "$tmp/l2" --packing "$tmp/p/packing.gwp" \
   --steps 1088 --threads 1 > /dev/null 2>&1

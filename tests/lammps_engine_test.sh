@@ -14,7 +14,7 @@ mpiexec=$3
 source "$(dirname "$0")/check_lib.sh"
 py=/usr/bin/python3
 { cat "$src/tests/data/tiny_run.toml"; printf '\n[contact]\ndamping = "textbook"\n'; } |
-  sed 's/^checkpoint_periods = 4/checkpoint_periods = 4\ndump_interval = 4/' > "$tmp/case.toml"
+  sed 's/^checkpoint_periods = 4/checkpoint_periods = 4\ndump_interval = 4\nsample_interval = 4/' > "$tmp/case.toml"
 "$gw" prepare "$tmp/case.toml" --out "$tmp/p" --threads 2 > /dev/null 2>&1
 check "the packing" test -s "$tmp/p/packing.gwp"
 "$gw" dem "$tmp/case.toml" --out "$tmp/own" --packing "$tmp/p/packing.gwp" --steps 2048 --threads 2 > /dev/null 2>&1

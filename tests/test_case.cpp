@@ -233,7 +233,9 @@ TEST(CaseReader, ASamplingIntervalThatStretchesTheStepIsRefused) {
   // At 150 Hz a period is 0.27 tau, 1.4 sampling intervals of dt = 0.003 tau per window: the
   // window's whole intervals round to one, so the step would grow to 0.0042 tau, above the
   // t_col / 10 that dt itself respects.
-  expect_problem("[drive]\nfrequency_hz = 150\n[dem]\ndt = 0.003\n", "dem.sample_interval", "4",
+  expect_problem("[drive]\nfrequency_hz = 150\n[dem]\ndt = 0.003\n", "dem.sample_interval", "0",
+                 "above t_col / 10");
+  expect_problem("[drive]\nfrequency_hz = 150\n[dem]\ndt = 0.003\nsample_interval = 4\n", "dem.sample_interval", "4",
                  "above t_col / 10");
 }
 
@@ -253,7 +255,7 @@ TEST(CaseReader, CountsHaveUpperBounds) {
   expect_problem("[sampling]\nwindows_per_period = 9223372036854775807\n", "sampling.windows_per_period",
                  "9223372036854775807", "must be in [4, 4096]");
   expect_problem("[dem]\nsample_interval = 1000000000000000000\n", "dem.sample_interval",
-                 "1000000000000000000", "must be in [1, 1000000]");
+                 "1000000000000000000", "must be in [0, 1000000]");
   expect_problem("[continuum]\nheight = 1e300\n", "continuum.height", "1e+300", "must be in [0, 100]");
 }
 

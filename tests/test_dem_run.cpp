@@ -251,6 +251,34 @@ TEST(DemPrepare, AKeyAddedLaterKeepsEveryDigestAtItsDefault) {
   EXPECT_NE(to_toml(d).find("dump_interval = 8"), std::string::npos);
 }
 
+TEST(DemSettings, TheAutoSampleIntervalThinsTheSamplesAndKeepsTheStep) {
+  // dem.sample_interval = 0 (the default): the windows are fitted to 4-step intervals, so the
+  // step is the one an interval of 4 gives, and the interval is the largest of 16, 8 and 4
+  // that divides the window's steps.
+  Case c = small_case();
+  Case four = c;
+  four.dem.sample_interval = 4;
+  ASSERT_EQ(c.dem.sample_interval, 0);
+  for (const double hz : {30.0, 22.5, 45.0, 17.0, 61.0}) {
+    SCOPED_TRACE(hz);
+    c.drive.frequency_hz = four.drive.frequency_hz = hz;
+    const auto a = dem_settings(c, small_packing()), b = dem_settings(four, small_packing());
+    EXPECT_EQ(a.params.dt, b.params.dt);  // bitwise: the same trajectory
+    EXPECT_EQ(a.steps_per_window, b.steps_per_window);
+    EXPECT_EQ(b.sample_interval, 4);
+    const auto n = a.steps_per_window;
+    const std::int64_t want = n % 16 == 0 ? 16 : n % 8 == 0 ? 8 : 4;
+    EXPECT_EQ(a.sample_interval, want) << n << " steps a window";
+  }
+  // A given interval is kept, and fits the windows itself.
+  c.dem.sample_interval = 12;
+  const auto g = dem_settings(c, small_packing());
+  EXPECT_EQ(g.sample_interval, 12);
+  EXPECT_EQ(g.steps_per_window % 12, 0);
+  // The packing does not depend on it.
+  EXPECT_EQ(packing_key(c), packing_key(four));
+}
+
 TEST(DemSettings, TheDrivenStepIsTheDampingLawsUnlessGiven) {
   // The defaults the two-disk tests validate (DemCollision.TheClippedLawAtItsDefaultStepAndAtTwenty):
   // the clipped law keeps its restitution at t_col / 25, the textbook law needs t_col / 50.

@@ -262,8 +262,8 @@ const std::vector<Entry>& schema() {
                      "Verlet skin of the driven run [d] (preparation.skin_d: the preparation's)"));
     e.push_back(real("dem", "max_overlap_d", GW_REF(dem.max_overlap_d), {0.0, 1.0, true, false},
                      "sanity guard: a larger overlap stops the run [d]"));
-    e.push_back(integer("dem", "sample_interval", GW_REF(dem.sample_interval), 1, 1000000,
-                        "steps between field samples"));
+    e.push_back(integer("dem", "sample_interval", GW_REF(dem.sample_interval), 0, 1000000,
+                        "steps between field samples; 0 = auto: the largest of 16, 8, 4 dividing a window's steps fitted to 4"));
     e.push_back(integer("dem", "checkpoint_periods", GW_REF(dem.checkpoint_periods), 0, 1000000,
                         "drive periods between checkpoints; 0 = none"));
     e.push_back(real("dem", "snapshot_period", GW_REF(dem.snapshot_period), {-1.0, 1e9, false, false},
@@ -353,7 +353,7 @@ void plan_checks(const Case& c, const std::string& src, std::vector<Problem>& pr
   };
   const double t_min = std::min(t_col(c.contact.en, 0.5 * mmin), t_col(c.contact.wall_en, mmin));
   const auto W = static_cast<double>(c.sampling.windows_per_period);
-  const auto si = static_cast<double>(c.dem.sample_interval);
+  const auto si = static_cast<double>(fitted_sample_interval(c));
   const bool given = c.dem.dt > 0.0;
   if (given && c.dem.dt > t_min / 10.0) {
     problems.push_back({src, "dem.dt", format_real(c.dem.dt),
@@ -368,6 +368,7 @@ void plan_checks(const Case& c, const std::string& src, std::vector<Problem>& pr
   const std::string plan = " (drive.frequency_hz = " + format_real(c.drive.frequency_hz) +
                            ", sampling.windows_per_period = " + std::to_string(c.sampling.windows_per_period) +
                            ", dem.sample_interval = " + std::to_string(c.dem.sample_interval) +
+                           (c.dem.sample_interval == 0 ? " (auto: windows fitted to 4 steps)" : "") +
                            (given ? ", dem.dt = " + format_real(c.dem.dt) : "") + ")";
   const std::string key = given ? "dem.dt" : "drive.frequency_hz";
   const std::string value = given ? format_real(c.dem.dt) : format_real(c.drive.frequency_hz);
@@ -455,6 +456,15 @@ void cross_checks(const Case& c, const std::string& src, std::vector<Problem>& p
 }
 
 }  // namespace
+
+std::int64_t fitted_sample_interval(const Case& c) { return c.dem.sample_interval > 0 ? c.dem.sample_interval : 4; }
+
+std::int64_t sample_interval_for(const Case& c, std::int64_t steps_per_window) {
+  if (c.dem.sample_interval > 0) return c.dem.sample_interval;
+  for (const std::int64_t si : {16, 8})
+    if (steps_per_window % si == 0) return si;
+  return 4;
+}
 
 double driven_steps_per_collision(const Case& c) {
   if (c.dem.steps_per_collision > 0.0) return c.dem.steps_per_collision;

@@ -326,7 +326,7 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
      // setup on a sampling step then stops LAMMPS: "Per-atom virial was not tallied").
      << "compute sa all stress/atom NULL pair\n"
      // (xx, the wall-normal component and the shear between them: 2D's xx yy xy, 3D's xx zz xz)
-     << "fix sst all ave/atom 1 1 " << c.dem.sample_interval << (geo.slab ? " c_sa[1] c_sa[3] c_sa[5]\n" : " c_sa[1] c_sa[2] c_sa[4]\n")
+     << "fix sst all ave/atom 1 1 " << settings.sample_interval << (geo.slab ? " c_sa[1] c_sa[3] c_sa[5]\n" : " c_sa[1] c_sa[2] c_sa[4]\n")
      << "thermo 0\n";
   // dem.dump_interval: LAMMPS' own dump, the columns of granwave's (dump.cpp), from step 0
   // (plain text: one file, as LAMMPS writes it).
@@ -356,7 +356,7 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
   const FieldsLayout lay = dem_fields_layout(c, packing, settings, windows_total);
   const Units u(c.system.diameter_mm, c.system.width_d, c.drive.reference_frequency_hz);
   const double tm = u.model_time_per_tau();
-  const std::int64_t W = c.sampling.windows_per_period, si = c.dem.sample_interval;
+  const std::int64_t W = c.sampling.windows_per_period, si = settings.sample_interval;
   const auto fields_file = out / "fields.nc";
   std::ofstream frames_out;
   if (root) frames_out.open(frames_file, std::ios::binary | std::ios::app);
@@ -488,7 +488,7 @@ DemRunSummary run_dem_lammps(const Case& c, const Packing& packing, const std::f
                      {"dimension", packing.dimension()},
                      {"particles", sum.particles}, {"steps", sum.steps}, {"windows", sum.windows},
                      {"wall_seconds", wall}, {"particle_steps_per_second", sum.particle_steps_per_second},
-                     {"dt", dt}, {"period_tau", settings.period}, {"steps_per_period", settings.steps_per_period},
+                     {"dt", dt}, {"period_tau", settings.period}, {"steps_per_period", settings.steps_per_period}, {"sample_interval", settings.sample_interval},
                      {"omega_tau", settings.omega}, {"gamma_n_pair", settings.gamma_n_pair}, {"gamma_n_wall", settings.gamma_n_wall},
                      {"damping", std::string(to_string(k.damping))}, {"lammps_log", g_lammps_log},
                      {"final_state", (dir / "final.data").string()}, {"version", version_string()}};

@@ -47,7 +47,7 @@ DemSettings dem_settings(const Case& c, const Packing& p) {
   s.t_col_wall = t_col(k.wall_en, mmin);
   const double t_min = std::min(s.t_col_pair, s.t_col_wall);
   const auto W = c.sampling.windows_per_period;
-  const auto si = c.dem.sample_interval;
+  const auto si = fitted_sample_interval(c);
   double dt = c.dem.dt;
   if (dt > 0) {
     if (dt > t_min / 10)
@@ -60,6 +60,7 @@ DemSettings dem_settings(const Case& c, const Packing& p) {
     s.steps_per_window = static_cast<std::int64_t>(std::ceil(s.period / (target * static_cast<double>(W)) / static_cast<double>(si))) * si;
   }
   s.steps_per_period = s.steps_per_window * W;
+  s.sample_interval = sample_interval_for(c, s.steps_per_window);
   dt = s.period / static_cast<double>(s.steps_per_period);  // windows hold whole steps
   s.params = engine_params(k.kn, k.en, k.mu, k.gt_over_gn, k.wall_en, k.wall_mu, k.wall_gt_over_gn, mode, dt,
                            c.dem.skin_d, c.dem.max_overlap_d);
@@ -119,7 +120,7 @@ FieldsLayout dem_fields_layout(const Case& c, const Packing& packing, const DemS
   // time is the window's centre plus half a sampling interval, and the time coordinate says so
   // (as the window's centre it put every profile's phase ahead by omega si dt / 2: 0.006 rad at
   // the letter's 30 Hz, 0.05 at si = 32).
-  lay.time_offset = 0.5 * static_cast<double>(c.dem.sample_interval) * settings.params.dt * tm;
+  lay.time_offset = 0.5 * static_cast<double>(settings.sample_interval) * settings.params.dt * tm;
   const std::int64_t W = c.sampling.windows_per_period;
   lay.attributes = {{"title", std::string("granwave DEM coarse-grained fields")},
                     {"origin", std::string("dem")},
@@ -254,7 +255,7 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
   const auto t0 = clock::now();
   std::vector<std::vector<double>> frames;
   for (std::int64_t s = start_step + 1; s <= total_steps; ++s) {
-    const bool sample = s % c.dem.sample_interval == 0;
+    const bool sample = s % settings.sample_interval == 0;
     const bool snapshot = (snap_step >= 0 && s == std::max<std::int64_t>(1, snap_step)) ||
                           (snap_every > 0 && snap_step >= 0 && s > snap_step && (s - snap_step) % snap_every == 0);
     const bool window_end = s % settings.steps_per_window == 0;  // a checkpoint may follow
@@ -349,7 +350,7 @@ DemRunSummary run_dem(const Case& c, const Packing& packing, const std::filesyst
                    {"resumed_at_step", sum.resumed_at_step},
                    {"wall_seconds", wall}, {"particle_steps_per_second", sum.particle_steps_per_second},
                    {"threads", opt.threads}, {"dt", settings.params.dt}, {"period_tau", settings.period},
-                   {"steps_per_period", settings.steps_per_period}, {"omega_tau", settings.omega},
+                   {"steps_per_period", settings.steps_per_period}, {"sample_interval", settings.sample_interval}, {"omega_tau", settings.omega},
                    {"gamma_n_pair", settings.gamma_n_pair}, {"gamma_n_wall", settings.gamma_n_wall},
                    {"t_col_pair", settings.t_col_pair}, {"t_col_wall", settings.t_col_wall},
                    {"restitution_pair_at_dt", settings.e_pair}, {"restitution_wall_at_dt", settings.e_wall},

@@ -100,7 +100,8 @@ struct DemOptions {
   double steps_per_collision = 0;
   double skin_d = 0.5;           // Verlet skin of the driven run [d]
   double max_overlap_d = 0.2;    // sanity guard: a larger overlap stops the run [d]
-  std::int64_t sample_interval = 4;  // steps between samples inside a window (must divide it)
+  // Steps between samples inside a window (must divide it); 0 = auto (sample_interval_for).
+  std::int64_t sample_interval = 0;
   std::int64_t checkpoint_periods = 10;  // periods between checkpoints; 0 = none
   double snapshot_period = 0.25; // drive periods after the start of the first snapshot; < 0 = none
   std::int64_t snapshot_every_periods = 0;  // later snapshots every N periods; 0 = none
@@ -160,6 +161,15 @@ CaseDerived derive(const Case& c);
 // (tests/test_dem.cpp): 25 for the clipped law, whose gamma_n is calibrated at the step, and 50
 // for the textbook law, whose wall restitution is off by more at 25.
 double driven_steps_per_collision(const Case& c);
+
+// The interval the window's steps are fitted to: dem.sample_interval where given, else 4.
+std::int64_t fitted_sample_interval(const Case& c);
+// The steps between samples for a window of `steps_per_window` steps (fitted to
+// fitted_sample_interval): dem.sample_interval where given; auto (0): the largest of 16, 8 and
+// 4 that divides it, so the step is the one a sample every 4 steps gives and only the samples
+// thin out (fig3 over four seeds: c and D within 0.02 % of every 4 steps, the DEM ~0.8 of its
+// time; docs/results.md).
+std::int64_t sample_interval_for(const Case& c, std::int64_t steps_per_window);
 
 // A particle's mass in DEM units, m = rho d^dimension with the density that gives the unit
 // diameter's particle m = 1: a disk's d^2, a sphere's d^3 (system.dimension).

@@ -16,8 +16,9 @@ using Progress = std::function<bool(double fraction)>;  // false stops the run
 struct DemSettings {
   EngineParams params;
   double period = 0;                  // drive period [tau]
-  std::int64_t steps_per_window = 0;  // a multiple of dem.sample_interval
+  std::int64_t steps_per_window = 0;  // a multiple of sample_interval
   std::int64_t steps_per_period = 0;
+  std::int64_t sample_interval = 0;   // steps between samples (dem.sample_interval resolved)
   double omega = 0, k = 0, amplitude = 0;  // DEM units: 1/tau, 1/d, d
   double t_col_pair = 0, t_col_wall = 0;   // textbook contact times of the stiffest contacts [tau]
   double gamma_n_pair = 0, gamma_n_wall = 0;  // for the mean pair (mbar 1/2) and a wall contact (mbar 1) [1/tau]
