@@ -167,8 +167,7 @@ std::int64_t fitted_sample_interval(const Case& c);
 // The steps between samples for a window of `steps_per_window` steps (fitted to
 // fitted_sample_interval): dem.sample_interval where given; auto (0): the largest of 16, 8 and
 // 4 that divides it, so the step is the one a sample every 4 steps gives and only the samples
-// thin out (fig3 over four seeds: c and D within 0.02 % of every 4 steps, the DEM ~0.8 of its
-// time; docs/results.md).
+// thin out (the evidence that this leaves c and D where they were: docs/results.md).
 std::int64_t sample_interval_for(const Case& c, std::int64_t steps_per_window);
 
 // A particle's mass in DEM units, m = rho d^dimension with the density that gives the unit
