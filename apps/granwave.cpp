@@ -420,6 +420,7 @@ int cmd_prepare(const std::string& case_file, const std::string& out, int thread
            {"pressure", p.pressure}, {"mean_contacts", p.mean_contacts}, {"kinetic_per_disk", p.kinetic_per_disk},
            {"gap_d", p.gap()}, {"compression_steps", p.compression_steps}, {"relaxation_steps", p.relaxation_steps},
            {"preparation_dt", p.preparation_dt}, {"wall_seconds", wall}};
+    if (p.relaxation_dt > 0) j["relaxation_dt"] = p.relaxation_dt;  // as run.json has it
     std::cout << j.dump(2) << "\n";
   }
   return 0;

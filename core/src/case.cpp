@@ -457,13 +457,15 @@ void cross_checks(const Case& c, const std::string& src, std::vector<Problem>& p
 
 }  // namespace
 
-std::int64_t fitted_sample_interval(const Case& c) { return c.dem.sample_interval > 0 ? c.dem.sample_interval : 4; }
+std::int64_t fitted_sample_interval(const Case& c) {
+  return c.dem.sample_interval > 0 ? c.dem.sample_interval : kWindowFitInterval;
+}
 
 std::int64_t sample_interval_for(const Case& c, std::int64_t steps_per_window) {
   if (c.dem.sample_interval > 0) return c.dem.sample_interval;
   for (const std::int64_t si : {16, 8})
     if (steps_per_window % si == 0) return si;
-  return 4;
+  return kWindowFitInterval;
 }
 
 double driven_steps_per_collision(const Case& c) {

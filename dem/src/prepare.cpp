@@ -78,10 +78,10 @@ Case packing_case(const Case& c) {
     p.dem.steps_per_collision = c.dem.dt > 0 ? 0.0 : driven_steps_per_collision(c);
   }
   p.preparation.steps_per_collision = 0;
-  // The preparation's step is fitted to windows of 4-step sampling intervals, whatever the
-  // driven run samples, as it always was (4 was the interval's default): so the packings keep
-  // their keys in every cache.
-  p.dem.sample_interval = 4;
+  // The preparation's step is fitted to windows of kWindowFitInterval-step sampling intervals,
+  // whatever the driven run samples, as it always was: so the packings keep their keys in
+  // every cache.
+  p.dem.sample_interval = kWindowFitInterval;
   // The preparation's own skin: its compression starts from loose packings, where a wider
   // skin lists many more pairs; the driven run's dense packing has hardly any pair between
   // its contacts and its second shell, and a wider skin there mostly saves rebuilds.

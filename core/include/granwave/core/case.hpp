@@ -162,7 +162,11 @@ CaseDerived derive(const Case& c);
 // for the textbook law, whose wall restitution is off by more at 25.
 double driven_steps_per_collision(const Case& c);
 
-// The interval the window's steps are fitted to: dem.sample_interval where given, else 4.
+// The sampling interval that auto (dem.sample_interval = 0) fits a window's steps to, and that
+// a packing's preparation step is always fitted to: the interval's default before auto.
+inline constexpr std::int64_t kWindowFitInterval = 4;
+// The interval the window's steps are fitted to: dem.sample_interval where given, else
+// kWindowFitInterval.
 std::int64_t fitted_sample_interval(const Case& c);
 // The steps between samples for a window of `steps_per_window` steps (fitted to
 // fitted_sample_interval): dem.sample_interval where given; auto (0): the largest of 16, 8 and
